@@ -1,0 +1,546 @@
+"""The thin base of every dexgym environment: a tactile hand, an object, spaces, seeding.
+
+Tasks subclass :class:`DexHandEnv` and fill in a few hooks (``_reset_task``,
+``_before_physics``, ``_reward_terms``, ``_success``, ``_terminated``, ``_goal``); the base
+owns the model, the control mapping, the tactile pads, the contact bookkeeping, the
+observation and the common ``info`` keys, and rendering.
+
+Control (``control=``)
+    ``position``: each action component in [-1, 1] maps linearly onto its actuated joint's
+    range; PD servos (stiffness ``kp``, critically damped, torque-limited to the motor's
+    peak) track it. ``torque``: each component in [-1, 1] scales the motor's peak torque.
+    Components outside [-1, 1] are clipped and counted in ``info["action_clipped"]`` (this
+    step) and ``info["action_clipped_total"]`` (this episode). A NaN or infinite component,
+    or a wrong shape, raises ``ValueError``.
+
+Observation (``obs_mode=``; a ``Dict`` by default, ``flat_obs=True`` for one ``Box`` in the
+``Dict``'s key order):
+    ``joint_pos`` / ``joint_vel`` (n_joints): hand joint angles (rad) and rates (rad/s),
+    coupled joints included. ``time`` (1): fraction of the episode elapsed.
+    ``state`` and ``state+tactile`` add ``object_pos`` (3, m), ``object_quat`` (4) and
+    ``object_vel`` (6: linear m/s, angular rad/s), all in the palm frame.
+    ``tactile`` and ``state+tactile`` add ``tactile`` (n_fingers, rows, cols: normal force per
+    taxel, N), ``tactile_total`` (n_fingers, N) and ``tactile_centroid`` (n_fingers, 3: the
+    seed-003 eq. 9.19 centroid on the fingertip surface, fingertip frame, m).
+    Tasks with a target add ``goal``.
+
+Common ``info`` keys:
+    ``is_success``; ``contact_normal_force`` / ``contact_tangential_force`` (n_fingers, N):
+    solver forces at each fingertip; ``link_contact_force`` (n_fingers, N): normal force on a
+    finger's other links; ``slip`` (n_fingers, bool) and ``slip_speed`` (n_fingers, m/s):
+    tangential speed of the object relative to a touching fingertip above
+    ``slip_speed_threshold``; ``grip_force`` (N): mean fingertip normal force over fingertips
+    in contact; ``object_displacement`` (m) from the episode's reference position;
+    ``dropped``; ``action_clipped``, ``action_clipped_total``; ``reward_<term>`` for every
+    reward term (the reward is exactly their sum).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from dexgym.hands.builder import CONTROL_MODES
+from dexgym.hands.library import HANDS, make_hand
+from dexgym.hands.model import HandModel
+from dexgym.objects import OBJECTS, ObjectSpec, make_object
+from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH, ContactSet, Scene
+from dexgym.tactile import TactileFrame, TactileOptions, TactileSensor
+from dexgym.transforms import mat_to_quat
+
+OBS_MODES = ("state", "tactile", "state+tactile")
+DEFAULT_OBJECT_CENTRE_M = (0.0, 0.0, 0.30)
+
+
+def _check_choice(name: str, value: Any, choices: Any) -> None:
+    if value not in choices:
+        raise ValueError(f"{name}={value!r} is not valid; expected one of {sorted(choices)}")
+
+
+class DexHandEnv(gym.Env):
+    """Base environment: see the module docstring for control, observations and info.
+
+    Args:
+        hand: a shipped hand name (``dlr_hit2``, ``four_finger``) or a :class:`HandModel`.
+        object: ``cylinder``, ``bottle``, ``sphere``, ``box`` or an :class:`ObjectSpec`.
+        obs_mode: ``state``, ``tactile`` or ``state+tactile``.
+        control: ``position`` or ``torque``.
+        tactile: :class:`TactileOptions` or a dict of them (noise, bits, latency, ...).
+        frame_skip: physics steps (2 ms each) per control step.
+        friction: Coulomb friction coefficient of the object surface (>= 0).
+        flat_obs: return a flat ``Box`` observation instead of the ``Dict``.
+        object_pos_noise_m: half-widths (world x, y, z) of the uniform initial position noise.
+        object_yaw_noise_rad: half-width of the uniform initial yaw noise about world z.
+        mass_noise: relative half-width of the uniform object mass noise.
+        slip_speed_threshold: tangential speed (m/s) above which a touching fingertip slips.
+        reward_weights: overrides of the task's reward weights (unknown keys are refused).
+        render_mode: ``None`` or ``"rgb_array"``.
+        width, height: rendered image size (pixels).
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 25}
+    #: episode duration in seconds (the registered ``max_episode_steps`` is this / dt)
+    episode_seconds: ClassVar[float] = 3.0
+    #: task reward weights
+    default_reward_weights: ClassVar[dict[str, float]] = {}
+
+    def __init__(
+        self,
+        hand: str | HandModel = "dlr_hit2",
+        object: str | ObjectSpec = "cylinder",  # noqa: A002 - the natural kwarg name
+        obs_mode: str = "state+tactile",
+        control: str = "position",
+        tactile: TactileOptions | Mapping | None = None,
+        frame_skip: int = 20,
+        friction: float = 0.3,
+        flat_obs: bool = False,
+        object_pos_noise_m: tuple[float, float, float] = (0.004, 0.004, 0.0),
+        object_yaw_noise_rad: float = 0.26,
+        mass_noise: float = 0.1,
+        slip_speed_threshold: float = 0.01,
+        reward_weights: Mapping[str, float] | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+    ) -> None:
+        if isinstance(hand, str):
+            _check_choice("hand", hand, HANDS)
+            hand = make_hand(hand)
+        elif not isinstance(hand, HandModel):
+            raise ValueError(f"hand={hand!r} must be a hand name (one of {sorted(HANDS)}) or a HandModel")
+        if isinstance(object, str):
+            _check_choice("object", object, OBJECTS)
+        if not (isinstance(friction, int | float) and np.isfinite(friction) and friction >= 0):
+            raise ValueError(f"friction={friction!r} is invalid; expected a non-negative finite coefficient")
+        _check_choice("obs_mode", obs_mode, OBS_MODES)
+        _check_choice("control", control, CONTROL_MODES)
+        if render_mode is not None:
+            _check_choice("render_mode", render_mode, self.metadata["render_modes"])
+        if not (isinstance(frame_skip, int | np.integer) and frame_skip >= 1):
+            raise ValueError(f"frame_skip={frame_skip!r} is invalid; expected a positive integer")
+        noise = np.asarray(object_pos_noise_m, dtype=float)
+        if noise.shape != (3,) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
+            raise ValueError(f"object_pos_noise_m={object_pos_noise_m!r} must be 3 non-negative lengths (m)")
+        for key, value in (("object_yaw_noise_rad", object_yaw_noise_rad), ("mass_noise", mass_noise)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{key}={value!r} must be non-negative")
+        if mass_noise >= 1:
+            raise ValueError(f"mass_noise={mass_noise!r} must be below 1 (a relative half-width)")
+
+        self.hand: HandModel = hand
+        self.obj: ObjectSpec = make_object(object, friction=float(friction))
+        self.obs_mode = obs_mode
+        self.control = control
+        self.frame_skip = int(frame_skip)
+        self.flat_obs = bool(flat_obs)
+        self.object_pos_noise_m = noise
+        self.object_yaw_noise_rad = float(object_yaw_noise_rad)
+        self.mass_noise = float(mass_noise)
+        self.slip_speed_threshold = float(slip_speed_threshold)
+        self.render_mode = render_mode
+        self.width, self.height = int(width), int(height)
+        self.reward_weights = dict(self.default_reward_weights)
+        if reward_weights:
+            unknown = set(reward_weights) - set(self.reward_weights)
+            if unknown:
+                raise ValueError(
+                    f"reward_weights has unknown term(s) {sorted(unknown)}; "
+                    f"expected some of {sorted(self.reward_weights)}"
+                )
+            self.reward_weights.update({k: float(v) for k, v in reward_weights.items()})
+
+        self.scene = Scene(self.hand, self.obj, control, DEFAULT_OBJECT_CENTRE_M, support=self._uses_support())
+        self.model = self.scene.model
+        self.data = mujoco.MjData(self.model)
+        self.tactile_options = TactileOptions.from_kwargs(tactile)
+        self.tactile = TactileSensor(self.hand, self.tactile_options)
+
+        m = self.model
+        self._gravity0 = m.opt.gravity.copy()
+        self._mass0 = m.body_mass.copy()
+        self._inertia0 = m.body_inertia.copy()
+        mujoco.mj_kinematics(m, self.data)
+        self._palm_rot = self.data.xmat[self.scene.palm_body].reshape(3, 3).copy()
+        self._palm_pos = self.data.xpos[self.scene.palm_body].copy()
+        self.palm_pose = np.eye(4)
+        self.palm_pose[:3, :3], self.palm_pose[:3, 3] = self._palm_rot, self._palm_pos
+
+        n_act = self.hand.n_actuators
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
+        lo, hi = self.scene.actuated_ranges.T
+        self._ctrl_mid = 0.5 * (lo + hi) if control == "position" else np.zeros(n_act)
+        self._ctrl_half = 0.5 * (hi - lo) if control == "position" else self.scene.torque_limits.copy()
+        self._dict_space = self._make_dict_space()
+        self.observation_space = spaces.flatten_space(self._dict_space) if self.flat_obs else self._dict_space
+
+        # Hot-path constants: index ranges, palm frame, which observation parts to compute.
+        self._action_shape = self.action_space.shape
+        self._observe_state = "state" in obs_mode
+        self._observe_tactile = "tactile" in obs_mode
+        jq, jv = self.scene.joint_qpos, self.scene.joint_dof
+        contiguous = np.all(np.diff(jq) == 1) and np.all(np.diff(jv) == 1)
+        self._jq = slice(int(jq[0]), int(jq[-1]) + 1) if contiguous else jq
+        self._jv = slice(int(jv[0]), int(jv[-1]) + 1) if contiguous else jv
+        self._object_dof0 = int(self.scene.object_dof[0])
+        self._palm_rot_t = self._palm_rot.T.copy()
+        self._palm_quat_conj = mat_to_quat(self._palm_rot) * np.array([1.0, -1.0, -1.0, -1.0])
+        self._obs_keys = list(self._dict_space.keys())
+        self._episode_steps = max(1, self.max_episode_steps)
+        self._n_taxels = int(np.prod(self.tactile.shape))
+
+        self._renderer: mujoco.Renderer | None = None
+        self._step_count = 0
+        self._clipped_total = 0
+        self._tactile_frame: TactileFrame | None = None
+        self._force_table = np.zeros((4, self.scene.n_fingers))
+        self._fn_tip = [0.0] * self.scene.n_fingers
+        self._ref_object_pos = np.zeros(3)
+        self._ref_object_list = [0.0, 0.0, 0.0]
+        self._dropped = False
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def dt(self) -> float:
+        """Control period (s)."""
+        return self.model.opt.timestep * self.frame_skip
+
+    @property
+    def max_episode_steps(self) -> int:
+        return int(round(self.episode_seconds / self.dt))
+
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def object_pos(self) -> np.ndarray:
+        """Object centre, world frame (m)."""
+        return self.data.qpos[self.scene.object_qpos[:3]]
+
+    @property
+    def object_quat(self) -> np.ndarray:
+        return self.data.qpos[self.scene.object_qpos[3:]]
+
+    @property
+    def joint_pos(self) -> np.ndarray:
+        return self.data.qpos[self.scene.joint_qpos]
+
+    @property
+    def joint_vel(self) -> np.ndarray:
+        return self.data.qvel[self.scene.joint_dof]
+
+    @property
+    def contacts(self) -> ContactSet:
+        """All hand-object contacts of the current state with their solver forces (computed on demand)."""
+        return self.scene.contacts(self.data)
+
+    @property
+    def tactile_frame(self) -> TactileFrame:
+        """The tactile reading of the current step."""
+        assert self._tactile_frame is not None, "call reset() first"
+        return self._tactile_frame
+
+    # ------------------------------------------------------------------ task hooks
+    def _uses_support(self) -> bool:
+        return True
+
+    def _goal(self) -> np.ndarray | None:
+        return None
+
+    def _goal_space(self) -> spaces.Box | None:
+        return None
+
+    def _reset_task(self, options: dict | None) -> None:
+        """Set the task's initial state (data already reset, object pose drawn)."""
+
+    def _before_physics(self) -> None:
+        """Per control step, before stepping: schedules (support, disturbances)."""
+
+    def _after_physics(self) -> None:
+        """Per control step, after stepping and after the contact bookkeeping."""
+
+    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
+        return {}
+
+    def _success(self) -> bool:
+        return False
+
+    def _terminated(self) -> bool:
+        return self._dropped
+
+    def _task_info(self) -> dict[str, Any]:
+        return {}
+
+    # ------------------------------------------------------------------ spaces
+    def _make_dict_space(self) -> spaces.Dict:
+        n_j, n_f = self.hand.n_joints, self.hand.fingers.__len__()
+        ranges = self.hand.joint_ranges
+        d: dict[str, spaces.Space] = {
+            # limits plus a margin: the mechanical stops are stiff but not rigid
+            "joint_pos": spaces.Box(ranges[:, 0] - 0.5, ranges[:, 1] + 0.5, dtype=np.float64),
+            "joint_vel": spaces.Box(-np.inf, np.inf, shape=(n_j,), dtype=np.float64),
+            "time": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float64),
+        }
+        if "state" in self.obs_mode:
+            d["object_pos"] = spaces.Box(-np.inf, np.inf, shape=(3,), dtype=np.float64)
+            d["object_quat"] = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float64)
+            d["object_vel"] = spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float64)
+        if "tactile" in self.obs_mode:
+            d["tactile"] = spaces.Box(0.0, np.inf, shape=self.tactile.shape, dtype=np.float64)
+            d["tactile_total"] = spaces.Box(0.0, np.inf, shape=(n_f,), dtype=np.float64)
+            r = max(f.tip_radius_m for f in self.hand.fingers)
+            d["tactile_centroid"] = spaces.Box(-1.001 * r, 1.001 * r, shape=(n_f, 3), dtype=np.float64)
+        goal = self._goal_space()
+        if goal is not None:
+            d["goal"] = goal
+        return spaces.Dict(d)
+
+    # ------------------------------------------------------------------ control mapping
+    def action_to_ctrl(self, action: np.ndarray) -> np.ndarray:
+        """Actuator controls (rad targets or N m) of a normalised action."""
+        return self._ctrl_mid + self._ctrl_half * np.asarray(action, dtype=float)
+
+    def ctrl_to_action(self, ctrl: np.ndarray) -> np.ndarray:
+        """Normalised action (unclipped) of actuator controls (rad targets or N m)."""
+        return ((np.asarray(ctrl, dtype=float) - self._ctrl_mid) / self._ctrl_half).astype(np.float32)
+
+    def joint_targets_to_action(self, theta_rad: np.ndarray) -> np.ndarray:
+        """Position mode: the action commanding actuated-joint targets ``theta_rad``."""
+        if self.control != "position":
+            raise ValueError("joint_targets_to_action needs control='position'")
+        return np.clip(self.ctrl_to_action(theta_rad), -1.0, 1.0)
+
+    def torques_to_action(self, tau_nm: np.ndarray) -> np.ndarray:
+        """Torque mode: the action commanding actuator torques ``tau_nm`` (N m)."""
+        if self.control != "torque":
+            raise ValueError("torques_to_action needs control='torque'")
+        return np.clip(self.ctrl_to_action(tau_nm), -1.0, 1.0)
+
+    def actuated_joint_pos(self) -> np.ndarray:
+        """Actuated coordinates theta (rad) of the current joint angles (least squares on q = C theta)."""
+        c = self.scene.coupling
+        return np.linalg.lstsq(c, self.joint_pos, rcond=None)[0]
+
+    def _validate_action(self, action: Any) -> tuple[np.ndarray, int]:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self._action_shape:
+            raise ValueError(f"action has shape {a.shape}; expected {self._action_shape}")
+        if a.min() >= -1.0 and a.max() <= 1.0:  # the common case (NaN fails both tests)
+            return a, 0
+        if not np.isfinite(a).all():
+            bad = ~np.isfinite(a)
+            raise ValueError(
+                f"action has non-finite component(s) at index {np.nonzero(bad)[0].tolist()}: "
+                f"{a[bad].tolist()}; expected finite values in [-1, 1]"
+            )
+        return np.clip(a, -1.0, 1.0), int(np.count_nonzero(np.abs(a) > 1.0))
+
+    # ------------------------------------------------------------------ reset / step
+    def _draw_object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        rng = self.np_random
+        pos = self.scene.object_centre_m + rng.uniform(-1.0, 1.0, 3) * self.object_pos_noise_m
+        yaw = rng.uniform(-1.0, 1.0) * self.object_yaw_noise_rad
+        quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+        return pos, quat
+
+    def _set_object_mass(self, scale: float) -> None:
+        m = self.model
+        for b in self.scene.object_bodies:
+            m.body_mass[b] = self._mass0[b] * scale
+            m.body_inertia[b] = self._inertia0[b] * scale
+
+    def object_mass_kg(self) -> float:
+        return float(self.model.body_mass[self.scene.object_bodies].sum())
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        m.opt.gravity[:] = self._gravity0
+        self._set_object_mass(1.0 + self.np_random.uniform(-1.0, 1.0) * self.mass_noise)
+        pos, quat = self._draw_object_pose()
+        qa = self.scene.object_qpos
+        d.qpos[qa[:3]] = pos
+        d.qpos[qa[3:]] = quat
+        if self.scene.support_mocap >= 0:
+            d.mocap_pos[self.scene.support_mocap] = [pos[0], pos[1], pos[2] - self.obj.half_height_m - 0.01]
+        q_open = self.hand.open_pose
+        d.qpos[self.scene.joint_qpos] = q_open
+        self._set_ctrl_for_pose(q_open)
+        self.tactile.reset(self.np_random)
+        self._step_count = 0
+        self._clipped_total = 0
+        self._dropped = False
+        self._reset_task(options)
+        mujoco.mj_forward(m, d)
+        self._ref_object_pos = self.object_pos.copy()
+        self._ref_object_list = self._ref_object_pos.tolist()
+        self._update_contacts()
+        self._after_reset()
+        return self._observation(), self._info(reward_terms={}, clipped=0)
+
+    def _after_reset(self) -> None:
+        """Hook: after the initial state is final (e.g. to set reference positions)."""
+
+    def _set_ctrl_for_pose(self, q: np.ndarray) -> None:
+        """Position mode: servo targets at the pose q; torque mode: zero torque."""
+        if self.control == "position":
+            self.data.ctrl[:] = np.linalg.lstsq(self.scene.coupling, q, rcond=None)[0]
+        else:
+            self.data.ctrl[:] = 0.0
+
+    def step(self, action: Any):
+        a, n_clipped = self._validate_action(action)
+        self._clipped_total += n_clipped
+        self.data.ctrl[:] = self._ctrl_mid + self._ctrl_half * a
+        self._before_physics()
+        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        self._step_count += 1
+        self._update_contacts()
+        self._after_physics()
+        terms = self._reward_terms(a)
+        reward = float(sum(terms.values()))
+        terminated = bool(self._terminated())
+        info = self._info(reward_terms=terms, clipped=n_clipped)
+        return self._observation(), reward, terminated, False, info
+
+    # ------------------------------------------------------------------ bookkeeping
+    def _update_contacts(self) -> None:
+        """Per-fingertip forces, slip and tactile readings from the contact sensors.
+
+        Plain Python over the sensor slots: a handful of contacts per step, where numpy's
+        per-call overhead would cost more than the arithmetic.
+        """
+        sc, d = self.scene, self.data
+        n_f = sc.n_fingers
+        slots = d.sensordata[sc.sensor_tip_contact].tolist()
+        nets = d.sensordata[sc.sensor_nets].tolist()
+        stride, width = TIP_CONTACT_SLOTS * TIP_CONTACT_WIDTH, TIP_CONTACT_WIDTH
+        sqrt = math.sqrt
+        fn_tip, ft, slip, link = [0.0] * n_f, [0.0] * n_f, [0.0] * n_f, [0.0] * n_f
+        any_contact = False
+        for f in range(n_f):
+            b = f * stride
+            found = int(slots[b])
+            if found:
+                any_contact = True
+                for s_ in range(min(found, TIP_CONTACT_SLOTS)):
+                    o = b + s_ * width
+                    fn = slots[o + 1] if slots[o + 1] > 0.0 else 0.0
+                    fn_tip[f] += fn
+                    ft[f] += sqrt(slots[o + 2] ** 2 + slots[o + 3] ** 2)
+                    slip[f] += fn * sqrt(slots[o + 14] ** 2 + slots[o + 15] ** 2)
+                if fn_tip[f] > 0.0:
+                    slip[f] /= fn_tip[f]
+            n = f * 6  # (tip net force, whole-finger net force), world frame
+            lx, ly, lz = nets[n + 3] - nets[n], nets[n + 4] - nets[n + 1], nets[n + 5] - nets[n + 2]
+            link[f] = sqrt(lx * lx + ly * ly + lz * lz)
+        self._fn_tip = fn_tip
+        # rows: fingertip normal force, tangential force, other-link force (N), slip speed (m/s)
+        self._force_table = np.array([fn_tip, ft, link, slip])
+        if any_contact:
+            self._tactile_frame = self.tactile.read_slots(
+                slots, d.site_xmat[sc.tip_site].tolist(), stride, width, centroids=self._observe_tactile
+            )
+        else:
+            self._tactile_frame = self.tactile.read(np.zeros(self.tactile.shape), summarise=False)
+
+    def _point_velocity(self, bodies: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """World linear velocity of points rigidly attached to bodies (from MuJoCo's cvel)."""
+        d, m = self.data, self.model
+        cvel = d.cvel[bodies]
+        origin = d.subtree_com[m.body_rootid[bodies]]
+        return cvel[:, 3:] + np.cross(cvel[:, :3], points - origin)
+
+    def grip_force(self) -> float:
+        """Mean fingertip normal force over fingertips in contact (N); 0 without contact."""
+        thr = self.tactile_options.contact_threshold_n
+        touching = [x for x in self._fn_tip if x > thr]
+        return sum(touching) / len(touching) if touching else 0.0
+
+    def object_displacement(self) -> float:
+        """Distance (m) of the object centre from the episode's reference position."""
+        q = self.scene.object_qpos[0]
+        x, y, z = self.data.qpos[q : q + 3].tolist()
+        rx, ry, rz = self._ref_object_list
+        return math.sqrt((x - rx) ** 2 + (y - ry) ** 2 + (z - rz) ** 2)
+
+    def _observation(self) -> dict[str, np.ndarray] | np.ndarray:
+        d = self.data
+        obs: dict[str, np.ndarray] = {
+            "joint_pos": d.qpos[self._jq].copy(),
+            "joint_vel": d.qvel[self._jv].copy(),
+            "time": np.array([min(1.0, self._step_count / self._episode_steps)]),
+        }
+        if self._observe_state:
+            so = d.sensordata[self.scene.sensor_object]
+            obs["object_pos"] = so[0:3].copy()
+            obs["object_quat"] = so[3:7].copy()
+            obs["object_vel"] = so[7:13].copy()
+        if self._observe_tactile:
+            tf = self._tactile_frame
+            obs["tactile"] = tf.taxels
+            obs["tactile_total"] = tf.total_n
+            obs["tactile_centroid"] = tf.centroid_tip
+        goal = self._goal()
+        if goal is not None:
+            obs["goal"] = np.asarray(goal, dtype=np.float64)
+        if self.flat_obs:
+            return np.concatenate([obs[k].ravel() for k in self._obs_keys])
+        return obs
+
+    def _info(self, reward_terms: dict[str, float], clipped: int) -> dict[str, Any]:
+        f = self._force_table
+        info: dict[str, Any] = {
+            "is_success": bool(self._success()),
+            "contact_normal_force": f[0],
+            "contact_tangential_force": f[1],
+            "link_contact_force": f[2],
+            "slip_speed": f[3],
+            "slip": f[3] > self.slip_speed_threshold,
+            "grip_force": self.grip_force(),
+            "object_displacement": self.object_displacement(),
+            "dropped": self._dropped,
+            "action_clipped": clipped,
+            "action_clipped_total": self._clipped_total,
+        }
+        for k, v in reward_terms.items():
+            info[f"reward_{k}"] = v
+        info.update(self._task_info())
+        return info
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> np.ndarray | None:
+        """RGB image of the scene with the tactile heat maps beneath (``render_mode="rgb_array"``)."""
+        if self.render_mode != "rgb_array":
+            return None
+        from dexgym.rendering import tactile_heatmap
+
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+        self._renderer.update_scene(self.data, camera="overview")
+        scene = self._renderer.render()
+        heat = tactile_heatmap(self.tactile_frame.taxels, width=self.width)
+        return np.concatenate([scene, heat], axis=0)
+
+    def render_tactile(self, width: int | None = None) -> np.ndarray:
+        """RGB heat map of the current tactile reading, one panel per fingertip."""
+        from dexgym.rendering import tactile_heatmap
+
+        return tactile_heatmap(self.tactile_frame.taxels, width=width or self.width)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state

@@ -1,0 +1,354 @@
+"""``dexgym/HoldForce-v0``: keep a grasped object from slipping, at a target grip force, under disturbances."""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from dexgym.envs.base import DexHandEnv
+from dexgym.pregrasp import first_contact_pose
+
+#: Per-episode random disturbance families and the ranges their parameters are drawn from.
+DEFAULT_DISTURBANCES: dict[str, dict[str, Any]] = {
+    # The object's mass grows (something poured in) from `start_s`, over `ramp_s`, by `scale`.
+    "mass": {"start_s": (1.0, 2.5), "ramp_s": 0.5, "scale": (1.3, 2.0)},
+    # External force pulses on the object: `count` pulses of `force_n` in random directions.
+    "wrench": {"count": (1, 3), "force_n": (0.3, 1.0), "duration_s": 0.2, "window_s": (0.5, 4.5)},
+    # The hand carries the object along a 3-D sinusoid, no rotation (seed 000), for the episode:
+    # per world axis an amplitude (m) and a frequency (Hz), random phase.
+    "carry": {"amplitude_m": (0.01, 0.04), "frequency_hz": (0.3, 0.8)},
+    # The hand turns about a palm-frame axis through a list of angles (deg), holding each for
+    # `dwell_s`, then turns continuously at `rate_deg_s` (the seed-003 bottle experiment).
+    "turn": {"axis_palm": (0.0, 0.0, 1.0), "angles_deg": (0.0, 30.0, 60.0, 90.0), "dwell_s": 0.8, "rate_deg_s": 0.0},
+}
+DEFAULT_ENABLED = ("mass", "wrench", "carry")
+
+
+@dataclass
+class DrawnDisturbances:
+    """The disturbances of one episode (times in s from the episode start)."""
+
+    mass_start_s: float = np.inf
+    mass_ramp_s: float = 0.5
+    mass_scale: float = 1.0
+    pulses: list[tuple[float, float, np.ndarray]] = field(default_factory=list)  # (t0, t1, force world N)
+    carry_amp_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    carry_freq_hz: np.ndarray = field(default_factory=lambda: np.ones(3))
+    carry_phase: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    turn_axis_world: np.ndarray | None = None
+    turn_angles_rad: tuple[float, ...] = ()
+    turn_dwell_s: float = 1.0
+    turn_rate_rad_s: float = 0.0
+
+    def mass_factor(self, t: float) -> float:
+        if t <= self.mass_start_s:
+            return 1.0
+        frac = min(1.0, (t - self.mass_start_s) / max(self.mass_ramp_s, 1e-9))
+        return 1.0 + frac * (self.mass_scale - 1.0)
+
+    def carry_accel(self, t: float) -> np.ndarray:
+        """World acceleration (m/s^2) of the carrying motion x(t) = A sin(2 pi f t + phi)."""
+        w = 2 * np.pi * self.carry_freq_hz
+        return -self.carry_amp_m * w**2 * np.sin(w * t + self.carry_phase)
+
+    def carry_offset(self, t: float) -> np.ndarray:
+        """World displacement (m) of the hand along the carrying motion (relative to t=0)."""
+        w = 2 * np.pi * self.carry_freq_hz
+        return self.carry_amp_m * (np.sin(w * t + self.carry_phase) - np.sin(self.carry_phase))
+
+    def turn_angle(self, t: float) -> float:
+        if self.turn_axis_world is None or not self.turn_angles_rad:
+            return 0.0
+        k = int(t // self.turn_dwell_s)
+        if k < len(self.turn_angles_rad):
+            return self.turn_angles_rad[k]
+        return self.turn_angles_rad[-1] + self.turn_rate_rad_s * (t - len(self.turn_angles_rad) * self.turn_dwell_s)
+
+    def force(self, t: float) -> np.ndarray:
+        f = np.zeros(3)
+        for t0, t1, vec in self.pulses:
+            if t0 <= t < t1:
+                f += vec
+        return f
+
+
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    axis = axis / np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+class HoldForceEnv(DexHandEnv):
+    """Hold a grasped object without slip, at a target grip force, while the load changes.
+
+    The episode starts from a *settled grasp*: every finger is closed along its path from
+    the open to the closed pose until it touches the object (MuJoCo collision detection),
+    servo targets are set ``squeeze_rad`` beyond contact, and the hand squeezes for 0.2 s
+    without gravity and 0.3 s with it. ``info["settle_action"]`` (at reset) is the action
+    that reproduces the settle squeeze. Then, for ``episode_seconds`` = 5 s, a disturbance
+    schedule acts (drawn per episode, ``disturbances=``):
+
+    * ``mass``: the object's mass grows by x1.3-2.0 over 0.5 s from a time in [1, 2.5] s;
+    * ``wrench``: 1-3 force pulses of 0.3-1 N, 0.2 s each, in random directions;
+    * ``carry``: the hand carries the object along a 3-D sinusoid with no rotation (seed 000),
+      1-4 cm amplitude, 0.3-0.8 Hz per axis. Simulated in the hand's frame: a translating
+      frame adds the fictitious force -m a(t) to every body, realised exactly by setting
+      ``model.opt.gravity = g - a(t)`` each control step;
+    * ``turn`` (off by default): the hand turns about a palm-frame axis through a list of
+      poses, then continuously (seed 003's bottle), realised by rotating gravity in the hand
+      frame (quasi-static: centrifugal and Euler forces of the slow turn are neglected);
+    * the ``bottle``'s liquid shifts its centre of mass by itself whenever gravity turns.
+
+    ``disturbances`` takes a list of family names (default ``("mass", "wrench", "carry")``)
+    or a dict name -> parameter overrides (see ``DEFAULT_DISTURBANCES``); ``()`` for none.
+
+    Goal: ``obs["goal"] = [grip_target_n]`` (default 5 N, as seed 004's F_d). The *grip
+    force* is the mean fingertip normal force over fingertips in contact.
+
+    Success: never dropped, the object's displacement from its settled position stays under
+    1 cm (``slip_tolerance_m``), and the mean |grip force - target| over the last second is
+    at most ``grip_tolerance_n`` (1 N). Termination: displacement above 3 cm (dropped).
+
+    Reward terms (sum = reward): ``grip`` = -w |grip - target| / target; ``slip`` = -w *
+    displacement / 1 cm; ``drop`` = -w once; ``alive`` = +w per step held;
+    ``action_rate`` = -w * mean squared action change.
+
+    Extra info: ``grip_target``, ``grip_error``, ``mass_factor``, ``external_force`` (world, N),
+    ``carry_offset`` (world, m), ``turn_angle`` (rad), ``settle_action`` (at reset).
+
+    Version history: v0 -- initial release.
+    """
+
+    episode_seconds: ClassVar[float] = 5.0
+    default_reward_weights: ClassVar[dict[str, float]] = {
+        "grip": 1.0,
+        "slip": 1.0,
+        "drop": 10.0,
+        "alive": 0.2,
+        "action_rate": 0.05,
+    }
+    slip_tolerance_m: ClassVar[float] = 0.01
+    drop_distance_m: ClassVar[float] = 0.03
+    grip_tolerance_n: ClassVar[float] = 1.0
+
+    def __init__(
+        self,
+        grip_target_n: float = 5.0,
+        disturbances: Sequence[str] | Mapping[str, Mapping[str, Any]] = DEFAULT_ENABLED,
+        squeeze_rad: float = 0.15,
+        **kwargs: Any,
+    ) -> None:
+        if not (np.isfinite(grip_target_n) and grip_target_n > 0):
+            raise ValueError(f"grip_target_n={grip_target_n!r} must be a positive force in N")
+        self.grip_target_n = float(grip_target_n)
+        self.disturbance_config = self._parse_disturbances(disturbances)
+        self.squeeze_rad = float(squeeze_rad)
+        super().__init__(**kwargs)
+        self._drawn = DrawnDisturbances()
+        self._grip_errors: deque[float] = deque(maxlen=int(round(1.0 / self.dt)))
+        self._grip_error_sum = 0.0
+        self._grip = 0.0
+        self._displacement = 0.0
+        self._mass_factor = 1.0
+        self._gravity_varies = False
+        self._prev_action = np.zeros(self.action_space.shape)
+        self._settle_action = np.zeros(self.action_space.shape, dtype=np.float32)
+        self._max_displacement = 0.0
+
+    @staticmethod
+    def _parse_disturbances(value: Sequence[str] | Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+        if isinstance(value, str):
+            value = (value,)
+        items = value.items() if isinstance(value, Mapping) else ((name, {}) for name in value)
+        out: dict[str, dict[str, Any]] = {}
+        for name, overrides in items:
+            if name not in DEFAULT_DISTURBANCES:
+                raise ValueError(
+                    f"disturbances: {name!r} is not a disturbance family; "
+                    f"expected some of {sorted(DEFAULT_DISTURBANCES)}"
+                )
+            unknown = set(overrides or {}) - set(DEFAULT_DISTURBANCES[name])
+            if unknown:
+                raise ValueError(
+                    f"disturbances[{name!r}]: unknown parameter(s) {sorted(unknown)}; "
+                    f"expected some of {sorted(DEFAULT_DISTURBANCES[name])}"
+                )
+            out[name] = {**DEFAULT_DISTURBANCES[name], **(overrides or {})}
+        return out
+
+    def _uses_support(self) -> bool:
+        return False
+
+    def _goal(self) -> np.ndarray:
+        return np.array([self.grip_target_n])
+
+    def _goal_space(self) -> spaces.Box:
+        return spaces.Box(0.0, np.inf, shape=(1,), dtype=np.float64)
+
+    # ------------------------------------------------------------------ schedule
+    def _draw(self) -> DrawnDisturbances:
+        rng, cfg = self.np_random, self.disturbance_config
+        out = DrawnDisturbances()
+
+        def u(r: Any) -> float:
+            return float(rng.uniform(*r)) if isinstance(r, tuple | list) else float(r)
+
+        if "mass" in cfg:
+            c = cfg["mass"]
+            out.mass_start_s, out.mass_ramp_s, out.mass_scale = u(c["start_s"]), u(c["ramp_s"]), u(c["scale"])
+        if "wrench" in cfg:
+            c = cfg["wrench"]
+            lo, hi = c["count"] if isinstance(c["count"], tuple | list) else (c["count"], c["count"])
+            for _ in range(int(rng.integers(lo, hi + 1))):
+                t0 = u(c["window_s"])
+                direction = rng.normal(size=3)
+                direction /= np.linalg.norm(direction)
+                out.pulses.append((t0, t0 + u(c["duration_s"]), u(c["force_n"]) * direction))
+        if "carry" in cfg:
+            c = cfg["carry"]
+            out.carry_amp_m = np.array([u(c["amplitude_m"]) for _ in range(3)])
+            out.carry_freq_hz = np.array([u(c["frequency_hz"]) for _ in range(3)])
+            out.carry_phase = rng.uniform(0, 2 * np.pi, 3)
+        if "turn" in cfg:
+            c = cfg["turn"]
+            out.turn_axis_world = self._palm_rot @ np.asarray(c["axis_palm"], dtype=float)
+            out.turn_angles_rad = tuple(np.deg2rad(a) for a in c["angles_deg"])
+            out.turn_dwell_s = float(c["dwell_s"])
+            out.turn_rate_rad_s = float(np.deg2rad(c["rate_deg_s"]))
+        return out
+
+    def _apply_schedule(self, t: float) -> None:
+        dr = self._drawn
+        factor = dr.mass_factor(t)
+        if factor != self._mass_factor:
+            self._set_object_mass(self._mass_scale0 * factor)
+            self._mass_factor = factor
+        if self._gravity_varies:
+            g = self._gravity0
+            if dr.turn_axis_world is not None:
+                # The hand turned by R(angle): in the hand's (our) frame gravity turns by R^T.
+                g = _rotation(dr.turn_axis_world, dr.turn_angle(t)).T @ g
+            self.model.opt.gravity[:] = g - dr.carry_accel(t)
+        if dr.pulses:
+            self.data.xfrc_applied[self.scene.object_body, :3] = dr.force(t)
+
+    # ------------------------------------------------------------------ reset
+    def _reset_task(self, options: dict | None) -> None:
+        m, d, sc = self.model, self.data, self.scene
+        self._mass_scale0 = float(m.body_mass[sc.object_body] / self._mass0[sc.object_body])
+        q_contact, _, _ = first_contact_pose(sc, d.qpos.copy(), self.hand.open_pose, self.hand.close_pose)
+        d.qpos[sc.joint_qpos] = q_contact
+        c = sc.coupling
+        theta_contact = np.linalg.lstsq(c, q_contact, rcond=None)[0]
+        theta_open = np.linalg.lstsq(c, self.hand.open_pose, rcond=None)[0]
+        theta_close = np.linalg.lstsq(c, self.hand.close_pose, rcond=None)[0]
+        direction = theta_close - theta_open
+        target = theta_contact.copy()
+        for sl in self.hand.finger_joint_slices():
+            acts = np.nonzero(np.abs(c[sl]).sum(axis=0))[0]
+            dvec = direction[acts]
+            norm = np.linalg.norm(dvec)
+            if norm > 0:
+                target[acts] += self.squeeze_rad * dvec / norm
+        lo, hi = sc.actuated_ranges.T
+        target = np.clip(target, lo, hi)
+        # Settle: 0.2 s without gravity, 0.3 s with it.
+        m.opt.gravity[:] = 0.0
+        self._servo(target, 0.2)
+        m.opt.gravity[:] = self._gravity0
+        self._servo(target, 0.3)
+        d.time = 0.0
+        if self.control == "position":
+            self._settle_action = self.joint_targets_to_action(target)
+        else:
+            mujoco.mj_forward(m, d)
+            self._settle_action = self.torques_to_action(d.actuator_force.copy())
+        self._drawn = self._draw()
+        self._mass_factor = 1.0
+        self._gravity_varies = "carry" in self.disturbance_config or "turn" in self.disturbance_config
+        self._apply_schedule(0.0)
+
+    def _servo(self, target: np.ndarray, seconds: float) -> None:
+        """Hold servo targets for ``seconds`` (position mode: the actuators; torque: a PD in torques)."""
+        m, d = self.model, self.data
+        n = int(round(seconds / m.opt.timestep))
+        if self.control == "position":
+            d.ctrl[:] = target
+            mujoco.mj_step(m, d, nstep=n)
+            return
+        kp = np.array([a.kp_nm_per_rad for a in self.hand.actuators])
+        kd = 2.0 * np.sqrt(kp * 2e-3)
+        lim = self.scene.torque_limits
+        c = self.scene.coupling
+        for _ in range(n):
+            theta = np.linalg.lstsq(c, d.qpos[self.scene.joint_qpos], rcond=None)[0]
+            dtheta = np.linalg.lstsq(c, d.qvel[self.scene.joint_dof], rcond=None)[0]
+            d.ctrl[:] = np.clip(kp * (target - theta) - kd * dtheta, -lim, lim)
+            mujoco.mj_step(m, d)
+
+    def _after_reset(self) -> None:
+        self._grip_errors.clear()
+        self._grip_error_sum = 0.0
+        self._grip = self.grip_force()
+        self._displacement = 0.0
+        self._prev_action = self._settle_action.astype(np.float64)
+        self._max_displacement = 0.0
+
+    # ------------------------------------------------------------------ step
+    def _before_physics(self) -> None:
+        self._apply_schedule(self.time_s)
+
+    def _after_physics(self) -> None:
+        disp = self.object_displacement()
+        self._displacement = disp
+        if disp > self._max_displacement:
+            self._max_displacement = disp
+        if disp > self.drop_distance_m:
+            self._dropped = True
+        grip = self.grip_force()
+        self._grip = grip
+        if len(self._grip_errors) == self._grip_errors.maxlen:
+            self._grip_error_sum -= self._grip_errors[0]
+        err = abs(grip - self.grip_target_n)
+        self._grip_errors.append(err)
+        self._grip_error_sum += err
+
+    def _success(self) -> bool:
+        if self._dropped or self._max_displacement > self.slip_tolerance_m or not self._grip_errors:
+            return False
+        return self._grip_error_sum / len(self._grip_errors) <= self.grip_tolerance_n
+
+    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
+        w = self.reward_weights
+        da = action - self._prev_action
+        terms = {
+            "grip": -w["grip"] * abs(self._grip - self.grip_target_n) / self.grip_target_n,
+            "slip": -w["slip"] * self._displacement / self.slip_tolerance_m,
+            "drop": -w["drop"] if self._dropped else 0.0,
+            "alive": 0.0 if self._dropped else w["alive"],
+            "action_rate": -w["action_rate"] * float(da @ da) / da.size,
+        }
+        self._prev_action = action
+        return terms
+
+    def _task_info(self) -> dict[str, Any]:
+        t = self.time_s
+        dr = self._drawn
+        info = {
+            "grip_target": self.grip_target_n,
+            "grip_error": self._grip - self.grip_target_n,
+            "mass_factor": self._mass_factor,
+            "external_force": dr.force(t) if dr.pulses else np.zeros(3),
+            "carry_offset": dr.carry_offset(t),
+            "turn_angle": dr.turn_angle(t),
+            "max_displacement": self._max_displacement,
+        }
+        if self._step_count == 0:
+            info["settle_action"] = self._settle_action.copy()
+        return info

@@ -1,0 +1,21 @@
+"""Hands as data (:class:`HandModel`), the shipped hands and the MjSpec builder."""
+
+from dexgym.hands.builder import CONTROL_MODES, HandNames, add_hand, build_hand_spec
+from dexgym.hands.library import HANDS, make_hand
+from dexgym.hands.model import ActuatorSpec, BoxGeom, DHRow, FingerSpec, HandModel, JointSpec, PadSpec
+
+__all__ = [
+    "CONTROL_MODES",
+    "HANDS",
+    "ActuatorSpec",
+    "BoxGeom",
+    "DHRow",
+    "FingerSpec",
+    "HandModel",
+    "HandNames",
+    "JointSpec",
+    "PadSpec",
+    "add_hand",
+    "build_hand_spec",
+    "make_hand",
+]

@@ -1,0 +1,212 @@
+"""Turn a :class:`~dexgym.hands.model.HandModel` into MuJoCo bodies with ``mujoco.MjSpec``.
+
+No hand is written as XML: bodies, joints, couplings, actuators, collision geoms and
+fingertip sites all come from the hand's data, so the simulated hand and the numpy/CasADi
+kinematics (:mod:`dexgym.kinematics`) cannot drift apart.
+
+Names in the compiled model (``<f>`` a finger, ``<j>`` a joint):
+``palm`` (body), ``<f>_<j>`` (joint and its body), ``<f>_tip`` (site at the fingertip
+frame), ``<f>_tip_geom`` (fingertip sphere), ``<f>_link<k>`` (phalanx capsules),
+``act_<f>_<j>`` (actuators), ``couple_<f>_<j>`` (coupling equalities).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from dexgym.hands.model import FingerSpec, HandModel
+from dexgym.transforms import mat_to_quat
+
+# Collision bitmasks: the hand collides with objects only; objects with the hand and the
+# environment (floor, support); the environment with objects only.
+HAND_BIT = 1
+OBJECT_BIT = 2
+ENV_BIT = 4
+
+CONTROL_MODES = ("position", "torque")
+
+HAND_RGBA = (0.55, 0.58, 0.62, 1.0)
+TIP_RGBA = (0.20, 0.45, 0.80, 1.0)
+
+
+@dataclass(frozen=True)
+class HandNames:
+    """Names of the MuJoCo elements the builder created for a hand."""
+
+    palm_body: str
+    joints: tuple[str, ...]
+    actuators: tuple[str, ...]
+    tip_sites: tuple[str, ...]
+    tip_geoms: tuple[str, ...]
+    finger_geoms: tuple[tuple[str, ...], ...]
+
+
+def _set_pose(element, t: np.ndarray) -> None:
+    element.pos = t[:3, 3]
+    element.quat = mat_to_quat(t[:3, :3])
+
+
+def _add_hand_geom(body, **kwargs) -> None:
+    geom = body.add_geom(contype=HAND_BIT, conaffinity=OBJECT_BIT, condim=3, **kwargs)
+    geom.group = 1
+
+
+def _add_finger(palm, finger: FingerSpec, density: float) -> tuple[str, ...]:
+    geoms: list[str] = []
+    parent_t = finger.base_matrix
+    body = palm
+    n = len(finger.joints)
+    for k, joint in enumerate(finger.joints):
+        t = parent_t @ joint.dh.matrix(0.0)
+        body = body.add_body(name=finger.joint_name(joint))
+        _set_pose(body, t)
+        lo, hi = joint.range_rad
+        body.add_joint(
+            name=finger.joint_name(joint),
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=[0.0, 0.0, 1.0],
+            range=[lo, hi],
+            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+            damping=joint.damping_nms,
+            armature=joint.armature_kgm2,
+            frictionloss=joint.frictionloss_nm,
+            stiffness=joint.stiffness_nm,
+            springref=joint.springref_rad,
+            solref_limit=[0.005, 1.0],  # stiff mechanical stops
+        )
+        # The link from this joint to the next joint (or to the fingertip centre).
+        if k + 1 < n:
+            nxt = finger.joints[k + 1].dh.matrix(0.0)
+        else:
+            nxt = np.eye(4)
+            for row in finger.tip:
+                nxt = nxt @ row.matrix()
+        end = nxt[:3, 3]
+        name = f"{finger.name}_link{k}"
+        if np.linalg.norm(end) > 1e-6:
+            _add_hand_geom(
+                body,
+                name=name,
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[0.0, 0.0, 0.0, *end],
+                size=[finger.link_radius_m, 0, 0],
+                density=density,
+                rgba=HAND_RGBA,
+            )
+        else:  # a knuckle where two joint axes meet
+            _add_hand_geom(
+                body,
+                name=name,
+                type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                size=[finger.link_radius_m, 0, 0],
+                density=density,
+                rgba=HAND_RGBA,
+            )
+        geoms.append(name)
+        parent_t = np.eye(4)
+    tip_t = np.eye(4)
+    for row in finger.tip:
+        tip_t = tip_t @ row.matrix()
+    site = body.add_site(name=f"{finger.name}_tip", size=[0.002, 0, 0])
+    _set_pose(site, tip_t)
+    _add_hand_geom(
+        body,
+        name=f"{finger.name}_tip_geom",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        pos=tip_t[:3, 3],
+        size=[finger.tip_radius_m, 0, 0],
+        density=density,
+        rgba=TIP_RGBA,
+    )
+    geoms.append(f"{finger.name}_tip_geom")
+    return tuple(geoms)
+
+
+def add_hand(
+    spec: mujoco.MjSpec,
+    hand: HandModel,
+    control: str = "position",
+    palm_pos_m: np.ndarray = (0.0, 0.0, 0.0),
+    palm_rot: np.ndarray | None = None,
+) -> HandNames:
+    """Add ``hand`` to ``spec`` with its palm fixed at a world pose.
+
+    Args:
+        spec: the MjSpec to add to (its world body is the parent).
+        hand: the hand description.
+        control: ``"position"`` (PD servos on joint angle targets, force-limited to the motor
+            torque) or ``"torque"`` (direct motor torques).
+        palm_pos_m: world position of the palm frame (m).
+        palm_rot: 3x3 world <- palm rotation (default ``hand.mount_rot``).
+
+    Returns:
+        The names of what was created.
+    """
+    if control not in CONTROL_MODES:
+        raise ValueError(f"control={control!r} is not a control mode; expected one of {list(CONTROL_MODES)}")
+    rot = np.asarray(hand.mount_rot if palm_rot is None else palm_rot, dtype=float)
+    palm = spec.worldbody.add_body(name="palm", pos=np.asarray(palm_pos_m, dtype=float), quat=mat_to_quat(rot))
+    palm.mass = hand.palm_mass_kg
+    palm.explicitinertial = True
+    palm.inertia = [1e-3, 1e-3, 1e-3]
+    for k, box in enumerate(hand.palm):
+        _add_hand_geom(
+            palm,
+            name=f"palm_geom{k}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=list(box.half_size_m),
+            pos=list(box.pos_m),
+            rgba=HAND_RGBA,
+            mass=0.0,
+        )
+    finger_geoms = tuple(_add_finger(palm, f, hand.link_density_kg_m3) for f in hand.fingers)
+
+    for f in hand.fingers:
+        for j in f.joints:
+            if j.coupled_to is not None:
+                eq = spec.add_equality(
+                    name=f"couple_{f.joint_name(j)}",
+                    type=mujoco.mjtEq.mjEQ_JOINT,
+                    name1=f.joint_name(j),
+                    name2=f.joint_name(j.coupled_to),
+                )
+                eq.data[:5] = [0.0, j.coupling_ratio, 0.0, 0.0, 0.0]
+                eq.solref = [0.004, 1.0]
+
+    ranges = hand.actuated_ranges
+    act_names = []
+    for act, (lo, hi) in zip(hand.actuators, ranges, strict=True):
+        a = spec.add_actuator(name=f"act_{act.joint}", target=act.joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        if control == "position":
+            a.set_to_position(kp=act.kp_nm_per_rad, dampratio=act.dampratio)
+            a.ctrlrange = [lo, hi]
+            a.forcerange = [-act.torque_limit_nm, act.torque_limit_nm]
+            a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        else:
+            a.set_to_motor()
+            a.ctrlrange = [-act.torque_limit_nm, act.torque_limit_nm]
+        a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act_names.append(a.name)
+
+    return HandNames(
+        palm_body="palm",
+        joints=tuple(hand.joint_names),
+        actuators=tuple(act_names),
+        tip_sites=tuple(f"{f.name}_tip" for f in hand.fingers),
+        tip_geoms=tuple(f"{f.name}_tip_geom" for f in hand.fingers),
+        finger_geoms=finger_geoms,
+    )
+
+
+def build_hand_spec(hand: HandModel, control: str = "position", timestep_s: float = 0.002) -> mujoco.MjSpec:
+    """A spec holding only the hand (palm at the origin, identity rotation, no gravity)."""
+    spec = mujoco.MjSpec()
+    spec.modelname = hand.name
+    spec.compiler.degree = False  # every angle in dexgym is in radians
+    spec.option.timestep = timestep_s
+    spec.option.gravity = [0.0, 0.0, 0.0]
+    add_hand(spec, hand, control, palm_rot=np.eye(3))
+    return spec

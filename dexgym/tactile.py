@@ -1,0 +1,456 @@
+"""Tactile fingertip pads: per-taxel normal force (N), contact centroid and total force.
+
+How the readings are made
+-------------------------
+A taxel array on each fingertip sphere (default 4x4, the Tekscan array of seed 003). Each
+solver contact between a fingertip and the object carries a normal force ``f_n`` (newtons,
+from the constraint solver, the value ``mj_contactForce`` reports). A real pad does not see
+a point: its elastomer skin spreads the load, so we read each contact as a Gaussian
+pressure of width ``skin_sigma_m`` (about a millimetre) centred where the contact lies in
+the pad's chart, and integrate it exactly over every taxel's cell (a product of error
+functions). Hence
+
+* readings are *spatially distributed*: a fingertip pressed on a flat face lights the taxel
+  under the contact and its neighbours, never a single taxel (the known failure of rigid
+  point contacts that makes a pad look blind);
+* they are *physically consistent*: the taxels of a fingertip sum to its normal contact
+  force, less only the Gaussian mass that falls outside the pad (under 1 % for a contact
+  more than 2.5 sigma inside the edge); a test holds the sum to ``mj_contactForce`` within 5 %;
+* they cost a few microseconds per contact and work on any fingertip geometry.
+
+Why not MuJoCo's native ``tactile`` sensor: it reports penetration depths (m), not forces,
+roughly proportional to force only after a per-geometry calibration, and on curved pads
+(a plate on a capsule) it reads a large offset whatever the force (measured here, see
+``shared/design/MEASURED.md``). ``touch`` sensors give one number per zone. Spreading the
+solver's own contact force is exact in total and spatially faithful.
+
+Chart: a taxel's coordinates (u, v) are its geodesic offsets (m) from the pad centre along
+the pad's row and column axes (azimuthal-equidistant projection on the fingertip sphere).
+
+Options model a real sensor: Gaussian noise (N), quantisation to ``bits`` over
+``full_scale_n`` (with saturation), dead taxels (a fraction, drawn per episode) and a
+latency of whole control steps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from dexgym.hands.model import HandModel, PadSpec
+
+_SQRT2 = np.sqrt(2.0)
+
+
+def erf(x: np.ndarray) -> np.ndarray:
+    """Vectorised error function (Abramowitz & Stegun 7.1.26, |error| < 1.5e-7)."""
+    x = np.asarray(x, dtype=float)
+    s = np.sign(x)
+    a = np.abs(x)
+    t = 1.0 / (1.0 + 0.3275911 * a)
+    y = 1.0 - (
+        ((((1.061405429 * t - 1.453152027) * t) + 1.421413741) * t - 0.284496736) * t + 0.254829592
+    ) * t * np.exp(-a * a)
+    return s * y
+
+
+# erf tabulated for the hot path: linear interpolation on a 2.5e-3 grid is within 1e-6 of erf,
+# and one np.interp call costs less than the dozen array operations of the formula.
+_ERF_X = np.linspace(-5.0, 5.0, 4001)
+_ERF_Y = erf(_ERF_X)
+
+
+_TABLE_STEP = 0.004
+
+
+def erf_fast(x: np.ndarray) -> np.ndarray:
+    """erf by table interpolation (|error| < 1e-6), for the per-step tactile computation."""
+    return np.interp(x, _ERF_X, _ERF_Y)
+
+
+@dataclass(frozen=True)
+class TactileOptions:
+    """Sensor imperfections and thresholds.
+
+    Attributes:
+        noise_std_n: standard deviation of additive Gaussian noise per taxel (N).
+        bits: quantisation resolution; 0 disables quantisation.
+        full_scale_n: reading that maps to the top code (saturation), N per taxel.
+        dead_fraction: fraction of taxels that read zero, drawn anew at every reset.
+        latency_steps: readings are delayed by this many control steps.
+        contact_threshold_n: a fingertip is "in contact" when its pad total exceeds this.
+    """
+
+    noise_std_n: float = 0.0
+    bits: int = 0
+    full_scale_n: float = 10.0
+    dead_fraction: float = 0.0
+    latency_steps: int = 0
+    contact_threshold_n: float = 0.05
+
+    def __post_init__(self) -> None:
+        checks = {
+            "noise_std_n": self.noise_std_n >= 0,
+            "bits": isinstance(self.bits, int | np.integer) and 0 <= self.bits <= 32,
+            "full_scale_n": self.full_scale_n > 0,
+            "dead_fraction": 0 <= self.dead_fraction < 1,
+            "latency_steps": isinstance(self.latency_steps, int | np.integer) and self.latency_steps >= 0,
+            "contact_threshold_n": self.contact_threshold_n >= 0,
+        }
+        expected = {
+            "noise_std_n": "a non-negative force in N",
+            "bits": "an integer in [0, 32]",
+            "full_scale_n": "a positive force in N",
+            "dead_fraction": "a fraction in [0, 1)",
+            "latency_steps": "a non-negative integer number of control steps",
+            "contact_threshold_n": "a non-negative force in N",
+        }
+        for key, ok in checks.items():
+            if not ok:
+                raise ValueError(f"tactile option {key}={getattr(self, key)!r} is invalid; expected {expected[key]}")
+
+    @classmethod
+    def from_kwargs(cls, options: TactileOptions | dict | None) -> TactileOptions:
+        if options is None:
+            return cls()
+        if isinstance(options, TactileOptions):
+            return options
+        if not isinstance(options, dict):
+            raise ValueError(f"tactile={options!r} must be a dict of tactile options or TactileOptions")
+        known = set(cls.__dataclass_fields__)
+        unknown = set(options) - known
+        if unknown:
+            raise ValueError(f"unknown tactile option(s) {sorted(unknown)}; expected some of {sorted(known)}")
+        return cls(**options)
+
+
+class PadGeometry:
+    """Chart and taxel cells of one pad on a fingertip sphere of radius ``radius_m``."""
+
+    def __init__(self, pad: PadSpec, radius_m: float) -> None:
+        self.pad = pad
+        self.radius_m = float(radius_m)
+        self.normal = np.asarray(pad.normal_tip, dtype=float)
+        self.e_u = np.asarray(pad.row_axis_tip, dtype=float)
+        self.e_v = np.cross(self.normal, self.e_u)
+        p = pad.pitch_m
+        self.u_edges = (np.arange(pad.rows + 1) - pad.rows / 2.0) * p
+        self.v_edges = (np.arange(pad.cols + 1) - pad.cols / 2.0) * p
+        self.u_centres = 0.5 * (self.u_edges[1:] + self.u_edges[:-1])
+        self.v_centres = 0.5 * (self.v_edges[1:] + self.v_edges[:-1])
+
+    def chart(self, directions_tip: np.ndarray) -> np.ndarray:
+        """(n, 2) chart coordinates (u, v) in metres of unit directions in the fingertip frame."""
+        d = np.atleast_2d(directions_tip)
+        cos_phi = np.clip(d @ self.normal, -1.0, 1.0)
+        phi = np.arccos(cos_phi)
+        w = np.stack([d @ self.e_u, d @ self.e_v], axis=1)
+        rho = np.linalg.norm(w, axis=1)
+        scale = np.where(rho > 1e-12, self.radius_m * phi / np.maximum(rho, 1e-12), 0.0)
+        return w * scale[:, None]
+
+    def surface_point(self, uv: np.ndarray) -> np.ndarray:
+        """(n, 3) points on the fingertip sphere (fingertip frame, m) of chart coordinates."""
+        uv = np.atleast_2d(uv)
+        rho = np.linalg.norm(uv, axis=1)
+        phi = rho / self.radius_m
+        safe = np.maximum(rho, 1e-12)
+        tang = (uv[:, :1] * self.e_u + uv[:, 1:2] * self.e_v) / safe[:, None]
+        d = np.cos(phi)[:, None] * self.normal + np.sin(phi)[:, None] * tang
+        return self.radius_m * d
+
+    def taxel_positions(self) -> np.ndarray:
+        """(rows, cols, 3) taxel centres on the fingertip surface, fingertip frame (m)."""
+        uu, vv = np.meshgrid(self.u_centres, self.v_centres, indexing="ij")
+        return self.surface_point(np.stack([uu.ravel(), vv.ravel()], axis=1)).reshape(self.pad.rows, self.pad.cols, 3)
+
+    def taxel_normals(self) -> np.ndarray:
+        """(rows, cols, 3) outward unit normals at the taxel centres, fingertip frame."""
+        return self.taxel_positions() / self.radius_m
+
+    def spread(self, uv: np.ndarray, force_n: np.ndarray) -> np.ndarray:
+        """(n, rows, cols) taxel forces of n point loads at chart points ``uv`` (skin spreading)."""
+        s = _SQRT2 * self.pad.skin_sigma_m
+        cu = 0.5 * np.diff(erf((self.u_edges[None, :] - uv[:, :1]) / s), axis=1)
+        cv = 0.5 * np.diff(erf((self.v_edges[None, :] - uv[:, 1:2]) / s), axis=1)
+        return force_n[:, None, None] * cu[:, :, None] * cv[:, None, :]
+
+
+@dataclass
+class TactileFrame:
+    """One reading of every pad.
+
+    Attributes:
+        taxels: (n_fingers, rows, cols) normal force per taxel (N).
+        total_n: (n_fingers,) sum over each pad (N).
+        centroid_uv: (n_fingers, 2) contact centroid in the chart, eq. 9.19 (m); 0 without contact.
+        centroid_tip: (n_fingers, 3) the centroid mapped onto the fingertip surface (fingertip frame, m).
+        in_contact: (n_fingers,) bool, total above the contact threshold.
+    """
+
+    taxels: np.ndarray
+    total_n: np.ndarray
+    centroid_uv: np.ndarray
+    centroid_tip: np.ndarray
+    in_contact: np.ndarray
+
+
+class TactileSensor:
+    """The pads of a hand (all fingers must share one pad layout)."""
+
+    def __init__(self, hand: HandModel, options: TactileOptions | None = None) -> None:
+        pads = [f.pad for f in hand.fingers]
+        if any(p is None for p in pads):
+            raise ValueError(f"hand {hand.name!r} has fingers without a tactile pad")
+        shapes = {(p.rows, p.cols) for p in pads}
+        if len(shapes) != 1:
+            raise ValueError(f"hand {hand.name!r}: every pad must have the same rows x cols, got {shapes}")
+        self.options = options or TactileOptions()
+        self.geometries = [PadGeometry(f.pad, f.tip_radius_m) for f in hand.fingers]
+        self.n_fingers = len(pads)
+        self.shape = (self.n_fingers, pads[0].rows, pads[0].cols)
+        self._dead = np.zeros(self.shape, dtype=bool)
+        self._history: deque[np.ndarray] = deque(maxlen=self.options.latency_steps + 1)
+        self._rng = np.random.default_rng(0)
+        layouts = {(p.rows, p.cols, p.pitch_m, p.skin_sigma_m) for p in pads}
+        if len(layouts) != 1:
+            raise ValueError(f"hand {hand.name!r}: every pad must share rows, cols, pitch and skin width")
+        g0 = self.geometries[0]
+        # Stacked per-finger pad axes (rows: normal, e_u, e_v; fingertip frame) and radii.
+        self._axes = np.stack([np.stack([g.normal, g.e_u, g.e_v]) for g in self.geometries])
+        self._radius = np.array([g.radius_m for g in self.geometries])
+        self._u_edges_s = g0.u_edges / (_SQRT2 * pads[0].skin_sigma_m)
+        self._v_edges_s = g0.v_edges / (_SQRT2 * pads[0].skin_sigma_m)
+        self._inv_s = 1.0 / (_SQRT2 * pads[0].skin_sigma_m)
+        self._u_centres, self._v_centres = g0.u_centres, g0.v_centres
+        self._fingers = np.arange(self.n_fingers)
+        # Plain-Python copies for the per-step hot path.
+        self._axes_list = self._axes.tolist()
+        self._radius_list = self._radius.tolist()
+        self._build_tables()
+        o = self.options
+        self._corrupts = o.noise_std_n > 0 or o.bits > 0 or o.dead_fraction > 0
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Draw dead taxels and clear the latency buffer."""
+        self._rng = rng
+        if self.options.dead_fraction > 0:
+            self._dead = rng.random(self.shape) < self.options.dead_fraction
+        else:
+            self._dead = np.zeros(self.shape, dtype=bool)
+        self._history.clear()
+
+    def ideal(self, finger: np.ndarray, directions_tip: np.ndarray, force_n: np.ndarray) -> np.ndarray:
+        """Noise-free taxel forces (n_fingers, rows, cols) of contacts on given fingers.
+
+        Args:
+            finger: (n,) finger index of each contact.
+            directions_tip: (n, 3) unit direction from the fingertip centre to the contact,
+                in the fingertip frame.
+            force_n: (n,) normal force of each contact (N, >= 0).
+        """
+        finger = np.asarray(finger, dtype=int)
+        if finger.size == 0:
+            return np.zeros(self.shape)
+        # Chart coordinates (azimuthal-equidistant about each pad's centre), all contacts at once.
+        proj = np.einsum("nkj,nj->nk", self._axes[finger], directions_tip)
+        phi = np.arccos(np.clip(proj[:, 0], -1.0, 1.0))
+        w = proj[:, 1:]
+        rho = np.sqrt(w[:, 0] ** 2 + w[:, 1] ** 2)
+        scale = self._radius[finger] * phi / np.maximum(rho, 1e-12)
+        uv_s = w * (scale * self._inv_s)[:, None]
+        # Gaussian skin spreading integrated over each taxel cell: products of erf differences.
+        cu = np.diff(erf_fast(self._u_edges_s[None, :] - uv_s[:, :1]), axis=1)
+        cv = np.diff(erf_fast(self._v_edges_s[None, :] - uv_s[:, 1:]), axis=1)
+        per_contact = (0.25 * force_n)[:, None, None] * cu[:, :, None] * cv[:, None, :]
+        onehot = (finger[None, :] == self._fingers[:, None]).astype(float)
+        return np.tensordot(onehot, per_contact, axes=1)
+
+    def _build_tables(self) -> None:
+        """Cell-weight tables for the hot path.
+
+        For a unit load at scaled chart coordinate x = u / (sqrt(2) sigma), the share of row i
+        is ``0.5 (erf(e_{i+1} - x) - erf(e_i - x))``. We tabulate it, with its sum and its
+        centre-weighted sum, every ``_TABLE_STEP`` in x (nearest entry: < 0.2 % of the load
+        per taxel), so a contact costs two look-ups instead of ten erf evaluations.
+        """
+        pad = self.geometries[0].pad
+        s = _SQRT2 * pad.skin_sigma_m
+        tables = []
+        for edges, centres in ((self._u_edges_s, self._u_centres), (self._v_edges_s, self._v_centres)):
+            x = np.arange(edges[0] - 5.0, edges[-1] + 5.0 + _TABLE_STEP, _TABLE_STEP)
+            w = 0.5 * np.diff(erf(edges[None, :] - x[:, None]), axis=1)
+            full = np.concatenate([w, w.sum(axis=1, keepdims=True), (w @ centres)[:, None]], axis=1)
+            tables.append([tuple(row) for row in full.tolist()])
+            self._table_x0 = float(x[0])
+            self._table_last = len(x) - 1
+        self._u_table, self._v_table = tables
+        self._inv_s = 1.0 / s
+
+    def read_slots(
+        self, slots: list[float], tip_xmat: list[list[float]], stride: int, width: int, centroids: bool = True
+    ) -> TactileFrame:
+        """The tactile reading from MuJoCo contact-sensor slots (the per-step hot path).
+
+        Plain Python over a handful of contacts, where numpy's per-call overhead would
+        cost more than the arithmetic; totals and centroids follow analytically from the
+        separable cell weights. With noise, quantisation, dead taxels or latency the ideal
+        readings go through :meth:`read` instead.
+
+        Args:
+            slots: the fingertip contact sensors' data, flat; finger k's slot s starts at
+                ``k * stride + s * width`` and holds (found, f_n, f_t1, f_t2, pos 3,
+                normal 3, ...), the normal pointing from the fingertip into the object.
+            tip_xmat: per finger the 9 entries of the fingertip frame's world orientation.
+            stride, width: the slot layout.
+            centroids: compute the contact centroids (else zeros).
+        """
+        n_f, rows, cols = self.shape
+        acos, sqrt = math.acos, math.sqrt
+        ut, vt = self._u_table, self._v_table
+        x0, last, inv_h = self._table_x0, self._table_last, 1.0 / _TABLE_STEP
+        zero_u, zero_v = (0.0,) * rows, (0.0,) * cols
+        cu_rows, cv_rows = [zero_u] * n_f, [zero_v] * n_f
+        extra = []
+        total, mom_u, mom_v = [0.0] * n_f, [0.0] * n_f, [0.0] * n_f
+        n_slots = stride // width
+        for f in range(n_f):
+            base = f * stride
+            found = int(slots[base])
+            if found <= 0:
+                continue
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = tip_xmat[f]
+            (a0x, a0y, a0z), (a1x, a1y, a1z), (a2x, a2y, a2z) = self._axes_list[f]
+            k_r = self._radius_list[f] * self._inv_s
+            for s_ in range(min(n_slots, found)):
+                b = base + s_ * width
+                fn = slots[b + 1]
+                if fn <= 0.0:
+                    continue
+                nx, ny, nz = slots[b + 7], slots[b + 8], slots[b + 9]
+                # contact direction in the fingertip frame (R^T n), then in the pad's axes
+                dx = r0 * nx + r3 * ny + r6 * nz
+                dy = r1 * nx + r4 * ny + r7 * nz
+                dz = r2 * nx + r5 * ny + r8 * nz
+                c = a0x * dx + a0y * dy + a0z * dz
+                w0 = a1x * dx + a1y * dy + a1z * dz
+                w1 = a2x * dx + a2y * dy + a2z * dz
+                rho = sqrt(w0 * w0 + w1 * w1)
+                # azimuthal-equidistant chart, scaled by sqrt(2) sigma
+                k = k_r * acos(max(-1.0, min(1.0, c))) / max(rho, 1e-12)
+                iu = int((w0 * k - x0) * inv_h + 0.5)
+                iv = int((w1 * k - x0) * inv_h + 0.5)
+                cu = ut[0 if iu < 0 else (last if iu > last else iu)]
+                cv = vt[0 if iv < 0 else (last if iv > last else iv)]
+                total[f] += fn * cu[rows] * cv[cols]
+                mom_u[f] += fn * cu[rows + 1] * cv[cols]
+                mom_v[f] += fn * cu[rows] * cv[cols + 1]
+                if cu_rows[f] is zero_u:
+                    cu_rows[f] = tuple(fn * x for x in cu[:rows])
+                    cv_rows[f] = cv[:cols]
+                else:
+                    extra.append((f, fn, cu[:rows], cv[:cols]))
+        taxels = np.array(cu_rows)[:, :, None] * np.array(cv_rows)[:, None, :]
+        for f, fn, cu, cv in extra:
+            taxels[f] += fn * np.outer(cu, cv)
+        if self._corrupts or self.options.latency_steps:
+            return self.read(taxels, summarise=centroids)
+        full = self.options.full_scale_n
+        if max(total) > full and taxels.max() > full:
+            return self.summarise(np.minimum(taxels, full), centroids=centroids)
+        thr = self.options.contact_threshold_n
+        contact = [t > thr for t in total]
+        uv = [[0.0, 0.0]] * n_f
+        tip = [[0.0, 0.0, 0.0]] * n_f
+        if centroids:
+            cos, sin = math.cos, math.sin
+            for f in range(n_f):
+                if not contact[f]:
+                    continue
+                # seed 003, eq. 9.19 (centroid of the taxel pressures), then onto the sphere
+                u, v = mom_u[f] / total[f], mom_v[f] / total[f]
+                uv[f] = [u, v]
+                rho = sqrt(u * u + v * v)
+                r = self._radius_list[f]
+                cp, sp = cos(rho / r), sin(rho / r) / max(rho, 1e-12)
+                (nx, ny, nz), (ax, ay, az), (bx, by, bz) = self._axes_list[f]
+                tip[f] = [
+                    r * (cp * nx + sp * (u * ax + v * bx)),
+                    r * (cp * ny + sp * (u * ay + v * by)),
+                    r * (cp * nz + sp * (u * az + v * bz)),
+                ]
+        return TactileFrame(taxels, np.array(total), np.array(uv), np.array(tip), np.array(contact))
+
+    def from_world_contacts(
+        self, finger: np.ndarray, normal_world: np.ndarray, force_n: np.ndarray, tip_xmat: np.ndarray
+    ) -> np.ndarray:
+        """Noise-free taxel forces of contacts given in the world frame.
+
+        Args:
+            finger: (n,) finger index of each fingertip contact.
+            normal_world: (n, 3) contact normals pointing from the fingertip into the object.
+            force_n: (n,) normal forces (N).
+            tip_xmat: (n_fingers, 9) world orientations of the fingertip frames (``site_xmat``).
+        """
+        rot = tip_xmat[finger].reshape(-1, 3, 3)
+        directions = np.einsum("nji,nj->ni", rot, normal_world)
+        return self.ideal(finger, directions, force_n)
+
+    def _corrupt(self, taxels: np.ndarray) -> np.ndarray:
+        o = self.options
+        if o.noise_std_n > 0:
+            taxels = taxels + self._rng.normal(0.0, o.noise_std_n, size=taxels.shape)
+        taxels = np.clip(taxels, 0.0, o.full_scale_n)
+        if o.bits > 0:
+            lsb = o.full_scale_n / (2**o.bits - 1)
+            taxels = np.round(taxels / lsb) * lsb
+        if o.dead_fraction > 0:
+            taxels = np.where(self._dead, 0.0, taxels)
+        return taxels
+
+    def read(self, ideal_taxels: np.ndarray, summarise: bool = True) -> TactileFrame:
+        """Apply the sensor model (noise, quantisation, dead taxels, latency) and summarise.
+
+        Args:
+            ideal_taxels: noise-free readings (n_fingers, rows, cols), N.
+            summarise: compute centroids (otherwise zero; totals and contact flags always).
+        """
+        taxels = self._corrupt(ideal_taxels) if self._corrupts else np.minimum(ideal_taxels, self.options.full_scale_n)
+        if self.options.latency_steps:
+            self._history.append(taxels)
+            taxels = self._history[0].copy()
+        return self.summarise(taxels, centroids=summarise)
+
+    def summarise(self, taxels: np.ndarray, centroids: bool = True) -> TactileFrame:
+        """Totals, centroids (seed 003, eq. 9.19) and contact flags of a taxel array."""
+        rows = taxels.sum(axis=2)
+        total = rows.sum(axis=1)
+        in_contact = total > self.options.contact_threshold_n
+        if not centroids or not in_contact.any():
+            z2 = np.zeros((self.n_fingers, 2))
+            return TactileFrame(taxels, total, z2, np.zeros((self.n_fingers, 3)), in_contact)
+        inv = np.where(in_contact, 1.0 / np.maximum(total, 1e-12), 0.0)
+        # seed 003, eq. 9.19: x_cof = sum_i x_i sum_j p_ij / sum_ij p_ij, y_cof likewise.
+        uv = np.stack([rows @ self._u_centres, taxels.sum(axis=1) @ self._v_centres], axis=1) * inv[:, None]
+        # Map the chart point onto the fingertip sphere (inverse azimuthal-equidistant projection).
+        rho = np.sqrt(uv[:, 0] ** 2 + uv[:, 1] ** 2)
+        phi = rho / self._radius
+        t = uv / np.maximum(rho, 1e-12)[:, None]
+        a = self._axes
+        d = np.cos(phi)[:, None] * a[:, 0] + np.sin(phi)[:, None] * (t[:, :1] * a[:, 1] + t[:, 1:] * a[:, 2])
+        tip = d * (self._radius * in_contact)[:, None]
+        return TactileFrame(taxels, total, uv, tip, in_contact)
+
+    def metadata(self) -> dict:
+        """Taxel layout for dataset metadata: positions and normals per fingertip (fingertip frame)."""
+        return {
+            "unit": "N",
+            "shape": list(self.shape),
+            "taxel_positions_tip_m": [g.taxel_positions().tolist() for g in self.geometries],
+            "taxel_normals_tip": [g.taxel_normals().tolist() for g in self.geometries],
+            "pitch_m": [g.pad.pitch_m for g in self.geometries],
+            "skin_sigma_m": [g.pad.skin_sigma_m for g in self.geometries],
+        }

@@ -1,0 +1,7 @@
+"""Shared test helpers."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")

@@ -1,0 +1,188 @@
+"""Every registered environment: Gymnasium/SB3 checkers, determinism, pickling, rollouts, bad input."""
+
+from __future__ import annotations
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import dexgym
+from dexgym.envs import ENV_SPECS
+
+ENV_IDS = sorted(ENV_SPECS)
+
+
+def _unwrapped_check(env_id: str, **kwargs) -> gym.Env:
+    return gym.make(env_id, disable_env_checker=True, **kwargs)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_gymnasium_check_env(env_id):
+    env = gym.make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_sb3_check_env(env_id):
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = gym.make(env_id, flat_obs=True)
+    sb3_checker.check_env(env.unwrapped, warn=False)
+
+
+def _rollout(env: gym.Env, seed: int, n: int) -> tuple[list, list]:
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    observations, rewards = [obs], []
+    for _ in range(n):
+        obs, reward, term, trunc, _ = env.step(env.action_space.sample())
+        observations.append(obs)
+        rewards.append(reward)
+        if term or trunc:
+            break
+    return observations, rewards
+
+
+def _flatten(obs) -> np.ndarray:
+    return np.concatenate([np.ravel(obs[k]) for k in sorted(obs)]) if isinstance(obs, dict) else obs
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_same_seed_same_trajectory(env_id):
+    o1, r1 = _rollout(_unwrapped_check(env_id), seed=7, n=30)
+    o2, r2 = _rollout(_unwrapped_check(env_id), seed=7, n=30)
+    assert len(o1) == len(o2)
+    for a, b in zip(o1, o2, strict=True):
+        np.testing.assert_array_equal(_flatten(a), _flatten(b))
+    assert r1 == r2
+    o3, _ = _rollout(_unwrapped_check(env_id), seed=8, n=1)
+    assert not np.array_equal(_flatten(o1[0]), _flatten(o3[0]))
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_pickle_round_trip(env_id):
+    env = _unwrapped_check(env_id)
+    env.reset(seed=2)
+    env.action_space.seed(2)
+    for _ in range(3):
+        env.step(env.action_space.sample())
+    clone = pickle.loads(pickle.dumps(env))
+    action = env.action_space.sample()
+    a = env.step(action)
+    b = clone.step(action)
+    np.testing.assert_array_equal(_flatten(a[0]), _flatten(b[0]))
+    assert a[1] == b[1]
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("kwargs", [{}, {"control": "torque", "obs_mode": "tactile"}])
+def test_random_rollout_no_nan_and_reward_terms(env_id, kwargs):
+    env = _unwrapped_check(env_id, **kwargs)
+    obs, info = env.reset(seed=0)
+    env.action_space.seed(0)
+    steps = 0
+    while steps < 500:
+        obs, reward, term, trunc, info = env.step(env.action_space.sample())
+        steps += 1
+        flat = _flatten(obs)
+        assert np.all(np.isfinite(flat)), f"NaN/inf in observation at step {steps}"
+        assert env.observation_space.contains(obs)
+        terms = {k: v for k, v in info.items() if k.startswith("reward_")}
+        assert terms, "reward terms missing from info"
+        assert reward == sum(terms.values())  # exactly their sum
+        for key in ("is_success", "contact_normal_force", "contact_tangential_force", "slip", "grip_force"):
+            assert key in info
+        if term or trunc:
+            obs, info = env.reset()
+    assert steps == 500
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_make_vec(env_id):
+    envs = gym.make_vec(env_id, num_envs=2)
+    obs, _ = envs.reset(seed=0)
+    for _ in range(3):
+        obs, rew, term, trunc, _ = envs.step(envs.action_space.sample())
+    assert rew.shape == (2,)
+    envs.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_flat_obs_matches_dict(env_id):
+    e_dict = _unwrapped_check(env_id)
+    e_flat = _unwrapped_check(env_id, flat_obs=True)
+    od, _ = e_dict.reset(seed=4)
+    of, _ = e_flat.reset(seed=4)
+    space = e_dict.unwrapped._dict_space
+    np.testing.assert_array_equal(gym.spaces.flatten(space, od), of)
+    assert e_flat.observation_space.contains(of)
+
+
+def test_env_attributes():
+    env = gym.make("dexgym/Grasp-v0")
+    u = env.unwrapped
+    assert u.dt == pytest.approx(0.04)
+    assert u.model.nu == 15 and u.data.qpos.shape[0] == u.model.nq
+    assert env.spec.max_episode_steps == u.max_episode_steps
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "names"),
+    [
+        ({"hand": "shadow"}, ("hand", "shadow", "dlr_hit2")),
+        ({"object": "teapot"}, ("object", "teapot", "cylinder")),
+        ({"obs_mode": "pixels"}, ("obs_mode", "pixels", "state+tactile")),
+        ({"control": "velocity"}, ("control", "velocity", "torque")),
+        ({"friction": -0.1}, ("friction", "-0.1", "non-negative")),
+        ({"frame_skip": 0}, ("frame_skip", "0", "positive")),
+        ({"reward_weights": {"bogus": 1.0}}, ("reward_weights", "bogus", "reach")),
+    ],
+)
+def test_bad_constructor_arguments(kwargs, names):
+    with pytest.raises(ValueError) as err:
+        gym.make("dexgym/Grasp-v0", **kwargs)
+    for n in names:
+        assert n in str(err.value)
+
+
+def test_bad_actions_and_clipping():
+    env = _unwrapped_check("dexgym/Grasp-v0")
+    env.reset(seed=0)
+    n = env.action_space.shape[0]
+    with pytest.raises(ValueError, match=r"shape \(3,\).*expected \(15,\)"):
+        env.step(np.zeros(3))
+    bad = np.zeros(n)
+    bad[4] = np.nan
+    with pytest.raises(ValueError, match=r"non-finite.*index \[4\]"):
+        env.step(bad)
+    bad[4] = np.inf
+    with pytest.raises(ValueError, match="non-finite"):
+        env.step(bad)
+    big = np.zeros(n)
+    big[[0, 3]] = [2.0, -5.0]
+    *_, info = env.step(big)
+    assert info["action_clipped"] == 2
+    *_, info = env.step(np.zeros(n))
+    assert info["action_clipped"] == 0 and info["action_clipped_total"] == 2
+
+
+def test_hold_force_bad_disturbance():
+    with pytest.raises(ValueError, match="quake"):
+        gym.make("dexgym/HoldForce-v0", disturbances=("quake",))
+    with pytest.raises(ValueError, match="amplitude"):
+        gym.make("dexgym/HoldForce-v0", disturbances={"carry": {"amplitud": 1}})
+
+
+def test_import_does_not_import_torch():
+    import subprocess
+    import sys
+
+    code = "import sys, dexgym, gymnasium as gym; gym.make('dexgym/Grasp-v0'); print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_version():
+    assert dexgym.__version__
