@@ -312,8 +312,8 @@ class TactileSensor:
         acos, sqrt = math.acos, math.sqrt
         ut, vt = self._u_table, self._v_table
         x0, last, inv_h = self._table_x0, self._table_last, 1.0 / _TABLE_STEP
-        zero_u, zero_v = (0.0,) * rows, (0.0,) * cols
-        cu_rows, cv_rows = [zero_u] * n_f, [zero_v] * n_f
+        zero_u, zero_v = (0.0,) * (rows + 2), (0.0,) * (cols + 2)
+        cu_rows, cv_rows, weight = [zero_u] * n_f, [zero_v] * n_f, [0.0] * n_f
         extra = []
         total, mom_u, mom_v = [0.0] * n_f, [0.0] * n_f, [0.0] * n_f
         n_slots = stride // width
@@ -348,12 +348,12 @@ class TactileSensor:
                 total[f] += fn * cu[rows] * cv[cols]
                 mom_u[f] += fn * cu[rows + 1] * cv[cols]
                 mom_v[f] += fn * cu[rows] * cv[cols + 1]
-                if cu_rows[f] is zero_u:
-                    cu_rows[f] = tuple(fn * x for x in cu[:rows])
-                    cv_rows[f] = cv[:cols]
+                if weight[f] == 0.0:
+                    cu_rows[f], cv_rows[f], weight[f] = cu, cv, fn
                 else:
                     extra.append((f, fn, cu[:rows], cv[:cols]))
-        taxels = np.array(cu_rows)[:, :, None] * np.array(cv_rows)[:, None, :]
+        cu_arr = np.array(cu_rows)[:, :rows] * np.array(weight)[:, None]
+        taxels = cu_arr[:, :, None] * np.array(cv_rows)[:, None, :cols]
         for f, fn, cu, cv in extra:
             taxels[f] += fn * np.outer(cu, cv)
         if self._corrupts or self.options.latency_steps:

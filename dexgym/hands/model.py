@@ -320,6 +320,12 @@ class HandModel:
         return out
 
     @property
+    def actuator_fingers(self) -> np.ndarray:
+        """(n_actuators,) index of the finger each actuator drives."""
+        owner = {f.joint_name(j): i for i, f in enumerate(self.fingers) for j in f.joints}
+        return np.array([owner[a.joint] for a in self.actuators], dtype=int)
+
+    @property
     def torque_limits(self) -> np.ndarray:
         return np.array([a.torque_limit_nm for a in self.actuators], dtype=float)
 
