@@ -115,7 +115,7 @@ def test_flat_obs_matches_dict(env_id):
     e_flat = _unwrapped_check(env_id, flat_obs=True)
     od, _ = e_dict.reset(seed=4)
     of, _ = e_flat.reset(seed=4)
-    space = e_dict.unwrapped._dict_space
+    space = e_dict.unwrapped.dict_observation_space
     np.testing.assert_array_equal(gym.spaces.flatten(space, od), of)
     assert e_flat.observation_space.contains(of)
 

@@ -176,8 +176,9 @@ class DexHandEnv(gym.Env):
         lo, hi = self.scene.actuated_ranges.T
         self._ctrl_mid = 0.5 * (lo + hi) if control == "position" else np.zeros(n_act)
         self._ctrl_half = 0.5 * (hi - lo) if control == "position" else self.scene.torque_limits.copy()
-        self._dict_space = self._make_dict_space()
-        self.observation_space = spaces.flatten_space(self._dict_space) if self.flat_obs else self._dict_space
+        self.dict_observation_space = self._make_dict_space()
+        dict_space = self.dict_observation_space
+        self.observation_space = spaces.flatten_space(dict_space) if self.flat_obs else dict_space
 
         # Hot-path constants: index ranges, palm frame, which observation parts to compute.
         self._action_shape = self.action_space.shape
@@ -190,7 +191,7 @@ class DexHandEnv(gym.Env):
         self._object_dof0 = int(self.scene.object_dof[0])
         self._palm_rot_t = self._palm_rot.T.copy()
         self._palm_quat_conj = mat_to_quat(self._palm_rot) * np.array([1.0, -1.0, -1.0, -1.0])
-        self._obs_keys = list(self._dict_space.keys())
+        self._obs_keys = list(self.dict_observation_space.keys())
         self._episode_steps = max(1, self.max_episode_steps)
         self._n_taxels = int(np.prod(self.tactile.shape))
 
