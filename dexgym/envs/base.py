@@ -247,6 +247,13 @@ class DexHandEnv(gym.Env):
         assert self._tactile_frame is not None, "call reset() first"
         return self._tactile_frame
 
+    def describe_task(self) -> str:
+        """A one-sentence description of the task (the LeRobot task string)."""
+        return self.task_template.format(object=self.obj.name, hand=self.hand.name, env=self)
+
+    #: :meth:`describe_task`'s template (fields: object, hand, env)
+    task_template: ClassVar[str] = "Manipulate the {object} with the {hand} hand."
+
     # ------------------------------------------------------------------ task hooks
     def _uses_support(self) -> bool:
         return True

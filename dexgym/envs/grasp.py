@@ -59,6 +59,9 @@ class GraspEnv(DexHandEnv):
         "drop": 10.0,
         "action_rate": 0.05,
     }
+    task_template: ClassVar[str] = (
+        "Grasp the {object} with the {hand} hand and hold it against gravity after its support drops away."
+    )
     release_s: ClassVar[float] = 1.2
     support_drop_s: ClassVar[float] = 0.2
     support_drop_m: ClassVar[float] = 0.05

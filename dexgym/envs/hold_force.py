@@ -133,6 +133,9 @@ class HoldForceEnv(DexHandEnv):
         "alive": 0.2,
         "action_rate": 0.05,
     }
+    task_template: ClassVar[str] = (
+        "Hold the {object} in the {hand} hand without slip at a {env.grip_target_n:g} N grip while its load changes."
+    )
     slip_tolerance_m: ClassVar[float] = 0.01
     drop_distance_m: ClassVar[float] = 0.03
     grip_tolerance_n: ClassVar[float] = 1.0

@@ -1,0 +1,147 @@
+"""Collect expert demonstrations into a LeRobot v3 dataset.
+
+    python -m dexgym.collect --env dexgym/Grasp-v0 --expert grasp_qp --episodes 100 --out datasets/grasp_qp
+
+``--episodes`` is the number of episodes the dataset should hold: an existing dataset of the
+same env and kwargs at ``--out`` is resumed and topped up (a folder holding anything else is
+refused). Every finished episode is on disk and readable by ``LeRobotDataset`` the moment it
+ends, so a killed collection loses at most the episode in progress; run the same command again
+to continue. ``--only-success`` keeps successful episodes only (at most ``--max-attempts``
+episodes are tried). Env kwargs: ``--set object=bottle --set control=torque`` (values parsed
+as JSON when possible).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+import dexgym  # noqa: F401 - registers the environments
+from dexgym.experts import expert_names, make_expert
+
+
+def parse_assignments(items: list[str], flag: str = "--set") -> dict[str, Any]:
+    """``key=value`` pairs; values parsed as JSON (numbers, lists, dicts, true/false) else strings."""
+    out: dict[str, Any] = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"{flag} {item!r}: expected key=value")
+        key, value = item.split("=", 1)
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def collect(
+    env_id: str,
+    expert: str,
+    episodes: int,
+    out: str | Path,
+    env_kwargs: dict[str, Any] | None = None,
+    expert_config: dict[str, Any] | None = None,
+    seed: int = 0,
+    only_success: bool = False,
+    max_attempts: int | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run ``expert`` on ``env_id`` until the dataset at ``out`` holds ``episodes`` episodes.
+
+    Returns a summary: episodes saved, attempts, successes, dataset path.
+    """
+    from dexgym.data.recorder import RecordEpisodes
+
+    if episodes < 1:
+        raise ValueError(f"episodes={episodes} must be at least 1")
+    if env_id not in gym.registry:
+        raise ValueError(f"env={env_id!r} is not registered; expected one of {sorted(dexgym.ENV_SPECS)}")
+    env = gym.make(env_id, **(env_kwargs or {}))
+    policy = make_expert(expert, env, **(expert_config or {}))
+    rec = RecordEpisodes(
+        env,
+        out,
+        policy_name=expert,
+        policy_config=expert_config,
+        diagnostics=lambda: policy.diagnostics,
+        only_success=only_success,
+        base_seed=seed,
+    )
+    start = rec.num_episodes
+    todo = max(0, episodes - start)
+    limit = max_attempts if max_attempts is not None else (5 * todo if only_success else todo)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=episodes, initial=start, desc=f"{expert} on {env_id}", unit="ep")
+    attempts = successes = 0
+    while rec.num_episodes < episodes and attempts < limit:
+        obs, info = rec.reset()
+        policy.reset(rec._seed)
+        done = False
+        while not done:
+            action = policy.act(obs, info)
+            obs, _, terminated, truncated, info = rec.step(action)
+            done = terminated or truncated
+        attempts += 1
+        successes += bool(info.get("is_success", False))
+        if bar is not None:
+            bar.n = rec.num_episodes
+            bar.set_postfix(success=f"{successes}/{attempts}")
+            bar.refresh()
+    if bar is not None:
+        bar.close()
+    env.close()
+    return {
+        "dataset": str(Path(out)),
+        "episodes": rec.num_episodes,
+        "new_episodes": rec.num_episodes - start,
+        "attempts": attempts,
+        "successes": successes,
+        "success_rate": successes / attempts if attempts else float("nan"),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--env", required=True, help=f"env id, one of {sorted(dexgym.ENV_SPECS)}")
+    parser.add_argument("--expert", required=True, help="expert name (see dexgym.experts.expert_names())")
+    parser.add_argument("--episodes", type=int, default=100, help="episodes the dataset should hold")
+    parser.add_argument("--out", required=True, help="dataset folder (created, or resumed if it holds this dataset)")
+    parser.add_argument("--seed", type=int, default=0, help="episode k is reset with seed + k")
+    parser.add_argument("--only-success", action="store_true", help="keep successful episodes only")
+    parser.add_argument("--max-attempts", type=int, default=None, help="stop after this many episodes tried")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="env kwarg")
+    parser.add_argument("--expert-set", action="append", default=[], metavar="KEY=VALUE", help="expert config")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    try:
+        if args.expert not in expert_names():
+            raise ValueError(f"--expert {args.expert!r} is not a known expert; expected one of {expert_names()}")
+        summary = collect(
+            args.env,
+            args.expert,
+            args.episodes,
+            args.out,
+            env_kwargs=parse_assignments(args.set),
+            expert_config=parse_assignments(args.expert_set, "--expert-set"),
+            seed=args.seed,
+            only_success=args.only_success,
+            max_attempts=args.max_attempts,
+            progress=not args.no_progress,
+        )
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
