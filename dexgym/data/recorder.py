@@ -26,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 import dexgym
-from dexgym.data.features import STATUS_CODES, lerobot_features, make_frame, sim_state, state_names
+from dexgym.data.features import STATUS_CODES, lerobot_features, make_frame, sim_state, state_keys, state_names
 
 META_FILE = "dexgym.json"
 VIDEO_BACKEND = "pyav"  # numeric datasets need no video decoder; avoids probing torchcodec
@@ -149,6 +149,7 @@ class RecordEpisodes(gym.Wrapper):
             "base_seed": self.base_seed,
             "fps": self.fps,
             "task": self.task,
+            "state_keys": state_keys(self.env),
             "state_names": state_names(self.env),
             "status_codes": STATUS_CODES,
             "tactile": u.tactile.metadata() if hasattr(u, "tactile") else None,

@@ -1,0 +1,241 @@
+"""Behaviour cloning from a dexgym LeRobot dataset: an MLP policy with observation normalisation.
+
+Inputs: ``observation.state`` normalised per dimension with the dataset's own statistics
+(``meta/stats.json``, LeRobot's mean/std), and optionally ``observation.tactile`` flattened and
+divided by one scale (LeRobot's stats treat the last tactile axis as channels, so a single
+robust scale -- the 99th percentile of the training readings -- keeps the taxels comparable).
+Output: the normalised action in [-1, 1] (tanh head), trained with mean squared error.
+
+The checkpoint (``policy.pt``) holds the weights, the model config, the normalisation and the
+env id/kwargs together, so :func:`load_bc_policy` rebuilds a ready policy from the file alone.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from agents.config import BcConfig, BcModelConfig
+from dexgym.data.recorder import VIDEO_BACKEND, read_metadata
+
+ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
+
+
+class MlpPolicyNet(nn.Module):
+    """state (+ tactile) -> normalised action, with the normalisation inside the module."""
+
+    def __init__(
+        self,
+        n_state: int,
+        n_tactile: int,
+        n_action: int,
+        cfg: BcModelConfig,
+        state_mean: np.ndarray,
+        state_std: np.ndarray,
+        tactile_scale: float,
+    ) -> None:
+        super().__init__()
+        self.n_state, self.n_tactile = n_state, n_tactile
+        self.register_buffer("state_mean", torch.as_tensor(state_mean, dtype=torch.float32))
+        self.register_buffer("state_std", torch.as_tensor(np.maximum(state_std, 1e-6), dtype=torch.float32))
+        self.register_buffer("tactile_scale", torch.tensor(max(float(tactile_scale), 1e-6)))
+        layers: list[nn.Module] = []
+        width = n_state + n_tactile
+        for h in cfg.hidden:
+            layers += [nn.Linear(width, h), ACTIVATIONS[cfg.activation]()]
+            if cfg.dropout > 0:
+                layers.append(nn.Dropout(cfg.dropout))
+            width = h
+        layers += [nn.Linear(width, n_action), nn.Tanh()]
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, state: torch.Tensor, tactile: torch.Tensor | None = None) -> torch.Tensor:
+        x = (state - self.state_mean) / self.state_std
+        if self.n_tactile:
+            x = torch.cat([x, tactile.reshape(tactile.shape[0], -1) / self.tactile_scale], dim=-1)
+        return self.net(x)
+
+
+def load_frames(root: str | Path, only_success: bool) -> dict[str, Any]:
+    """All frames of a dexgym dataset as numpy arrays (optionally successful episodes only)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    meta = read_metadata(root)
+    ds = LeRobotDataset("dexgym/local", root=root, video_backend=VIDEO_BACKEND)
+    hf = ds.hf_dataset.with_format("numpy")
+    cols = {
+        c: np.asarray(hf[c]) for c in ("observation.state", "action", "episode_index", "next.reward", "next.terminated")
+    }
+    if "observation.tactile" in hf.column_names:
+        cols["observation.tactile"] = np.asarray(hf["observation.tactile"], dtype=np.float32)
+    keep_eps = np.array([e["index"] for e in meta["episodes"] if (e["success"] or not only_success)], dtype=np.int64)
+    mask = np.isin(cols["episode_index"].ravel(), keep_eps)
+    out = {k: v[mask] for k, v in cols.items()}
+    out["stats"] = ds.meta.stats
+    out["meta"] = meta
+    out["episodes"] = keep_eps
+    return out
+
+
+def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> dict[str, Any]:
+    """Train a BC policy from ``cfg``; returns the metrics (also written beside the checkpoint)."""
+    out = Path(output_dir or cfg.training.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(cfg.training.seed)
+    data = load_frames(cfg.dataset, cfg.training.only_success)
+    if len(data["episodes"]) < 1:
+        raise ValueError(
+            f"dataset {cfg.dataset} has no episodes to train on (only_success={cfg.training.only_success})"
+        )
+    rng = np.random.default_rng(cfg.training.seed)
+    eps = rng.permutation(data["episodes"])
+    n_val = int(round(cfg.training.val_fraction * len(eps))) if len(eps) > 1 else 0
+    val_eps = set(eps[:n_val].tolist())
+    ep_idx = data["episode_index"].ravel()
+    val_mask = np.isin(ep_idx, list(val_eps))
+    state = data["observation.state"].astype(np.float32)
+    action = data["action"].astype(np.float32)
+    use_tactile = cfg.model.use_tactile and "observation.tactile" in data
+    tactile = data["observation.tactile"] if use_tactile else np.zeros((len(state), 0), np.float32)
+    n_tactile = int(np.prod(tactile.shape[1:])) if use_tactile else 0
+    stats = data["stats"]["observation.state"]
+    train_tac = tactile[~val_mask]
+    tactile_scale = float(np.quantile(train_tac, 0.99)) if use_tactile and train_tac.size else 1.0
+    net = MlpPolicyNet(
+        state.shape[1],
+        n_tactile,
+        action.shape[1],
+        cfg.model,
+        np.asarray(stats["mean"]),
+        np.asarray(stats["std"]),
+        tactile_scale,
+    ).to(cfg.training.device)
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.training.lr, weight_decay=cfg.training.weight_decay)
+    dev = cfg.training.device
+
+    def tensors(mask: np.ndarray) -> tuple[torch.Tensor, ...]:
+        t = torch.as_tensor(tactile[mask]) if use_tactile else torch.zeros((int(mask.sum()), 0))
+        return torch.as_tensor(state[mask]).to(dev), t.to(dev), torch.as_tensor(action[mask]).to(dev)
+
+    s_tr, t_tr, a_tr = tensors(~val_mask)
+    s_va, t_va, a_va = tensors(val_mask)
+    n = len(s_tr)
+    history = []
+    t0 = time.time()
+    for epoch in range(cfg.training.epochs):
+        net.train()
+        perm = torch.randperm(n)
+        total = 0.0
+        for i in range(0, n, cfg.training.batch_size):
+            b = perm[i : i + cfg.training.batch_size]
+            loss = nn.functional.mse_loss(net(s_tr[b], t_tr[b]), a_tr[b])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss) * len(b)
+        net.eval()
+        with torch.no_grad():
+            val = float(nn.functional.mse_loss(net(s_va, t_va), a_va)) if len(s_va) else float("nan")
+        history.append({"epoch": epoch + 1, "train_mse": total / n, "val_mse": val})
+        if (epoch + 1) % max(1, cfg.training.epochs // 10) == 0 or epoch == 0:
+            log(f"epoch {epoch + 1:4d}/{cfg.training.epochs}  train mse {total / n:.5f}  val mse {val:.5f}")
+    meta = data["meta"]
+    checkpoint = {
+        "format": "dexgym-bc-v1",
+        "state_dict": net.state_dict(),
+        "model": asdict(cfg.model),
+        "n_state": int(state.shape[1]),
+        "n_tactile": n_tactile,
+        "n_action": int(action.shape[1]),
+        "tactile_scale": tactile_scale,
+        "state_keys": meta["state_keys"],
+        "env_id": meta["env_id"],
+        "env_kwargs": {**meta["env_kwargs"], **cfg.env},
+        "dataset": str(cfg.dataset),
+        "expert": meta["policy"],
+    }
+    torch.save(checkpoint, out / "policy.pt")
+    metrics = {
+        "train_frames": int(n),
+        "val_frames": int(len(s_va)),
+        "episodes": len(data["episodes"]),
+        "final_train_mse": history[-1]["train_mse"],
+        "final_val_mse": history[-1]["val_mse"],
+        "train_time_s": time.time() - t0,
+        "history": history,
+    }
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    return metrics
+
+
+class BCPolicy:
+    """A trained BC policy with SB3's ``predict`` signature (for the common evaluator)."""
+
+    def __init__(self, checkpoint: dict[str, Any]) -> None:
+        cfg = BcModelConfig(**checkpoint["model"])
+        self.net = MlpPolicyNet(
+            checkpoint["n_state"],
+            checkpoint["n_tactile"],
+            checkpoint["n_action"],
+            cfg,
+            np.zeros(checkpoint["n_state"]),
+            np.ones(checkpoint["n_state"]),
+            checkpoint["tactile_scale"],
+        )
+        self.net.load_state_dict(checkpoint["state_dict"])
+        self.net.eval()
+        self.state_keys = checkpoint["state_keys"]
+        self.env_id = checkpoint["env_id"]
+        self.env_kwargs = checkpoint["env_kwargs"]
+        self.name = f"bc({checkpoint.get('expert', '?')})"
+
+    def _features(self, obs: dict[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor | None]:
+        state = np.concatenate([np.ravel(obs[k]) for k in self.state_keys]).astype(np.float32)[None]
+        tac = None
+        if self.net.n_tactile:
+            tac = torch.as_tensor(np.asarray(obs["tactile"], dtype=np.float32)[None])
+        return torch.as_tensor(state), tac
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        with torch.no_grad():
+            s, t = self._features(observation)
+            action = self.net(s, t)[0].numpy()
+        return action, state
+
+
+def load_bc_policy(path: str | Path) -> BCPolicy:
+    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    if ckpt.get("format") != "dexgym-bc-v1":
+        raise ValueError(f"{path} is not a dexgym BC checkpoint")
+    return BCPolicy(ckpt)
+
+
+def run_bc(cfg: BcConfig, config_path: str = "", log=print) -> dict[str, Any]:
+    """Train, evaluate with the common evaluator, and save config, command and metrics beside the checkpoint."""
+    import sys
+
+    import yaml
+
+    from agents.config import config_to_dict
+    from dexgym.evaluation import evaluate
+
+    out = Path(cfg.training.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
+    (out / "command.txt").write_text(" ".join([sys.executable, *sys.argv]) + "\n")
+    metrics = train_bc(cfg, out, log)
+    metrics["config"] = config_path
+    if cfg.eval.episodes > 0:
+        policy = load_bc_policy(out / "policy.pt")
+        res = evaluate(policy, policy.env_id, cfg.eval.episodes, seed=cfg.eval.seed, **policy.env_kwargs)
+        log(res.summary())
+        metrics["evaluation"] = {k: v for k, v in res.as_dict().items() if k != "episodes"}
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
+    return metrics

@@ -1,0 +1,256 @@
+"""Typed, validated YAML configs for ``train.py``.
+
+Every config is a tree of dataclasses. Loading checks every key and every value's type
+*before any work starts*; an unknown key or a wrong type raises :class:`ConfigError` naming
+the key, what was expected and the file. ``--set a.b=value`` overrides are applied first and
+checked the same way. Each field's comment is its documentation (CleanRL/LeRobot style).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A config that is not valid: the message names the key, the expectation and the file."""
+
+
+# ----------------------------------------------------------------------------- schema
+@dataclass
+class EnvConfig:
+    id: str  # Gymnasium id, e.g. dexgym/Grasp-v0
+    kwargs: dict[str, Any] = field(default_factory=dict)  # gym.make kwargs (hand, object, obs_mode, ...)
+    n_envs: int = 1  # parallel environments for SB3
+    vectorization: str = "auto"  # auto | native | dummy | subproc: how SB3 steps several envs
+
+
+@dataclass
+class Sb3TrainingConfig:
+    total_timesteps: int = 100_000  # environment steps to train for
+    seed: int = 0  # seed of the algorithm and of the training envs
+    output_dir: str = "runs/sb3"  # model, checkpoints, TensorBoard logs, config and metrics go here
+    eval_every_steps: int = 20_000  # run the common evaluator every this many steps (0: never)
+    eval_episodes: int = 10  # episodes per evaluation
+    eval_seed: int = 1000  # first evaluation seed (away from the training seeds)
+    checkpoint_every_steps: int = 0  # save a checkpoint every this many steps (0: never)
+    progress_bar: bool = True  # show SB3's progress bar
+    device: str = "cpu"  # torch device
+    target_success_rate: float = -1.0  # stop once an evaluation reaches this success rate (<0: never)
+
+
+@dataclass
+class WarmStartConfig:
+    dataset: str = ""  # a dexgym LeRobot dataset of demonstrations ("" for none)
+    mode: str = "bc_actor"  # bc_actor: pretrain the actor by behaviour cloning; replay_buffer: seed SAC/TD3's buffer
+    bc_epochs: int = 20  # epochs of actor pretraining (bc_actor)
+    bc_lr: float = 1.0e-3  # learning rate of actor pretraining (bc_actor)
+
+
+@dataclass
+class Sb3Config:
+    kind: str  # "sb3"
+    algo: str  # ppo | sac | td3
+    env: EnvConfig
+    training: Sb3TrainingConfig = field(default_factory=Sb3TrainingConfig)
+    hyperparams: dict[str, Any] = field(default_factory=dict)  # passed to the SB3 algorithm's constructor
+    warm_start: WarmStartConfig = field(default_factory=WarmStartConfig)
+    description: str = ""  # free text for humans
+
+
+@dataclass
+class BcModelConfig:
+    hidden: list[int] = field(default_factory=lambda: [256, 256])  # hidden layer widths of the MLP
+    activation: str = "relu"  # relu | tanh | elu
+    use_tactile: bool = True  # feed observation.tactile (flattened) as well as observation.state
+    dropout: float = 0.0  # dropout probability between hidden layers
+
+
+@dataclass
+class BcTrainingConfig:
+    epochs: int = 50  # passes over the training frames
+    batch_size: int = 256  # frames per gradient step
+    lr: float = 1.0e-3  # Adam learning rate
+    weight_decay: float = 0.0  # AdamW weight decay
+    val_fraction: float = 0.1  # share of episodes held out for validation
+    seed: int = 0  # torch and split seed
+    output_dir: str = "runs/bc"  # checkpoint, config and metrics go here
+    device: str = "cpu"  # torch device
+    only_success: bool = True  # train on successful episodes only
+
+
+@dataclass
+class BcEvalConfig:
+    episodes: int = 20  # episodes of the common evaluator after training (0: skip)
+    seed: int = 1000  # first evaluation seed
+
+
+@dataclass
+class BcConfig:
+    kind: str  # "bc"
+    dataset: str  # a dexgym LeRobot dataset folder
+    model: BcModelConfig = field(default_factory=BcModelConfig)
+    training: BcTrainingConfig = field(default_factory=BcTrainingConfig)
+    eval: BcEvalConfig = field(default_factory=BcEvalConfig)
+    env: dict[str, Any] = field(default_factory=dict)  # env kwargs overriding the dataset's (rarely needed)
+    description: str = ""  # free text for humans
+
+
+KINDS: dict[str, type] = {"sb3": Sb3Config, "bc": BcConfig}
+
+
+# ----------------------------------------------------------------------------- validation
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", str(tp).replace("typing.", ""))
+
+
+def _convert(value: Any, tp: Any, key: str, source: str) -> Any:
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if tp is Any:
+        return value
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{source}: key {key!r} must be a mapping, got {type(value).__name__} {value!r}")
+        return _build(tp, value, key, source)
+    if origin in (typing.Union, types.UnionType):
+        errors = []
+        for option in args:
+            if option is type(None) and value is None:
+                return None
+            try:
+                return _convert(value, option, key, source)
+            except ConfigError as err:
+                errors.append(str(err))
+        raise ConfigError(f"{source}: key {key!r} = {value!r} matches none of {[_type_name(a) for a in args]}")
+    if origin is list:
+        if not isinstance(value, list):
+            raise ConfigError(f"{source}: key {key!r} must be a list, got {type(value).__name__} {value!r}")
+        return [_convert(v, args[0], f"{key}[{i}]", source) for i, v in enumerate(value)] if args else value
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{source}: key {key!r} must be a mapping, got {type(value).__name__} {value!r}")
+        return dict(value)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{source}: key {key!r} must be a number, got {type(value).__name__} {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{source}: key {key!r} must be an integer, got {type(value).__name__} {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{source}: key {key!r} must be true or false, got {type(value).__name__} {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{source}: key {key!r} must be a string, got {type(value).__name__} {value!r}")
+        return value
+    raise ConfigError(f"{source}: key {key!r} has an unsupported type {tp}")  # pragma: no cover
+
+
+def _build(cls: type, raw: dict[str, Any], prefix: str, source: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = set(raw) - set(fields)
+    if unknown:
+        where = f" under {prefix!r}" if prefix else ""
+        raise ConfigError(f"{source}: unknown key(s) {sorted(unknown)}{where}; expected some of {sorted(fields)}")
+    kwargs = {}
+    for name, f in fields.items():
+        key = f"{prefix}.{name}" if prefix else name
+        if name in raw:
+            kwargs[name] = _convert(raw[name], hints[name], key, source)
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ConfigError(f"{source}: required key {key!r} is missing")
+    return cls(**kwargs)
+
+
+def parse_override(item: str) -> tuple[list[str], Any]:
+    """``a.b.c=value`` -> (["a", "b", "c"], value); values parsed as YAML (numbers, lists, bools)."""
+    if "=" not in item:
+        raise ConfigError(f"--set {item!r}: expected key=value")
+    key, value = item.split("=", 1)
+    return key.split("."), yaml.safe_load(value)
+
+
+def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    out = json.loads(json.dumps(raw))  # deep copy of plain data
+    for item in overrides:
+        path, value = parse_override(item)
+        node = out
+        for part in path[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"--set {item!r}: {part!r} is not a mapping")
+        node[path[-1]] = value
+    return out
+
+
+def load_config(path: str | Path, overrides: list[str] | None = None) -> Sb3Config | BcConfig:
+    """Read, override and validate a config file; raise :class:`ConfigError` on any problem."""
+    path = Path(path)
+    source = str(path)
+    if not path.exists():
+        raise ConfigError(f"config file {source} does not exist")
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{source}: not valid YAML ({err})") from err
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{source}: the top level must be a mapping")
+    raw = apply_overrides(raw, overrides or [])
+    kind = raw.get("kind")
+    if kind not in KINDS:
+        raise ConfigError(f"{source}: key 'kind' = {kind!r} must be one of {sorted(KINDS)}")
+    cfg = _build(KINDS[kind], raw, "", source)
+    validate_semantics(cfg, source)
+    return cfg
+
+
+def validate_semantics(cfg: Any, source: str) -> None:
+    """Checks beyond types: choices, ranges, SB3 hyperparameter names."""
+    if isinstance(cfg, Sb3Config):
+        from agents.sb3 import ALGORITHMS, check_hyperparams
+
+        if cfg.algo not in ALGORITHMS:
+            raise ConfigError(f"{source}: key 'algo' = {cfg.algo!r} must be one of {sorted(ALGORITHMS)}")
+        check_hyperparams(cfg.algo, cfg.hyperparams, source)
+        if cfg.env.n_envs < 1:
+            raise ConfigError(f"{source}: key 'env.n_envs' = {cfg.env.n_envs} must be at least 1")
+        if cfg.env.vectorization not in ("auto", "native", "dummy", "subproc"):
+            raise ConfigError(
+                f"{source}: key 'env.vectorization' = {cfg.env.vectorization!r} "
+                "must be one of ['auto', 'dummy', 'native', 'subproc']"
+            )
+        if cfg.warm_start.mode not in ("bc_actor", "replay_buffer"):
+            raise ConfigError(
+                f"{source}: key 'warm_start.mode' = {cfg.warm_start.mode!r} must be 'bc_actor' or 'replay_buffer'"
+            )
+        if cfg.warm_start.dataset and cfg.warm_start.mode == "replay_buffer" and cfg.algo == "ppo":
+            raise ConfigError(f"{source}: warm_start.mode 'replay_buffer' needs an off-policy algo (sac, td3), not ppo")
+        if cfg.training.total_timesteps < 1:
+            raise ConfigError(f"{source}: key 'training.total_timesteps' must be positive")
+    elif isinstance(cfg, BcConfig):
+        if cfg.model.activation not in ("relu", "tanh", "elu"):
+            raise ConfigError(
+                f"{source}: key 'model.activation' = {cfg.model.activation!r} must be one of ['elu', 'relu', 'tanh']"
+            )
+        if not 0.0 <= cfg.training.val_fraction < 1.0:
+            raise ConfigError(f"{source}: key 'training.val_fraction' must be in [0, 1)")
+        if cfg.training.epochs < 1 or cfg.training.batch_size < 1:
+            raise ConfigError(f"{source}: keys 'training.epochs' and 'training.batch_size' must be positive")
+        if not Path(cfg.dataset).exists():
+            raise ConfigError(f"{source}: key 'dataset' = {cfg.dataset!r}: no such dataset folder")
+
+
+def config_to_dict(cfg: Any) -> dict[str, Any]:
+    return dataclasses.asdict(cfg)

@@ -1,0 +1,19 @@
+# SAC on HoldForce-v0 from flat state+tactile observations.
+kind: sb3
+algo: sac
+env:
+  id: dexgym/HoldForce-v0
+  kwargs: {flat_obs: true, obs_mode: state+tactile}
+  n_envs: 1
+training:
+  total_timesteps: 60000
+  seed: 0
+  output_dir: runs/sac_hold_force
+  eval_every_steps: 10000
+  eval_episodes: 20
+hyperparams:
+  learning_rate: 3.0e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 2000
+  policy_kwargs: {net_arch: [256, 256]}

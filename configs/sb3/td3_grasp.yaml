@@ -1,0 +1,20 @@
+# TD3 on Grasp-v0 from flat state+tactile observations.
+kind: sb3
+algo: td3
+env:
+  id: dexgym/Grasp-v0
+  kwargs: {flat_obs: true, obs_mode: state+tactile}
+  n_envs: 1
+training:
+  total_timesteps: 60000
+  seed: 0
+  output_dir: runs/td3_grasp
+  eval_every_steps: 10000
+  eval_episodes: 20
+hyperparams:
+  learning_rate: 1.0e-3
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 2000
+  gamma: 0.99
+  policy_kwargs: {net_arch: [256, 256]}

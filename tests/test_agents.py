@@ -1,0 +1,118 @@
+"""train.py: BC and SB3 for tiny budgets in subprocesses; config validation fails early and clearly."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytest.importorskip("torch")
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("lerobot")
+
+from agents.config import ConfigError, load_config  # noqa: E402
+from dexgym.collect import collect  # noqa: E402
+from dexgym.evaluation import evaluate  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(args: list[str]) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(ROOT / "train.py"), *args], capture_output=True, text=True, cwd=ROOT)
+
+
+@pytest.fixture(scope="module")
+def demo_dataset(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("demos") / "hold"
+    collect("dexgym/HoldForce-v0", "hold_settle", 3, root, progress=False, env_kwargs={"disturbances": []})
+    return root
+
+
+def test_bc_from_config(tmp_path, demo_dataset):
+    cfg = yaml.safe_load((ROOT / "configs/bc/hold_force.yaml").read_text())
+    cfg["dataset"] = str(demo_dataset)
+    cfg["training"].update(epochs=3, output_dir=str(tmp_path / "bc"), only_success=False)
+    cfg["eval"]["episodes"] = 1
+    path = tmp_path / "bc.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    proc = _run([str(path)])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = tmp_path / "bc"
+    for name in ("policy.pt", "metrics.json", "config.yaml", "command.txt"):
+        assert (out / name).exists(), name
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["episodes"] == 3 and "evaluation" in metrics
+    # the checkpoint alone is enough to evaluate
+    from agents.loading import load_policy
+
+    policy, kwargs = load_policy(out / "policy.pt", "dexgym/HoldForce-v0")
+    res = evaluate(policy, "dexgym/HoldForce-v0", 1, **kwargs)
+    assert res.n_episodes == 1
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_sb3_from_config(tmp_path, algo, demo_dataset):
+    overrides = [
+        "training.total_timesteps=256",
+        f"training.output_dir={tmp_path / algo}",
+        "training.eval_every_steps=128",
+        "training.eval_episodes=1",
+        "training.progress_bar=false",
+        "env.n_envs=1",
+    ]
+    if algo == "ppo":
+        overrides += ["hyperparams.n_steps=128", "hyperparams.batch_size=64", "hyperparams.n_epochs=1"]
+        overrides += [f"warm_start.dataset={demo_dataset}", "warm_start.bc_epochs=1"]
+    else:
+        overrides += ["hyperparams.learning_starts=64", "hyperparams.buffer_size=5000"]
+        overrides += [f"warm_start.dataset={demo_dataset}", "warm_start.mode=replay_buffer"]
+    cfg_file = "configs/sb3/ppo_hold_force.yaml" if algo == "ppo" else "configs/sb3/sac_hold_force.yaml"
+    proc = _run([cfg_file, *[a for o in overrides for a in ("--set", o)]])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = tmp_path / algo
+    for name in ("model.zip", "metrics.json", "config.yaml", "command.txt"):
+        assert (out / name).exists(), name
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["timesteps"] >= 256
+    assert metrics["evaluations"], "the common evaluator never ran"
+    assert metrics["warm_start"]["demo_frames"] == 375
+    assert list((out / "tb").rglob("events.out.tfevents*")), "no TensorBoard log"
+
+
+def _write(tmp_path: Path, cfg: dict) -> Path:
+    path = tmp_path / "cfg.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def test_config_unknown_key_names_key_and_file(tmp_path):
+    cfg = yaml.safe_load((ROOT / "configs/sb3/ppo_grasp.yaml").read_text())
+    cfg["training"]["total_timestep"] = 5
+    path = _write(tmp_path, cfg)
+    with pytest.raises(ConfigError, match=r"cfg\.yaml.*total_timestep.*training"):
+        load_config(path)
+    proc = _run([str(path)])
+    assert proc.returncode == 2 and "total_timestep" in proc.stderr and "cfg.yaml" in proc.stderr
+
+
+def test_config_wrong_type_and_bad_hyperparam(tmp_path):
+    cfg = yaml.safe_load((ROOT / "configs/sb3/ppo_grasp.yaml").read_text())
+    cfg["training"]["total_timesteps"] = "lots"
+    with pytest.raises(ConfigError, match=r"training\.total_timesteps.*integer.*'lots'"):
+        load_config(_write(tmp_path, cfg))
+    cfg = yaml.safe_load((ROOT / "configs/sb3/ppo_grasp.yaml").read_text())
+    cfg["hyperparams"]["n_step"] = 128
+    with pytest.raises(ConfigError, match=r"n_step.*hyperparams.*PPO"):
+        load_config(_write(tmp_path, cfg))
+    with pytest.raises(ConfigError, match="replay_buffer"):
+        load_config(ROOT / "configs/sb3/ppo_grasp.yaml", ["warm_start.dataset=x", "warm_start.mode=replay_buffer"])
+
+
+@pytest.mark.parametrize("path", sorted(str(p.relative_to(ROOT)) for p in (ROOT / "configs" / "sb3").glob("*.yaml")))
+def test_shipped_sb3_configs_are_valid(path):
+    cfg = load_config(ROOT / path)
+    assert cfg.kind == "sb3"

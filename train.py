@@ -1,0 +1,48 @@
+"""Train a policy from a config file.
+
+    python train.py configs/bc/grasp.yaml
+    python train.py configs/sb3/ppo_grasp.yaml --set training.total_timesteps=50000
+
+The config is validated before any work starts (an unknown key or a wrong type names the key
+and the file). The resolved config, the command and a metrics JSON are saved beside the model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="Train a dexgym policy from a YAML config.")
+    parser.add_argument("config", help="a YAML file under configs/ (kind: bc | sb3)")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key, e.g. training.seed=1"
+    )
+    args = parser.parse_args(argv)
+    from agents.config import ConfigError, load_config
+
+    try:
+        cfg = load_config(args.config, args.set)
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if cfg.kind == "bc":
+        from agents.bc import run_bc
+
+        metrics = run_bc(cfg, args.config)
+        print(f"BC: {metrics['episodes']} episodes, val mse {metrics['final_val_mse']:.5f}")
+    else:
+        from agents.sb3 import train_sb3
+
+        metrics = train_sb3(cfg, args.config)
+        final = metrics.get("final") or {}
+        print(
+            f"{metrics['algo']}: {metrics['timesteps']} steps in {metrics['train_wall_time_s']:.0f} s, "
+            f"final success {final.get('success_rate', float('nan')):.2f}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
