@@ -173,9 +173,11 @@ class DexHandEnv(gym.Env):
 
         n_act = self.hand.n_actuators
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
-        lo, hi = self.scene.actuated_ranges.T
-        self._ctrl_mid = 0.5 * (lo + hi) if control == "position" else np.zeros(n_act)
-        self._ctrl_half = 0.5 * (hi - lo) if control == "position" else self.scene.torque_limits.copy()
+        # The action maps affinely onto each actuator's control range (the model's ctrlrange):
+        # actuated joint range in position mode, +- peak torque in torque mode.
+        lo, hi = self.model.actuator_ctrlrange[self.scene.actuator_id].T
+        self._ctrl_mid = 0.5 * (lo + hi)
+        self._ctrl_half = 0.5 * (hi - lo)
         self.dict_observation_space = self._make_dict_space()
         dict_space = self.dict_observation_space
         self.observation_space = spaces.flatten_space(dict_space) if self.flat_obs else dict_space
