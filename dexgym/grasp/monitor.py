@@ -1,0 +1,124 @@
+"""Per-step grasp quality: force closure, Ferrari-Canny epsilon (cached, with a stated error bound), friction margin.
+
+The exact epsilon needs a 6-D convex hull of the primitive wrenches (qhull): about 1.5 ms for five
+contacts with 8-edge pyramids on this machine -- more than a whole environment step (~0.9 ms).
+:class:`EpsilonTracker` re-uses the hull of an earlier step and returns an estimate with a
+rigorous error bound, recomputing the hull only when that bound exceeds a tolerance.
+
+**The bound.** ``eps(W) = max(0, min_{|u|=1} h_W(u))`` with ``h_W(u) = max_j u . w_j`` the support
+function. If every primitive wrench moved by at most ``delta`` (same contact and edge order),
+``|h_W(u) - h_W'(u)| <= delta`` for all unit ``u``, so ``eps(W') >= eps(W) - delta``. And for any
+set ``U`` of unit directions, ``eps(W') <= max(0, min_{u in U} h_W'(u))``. The tracker keeps the
+facet normals ``U`` of the last exact hull nearest the origin and returns
+``estimate = max(0, min_{u in U} h_W'(u))`` with ``error_bound = estimate - max(0, eps(W) - delta)``:
+the exact value lies in ``[estimate - error_bound, estimate]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dexgym.grasp._checks import positive_float, positive_int
+from dexgym.grasp.closure import force_closure
+from dexgym.grasp.friction import friction_margin
+from dexgym.grasp.quality import _hull, primitive_wrenches
+from dexgym.grasp.state import GraspState
+
+
+class EpsilonTracker:
+    """Ferrari-Canny epsilon along a trajectory, from a cached hull (see the module docstring).
+
+    Args:
+        abs_tol: recompute when the error bound exceeds this (wrench units, N).
+        rel_tol: ... or exceeds ``rel_tol`` times the last exact epsilon.
+        n_directions: facet normals kept from an exact hull (those nearest the origin).
+    """
+
+    def __init__(self, abs_tol: float = 1e-3, rel_tol: float = 0.05, n_directions: int = 64) -> None:
+        self.abs_tol = positive_float("abs_tol", abs_tol, allow_zero=True)
+        self.rel_tol = positive_float("rel_tol", rel_tol, allow_zero=True)
+        self.n_directions = positive_int("n_directions", n_directions)
+        self._key: object = None
+        self._w0: np.ndarray | None = None
+        self._eps0 = 0.0
+        self._dirs: np.ndarray | None = None
+        self.n_exact = 0
+        self.n_cached = 0
+
+    def reset(self) -> None:
+        """Forget the cached hull."""
+        self._key, self._w0, self._dirs = None, None, None
+
+    def exact(self, wrenches: np.ndarray, key: object = None) -> float:
+        """Exact epsilon (qhull), refreshing the cache."""
+        hull = _hull(wrenches)
+        self.n_exact += 1
+        self._key, self._w0 = key, np.array(wrenches, dtype=float)
+        if hull is None:
+            self._eps0, self._dirs = 0.0, None
+            return 0.0
+        offsets = -hull.equations[:, -1]
+        order = np.argsort(offsets)[: self.n_directions]
+        self._dirs = hull.equations[order, :-1].copy()
+        self._eps0 = max(0.0, float(offsets.min()))
+        return self._eps0
+
+    def __call__(self, wrenches: np.ndarray, key: object = None) -> tuple[float, float]:
+        """``(epsilon estimate, error bound)`` for primitive wrenches (k, 6) in a fixed contact/edge order.
+
+        ``key`` identifies the contact set (e.g. the tuple of fingers in contact); the hull is
+        recomputed whenever it or the number of wrenches changes. The bound is 0 after a recomputation.
+        """
+        w = np.asarray(wrenches, dtype=float)
+        if self._w0 is None or key != self._key or w.shape != self._w0.shape or self._dirs is None:
+            return self.exact(w, key), 0.0
+        delta = float(np.sqrt(((w - self._w0) ** 2).sum(axis=1)).max(initial=0.0))
+        estimate = max(0.0, float((self._dirs @ w.T).max(axis=1).min()))
+        bound = estimate - max(0.0, self._eps0 - delta)
+        if bound > max(self.abs_tol, self.rel_tol * self._eps0):
+            return self.exact(w, key), 0.0
+        self.n_cached += 1
+        return estimate, max(bound, 0.0)
+
+
+class GraspQualityMonitor:
+    """The per-step quality dict ``{force_closure, epsilon, epsilon_error_bound, friction_margin}``.
+
+    Args:
+        n_edges: pyramid edges for force closure and epsilon.
+        torque_scale_m: the characteristic length ``L`` of the wrench space (m), e.g. the object's radius.
+        epsilon: ``cached`` (:class:`EpsilonTracker`), ``exact`` (qhull every call) or ``off``.
+        tracker: options of the :class:`EpsilonTracker`.
+    """
+
+    def __init__(
+        self,
+        n_edges: int = 8,
+        torque_scale_m: float = 0.03,
+        epsilon: str = "cached",
+        tracker: EpsilonTracker | None = None,
+    ) -> None:
+        if epsilon not in ("cached", "exact", "off"):
+            raise ValueError(f"epsilon={epsilon!r} is not an epsilon mode; expected 'cached', 'exact' or 'off'")
+        self.n_edges = positive_int("n_edges", n_edges, minimum=3)
+        self.torque_scale_m = positive_float("torque_scale_m", torque_scale_m)
+        self.mode = epsilon
+        self.tracker = tracker or EpsilonTracker()
+
+    def __call__(self, state: GraspState) -> dict[str, float | bool]:
+        """Quality of one instant (see the class docstring); ``friction_margin`` in N (from the solver forces)."""
+        out: dict[str, float | bool] = {"friction_margin": friction_margin(state.forces, state.mu)}
+        if state.n_contacts == 0:
+            out.update(force_closure=False, epsilon=0.0, epsilon_error_bound=0.0)
+            return out
+        out["force_closure"] = force_closure(state.G, state.mu, self.n_edges).force_closure
+        if self.mode == "off":
+            out["epsilon"], out["epsilon_error_bound"] = float("nan"), float("nan")
+            return out
+        w = primitive_wrenches(state.G, state.mu, self.n_edges, self.torque_scale_m)
+        key = (tuple(state.fingers.tolist()), tuple(state.is_tip.tolist()))
+        if self.mode == "exact":
+            out["epsilon"], out["epsilon_error_bound"] = self.tracker.exact(w, key), 0.0
+        else:
+            out["epsilon"], out["epsilon_error_bound"] = self.tracker(w, key)
+        return out
