@@ -96,9 +96,8 @@ class BufferedConic:
         """The SX check on the same buffers: ``z = A x`` and ``check = [violation, |x|_inf, probe]``.
 
         The violation is the largest ``max(lb - v, v - ub, 0)`` over rows and bounds, in the rows' own
-        units. The last entry ``sum(0 x) + sum(0 z) + #NaN bounds`` is 0 exactly when ``x``, ``A x``
-        and the bounds hold no NaN and ``x``, ``A x`` no inf: a NaN or inf in a (patterned) entry of
-        ``A`` reaches ``z`` because ``NaN * 0`` and ``inf * 0`` are NaN, while ``fmax`` skips NaNs.
+        units (``fmax`` skips NaNs, hence the probe). The probe is 0 exactly when ``x`` and ``A x``
+        are finite and no bound is NaN: a NaN or inf in a (patterned) entry of ``A`` reaches ``A x``.
         """
         n, m = self.n, self.m
         a_in, x = ca.SX.sym("a", m, n), ca.SX.sym("x", n)
@@ -110,15 +109,22 @@ class BufferedConic:
             a = ca.project(a_in, ca.Sparsity.triplet(m, n, rows.tolist(), cols.tolist()))
         z = ca.mtimes(a, x)
         viol = ca.mmax(ca.vertcat(0, lba - z, z - uba, lbx - x, x - ubx))
+        # NaN/inf probe. SX folds x * 0 and x != x to 0 when the expression is built, so compare
+        # with runtime constants instead: (sum x + sum z) * zero is NaN iff x or A x holds a NaN or
+        # an inf; a bound may be infinite but not NaN, and (b <= inf) is 0 only for a NaN b.
+        zero, inf = ca.SX.sym("zero"), ca.SX.sym("inf")
         bounds = ca.vertcat(lba, uba, lbx, ubx)
-        nan_count = ca.sum1(bounds != bounds)  # NaN != NaN; infinite bounds are legitimate
+        nan_bounds = bounds.numel() - ca.sum1(bounds <= inf)
+        probe = (ca.sum1(x) + ca.sum1(z)) * zero + nan_bounds
         self._check_function = ca.Function(
             "primal_check",
-            [a_in, lba, uba, lbx, ubx, x],
-            [z, ca.vertcat(viol, ca.norm_inf(x), ca.sum1(x * 0) + ca.sum1(z * 0) + nan_count)],
+            [a_in, lba, uba, lbx, ubx, x, zero, inf],
+            [z, ca.vertcat(viol, ca.norm_inf(x), probe)],
         )
         self._check_buffer, self._check_evaluate = self._check_function.buffer()
-        for i, arr in enumerate((self.a, self.lba, self.uba, self.lbx, self.ubx, self.x)):
+        self._constants = np.array([0.0, np.inf])
+        args = (self.a, self.lba, self.uba, self.lbx, self.ubx, self.x, self._constants[:1], self._constants[1:])
+        for i, arr in enumerate(args):
             self._check_buffer.set_arg(i, memoryview(arr.reshape(-1)))
         self.z = np.zeros(m)
         self.check = np.zeros(3)
