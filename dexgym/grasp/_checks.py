@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -27,6 +28,10 @@ def as_array(name: str, value: Any, shape: tuple[int | None, ...], finite: bool 
 
 def friction_coefficients(mu: Any, n_contacts: int, name: str = "mu") -> np.ndarray:
     """Per-contact friction coefficients (n,) from a scalar or an (n,) array; each finite and >= 0."""
+    if isinstance(mu, float | int) and not isinstance(mu, bool):
+        if not (math.isfinite(mu) and mu >= 0):
+            raise ValueError(f"{name} must be finite and non-negative (Coulomb coefficients), got {[float(mu)]}")
+        return np.full(n_contacts, float(mu))
     arr = np.asarray(mu, dtype=float)
     if arr.ndim == 0:
         arr = np.full(n_contacts, float(arr))

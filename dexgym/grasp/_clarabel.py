@@ -25,6 +25,9 @@ from dexgym.grasp.friction import pyramid_halfspaces
 #: bounds at or above this are infinite for Clarabel (its presolve drops those rows)
 CLARABEL_INF = 1e20
 
+#: Clarabel tolerances: its default absolute gap (1e-8) is large against a torque objective of ~1e-3 N^2 m^2
+CLARABEL_TOLERANCES = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
+
 CLARABEL_STATUS = {
     "Solved": "optimal",
     "AlmostSolved": "almost_optimal",
@@ -170,6 +173,8 @@ class ClarabelForm:
         settings = clarabel.DefaultSettings()
         settings.verbose = False
         settings.input_sparse_dropzeros = True  # the templates' patterns hold explicit zeros (sparse J)
+        for key, value in CLARABEL_TOLERANCES.items():
+            setattr(settings, key, value)
         t0 = time.perf_counter()
         res = clarabel.DefaultSolver(p_csc, q, a_csc, b, self.cones, settings).solve()
         elapsed = time.perf_counter() - t0

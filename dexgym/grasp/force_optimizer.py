@@ -48,7 +48,7 @@ import numpy as np
 from dexgym.grasp._checks import as_array, friction_coefficients, positive_int
 from dexgym.grasp._clarabel import ClarabelForm
 from dexgym.grasp._conic import BufferedConic
-from dexgym.grasp.friction import pyramid_halfspaces
+from dexgym.grasp.friction import pyramid_halfspaces, stacked_pyramid_halfspaces
 
 #: method -> (objective, cone model)
 METHODS: dict[str, tuple[str, str]] = {
@@ -171,6 +171,11 @@ class ForceOptimizer:
             for i in range(n):
                 a_pattern[6 + i * ng : 6 + (i + 1) * ng, 3 * i : 3 * i + 3] = True
             self._qp = BufferedConic(3 * n, m, "daqp", {"daqp": opts}, a_pattern=a_pattern)
+            # a[3i + k, 6 + i n_g + j] = component k of face j of contact i
+            i_, j_, k_ = np.meshgrid(np.arange(n), np.arange(ng), np.arange(3), indexing="ij")
+            self._pyr_var, self._pyr_row = 3 * i_ + k_, 6 + i_ * ng + j_
+            self._pyr_template = stacked_pyramid_halfspaces(np.zeros(n), ng)
+            self._pyr_cos = -np.cos(np.pi / ng)
             qp = self._qp
             qp.lba[self._row_pyr] = -np.inf
             qp.uba[self._row_pyr] = 0.0
@@ -309,12 +314,11 @@ class ForceOptimizer:
         key = mu.tobytes()
         if key == self._mu_cached:
             return
-        ng = self.n_edges
-        a = self._qp.a
-        base = self._row_pyr.start
-        for i, m in enumerate(mu):
-            a[:, base + i * ng : base + (i + 1) * ng] = 0.0
-            a[3 * i : 3 * i + 3, base + i * ng : base + (i + 1) * ng] = pyramid_halfspaces(m, ng, normalize=True).T
+        # stacked_pyramid_halfspaces(mu, n_edges, normalize=True), inlined on precomputed angles
+        faces = self._pyr_template.copy()
+        faces[:, :, 0] = self._pyr_cos * mu[:, None]
+        faces /= np.sqrt(1.0 + faces[:, :, :1] ** 2)
+        self._qp.a[self._pyr_var, self._pyr_row] = faces
         self._mu_cached = key
 
     def _solve_daqp(self, p: _Problem, args: tuple) -> ForceSolution:

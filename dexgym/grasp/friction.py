@@ -50,6 +50,21 @@ def pyramid_halfspaces(mu: float, n_edges: int = 8, normalize: bool = False) -> 
     return a
 
 
+def stacked_pyramid_halfspaces(mu: np.ndarray, n_edges: int = 8, normalize: bool = False) -> np.ndarray:
+    """:func:`pyramid_halfspaces` of every contact at once: (n, n_edges, 3) for (n,) ``mu`` (validated)."""
+    mu = np.atleast_1d(np.asarray(mu, dtype=float))
+    mu = friction_coefficients(mu, len(mu))
+    n_edges = positive_int("n_edges", n_edges, minimum=3)
+    phi = 2.0 * np.pi * np.arange(1, n_edges + 1) / n_edges + np.pi / n_edges
+    out = np.empty((len(mu), n_edges, 3))
+    out[:, :, 0] = (-np.cos(np.pi / n_edges) * mu)[:, None]
+    out[:, :, 1] = np.cos(phi)
+    out[:, :, 2] = np.sin(phi)
+    if normalize:
+        out /= np.sqrt(1.0 + out[:, :, :1] ** 2)
+    return out
+
+
 def block_pyramid_halfspaces(mu: np.ndarray, n_edges: int = 8, normalize: bool = False) -> np.ndarray:
     """Block-diagonal pyramid inequalities ``A f <= 0`` (n n_g x 3n) for stacked contact forces."""
     mu = np.atleast_1d(np.asarray(mu, dtype=float))
