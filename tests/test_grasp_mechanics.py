@@ -41,6 +41,7 @@ from dexgym.grasp import (
     pyramid_halfspaces,
     q_distance,
     skew,
+    solver_friction,
     transmission_ratios,
 )
 from dexgym.kinematics import HandKinematics
@@ -392,6 +393,11 @@ def test_grasp_state_balances_the_held_object_and_monitor_reports(held_env):
     # The settled object is (nearly) static: the solver's contact forces carry its weight.
     residual = state.G @ state.forces.reshape(-1) + gravity
     assert np.abs(residual[:3]).max() < 0.02 * mass * 9.81
+    # The solver's forces lie in the friction cones of the coefficients MuJoCo applies.
+    mu_sim = solver_friction(sc, d, state)
+    assert mu_sim.shape == (state.n_contacts,) and np.all(mu_sim > 0)
+    assert friction_margin(state.forces, mu_sim) >= -1e-9
+    assert np.all(state.forces[:, 0] >= 0)
     monitor = GraspQualityMonitor(torque_scale_m=sc.obj.size_m[0])
     quality = monitor(state)
     assert set(quality) == {"force_closure", "epsilon", "epsilon_error_bound", "friction_margin"}

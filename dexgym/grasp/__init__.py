@@ -49,7 +49,14 @@ from dexgym.grasp.quality import (
     q_distance,
     transmission_ratios,
 )
-from dexgym.grasp.state import GraspState, contact_bodies, grasp_state_from_contacts, hand_jacobian
+from dexgym.grasp.state import (
+    GraspState,
+    contact_bodies,
+    grasp_state_from_contacts,
+    hand_jacobian,
+    solver_contact_indices,
+    solver_friction,
+)
 
 __all__ = [
     "METHODS",
@@ -90,5 +97,7 @@ __all__ = [
     "pyramid_halfspaces",
     "q_distance",
     "skew",
+    "solver_contact_indices",
+    "solver_friction",
     "transmission_ratios",
 ]

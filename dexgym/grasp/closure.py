@@ -78,8 +78,12 @@ def matrix_rank(a: np.ndarray, rtol: float = RANK_RTOL) -> int:
     return int(np.sum(s > rtol * max(float(s[0]), 1e-300)))
 
 
-def _row_space(a: np.ndarray, rtol: float = RANK_RTOL) -> tuple[np.ndarray, np.ndarray]:
-    """``(orthonormal basis of the row space (r, n), of the null space (n, n - r))`` from one SVD."""
+def _row_space(a: np.ndarray, rtol: float = RANK_RTOL, full: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    """``(orthonormal basis of the row space (r, n), of the null space (n, n - r) or None)`` from one SVD."""
+    if not full:
+        _, s, vt = np.linalg.svd(a, full_matrices=False)
+        rank = int(np.sum(s > rtol * max(float(s[0]) if s.size else 0.0, 1e-300)))
+        return vt[:rank], None
     _, s, vt = np.linalg.svd(a)
     rank = int(np.sum(s > rtol * max(float(s[0]) if s.size else 0.0, 1e-300)))
     return vt[:rank], vt[rank:].T
@@ -199,17 +203,25 @@ def force_closure(
     if cone not in ("pyramid", "exact"):
         raise ValueError(f"cone={cone!r} is not a cone model; expected 'pyramid' or 'exact'")
     n_edges = positive_int("n_edges", n_edges, minimum=3)
+    j = None if J is None else as_array("J", J, (3 * n, None))
+    return _force_closure(g, mu_arr, n_edges, j, cone, margin_tol)
+
+
+def _force_closure(
+    g: np.ndarray, mu_arr: np.ndarray, n_edges: int, j: np.ndarray | None, cone: str, margin_tol: float
+) -> ForceClosureResult:
+    """:func:`force_closure` on validated arguments."""
+    n = g.shape[1] // 3
     if n == 0:
-        return ForceClosureResult(False, 0, None if J is None else True, 0.0, None, "no_contacts", "none")
+        return ForceClosureResult(False, 0, None if j is None else True, 0.0, None, "no_contacts", "none")
     if np.any(mu_arr == 0):  # a frictionless contact transmits its normal force only
         g = g.copy()
         idx = 3 * np.nonzero(mu_arr == 0)[0]
         g[:, idx + 1] = g[:, idx + 2] = 0.0
-    rows, null = _row_space(g)
+    rows, null = _row_space(g, full=j is not None)
     rank = rows.shape[0]
     controllable = None
-    if J is not None:
-        j = as_array("J", J, (3 * n, None))
+    if j is not None:
         controllable = True if null.shape[1] == 0 else matrix_rank(j.T @ null) == null.shape[1]
     if cone == "pyramid":
         qp = _QP_CACHE.get((n, n_edges))

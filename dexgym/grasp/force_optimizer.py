@@ -21,21 +21,26 @@ is solved (``f`` is what the solvers return; ``lambda = E^T (f + G^+ w)``, see
 :func:`internal_force_coordinates`). When ``G`` is rank-deficient the lambda-form silently drops the part
 of ``w`` outside ``R(G)``; the f-form reports the problem infeasible instead.
 
-**Solvers (chosen by measurement, see benchmarks/force_qp.py and the report in the module's tests):**
-pyramid methods use DAQP through ``casadi.conic`` on a dense structure built once per
-``(n_contacts, n_joints, n_edges, method)`` and evaluated through ``Function.buffer()``; exact cones
-use Clarabel (interior point; CasADi's only free SOCP plugin, SuperSCS, is inaccurate here).
-Neither CasADi's DAQP interface (it rebuilds DAQP's workspace on every call) nor Clarabel uses an
-initial guess, so there is no warm start to pass: what is reused is the built Function, its buffers
-and the constant rows of the constraint matrix.
+**Solvers (chosen by measurement on this 2-core machine).** Pyramid methods use DAQP through
+``casadi.conic`` on a dense structure built once per ``(n_contacts, n_joints, n_edges, method)`` and
+evaluated through ``Function.buffer()``: ~17-20 us per solve for 4-5 contacts (benchmarks/force_qp.py).
+On the same 5-contact QPs through ordinary CasADi calls: DAQP 180 us, proxqp 335 us, qpOASES 425 us,
+PIQP 450 us, OSQP at 1e-9 tolerances 870 us (and design/MEASURED.md: HiGHS hung on some, proxsuite
+false infeasibility, OSQP at default tolerances ~1e-3 off). Exact cones use Clarabel (interior point,
+~260 us; CasADi's only free SOCP plugin, SuperSCS, is inaccurate per MEASURED.md). Neither CasADi's
+DAQP interface (it rebuilds DAQP's workspace on every call, casadi/interfaces/daqp/daqp_runtime.hpp)
+nor Clarabel uses an initial guess, so there is no warm start to pass: what is reused is the built
+Function, its buffers and the constant rows of the constraint matrix (the pyramid rows are rewritten
+only when mu changes).
 
-**Certified results.** A DAQP result is checked by a CasADi SX function on the same buffers
-(primal violation, stationarity and complementarity residuals); only a result that passes is
-``optimal``. Otherwise the solver's own status is read, the problem is re-solved with Clarabel and,
-if it is infeasible, a relaxed problem gives the least-infeasible forces: cones and ``f_n >= 0``
-kept, and ``min 1/2 |S_w (G f + w)|^2 + 1/2 |s_tau / tau_lim|^2 + 1/2 rho |f|^2`` with torque slack
+**Certified results.** A DAQP result counts only if DAQP exits optimal (the conic raises otherwise)
+and a CasADi SX function on the same buffers confirms it: every constraint within ``feas_tol`` and
+no NaN/inf anywhere (a non-finite input is then reported as a ``ValueError`` naming it). Otherwise
+the problem is re-solved with Clarabel (``solver_status`` says why) and, if it is infeasible, a
+relaxed problem gives the least-infeasible forces: cones and ``f_n >= 0`` kept, and
+``min 1/2 |S_w (G f + w)|^2 + 1/2 |s_tau / tau_lim|^2 + 1/2 rho |f|^2`` with torque slack
 ``s_tau >= 0`` (``S_w = diag(1, 1, 1, 1/L, 1/L, 1/L)``, ``L`` the largest contact lever arm); those
-forces come back with ``feasible=False``, ``relaxed=True`` and the residuals.
+forces come back with ``feasible=False``, ``relaxed=True``, ``wrench_residual`` and ``torque_excess``.
 """
 
 from __future__ import annotations
@@ -58,11 +63,15 @@ METHODS: dict[str, tuple[str, str]] = {
     "socp_qp": ("torque", "cone"),
 }
 
-#: DAQP settings per objective, picked by benchmarks/force_qp.py (proximal-point regularisation
-#: ``eps_prox`` must be > 0 for LPs and for a singular Hessian J J^T).
+#: DAQP settings per objective, picked on benchmarks/force_qp.py's 1000 dlr_hit2 grasps (relative
+#: objective gap to Clarabel at 1e-10 / DAQP failures caught by the certificate check):
+#: torque: eps_prox 0 -> gap 2.5e-8, 1 "optimal" exit violating a constraint by 1.8e-3;
+#:         1e-6 -> 6.1e-9, none; 1e-4 -> 2.0e-7, none.
+#: normal_force (an LP: eps_prox must be > 0): 1e-2 -> 3.2e-11, none; 0.1 -> 1 iteration limit;
+#:         1.0 -> 5 iteration limits (p95 77 us). (1e-6 stopped ~5e-4 short on a smaller sample.)
 DAQP_SETTINGS: dict[str, dict[str, float]] = {
     "torque": {"eps_prox": 1e-6},
-    "normal_force": {"eps_prox": 0.1},
+    "normal_force": {"eps_prox": 1e-2},
 }
 
 

@@ -83,10 +83,10 @@ def grasp_matrix(points: np.ndarray, frames: np.ndarray, reference: np.ndarray) 
     fr = as_array("frames", frames, (len(pts), 3, 3))
     p = as_array("reference", reference, (3,))
     rot = np.transpose(fr, (0, 2, 1))  # R_i: columns are the contact axes
-    mom = np.cross((pts - p)[:, None, :], fr)  # row k: (c_i - p) x axis_k  -> (S(c-p) R_i)^T
+    mom = skew(pts - p) @ rot  # S(c_i - p) R_i
     g = np.empty((6, 3 * len(pts)))
     g[:3] = np.transpose(rot, (1, 0, 2)).reshape(3, -1)
-    g[3:] = np.transpose(mom, (2, 0, 1)).reshape(3, -1)
+    g[3:] = np.transpose(mom, (1, 0, 2)).reshape(3, -1)
     return g
 
 

@@ -6,12 +6,16 @@ contacts with 8-edge pyramids on this machine -- more than a whole environment s
 rigorous error bound, recomputing the hull only when that bound exceeds a tolerance.
 
 **The bound.** ``eps(W) = max(0, min_{|u|=1} h_W(u))`` with ``h_W(u) = max_j u . w_j`` the support
-function. If every primitive wrench moved by at most ``delta`` (same contact and edge order),
-``|h_W(u) - h_W'(u)| <= delta`` for all unit ``u``, so ``eps(W') >= eps(W) - delta``. And for any
-set ``U`` of unit directions, ``eps(W') <= max(0, min_{u in U} h_W'(u))``. The tracker keeps the
-facet normals ``U`` of the last exact hull nearest the origin and returns
-``estimate = max(0, min_{u in U} h_W'(u))`` with ``error_bound = estimate - max(0, eps(W) - delta)``:
-the exact value lies in ``[estimate - error_bound, estimate]``.
+function. Upper bound: for any set ``U`` of unit directions, ``eps(W') <= max(0, min_{u in U} h_W'(u))``;
+the tracker keeps the facet normals ``U`` of the last exact hull nearest the origin. Lower bound:
+let wrench ``w_j`` move by ``Delta_j`` (same contact and edge order) and let ``beta_j`` be the smallest
+offset (distance from the origin) of the old facets through vertex ``j``. Every unit ``u`` lies in
+the normal cone of some old vertex ``j`` (the cone spanned by the normals of its facets), where
+``u . w_j >= beta_j`` (a normalised positive combination of facet normals ``u_k`` has
+``u . w_j >= min_k u_k . w_j``), so ``h_W'(u) >= u . w'_j >= beta_j - |Delta_j|`` and
+``eps(W') >= max(0, min_j (beta_j - |Delta_j|))`` (>= ``eps(W) - max_j |Delta_j|``). The tracker returns
+``estimate`` (the upper bound) and ``error_bound = estimate - lower bound``: the exact value lies in
+``[estimate - error_bound, estimate]``.
 """
 
 from __future__ import annotations
@@ -19,9 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 from dexgym.grasp._checks import positive_float, positive_int
-from dexgym.grasp.closure import force_closure
-from dexgym.grasp.friction import friction_margin
-from dexgym.grasp.quality import _hull, primitive_wrenches
+from dexgym.grasp.closure import MARGIN_TOL, _force_closure
+from dexgym.grasp.quality import _hull, _primitive_wrenches
 from dexgym.grasp.state import GraspState
 
 
@@ -34,7 +37,7 @@ class EpsilonTracker:
         n_directions: facet normals kept from an exact hull (those nearest the origin).
     """
 
-    def __init__(self, abs_tol: float = 1e-3, rel_tol: float = 0.05, n_directions: int = 64) -> None:
+    def __init__(self, abs_tol: float = 1e-2, rel_tol: float = 0.1, n_directions: int = 64) -> None:
         self.abs_tol = positive_float("abs_tol", abs_tol, allow_zero=True)
         self.rel_tol = positive_float("rel_tol", rel_tol, allow_zero=True)
         self.n_directions = positive_int("n_directions", n_directions)
@@ -42,6 +45,7 @@ class EpsilonTracker:
         self._w0: np.ndarray | None = None
         self._eps0 = 0.0
         self._dirs: np.ndarray | None = None
+        self._beta: np.ndarray | None = None
         self.n_exact = 0
         self.n_cached = 0
 
@@ -61,6 +65,10 @@ class EpsilonTracker:
         order = np.argsort(offsets)[: self.n_directions]
         self._dirs = hull.equations[order, :-1].copy()
         self._eps0 = max(0.0, float(offsets.min()))
+        # beta_j: smallest offset of the facets through vertex j (inf for points that are no vertex)
+        beta = np.full(len(self._w0), np.inf)
+        np.minimum.at(beta, hull.simplices.ravel(), np.repeat(offsets, hull.simplices.shape[1]))
+        self._beta = beta
         return self._eps0
 
     def __call__(self, wrenches: np.ndarray, key: object = None) -> tuple[float, float]:
@@ -72,9 +80,10 @@ class EpsilonTracker:
         w = np.asarray(wrenches, dtype=float)
         if self._w0 is None or key != self._key or w.shape != self._w0.shape or self._dirs is None:
             return self.exact(w, key), 0.0
-        delta = float(np.sqrt(((w - self._w0) ** 2).sum(axis=1)).max(initial=0.0))
+        moved = np.sqrt(((w - self._w0) ** 2).sum(axis=1))
+        lower = max(0.0, float((self._beta - moved).min()))
         estimate = max(0.0, float((self._dirs @ w.T).max(axis=1).min()))
-        bound = estimate - max(0.0, self._eps0 - delta)
+        bound = estimate - lower
         if bound > max(self.abs_tol, self.rel_tol * self._eps0):
             return self.exact(w, key), 0.0
         self.n_cached += 1
@@ -107,15 +116,19 @@ class GraspQualityMonitor:
 
     def __call__(self, state: GraspState) -> dict[str, float | bool]:
         """Quality of one instant (see the class docstring); ``friction_margin`` in N (from the solver forces)."""
-        out: dict[str, float | bool] = {"friction_margin": friction_margin(state.forces, state.mu)}
+        f = state.forces  # a GraspState is validated when built: the checks are skipped here
         if state.n_contacts == 0:
-            out.update(force_closure=False, epsilon=0.0, epsilon_error_bound=0.0)
-            return out
-        out["force_closure"] = force_closure(state.G, state.mu, self.n_edges).force_closure
+            return {"friction_margin": np.inf, "force_closure": False, "epsilon": 0.0, "epsilon_error_bound": 0.0}
+        out: dict[str, float | bool] = {
+            "friction_margin": float((state.mu * f[:, 0] - np.hypot(f[:, 1], f[:, 2])).min())
+        }
+        out["force_closure"] = _force_closure(
+            state.G, state.mu, self.n_edges, None, "pyramid", MARGIN_TOL
+        ).force_closure
         if self.mode == "off":
             out["epsilon"], out["epsilon_error_bound"] = float("nan"), float("nan")
             return out
-        w = primitive_wrenches(state.G, state.mu, self.n_edges, self.torque_scale_m)
+        w = _primitive_wrenches(state.G, state.mu, self.n_edges, self.torque_scale_m)
         key = (tuple(state.fingers.tolist()), tuple(state.is_tip.tolist()))
         if self.mode == "exact":
             out["epsilon"], out["epsilon_error_bound"] = self.tracker.exact(w, key), 0.0

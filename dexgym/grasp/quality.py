@@ -10,7 +10,8 @@ A frictionless contact (``mu = 0``) contributes its single normal wrench.
 
 **Ferrari-Canny epsilon** (L1 metric): the radius of the largest origin-centred ball inside the
 convex hull of the primitive wrenches, i.e. the weakest wrench the grasp resists with unit total
-normal force ``sum f_n <= 1``. Computed from the qhull facets (``scipy.spatial.ConvexHull``):
+normal force ``sum f_n <= 1``. Computed from the qhull facets (``scipy.spatial.ConvexHull``, option
+``QJ``):
 ``eps = min_k -offset_k`` over facets ``normal_k . x + offset_k <= 0`` when the origin is inside, else 0.
 A hull of dimension < 6 (rank-deficient wrenches, e.g. two hard-finger contacts) gives 0.
 """
@@ -49,12 +50,19 @@ def primitive_wrenches(
     mu = friction_coefficients(mu, n)
     length = positive_float("torque_scale_m", torque_scale_m)
     n_edges = positive_int("n_edges", n_edges, minimum=3)
+    return _primitive_wrenches(g, mu, n_edges, length)
+
+
+def _primitive_wrenches(g: np.ndarray, mu: np.ndarray, n_edges: int, length: float) -> np.ndarray:
+    """:func:`primitive_wrenches` on validated arguments (``mu`` an (n,) array)."""
+    n = len(mu)
     theta = 2.0 * np.pi * np.arange(1, n_edges + 1) / n_edges
-    edges = np.empty((n, n_edges, 3))  # pyramid_edges for every contact at once
-    edges[:, :, 0] = 1.0
-    edges[:, :, 1] = mu[:, None] * np.cos(theta)
-    edges[:, :, 2] = mu[:, None] * np.sin(theta)
-    w = np.einsum("nek,dnk->ned", edges, g.reshape(6, n, 3))
+    edges_t = np.empty((n, 3, n_edges))  # pyramid_edges of every contact, transposed
+    edges_t[:, 0] = 1.0
+    edges_t[:, 1] = mu[:, None] * np.cos(theta)
+    edges_t[:, 2] = mu[:, None] * np.sin(theta)
+    blocks = g.reshape(6, n, 3).transpose(1, 0, 2)  # (n, 6, 3): G_i
+    w = np.transpose(blocks @ edges_t, (0, 2, 1))  # (n, n_edges, 6)
     w[:, :, 3:] /= length
     if np.all(mu > 0):
         return w.reshape(-1, 6)
@@ -74,7 +82,10 @@ def _hull(wrenches: np.ndarray) -> ConvexHull | None:
     if s[0] == 0 or np.sum(s > _RANK_RTOL * s[0]) < dim:
         return None
     try:
-        return ConvexHull(w)
+        # QJ (joggled input) instead of the default exact merging: about twice as fast on these
+        # sets (2.8 vs 6.1 ms for 40 wrenches here); the joggle moves points by ~1e-11 relative,
+        # so epsilon moves by no more (epsilon is 1-Lipschitz in the points).
+        return ConvexHull(w, qhull_options="QJ")
     except QhullError:
         return None
 

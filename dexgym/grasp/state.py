@@ -88,26 +88,46 @@ def grasp_state_from_contacts(
     )
 
 
+def _match_points(data: mujoco.MjData, points: np.ndarray) -> np.ndarray:
+    """Index into ``data.contact`` of the solver contact at each of ``points`` (exact positions)."""
+    pos = data.contact.pos[: data.ncon]
+    out = np.empty(len(points), dtype=int)
+    for i, p in enumerate(points):
+        k = np.nonzero(np.all(np.abs(pos - p) < 1e-12, axis=1))[0]
+        if k.size == 0:
+            raise ValueError(f"contact {i} at {p.tolist()} is not among data.contact")
+        out[i] = k[0]
+    return out
+
+
+def solver_contact_indices(scene: Scene, data: mujoco.MjData, state: GraspState) -> np.ndarray:
+    """Index into ``data.contact`` of each contact of ``state`` (matched by position; ``ContactSet`` keeps none)."""
+    return _match_points(data, state.points)
+
+
 def contact_bodies(scene: Scene, data: mujoco.MjData, state: GraspState) -> np.ndarray:
     """Body id of the hand link carrying each contact of ``state``.
 
-    Fingertip contacts use ``scene.tip_body``; other contacts are matched by position to the
-    solver's contacts in ``data.contact`` (``ContactSet`` does not carry the geom).
+    Fingertip contacts use ``scene.tip_body``; other contacts are matched to the solver's contacts
+    in ``data.contact`` by position.
     """
     out = np.empty(state.n_contacts, dtype=int)
-    con = data.contact
-    for i in range(state.n_contacts):
-        f = int(state.fingers[i])
-        if state.is_tip[i] and f >= 0:
-            out[i] = scene.tip_body[f]
-            continue
-        k = np.nonzero(np.all(np.abs(con.pos[: data.ncon] - state.points[i]) < 1e-12, axis=1))[0]
-        if k.size == 0:
-            raise ValueError(f"contact {i} at {state.points[i].tolist()} is not among data.contact")
-        g1, g2 = con.geom[k[0]]
-        hand_geom = g2 if g1 == scene.object_geom else g1
-        out[i] = scene.model.geom_bodyid[hand_geom]
+    tip = state.is_tip & (state.fingers >= 0)
+    out[tip] = scene.tip_body[state.fingers[tip]]
+    others = np.nonzero(~tip)[0]
+    for i, k in zip(others, _match_points(data, state.points[others]), strict=True):
+        g1, g2 = data.contact.geom[k]
+        out[i] = scene.model.geom_bodyid[g2 if g1 == scene.object_geom else g1]
     return out
+
+
+def solver_friction(scene: Scene, data: mujoco.MjData, state: GraspState) -> np.ndarray:
+    """The sliding friction coefficient MuJoCo applies at each contact of ``state`` (``data.contact.friction[:, 0]``).
+
+    MuJoCo combines the two geoms' coefficients (by default the larger one wins), so this can differ
+    from the object's own ``friction``; pass it as ``mu`` to compare the solver's forces with their cone.
+    """
+    return data.contact.friction[solver_contact_indices(scene, data, state), 0].copy()
 
 
 def hand_jacobian(
