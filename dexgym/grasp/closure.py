@@ -148,8 +148,8 @@ class ForceClosureQP:
                 qp.uba[6 + i * ng] = -1.0
         self._mu_key = key
 
-    def solve(self, row_space: np.ndarray, mu: np.ndarray) -> tuple[float, np.ndarray | None, str]:
-        """``(margin, lambda* (n, 3), status)`` for an orthonormal row basis (r, 3n) of G and (n,) ``mu``."""
+    def solve(self, row_space: np.ndarray, mu: np.ndarray) -> tuple[float, np.ndarray | None, str, str]:
+        """``(margin, lambda* (n, 3), status, solver)`` for an orthonormal row basis (r, 3n) of G and (n,) ``mu``."""
         n, qp = self.n, self._qp
         self._write_cones(mu)
         r = row_space.shape[0]
@@ -163,12 +163,10 @@ class ForceClosureQP:
             if probe == 0.0 and viol <= 1e-7 * (1.0 + x_max):
                 lam = qp.x.reshape(n, 3).copy()
                 depth = float(-(qp.z[6:][qp.uba[6:] < 0]).max()) - viol  # every distance >= depth
-                return depth / float(np.linalg.norm(qp.x)), lam, "optimal"
-            return _socp_margin(row_space, mu, self.ng, pyramid=True)
-        status = qp.status()
-        if status == "infeasible":
-            return 0.0, None, "infeasible"
-        return _socp_margin(row_space, mu, self.ng, pyramid=True)
+                return depth / float(np.linalg.norm(qp.x)), lam, "optimal", "daqp"
+        elif qp.status() == "infeasible":
+            return 0.0, None, "infeasible", "daqp"
+        return (*_socp_margin(row_space, mu, self.ng, pyramid=True), "clarabel")
 
 
 _QP_CACHE: dict[tuple[int, int], ForceClosureQP] = {}
@@ -227,8 +225,7 @@ def _force_closure(
         qp = _QP_CACHE.get((n, n_edges))
         if qp is None:
             qp = _QP_CACHE[(n, n_edges)] = ForceClosureQP(n, n_edges)
-        margin, lam, status = qp.solve(rows, mu_arr)
-        solver = "daqp" if status in ("optimal", "infeasible") else "clarabel"
+        margin, lam, status, solver = qp.solve(rows, mu_arr)
     else:
         margin, lam, status = _socp_margin(rows, mu_arr, n_edges, pyramid=False)
         solver = "clarabel"

@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dexgym.grasp._checks import as_array, friction_coefficients, positive_int
+from dexgym.grasp._checks import as_array, friction_coefficients, positive_float, positive_int
 from dexgym.grasp._clarabel import ClarabelForm
 from dexgym.grasp._conic import BufferedConic
 from dexgym.grasp.friction import pyramid_halfspaces, stacked_pyramid_halfspaces
@@ -133,8 +133,8 @@ class ForceOptimizer:
         n_joints: number of joint (or actuated) coordinates ``n_j`` (columns of ``J``).
         n_edges: edges of the linearised friction pyramids (>= 3; seed 003 used 8).
         method: ``qp`` | ``lp`` | ``socp`` | ``socp_qp`` (see the module docstring).
-        feas_tol: absolute tolerance (N, N m) on the constraint violation of an accepted solution.
-        kkt_tol: relative tolerance on the stationarity/complementarity residuals of a DAQP solution.
+        feas_tol: tolerance on the constraint violation of an accepted solution, in the constraints'
+            units (N, N m) and relative to ``1 + max|f|``.
         relax_weight: ``rho`` of the relaxed problem's force regulariser (relative to its other terms).
         daqp_options: overrides of :data:`DAQP_SETTINGS` for this method's objective.
 
@@ -150,7 +150,6 @@ class ForceOptimizer:
         n_edges: int = 8,
         method: str = "qp",
         feas_tol: float = 1e-6,
-        kkt_tol: float = 1e-6,
         relax_weight: float = 1e-6,
         daqp_options: dict[str, float] | None = None,
     ) -> None:
@@ -161,7 +160,8 @@ class ForceOptimizer:
             raise ValueError(f"method={method!r} is not a force-optimisation method; expected one of {sorted(METHODS)}")
         self.method = method
         self.objective_kind, self.cone = METHODS[method]
-        self.feas_tol, self.kkt_tol, self.relax_weight = float(feas_tol), float(kkt_tol), float(relax_weight)
+        self.feas_tol = positive_float("feas_tol", feas_tol)
+        self.relax_weight = positive_float("relax_weight", relax_weight)
         n, ng, nj = self.n_contacts, self.n_edges, self.n_joints
         self.n_vars = 3 * n
         self._normal_idx = np.arange(0, 3 * n, 3)

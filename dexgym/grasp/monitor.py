@@ -1,7 +1,15 @@
 """Per-step grasp quality: force closure, Ferrari-Canny epsilon (cached, with a stated error bound), friction margin.
 
-The exact epsilon needs a 6-D convex hull of the primitive wrenches (qhull): about 1.5 ms for five
-contacts with 8-edge pyramids on this machine -- more than a whole environment step (~0.9 ms).
+**Cost (measured on this 2-core machine, ``HoldForce-v0`` with its default disturbances, dlr_hit2,
+5 fingertip contacts, 8-edge pyramids, 4 episodes of 125 steps; ``env.step`` itself: median 640 us).**
+The exact epsilon needs a 6-D convex hull of 40 primitive wrenches (~1700 facets): ~3 ms with qhull
+(option ``QJ``; 6 ms with its default exact merging) -- several environment steps. With
+:class:`GraspQualityMonitor` defaults (cached epsilon, ``abs_tol=0.01``, ``rel_tol=0.1``) a call costs
+median 215 us, mean 600 us, p95 3.2 ms: force closure ~60 us (SVD + DAQP QP), epsilon from the cache
+~25 us, exact recomputation on 12 % of the steps; the stated error bound had median 0.014 and max
+0.033 (<= 10 % of epsilon ~0.25-0.30). Building the :class:`~dexgym.grasp.state.GraspState` from
+``env.unwrapped.contacts`` adds ~100 us. ``epsilon="exact"`` costs ~3.3 ms per call, ``"off"`` (force closure and friction margin) ~140 us.
+
 :class:`EpsilonTracker` re-uses the hull of an earlier step and returns an estimate with a
 rigorous error bound, recomputing the hull only when that bound exceeds a tolerance.
 
