@@ -8,7 +8,8 @@ The exact epsilon needs a 6-D convex hull of 40 primitive wrenches (~1700 facets
 median 215 us, mean 600 us, p95 3.2 ms: force closure ~60 us (SVD + DAQP QP), epsilon from the cache
 ~25 us, exact recomputation on 12 % of the steps; the stated error bound had median 0.014 and max
 0.033 (<= 10 % of epsilon ~0.25-0.30). Building the :class:`~dexgym.grasp.state.GraspState` from
-``env.unwrapped.contacts`` adds ~100 us. ``epsilon="exact"`` costs ~3.3 ms per call, ``"off"`` (force closure and friction margin) ~140 us.
+``env.unwrapped.contacts`` adds ~100 us. ``epsilon="exact"`` costs ~3.3 ms per call, ``"off"`` (force
+closure and friction margin only) ~140 us.
 
 :class:`EpsilonTracker` re-uses the hull of an earlier step and returns an estimate with a
 rigorous error bound, recomputing the hull only when that bound exceeds a tolerance.
