@@ -114,12 +114,8 @@ def _add_sensors(spec: mujoco.MjSpec, hand: HandModel) -> None:
     frame; the fingertip centres in the object frame.
     """
     con = mujoco.mjtSensor.mjSENS_CONTACT
-    geom, xbody, body, site = (
-        mujoco.mjtObj.mjOBJ_GEOM,
-        mujoco.mjtObj.mjOBJ_XBODY,
-        mujoco.mjtObj.mjOBJ_BODY,
-        mujoco.mjtObj.mjOBJ_SITE,
-    )
+    # frame sensors use body *frames* (xbody); "body" would mean the inertial frame
+    geom, xbody, site = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_XBODY, mujoco.mjtObj.mjOBJ_SITE
     fields = sum(1 << f for f in (_CON_FOUND, _CON_FORCE, _CON_POS, _CON_NORMAL, _CON_TANGENT, _CON_LINVEL))
     for f in hand.fingers:
         s = spec.add_sensor(
@@ -144,11 +140,11 @@ def _add_sensors(spec: mujoco.MjSpec, hand: HandModel) -> None:
         (mujoco.mjtSensor.mjSENS_FRAMELINVEL, "object_linvel_palm"),
         (mujoco.mjtSensor.mjSENS_FRAMEANGVEL, "object_angvel_palm"),
     ):
-        spec.add_sensor(name=name, type=kind, objtype=body, objname="object", reftype=body, refname="palm")
+        spec.add_sensor(name=name, type=kind, objtype=xbody, objname="object", reftype=xbody, refname="palm")
     for f in hand.fingers:
         spec.add_sensor(
             name=f"{f.name}_tip_in_object", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=site,
-            objname=f"{f.name}_tip", reftype=body, refname="object",
+            objname=f"{f.name}_tip", reftype=xbody, refname="object",
         )  # fmt: skip
 
 

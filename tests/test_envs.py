@@ -186,3 +186,21 @@ def test_import_does_not_import_torch():
 
 def test_version():
     assert dexgym.__version__
+
+
+def test_state_observation_frames():
+    """object_pos/quat are the object's pose in the palm frame (checked against MuJoCo's poses)."""
+    import mujoco
+
+    env = _unwrapped_check("dexgym/Grasp-v0")
+    obs, _ = env.reset(seed=3)
+    u = env.unwrapped
+    d = u.data
+    rot, pos = u.palm_pose[:3, :3], u.palm_pose[:3, 3]
+    np.testing.assert_allclose(obs["object_pos"], rot.T @ (d.xpos[u.scene.object_body] - pos), atol=1e-12)
+    palm_q = np.zeros(4)
+    mujoco.mju_mat2Quat(palm_q, rot.ravel())
+    rel = np.zeros(4)
+    mujoco.mju_negQuat(palm_q, palm_q)
+    mujoco.mju_mulQuat(rel, palm_q, d.xquat[u.scene.object_body])
+    np.testing.assert_allclose(np.abs(obs["object_quat"] @ rel), 1.0, atol=1e-9)

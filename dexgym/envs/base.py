@@ -197,6 +197,7 @@ class DexHandEnv(gym.Env):
         self._episode_steps = max(1, self.max_episode_steps)
         self._n_taxels = int(np.prod(self.tactile.shape))
 
+        self._policy_diagnostics: dict[str, Any] = {}
         self._renderer: mujoco.Renderer | None = None
         self._step_count = 0
         self._clipped_total = 0
@@ -405,6 +406,13 @@ class DexHandEnv(gym.Env):
         else:
             self.data.ctrl[:] = 0.0
 
+    def set_policy_diagnostics(self, diagnostics: dict[str, Any]) -> None:
+        """Let the acting policy (an expert) report its solve time and status for the next ``info``.
+
+        They appear as ``info["expert_<key>"]`` of the step that applies the action.
+        """
+        self._policy_diagnostics = diagnostics
+
     def step(self, action: Any):
         a, n_clipped = self._validate_action(action)
         self._clipped_total += n_clipped
@@ -418,6 +426,10 @@ class DexHandEnv(gym.Env):
         reward = float(sum(terms.values()))
         terminated = bool(self._terminated())
         info = self._info(reward_terms=terms, clipped=n_clipped)
+        if self._policy_diagnostics:
+            for k, v in self._policy_diagnostics.items():
+                info[f"expert_{k}"] = v
+            self._policy_diagnostics = {}
         return self._observation(), reward, terminated, False, info
 
     # ------------------------------------------------------------------ bookkeeping

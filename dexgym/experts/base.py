@@ -132,4 +132,5 @@ def _load_all() -> None:
 #: modules that define registered experts (one line per module)
 _EXPERT_MODULES: list[str] = [
     "dexgym.experts.scripted",
+    "dexgym.experts.grasp_force",
 ]

@@ -85,6 +85,10 @@ def _add_finger(palm, finger: FingerSpec, density: float) -> tuple[str, ...]:
             for row in finger.tip:
                 nxt = nxt @ row.matrix()
         end = nxt[:3, 3]
+        if k + 1 == n and np.linalg.norm(end) > finger.tip_radius_m:
+            # The distal capsule stops a tip radius short of the fingertip centre, so its end cap
+            # lies inside the fingertip sphere: the pad, not the phalanx, makes fingertip contacts.
+            end = end * (1.0 - finger.tip_radius_m / np.linalg.norm(end))
         name = f"{finger.name}_link{k}"
         if np.linalg.norm(end) > 1e-6:
             _add_hand_geom(
@@ -151,6 +155,8 @@ def add_hand(
     palm = spec.worldbody.add_body(name="palm", pos=np.asarray(palm_pos_m, dtype=float), quat=mat_to_quat(rot))
     palm.mass = hand.palm_mass_kg
     palm.explicitinertial = True
+    palm.ipos = [0.0, 0.0, 0.0]  # inertial frame at the palm frame (not the body's world pose)
+    palm.iquat = [1.0, 0.0, 0.0, 0.0]
     palm.inertia = [1e-3, 1e-3, 1e-3]
     for k, box in enumerate(hand.palm):
         _add_hand_geom(

@@ -110,7 +110,10 @@ def dlr_hit2(pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
     # Open: fingers at their extension limit, thumb abducted away from the grasp centre.
     open_pose = {f"{n}_flex1": 5 * DEG for n in names} | {f"{n}_flex2": 5 * DEG for n in names}
     open_pose["thumb_aa"] = -15 * DEG
-    close_pose = {f"{n}_flex1": 80 * DEG for n in names} | {f"{n}_flex2": 60 * DEG for n in names}
+    # Closed: a fingertip (pad-first) closing -- the distal joints curl less than the proximal ones,
+    # so the pads, not the phalanges, meet an object in front of the palm.
+    close_pose = {f"{n}_flex1": 80 * DEG for n in names} | {f"{n}_flex2": 40 * DEG for n in names}
+    close_pose |= {"thumb_aa": 0.0, "thumb_flex1": 85 * DEG, "thumb_flex2": 15 * DEG}
     # Mounted so that world x = finger direction (wrist z), world y = back of the hand (wrist x),
     # world z = wrist y: the seed-002 cylinder (axis along wrist y) stands upright in front of the palm.
     mount_rot = ((0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0))

@@ -1,0 +1,333 @@
+"""Force-optimisation experts: ``grasp_qp`` (Grasp-v0) and ``hold_qp`` (HoldForce-v0).
+
+Both close on the object until the fingertip pads feel it, then, every control step:
+
+1. locate the contacts from touch: joint angles -> fingertip poses (forward kinematics of
+   the hand's own DH rows), tactile centroids (seed 003, eq. 9.19) mapped onto the fingertip
+   spheres give the contact points, their radial directions the normals (seed 003, steps 4-8);
+2. build the grasp matrix G and the hand Jacobian J at the contacts in the contact frames,
+   through the coupling to actuated coordinates (seed 002, eqs. 2.6, 2.10, 2.16);
+3. estimate the load: the object's nominal weight, and for ``hold_qp`` the wrench the grasp
+   is actually carrying, from the motor torques (J^T f = tau - g(q), least squares per finger);
+4. solve the force-distribution problem (default the QP of seed 000, eqs. 8-9: min 1/2|tau|^2,
+   tau = J^T f + g(q), G f = -w, friction pyramids with a safety factor on mu, torque limits
+   with a margin); ``hold_qp`` then adds the internal force (in N(G), so the object's balance is
+   unchanged) that brings the mean fingertip normal force to the target grip;
+5. command it: torques tau in torque mode, or motor set-points theta = q + K^-1 tau in position
+   mode (seed 003, eq. 9.27 with f_ext = -f: the servo's steady torque K (theta - q) is tau).
+
+What they read that a real robot would not have: nothing beyond the hand's own model (link
+masses for g(q)), its joint angles and velocities, the tactile pads, its own commands, and the
+object's *nominal* mass, friction coefficient and shape (for the centre-of-mass estimate). Where the
+observation includes the object pose (``obs_mode`` with ``state``) the centre of mass is taken from
+it; with ``obs_mode="tactile"`` it is estimated from the contacts and the nominal shape.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from dexgym.experts.base import ExpertBase, register_expert
+from dexgym.experts.perception import HandDynamics, tactile_contacts
+from dexgym.grasp import ForceOptimizer, contact_frames, contact_hand_jacobian, grasp_matrix
+from dexgym.kinematics import HandKinematics
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+class TactileForceController(ExpertBase):
+    """Shared machinery of the force experts (see the module docstring).
+
+    Args:
+        env: a dexgym environment (Grasp-v0, HoldForce-v0, any hand with fingertip pads).
+        method: force-optimisation method: ``qp`` (seed 000), ``lp`` (seed 003), ``socp``, ``socp_qp``.
+        n_edges: friction-pyramid edges (seed 003 used 8).
+        mu_safety: the optimiser's friction coefficient is ``mu_safety * mu`` (margin against slip).
+        load_safety: the nominal load is multiplied by this.
+        torque_margin: fraction of the torque limits kept in reserve (seed 003's delta tau).
+        close_speed: closing-path progress per control step before contact (fraction of the path).
+        contact_threshold_n: a fingertip is in contact when its pad total exceeds this (N).
+        preload_rad: extra closing of a finger's servo target once it touches, before the first solve.
+        min_normal_n: every touching fingertip is kept at least this normal force (N) by an internal force.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        method: str = "qp",
+        n_edges: int = 8,
+        mu_safety: float = 0.6,
+        load_safety: float = 1.5,
+        torque_margin: float = 0.1,
+        close_speed: float = 0.02,
+        contact_threshold_n: float = 0.1,
+        preload_rad: float = 0.05,
+        min_normal_n: float = 0.5,
+    ) -> None:
+        super().__init__(env)
+        u = self.unwrapped
+        for name, value in (("mu_safety", mu_safety), ("load_safety", load_safety)):
+            if not value > 0:
+                raise ValueError(f"{name}={value!r} must be positive")
+        if not 0 <= torque_margin < 1:
+            raise ValueError(f"torque_margin={torque_margin!r} must be in [0, 1)")
+        self.method, self.n_edges = method, int(n_edges)
+        self.mu_safety, self.load_safety, self.torque_margin = mu_safety, load_safety, torque_margin
+        self.close_speed, self.threshold, self.preload = close_speed, contact_threshold_n, preload_rad
+        self.min_normal_n = float(min_normal_n)
+        self.hand = u.hand
+        self.kin = HandKinematics(u.hand)
+        self.palm_pose = u.palm_pose.copy()
+        self.dyn = HandDynamics(u.hand, self.palm_pose, u.model.opt.gravity.copy())
+        self.C = u.scene.coupling
+        self.tau_max = u.scene.torque_limits.copy()
+        self.control = u.control
+        self.kp = np.array([a.kp_nm_per_rad for a in u.hand.actuators])
+        m = u.model
+        self.kv = -m.actuator_biasprm[u.scene.actuator_id, 2] if self.control == "position" else np.zeros_like(self.kp)
+        self.act_finger = u.hand.actuator_fingers
+        self.n_fingers = len(u.hand.fingers)
+        c_pinv = np.linalg.pinv(self.C)
+        self._c_pinv = c_pinv
+        self.theta_open = c_pinv @ u.hand.open_pose
+        self.theta_close = c_pinv @ u.hand.close_pose
+        self.mu_nominal = float(u.obj.friction)
+        self.mass_nominal = float(u.obj.total_mass_kg)
+        self.obj = u.obj
+        self._optimizers: dict[int, ForceOptimizer] = {}
+        self.reset()
+
+    # ------------------------------------------------------------------ helpers
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self.progress = np.zeros(self.n_fingers)  # closing-path parameter of each finger
+        self.touched = np.zeros(self.n_fingers, dtype=bool)
+        self.last_ctrl: np.ndarray | None = None
+        self.load_estimate: np.ndarray | None = None
+
+    def optimizer(self, n_contacts: int) -> ForceOptimizer:
+        if n_contacts not in self._optimizers:
+            self._optimizers[n_contacts] = ForceOptimizer(n_contacts, len(self.tau_max), self.n_edges, self.method)
+        return self._optimizers[n_contacts]
+
+    def closing_targets(self) -> np.ndarray:
+        """Servo targets on each finger's closing path at its current progress."""
+        s = self.progress[self.act_finger]
+        return self.theta_open + s * (self.theta_close - self.theta_open)
+
+    def object_centre(self, obs: dict[str, np.ndarray], points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """World centre of mass: observed when the observation has it, else from the contacts and the nominal shape."""
+        if isinstance(obs, dict) and "object_pos" in obs:
+            return self.palm_pose[:3, :3] @ obs["object_pos"] + self.palm_pose[:3, 3]
+        o = self.obj
+        depth = {"sphere": o.size_m[0], "cylinder": o.size_m[0], "bottle": o.size_m[0]}.get(
+            o.shape, float(np.mean(o.size_m[:2]))
+        )
+        return np.mean(points + depth * normals, axis=0)
+
+    def actuated_state(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        q = np.asarray(obs["joint_pos"], dtype=float)
+        qd = np.asarray(obs["joint_vel"], dtype=float)
+        return q, self._c_pinv @ q, self._c_pinv @ qd
+
+    def command(self, tau: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """The action applying actuated torques ``tau`` (torque mode) or holding them with the servos."""
+        u = self.unwrapped
+        if self.control == "torque":
+            ctrl = np.clip(tau, -self.tau_max, self.tau_max)
+        else:
+            ctrl = theta + tau / self.kp  # seed 003, eq. 9.27
+        self.last_ctrl = ctrl
+        return u.ctrl_to_action(ctrl).clip(-1.0, 1.0)
+
+    def motor_torques(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray | None:
+        """The actuated torques the motors applied last step (from the last command)."""
+        if self.last_ctrl is None:
+            return None
+        if self.control == "torque":
+            return np.clip(self.last_ctrl, -self.tau_max, self.tau_max)
+        return np.clip(self.kp * (self.last_ctrl - theta) - self.kv * theta_dot, -self.tau_max, self.tau_max)
+
+    def grip_internal_force(self, G: np.ndarray, n_c: int) -> np.ndarray:
+        """The internal force (in N(G)) closest to a pure unit squeeze along every contact normal."""
+        squeeze = np.zeros(3 * n_c)
+        squeeze[0::3] = 1.0
+        return squeeze - np.linalg.pinv(G) @ (G @ squeeze)
+
+    # ------------------------------------------------------------------ the step
+    def solve_forces(
+        self,
+        obs: dict[str, np.ndarray],
+        wrench: np.ndarray,
+        grip_target_n: float | None,
+    ) -> tuple[np.ndarray | None, dict[str, Any]]:
+        """Actuated torques holding the object (None if the contacts cannot), with diagnostics."""
+        q, theta, theta_dot = self.actuated_state(obs)
+        tc = tactile_contacts(
+            self.kin, q, self.palm_pose, obs["tactile_centroid"], obs["tactile_total"], self.threshold
+        )
+        diag: dict[str, Any] = {"n_contacts": tc.n, "solve_time_s": 0.0, "status": "none"}
+        thumb_in = 0 in tc.fingers.tolist()
+        if tc.n < 2 or not thumb_in:
+            return None, diag
+        frames = contact_frames(tc.normals)
+        centre = self.object_centre(obs, tc.points, tc.normals)
+        G = grasp_matrix(tc.points, frames, centre)
+        jacp, _ = self.kin.fingertip_jacobians(q, self.palm_pose, self._points_per_finger(tc))
+        J = contact_hand_jacobian(jacp[tc.fingers], frames, coupling=self.C)
+        g_act = self.C.T @ self.dyn.gravity_torques(q)
+        w = wrench.copy()
+        # The load the grasp actually carries, from the motor torques (joint torque sensing).
+        tau_m = self.motor_torques(theta, theta_dot)
+        if tau_m is not None and self.track_load:
+            f_est = np.linalg.lstsq(J.T, tau_m - g_act, rcond=None)[0]
+            carried = -(G @ f_est)  # the external wrench the contacts balance
+            est = carried if self.load_estimate is None else 0.7 * self.load_estimate + 0.3 * carried
+            self.load_estimate = est
+            w[:3] = np.where(np.abs(est[:3]) > np.abs(w[:3]), est[:3], w[:3])
+        opt = self.optimizer(tc.n)
+        lim = self.tau_max * (1.0 - self.torque_margin)
+        t0 = time.perf_counter()
+        # Friction safety cascade: the full margin first; if the contacts cannot carry the load
+        # with it, a smaller margin, then none (an infeasible problem keeps the least-infeasible forces).
+        for factor in (self.mu_safety, 0.5 * (1.0 + self.mu_safety), 1.0):
+            sol = opt.solve(G, J, w, factor * self.mu_nominal, lim, tau_offset=g_act)
+            if sol.feasible:
+                break
+        diag.update(
+            solve_time_s=time.perf_counter() - t0,
+            status="ok" if sol.feasible else "infeasible",
+            objective=float(sol.objective),
+            method=self.method,
+            mu_factor=factor,
+        )
+        f = sol.forces.reshape(-1)
+        # Internal force (in N(G): the object's balance is unchanged) for a minimum normal force
+        # on every touching fingertip -- so none goes slack and drifts -- or for the grip target.
+        e = self.grip_internal_force(G, tc.n)
+        e_n, f_n = e[0::3], f[0::3]
+        scale = 0.0
+        if np.all(e_n > 1e-6):
+            scale = max(0.0, float(np.max((self.min_normal_n - f_n) / e_n)))
+            if grip_target_n is not None:
+                scale = max(scale, (grip_target_n - float(f_n.mean())) / float(e_n.mean()))
+        if scale > 0:
+            tau_e = J.T @ e
+            tau0 = J.T @ f + g_act
+            with np.errstate(divide="ignore", invalid="ignore"):
+                room = np.where(tau_e > 0, (lim - tau0) / tau_e, np.where(tau_e < 0, (-lim - tau0) / tau_e, np.inf))
+            f = f + min(scale, max(0.0, float(np.min(room)))) * e
+        tau = J.T @ f + g_act
+        diag["mean_normal_force_n"] = float(f[0::3].mean())
+        # fingers without contact keep closing (their rows of tau are only gravity compensation)
+        return tau, diag
+
+    def _points_per_finger(self, tc) -> np.ndarray:
+        pts = np.zeros((self.n_fingers, 3))
+        pts[tc.fingers] = tc.points
+        return pts
+
+    track_load = False
+
+    def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:  # pragma: no cover - subclasses
+        raise NotImplementedError
+
+    def closing_step(self, obs: dict[str, np.ndarray]) -> None:
+        _, theta, _ = self.actuated_state(obs)
+        where = self.path_position(theta)
+        if self.last_ctrl is None:  # first step: start each finger's path where the finger is
+            self.progress = where.copy()
+        touching = np.asarray(obs["tactile_total"]) > self.threshold
+        new = touching & ~self.touched
+        self.progress[new] += self.preload / max(1e-9, float(np.linalg.norm(self.theta_close - self.theta_open)))
+        # A finger without contact closes on from where it actually is (the object may have moved
+        # away from it); a stale, further-closed target would make it strike the object.
+        self.touched = touching
+        self.progress[~touching] = where[~touching] + self.close_speed
+        self.progress = np.clip(self.progress, 0.0, 1.0)
+
+    def path_position(self, theta: np.ndarray) -> np.ndarray:
+        """Each finger's position on its closing path (least-squares projection of its joints)."""
+        d = self.theta_close - self.theta_open
+        out = np.zeros(self.n_fingers)
+        for k in range(self.n_fingers):
+            sel = self.act_finger == k
+            dk = d[sel]
+            out[k] = np.clip((theta[sel] - self.theta_open[sel]) @ dk / max(dk @ dk, 1e-12), 0.0, 1.0)
+        return out
+
+    def blended_action(self, obs: dict[str, np.ndarray], tau: np.ndarray | None) -> np.ndarray:
+        """Solved torques on touching fingers; closing motion on the others."""
+        _, theta, theta_dot = self.actuated_state(obs)
+        target = self.closing_targets()
+        if self.control == "position":
+            if tau is None:
+                ctrl = target
+            else:
+                ctrl = theta + tau / self.kp
+                free = ~self.touched[self.act_finger]
+                ctrl[free] = target[free]
+            self.last_ctrl = ctrl
+            return self.unwrapped.ctrl_to_action(ctrl).clip(-1.0, 1.0)
+        # torque mode: a PD towards the closing target for free fingers, the solved torques otherwise
+        g_act = self.C.T @ self.dyn.gravity_torques(np.asarray(obs["joint_pos"]))
+        pd = self.kp * (target - theta) - 2.0 * np.sqrt(self.kp * 2e-3) * theta_dot + g_act
+        ctrl = pd if tau is None else np.where(self.touched[self.act_finger], tau, pd)
+        ctrl = np.clip(ctrl, -self.tau_max, self.tau_max)
+        self.last_ctrl = ctrl
+        return self.unwrapped.ctrl_to_action(ctrl).clip(-1.0, 1.0)
+
+
+@register_expert(
+    "grasp_qp",
+    ("dexgym/Grasp-v0",),
+    "closes until touch, then the seed-000 torque QP (or the seed-003 LP) from tactile contacts",
+)
+class GraspQPExpert(TactileForceController):
+    """``grasp_qp`` for Grasp-v0: preshape, close until tactile contact, optimal forces, hold.
+
+    See :mod:`dexgym.experts.grasp_force` for the method and what it reads. The load is the
+    object's nominal weight times ``load_safety``, resisted from the first solve on (before the
+    support drops), so nothing changes when the support goes.
+    """
+
+    def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+        self.closing_step(obs)
+        w = np.zeros(6)
+        w[:3] = self.load_safety * self.mass_nominal * self.unwrapped.model.opt.gravity
+        tau, diag = self.solve_forces(obs, w, grip_target_n=None)
+        self.diagnostics = diag
+        action = self.blended_action(obs, tau)
+        self.unwrapped.set_policy_diagnostics(diag)
+        return action
+
+
+@register_expert(
+    "hold_qp",
+    ("dexgym/HoldForce-v0",),
+    "re-solves the force QP every step from tactile contacts and the torque-sensed load; regulates the grip",
+)
+class HoldQPExpert(TactileForceController):
+    """``hold_qp`` for HoldForce-v0: re-solve every step, regulate the grip to the target.
+
+    The load is the larger (per axis) of the nominal weight times ``load_safety`` and the wrench
+    the grasp is measured to carry (from the motor torques); the internal force along N(G) then
+    sets the mean fingertip normal force to the task's target (``obs["goal"]``).
+    """
+
+    track_load = True
+
+    def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+        self.closing_step(obs)
+        w = np.zeros(6)
+        w[:3] = self.load_safety * self.mass_nominal * GRAVITY
+        target = float(np.asarray(obs["goal"]).ravel()[0]) if "goal" in obs else None
+        tau, diag = self.solve_forces(obs, w, grip_target_n=target)
+        self.diagnostics = diag
+        action = self.blended_action(obs, tau)
+        self.unwrapped.set_policy_diagnostics(diag)
+        return action
