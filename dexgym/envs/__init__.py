@@ -8,6 +8,7 @@ import gymnasium as gym
 ENV_SPECS: dict[str, tuple[str, int]] = {
     "dexgym/Grasp-v0": ("dexgym.envs.grasp:GraspEnv", 75),
     "dexgym/HoldForce-v0": ("dexgym.envs.hold_force:HoldForceEnv", 125),
+    **{f"dexgym/Tactile{t}-v0": (f"dexgym.envs.tactile_two_finger:Tactile{t}Env", 200) for t in ("Rotate", "Regrasp")},
 }
 
 

@@ -132,5 +132,6 @@ def _load_all() -> None:
 #: modules that define registered experts (one line per module)
 _EXPERT_MODULES: list[str] = [
     "dexgym.experts.scripted",
+    "dexgym.experts.tactile_two_finger",
     "dexgym.experts.grasp_force",
 ]

@@ -1,0 +1,820 @@
+"""``dexgym/TactileRotate-v0`` and ``dexgym/TactileRegrasp-v0``: two-finger tactile manipulation of unknown objects.
+
+Seed 004 (Montano and Suarez, "Manipulation of unknown objects to improve the grasp quality using
+tactile information"): an SDH2-like hand holds an unknown planar object between the fingertip pads
+of its two opposed fingers and, from joint angles and tactile readings alone, turns it to a
+commanded orientation (Rotate) or improves its grasp (Regrasp).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from dexgym.hands.builder import CONTROL_MODES
+from dexgym.sdh2.hand import DEG, two_finger_view
+from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
+from dexgym.sdh2.objects import FAMILIES, UnknownObject, generate_object
+from dexgym.sdh2.pad import N_COLS, N_ROWS, SDH2_TACTILE_DEFAULTS, PadReading, PadSensor
+from dexgym.sdh2.planar import PlanarHand
+from dexgym.sdh2.scene import SDH2Scene
+from dexgym.tactile import TactileOptions
+
+OBS_MODES = ("tactile", "state", "state+tactile")
+STARTS = ("grasped", "open")
+#: seed 004's desired hand configuration Q0 (rad), f1 prox, f1 dist, f3 prox, f3 dist
+Q0_RAD = np.array([-45.0, 45.0, -45.0, 45.0]) * DEG
+
+
+def _check_choice(name: str, value: Any, choices: Sequence[Any]) -> None:
+    if value not in choices:
+        raise ValueError(f"{name}={value!r} is not valid; expected one of {sorted(choices)}")
+
+
+class TactileTwoFingerEnv(gym.Env):
+    """Shared base of the two-finger tasks (see :class:`TactileRotateEnv` and :class:`TactileRegraspEnv`).
+
+    **Scene** (:mod:`dexgym.sdh2`): the SDH2-like hand stands on its palm, fingers up. Axis 0 is
+    held at 90 deg so fingers ``f1`` and ``f3`` face each other and act in one vertical plane; the
+    thumb is parked out of that plane. Both axis 0 and the thumb are position servos held by the
+    environment, not part of the action. The object is an unknown planar prism (10 mm thick) whose
+    motion is **constrained to the fingers' plane** (two slides and a hinge about the plane normal:
+    a prism against a frictionless vertical guide plate). Gravity acts *in* the plane, so only the
+    grasp holds it up and a failed grasp drops it. Each pad (13 x 6 cells, 68 texels, 12 bits over
+    0-3 N per texel) sits on a 4 N/mm rubber layer; the servos are stiff.
+
+    **Start** (``start="grasped"``, default): the object is drawn (``object``), placed between the
+    open fingers at a random position (+-4 mm across, +-6 mm in height) and orientation (any angle),
+    and -- gravity off, as if resting on a support -- both fingers close along the predefined path
+    (proximal joints closing, distal joints opening at the same rate, so the distal phalanges stay
+    parallel) until the mean pad force reaches ``grip_force_n`` (seed 004's blind grasp, Algorithm 1
+    lines 2-4). Then gravity is switched on and the grasp settles for 0.3 s. Draws that do not end
+    in a grasp of both pads are redrawn. The episode starts from this blind grasp; its object
+    orientation is gamma = 0. ``start="open"``: the episode starts with the fingers open and the
+    object floating (gravity off); gravity comes on, and gamma = 0 is set, at the first step whose
+    mean pad force reaches ``grip_force_n`` -- the agent does the blind grasp.
+
+    **Action** ``Box(-1, 1, (4,))``: f1 proximal, f1 distal, f3 proximal, f3 distal. Position
+    control (default): a component maps linearly onto its joint's range (-90..90 deg; PD servos,
+    torque-limited to 2.1 / 1.4 N m). Torque control: it scales the joint's peak torque. Out-of-range
+    components are clipped and counted (``action_clipped``); NaN/inf or a wrong shape raise ValueError.
+    Joint angles: 0 = straight up, positive = closing, in each finger's own frame.
+
+    **Observation** (``Dict``; ``flat_obs=True`` flattens it in key order). ``obs_mode="tactile"``
+    (default) -- joint angles and tactile only, as seed 004's robot sees:
+    ``joint_pos`` (4, rad), ``tactile`` (2, 13, 6: N per texel; f1 then f3; row 1 is the pad's
+    lowest row, cells outside the 68 texels read 0), ``goal`` (the task's target).
+    ``state`` replaces ``tactile`` by ``joint_vel`` (4, rad/s), ``object_pose`` (3: X, Y in the plane
+    frame in m, gamma in rad) and ``object_vel`` (3); ``state+tactile`` has everything.
+
+    **Plane frame** (seed 004's Sigma_O): origin on f1's proximal axis, X towards f3, Y up;
+    gamma counter-clockwise about Z = X x Y (seen from the thumb's side: X right, Y up).
+
+    **Info** (every step): ``is_success``; ``contact_normal_force`` / ``contact_tangential_force``
+    (2, N, solver, per pad); ``link_contact_force`` (2, N, other finger links); ``slip`` (2, bool) and
+    ``slip_speed`` (2, m/s) of the object over a touching pad (threshold ``slip_speed_threshold``);
+    ``grip_force`` (N, mean solver normal force over touching pads); ``tactile_force`` (2, N, pad
+    totals) and ``F_k`` (their mean, seed 004 eq. 2); ``gamma`` (rad, true orientation since the
+    blind grasp); ``beta`` (2, rad, true contact angles, eqs. 12-13); the true indices ``I_hc``
+    (eq. 6, Q0 = (-45, 45, -45, 45) deg), ``I_gq`` (eq. 11, rad), ``I_oe`` (eq. 16); ``grasped``
+    (both pads touch); ``object_displacement`` (m); ``dropped``; ``action_clipped``,
+    ``action_clipped_total``; ``object_family``; ``time_s``; ``reward_<term>`` (the reward is their
+    sum); at reset ``grasp_action`` (the action that holds the blind grasp).
+
+    **Termination**: dropped -- the object moved more than 3 cm from its grasp position, or neither
+    pad has touched it for 5 steps (after the grasp was made). Truncation at the registered episode
+    length.
+
+    Args:
+        object: ``"random"`` (a new object of a random family each reset), a family name
+            (:data:`dexgym.sdh2.objects.FAMILIES`) or an :class:`UnknownObject`.
+        obs_mode: ``tactile``, ``state`` or ``state+tactile``.
+        control: ``position`` or ``torque``.
+        tactile: :class:`TactileOptions` or a dict of them (default 12 bits over 0-3 N).
+        frame_skip: physics steps of 2 ms per control step (default 25: 20 Hz).
+        friction: Coulomb friction of the object against the pads (default 0.8; the expert plans
+            with 0.4, below it, as seed 004).
+        grip_force_n: the blind grasp's force F_d (N, default 5).
+        start: ``grasped`` or ``open``.
+        flat_obs: return one flat ``Box``.
+        object_pos_noise_m: half-widths (across, height) of the initial position noise (m).
+        object_yaw_noise_rad: half-width of the initial orientation noise (rad).
+        mass_range_kg: object mass range of drawn objects (kg).
+        slip_speed_threshold: object-over-pad speed counted as slip (m/s).
+        reward_weights: overrides of the task's reward weights.
+        render_mode: None or ``"rgb_array"`` (the plane camera with the two pads' heat maps beneath).
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 20}
+    episode_seconds: ClassVar[float] = 10.0
+    default_reward_weights: ClassVar[dict[str, float]] = {}
+    drop_distance_m: ClassVar[float] = 0.03
+    lost_contact_steps: ClassVar[int] = 5
+    settle_s: ClassVar[float] = 0.3
+    task_template: ClassVar[str] = "Manipulate the unknown {object} object with two fingers of the {hand} hand."
+
+    def __init__(
+        self,
+        object: str | UnknownObject = "random",  # noqa: A002 - the natural kwarg name
+        obs_mode: str = "tactile",
+        control: str = "position",
+        tactile: TactileOptions | Mapping | None = None,
+        frame_skip: int = 25,
+        friction: float = 0.8,
+        grip_force_n: float = 5.0,
+        start: str = "grasped",
+        flat_obs: bool = False,
+        object_pos_noise_m: tuple[float, float] = (0.004, 0.006),
+        object_yaw_noise_rad: float = math.pi,
+        mass_range_kg: tuple[float, float] = (0.04, 0.15),
+        slip_speed_threshold: float = 0.005,
+        reward_weights: Mapping[str, float] | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+    ) -> None:
+        if isinstance(object, str):
+            _check_choice("object", object, ("random", *FAMILIES))
+        elif not isinstance(object, UnknownObject):
+            raise ValueError(f"object={object!r} must be 'random', a family in {list(FAMILIES)} or an UnknownObject")
+        _check_choice("obs_mode", obs_mode, OBS_MODES)
+        _check_choice("control", control, CONTROL_MODES)
+        _check_choice("start", start, STARTS)
+        if render_mode is not None:
+            _check_choice("render_mode", render_mode, self.metadata["render_modes"])
+        if not (isinstance(frame_skip, int | np.integer) and frame_skip >= 1):
+            raise ValueError(f"frame_skip={frame_skip!r} is invalid; expected a positive integer")
+        for key, value in (("friction", friction), ("grip_force_n", grip_force_n)):
+            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
+                raise ValueError(f"{key}={value!r} is invalid; expected a positive finite number")
+        noise = np.asarray(object_pos_noise_m, dtype=float)
+        if noise.shape != (2,) or not np.all(np.isfinite(noise)) or np.any(noise < 0) or np.any(noise > 0.02):
+            raise ValueError(f"object_pos_noise_m={object_pos_noise_m!r} must be 2 lengths in [0, 0.02] m")
+        if not (np.isfinite(object_yaw_noise_rad) and object_yaw_noise_rad >= 0):
+            raise ValueError(f"object_yaw_noise_rad={object_yaw_noise_rad!r} must be a non-negative angle (rad)")
+        lo, hi = mass_range_kg
+        if not (0 < lo <= hi):
+            raise ValueError(f"mass_range_kg={mass_range_kg!r} must satisfy 0 < low <= high (kg)")
+        self.object_choice = object
+        self.obs_mode, self.control, self.start = obs_mode, control, start
+        self.frame_skip = int(frame_skip)
+        self.friction, self.grip_force_n = float(friction), float(grip_force_n)
+        self.flat_obs = bool(flat_obs)
+        self.object_pos_noise_m, self.object_yaw_noise_rad = noise, float(object_yaw_noise_rad)
+        self.mass_range_kg = (float(lo), float(hi))
+        self.slip_speed_threshold = float(slip_speed_threshold)
+        self.render_mode, self.width, self.height = render_mode, int(width), int(height)
+        self.reward_weights = dict(self.default_reward_weights)
+        if reward_weights:
+            unknown = set(reward_weights) - set(self.reward_weights)
+            if unknown:
+                raise ValueError(
+                    f"reward_weights has unknown term(s) {sorted(unknown)}; "
+                    f"expected some of {sorted(self.reward_weights)}"
+                )
+            self.reward_weights.update({k: float(v) for k, v in reward_weights.items()})
+
+        options = dict(SDH2_TACTILE_DEFAULTS)
+        if isinstance(tactile, TactileOptions):
+            self.tactile_options = tactile
+        else:
+            if tactile is not None and not isinstance(tactile, Mapping):
+                raise ValueError(f"tactile={tactile!r} must be a dict of tactile options or TactileOptions")
+            options.update(dict(tactile or {}))
+            self.tactile_options = TactileOptions.from_kwargs(options)
+        self.scene = SDH2Scene(control)
+        self.model = self.scene.model
+        self.data = mujoco.MjData(self.model)
+        self.full_hand = self.scene.hand
+        #: the two fingers the task drives: joint/actuator order = observation/action order
+        self.hand = two_finger_view(self.full_hand)
+        self.planar = PlanarHand(self.hand)
+        self.tactile = PadSensor(self.tactile_options)
+        self._gravity0 = self.model.opt.gravity.copy()
+        self._act_ctrl = np.nonzero(self.model.actuator_actadr >= 0)[0]  # actuators with a filtered set-point
+
+        lo_q, hi_q = self.planar.q_min, self.planar.q_max
+        limits = np.array([a.torque_limit_nm for a in self.hand.actuators])
+        self._ctrl_mid = 0.5 * (lo_q + hi_q) if control == "position" else np.zeros(4)
+        self._ctrl_half = 0.5 * (hi_q - lo_q) if control == "position" else limits
+        self._kp = np.array([a.kp_nm_per_rad for a in self.hand.actuators])
+        self._kd = 2.0 * np.sqrt(self._kp * 0.021)
+        self._torque_limits = limits
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        self.dict_observation_space = self._make_dict_space()
+        self.observation_space = (
+            spaces.flatten_space(self.dict_observation_space) if self.flat_obs else self.dict_observation_space
+        )
+        self._obs_keys = list(self.dict_observation_space.keys())
+        self._observe_tactile = "tactile" in obs_mode
+        self._observe_state = "state" in obs_mode
+
+        self._renderer: mujoco.Renderer | None = None
+        self._step_count = 0
+        self._clipped_total = 0
+        self._reading: PadReading | None = None
+        self._acc = [[0.0] * 10, [0.0] * 10]
+        self._net = np.zeros(2)
+        self._grasped_ever = False
+        self._no_contact = 0
+        self._dropped = False
+        self._gamma_ref = 0.0
+        self._pos_ref = np.zeros(2)
+        self._grasp_action = np.zeros(4, dtype=np.float32)
+        self._q_hold = np.zeros(4)
+        self.object: UnknownObject | None = None
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def dt(self) -> float:
+        """Control period (s)."""
+        return self.model.opt.timestep * self.frame_skip
+
+    @property
+    def max_episode_steps(self) -> int:
+        return int(round(self.episode_seconds / self.dt))
+
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def joint_pos(self) -> np.ndarray:
+        """(4,) planar joint angles (rad): f1 prox, f1 dist, f3 prox, f3 dist."""
+        return self.data.qpos[self.scene.joint_qpos]
+
+    @property
+    def reading(self) -> PadReading:
+        """The tactile reading of the current step."""
+        assert self._reading is not None, "call reset() first"
+        return self._reading
+
+    @property
+    def gamma(self) -> float:
+        """True object orientation since the blind grasp (rad, counter-clockwise about the plane's Z)."""
+        return float(self.data.qpos[self.scene.object_qpos[2]] - self._gamma_ref)
+
+    def object_plane_pose(self) -> np.ndarray:
+        """(3,) object frame origin in the plane frame (m) and gamma (rad)."""
+        sc, d = self.scene, self.data
+        world = sc.object_centre_m + np.array([d.qpos[sc.object_qpos[0]], 0.0, d.qpos[sc.object_qpos[1]]])
+        return np.array([*self.planar.to_plane(world), self.gamma])
+
+    def describe_task(self) -> str:
+        family = self.object.family if self.object is not None else str(self.object_choice)
+        return self.task_template.format(object=family, hand=self.hand.name, env=self)
+
+    # ------------------------------------------------------------------ task hooks
+    def _goal(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _goal_space(self) -> spaces.Box:
+        raise NotImplementedError
+
+    def _reset_task(self, options: dict) -> None:
+        """Task state at the start of the episode (after the blind grasp)."""
+
+    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
+        return {}
+
+    def _success(self) -> bool:
+        return False
+
+    def _task_info(self) -> dict[str, Any]:
+        return {}
+
+    # ------------------------------------------------------------------ spaces and control
+    def _make_dict_space(self) -> spaces.Dict:
+        lo, hi = self.planar.q_min - 0.5, self.planar.q_max + 0.5
+        full = self.tactile_options.full_scale_n
+        d: dict[str, spaces.Space] = {"joint_pos": spaces.Box(lo, hi, dtype=np.float64)}
+        if "state" in self.obs_mode:
+            d["joint_vel"] = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float64)
+            d["object_pose"] = spaces.Box(-np.inf, np.inf, shape=(3,), dtype=np.float64)
+            d["object_vel"] = spaces.Box(-np.inf, np.inf, shape=(3,), dtype=np.float64)
+        if "tactile" in self.obs_mode:
+            d["tactile"] = spaces.Box(0.0, full, shape=(2, N_ROWS, N_COLS), dtype=np.float64)
+        d["goal"] = self._goal_space()
+        return spaces.Dict(d)
+
+    def joint_targets_to_action(self, q_rad: np.ndarray) -> np.ndarray:
+        """Position mode: the action commanding planar joint targets ``q_rad`` (4,), clipped to [-1, 1]."""
+        if self.control != "position":
+            raise ValueError(f"joint_targets_to_action needs control='position', not {self.control!r}")
+        return np.clip((np.asarray(q_rad, dtype=float) - self._ctrl_mid) / self._ctrl_half, -1.0, 1.0).astype(
+            np.float32
+        )
+
+    def action_to_ctrl(self, action: np.ndarray) -> np.ndarray:
+        """Controls of the planar actuators (rad targets or N m) for a normalised action."""
+        return self._ctrl_mid + self._ctrl_half * np.asarray(action, dtype=float)
+
+    def _validate_action(self, action: Any) -> tuple[np.ndarray, int]:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (4,):
+            raise ValueError(f"action has shape {a.shape}; expected (4,)")
+        if a.min() >= -1.0 and a.max() <= 1.0:
+            return a, 0
+        if not np.isfinite(a).all():
+            bad = ~np.isfinite(a)
+            raise ValueError(
+                f"action has non-finite component(s) at index {np.nonzero(bad)[0].tolist()}: "
+                f"{a[bad].tolist()}; expected finite values in [-1, 1]"
+            )
+        return np.clip(a, -1.0, 1.0), int(np.count_nonzero(np.abs(a) > 1.0))
+
+    # ------------------------------------------------------------------ reset
+    def _draw_object(self, options: dict) -> UnknownObject:
+        choice = options.get("object", self.object_choice)
+        if isinstance(choice, UnknownObject):
+            return choice
+        _check_choice("options['object']", choice, ("random", *FAMILIES))
+        family = None if choice == "random" else choice
+        return generate_object(self.np_random, family, self.friction, mass_range_kg=self.mass_range_kg)
+
+    def _servo(self, targets: np.ndarray, steps: int) -> None:
+        """Hold planar joint targets for ``steps`` physics steps (torque mode: a PD law in torques)."""
+        m, d, sc = self.model, self.data, self.scene
+        if self.control == "position":
+            d.ctrl[sc.planar_actuators] = targets
+            mujoco.mj_step(m, d, nstep=steps)
+            return
+        for _ in range(steps):
+            q, v = d.qpos[sc.joint_qpos], d.qvel[sc.joint_dof]
+            d.ctrl[sc.planar_actuators] = np.clip(
+                self._kp * (targets - q) - self._kd * v, -self._torque_limits, self._torque_limits
+            )
+            mujoco.mj_step(m, d)
+
+    def _place(self, obj: UnknownObject) -> None:
+        """Reset the state: hand open, axis 0 and thumb parked, ``obj`` at a random pose, gravity off."""
+        m, d, sc = self.model, self.data, self.scene
+        mujoco.mj_resetData(m, d)
+        sc.set_object(d, obj)
+        self.tactile.set_thickness(obj.thickness_m)
+        hand = self.full_hand
+        q_open = hand.open_pose
+        for name, val in zip(hand.joint_names, q_open, strict=True):
+            d.qpos[sc.all_qpos[name]] = val
+        d.ctrl[sc.park_actuators] = sc.park_targets
+        q_planar = self.hand.open_pose
+        d.ctrl[sc.planar_actuators] = q_planar if self.control == "position" else 0.0
+        if m.na:  # filtered set-points start at the commands
+            d.act[m.actuator_actadr[self._act_ctrl]] = d.ctrl[self._act_ctrl]
+        rng = self.np_random
+        dx, dz = rng.uniform(-1.0, 1.0, 2) * self.object_pos_noise_m
+        d.qpos[sc.object_qpos] = [dx, dz, rng.uniform(-1.0, 1.0) * self.object_yaw_noise_rad]
+        m.opt.gravity[:] = 0.0
+        mujoco.mj_forward(m, d)
+
+    def _blind_grasp(self) -> bool:
+        """Close along the predefined path until the mean pad force reaches F_d (seed 004, Alg. 1 lines 2-4)."""
+        q_open, q_close = self.hand.open_pose, self.hand.close_pose
+        path = q_close - q_open
+        s, fast, slow, substeps = 0.0, 0.002, 0.0004, 5
+        touching = False
+        while s < 1.0:
+            s += slow if touching else fast
+            self._servo(q_open + s * path, substeps)
+            r = self._read()
+            touching = bool(r.in_contact.any())
+            if r.total_n.mean() >= self.grip_force_n and r.in_contact.all():
+                self._q_hold = q_open + s * path
+                return True
+        return False
+
+    def _read(self) -> PadReading:
+        state = self.scene.read_pads(self.data)
+        self._acc = state.acc
+        self._reading = self.tactile.read_groups(state.groups)
+        return self._reading
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        m, d = self.model, self.data
+        self.tactile.reset(self.np_random)
+        for _attempt in range(20):
+            obj = self._draw_object(options)
+            self._place(obj)
+            if self.start == "open":
+                self._q_hold = self.hand.open_pose.copy()
+                break
+            if not self._blind_grasp():
+                continue
+            m.opt.gravity[:] = self._gravity0
+            self._servo(self._q_hold, int(round(self.settle_s / m.opt.timestep)))
+            r = self._read()
+            if r.in_contact.all() and r.total_n.mean() > 0.4 * self.grip_force_n:
+                break
+        else:
+            raise RuntimeError("no blind grasp succeeded in 20 draws; check the object options")
+        self.object = obj
+        d.time = 0.0
+        self._step_count = 0
+        self._clipped_total = 0
+        self._dropped = False
+        self._no_contact = 0
+        self._grasped_ever = self.start == "grasped"
+        self._set_references()
+        if self.control == "position":
+            self._grasp_action = self.joint_targets_to_action(self._q_hold)
+        else:
+            self._grasp_action = np.clip(d.actuator_force[self.scene.planar_actuators] / self._ctrl_half, -1, 1).astype(
+                np.float32
+            )
+        self.tactile.reset(self.np_random)  # the latency buffer starts from the grasp
+        self._update()
+        self._reset_task(options)
+        info = self._info({}, 0)
+        info["grasp_action"] = self._grasp_action.copy()
+        return self._observation(), info
+
+    def _set_references(self) -> None:
+        sc, d = self.scene, self.data
+        self._gamma_ref = float(d.qpos[sc.object_qpos[2]])
+        self._pos_ref = d.qpos[sc.object_qpos[:2]].copy()
+
+    # ------------------------------------------------------------------ step
+    def step(self, action: Any):
+        a, n_clipped = self._validate_action(action)
+        self._clipped_total += n_clipped
+        self.data.ctrl[self.scene.planar_actuators] = self._ctrl_mid + self._ctrl_half * a
+        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        self._step_count += 1
+        self._update()
+        if not self._grasped_ever and self.start == "open":
+            r = self.reading
+            if r.in_contact.all() and r.total_n.mean() >= self.grip_force_n:
+                self._grasped_ever = True
+                self.model.opt.gravity[:] = self._gravity0
+                self._set_references()
+                self._on_grasp()
+        self._after_step()
+        terms = self._reward_terms(a)
+        reward = float(sum(terms.values()))
+        info = self._info(terms, n_clipped)
+        return self._observation(), reward, bool(self._dropped), False, info
+
+    def _on_grasp(self) -> None:
+        """Hook: the agent's blind grasp was just made (``start="open"``)."""
+
+    def _after_step(self) -> None:
+        """Hook: task bookkeeping after the contact update."""
+
+    def _update(self) -> None:
+        """Tactile reading, solver contact totals, drop detection."""
+        r = self._read()
+        nets = self.data.sensordata[self.scene.sensor_nets].reshape(2, 3, 3)
+        link = nets[:, 0] - nets[:, 1] - nets[:, 2]
+        self._net = np.sqrt((link * link).sum(axis=1))
+        if self._grasped_ever:
+            self._no_contact = 0 if r.in_contact.any() else self._no_contact + 1
+            disp = float(np.linalg.norm(self.data.qpos[self.scene.object_qpos[:2]] - self._pos_ref))
+            if disp > self.drop_distance_m or self._no_contact >= self.lost_contact_steps:
+                self._dropped = True
+        elif self.start == "open":
+            disp = float(np.linalg.norm(self.data.qpos[self.scene.object_qpos[:2]] - self._pos_ref))
+            if disp > 2 * self.drop_distance_m:
+                self._dropped = True
+
+    # ------------------------------------------------------------------ measures
+    def object_displacement(self) -> float:
+        return float(np.linalg.norm(self.data.qpos[self.scene.object_qpos[:2]] - self._pos_ref))
+
+    def contact_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """True per-pad contact points (2, 2) and normals (2, 2) in the plane, and whether each pad touches."""
+        pts, nrm, ok = np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2, dtype=bool)
+        for i, q in enumerate(self._acc):
+            if q[0] > self.tactile_options.contact_threshold_n:
+                ok[i] = True
+                pts[i] = self.planar.to_plane(np.array(q[3:6]) / q[0])
+                n = self.planar.dir_to_plane(np.array(q[6:9]))
+                nrm[i] = n / max(np.linalg.norm(n), 1e-12)
+        return pts, nrm, ok
+
+    def true_beta(self) -> np.ndarray:
+        """True contact angles (2,) (rad); pi/2 for a pad without contact."""
+        pts, nrm, ok = self.contact_state()
+        if not ok.all():
+            return np.where(ok, 0.0, math.pi / 2)
+        return contact_angles(pts, nrm)
+
+    def indices(self) -> dict[str, float]:
+        """The true I_hc and I_gq of the current state (seed 004, eqs. 6 and 11)."""
+        return {
+            "I_hc": hand_configuration_index(self.joint_pos, Q0_RAD, self.planar.q_min, self.planar.q_max),
+            "I_gq": grasp_quality_index(self.true_beta()),
+        }
+
+    def grip_force(self) -> float:
+        """Mean solver normal force over touching pads (N); 0 without contact."""
+        thr = self.tactile_options.contact_threshold_n
+        touching = [q[0] for q in self._acc if q[0] > thr]
+        return sum(touching) / len(touching) if touching else 0.0
+
+    def _slip(self) -> np.ndarray:
+        return np.array([q[2] / q[0] if q[0] > 0 else 0.0 for q in self._acc])
+
+    # ------------------------------------------------------------------ observation and info
+    def _observation(self) -> dict[str, np.ndarray] | np.ndarray:
+        d, sc = self.data, self.scene
+        obs: dict[str, np.ndarray] = {"joint_pos": d.qpos[sc.joint_qpos].copy()}
+        if self._observe_state:
+            obs["joint_vel"] = d.qvel[sc.joint_dof].copy()
+            obs["object_pose"] = self.object_plane_pose()
+            v = d.qvel[sc.object_dof]
+            obs["object_vel"] = np.array([*self.planar.dir_to_plane(np.array([v[0], 0.0, v[1]])), v[2]])
+        if self._observe_tactile:
+            obs["tactile"] = self.reading.texels.copy()
+        obs["goal"] = np.array(self._goal(), dtype=np.float64)
+        if self.flat_obs:
+            return np.concatenate([obs[k].ravel() for k in self._obs_keys])
+        return obs
+
+    def _info(self, reward_terms: dict[str, float], clipped: int) -> dict[str, Any]:
+        r = self.reading
+        acc = self._acc
+        slip = self._slip()
+        idx = self.indices()
+        info: dict[str, Any] = {
+            "is_success": bool(self._success()),
+            "contact_normal_force": np.array([acc[0][0], acc[1][0]]),
+            "contact_tangential_force": np.array([acc[0][1], acc[1][1]]),
+            "link_contact_force": self._net.copy(),
+            "slip_speed": slip,
+            "slip": slip > self.slip_speed_threshold,
+            "grip_force": self.grip_force(),
+            "tactile_force": r.total_n.copy(),
+            "F_k": float(r.total_n.mean()),
+            "gamma": self.gamma,
+            "beta": self.true_beta(),
+            "I_hc": idx["I_hc"],
+            "I_gq": idx["I_gq"],
+            "grasped": bool(r.in_contact.all()),
+            "object_displacement": self.object_displacement(),
+            "dropped": self._dropped,
+            "action_clipped": clipped,
+            "action_clipped_total": self._clipped_total,
+            "object_family": self.object.family if self.object is not None else "",
+            "time_s": self.time_s,
+        }
+        for k, v in reward_terms.items():
+            info[f"reward_{k}"] = v
+        info.update(self._task_info())
+        return info
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> np.ndarray | None:
+        """RGB image of the plane camera with the pads' heat maps beneath (``render_mode="rgb_array"``)."""
+        if self.render_mode != "rgb_array":
+            return None
+        from dexgym.rendering import tactile_heatmap
+
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+        self._renderer.update_scene(self.data, camera="plane")
+        img = self._renderer.render()
+        heat = tactile_heatmap(self.reading.texels[:, ::-1], width=self.width, full_scale_n=1.5)
+        return np.concatenate([img, heat], axis=0)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
+def _common_terms(env: TactileTwoFingerEnv, action: np.ndarray, prev: np.ndarray) -> dict[str, float]:
+    w = env.reward_weights
+    grip = env.grip_force()
+    da = action - prev
+    return {
+        "grip": -w["grip"] * min(1.0, abs(grip - env.grip_force_n) / env.grip_force_n),
+        "slip": -w["slip"] * float(np.count_nonzero(env._slip() > env.slip_speed_threshold)) / 2.0,
+        "drop": -w["drop"] if env._dropped else 0.0,
+        "action_rate": -w["action_rate"] * float(da @ da) / da.size,
+    }
+
+
+class TactileRotateEnv(TactileTwoFingerEnv):
+    """Turn an unknown object to a commanded orientation ``gamma_d`` with two tactile fingertips (seed 004, 3.3).
+
+    See :class:`TactileTwoFingerEnv` for the scene, start, action, observation, info and termination.
+
+    Goal: ``obs["goal"] = [gamma_d]`` (rad), the orientation to reach relative to the blind grasp
+    (gamma = 0). Drawn per episode uniformly with ``5 deg <= |gamma_d| <= 15 deg`` (``gamma_range_deg``),
+    or set by ``reset(options={"gamma_d_deg": x})``; :meth:`set_gamma_d` changes it within an
+    episode (seed 004's example 5: set-points 5, -5, 10, -10, 15 deg in sequence).
+
+    Success (``info["is_success"]``): ``|gamma - gamma_d| <= 0.5 deg`` (``orientation_tolerance_deg``)
+    with both pads touching and the object not dropped, at this step.
+
+    Reward terms (the reward is their sum; weights via ``reward_weights``):
+        ``orientation``: -w * min(2, I_oe), I_oe = |gamma_d - gamma| / |gamma_d - gamma_i| (eq. 16).
+        ``success``: +w while successful.
+        ``grip``: -w * min(1, |grip force - F_d| / F_d) (solver normal force, F_d = ``grip_force_n``).
+        ``slip``: -w * fraction of pads slipping.
+        ``drop``: -w on the step the object is dropped.
+        ``action_rate``: -w * mean squared change of the action.
+
+    Extra info: ``gamma_d`` (rad), ``I_oe`` (true, eq. 16), ``orientation_error`` (rad).
+    Episode: 10 s, 200 steps at 20 Hz.
+
+    Version history: v0 -- initial release.
+    """
+
+    episode_seconds: ClassVar[float] = 10.0
+    default_reward_weights: ClassVar[dict[str, float]] = {
+        "orientation": 1.0,
+        "success": 1.0,
+        "grip": 0.5,
+        "slip": 0.5,
+        "drop": 10.0,
+        "action_rate": 0.05,
+    }
+    task_template: ClassVar[str] = "Turn the unknown {object} object to the commanded angle with two tactile fingers."
+
+    def __init__(
+        self, gamma_range_deg: tuple[float, float] = (5.0, 15.0), orientation_tolerance_deg: float = 0.5, **kwargs: Any
+    ) -> None:
+        lo, hi = gamma_range_deg
+        if not (0 <= lo <= hi <= 90):
+            raise ValueError(f"gamma_range_deg={gamma_range_deg!r} must satisfy 0 <= low <= high <= 90 (deg)")
+        if not (np.isfinite(orientation_tolerance_deg) and orientation_tolerance_deg > 0):
+            raise ValueError(f"orientation_tolerance_deg={orientation_tolerance_deg!r} must be a positive angle (deg)")
+        self.gamma_range_rad = (lo * DEG, hi * DEG)
+        self.orientation_tolerance_rad = orientation_tolerance_deg * DEG
+        self.gamma_d = 0.0
+        self.gamma_i = 0.0
+        self._prev_action = np.zeros(4)
+        super().__init__(**kwargs)
+
+    def _goal(self) -> np.ndarray:
+        return np.array([self.gamma_d])
+
+    def _goal_space(self) -> spaces.Box:
+        return spaces.Box(-math.pi / 2, math.pi / 2, shape=(1,), dtype=np.float64)
+
+    def set_gamma_d(self, gamma_d_rad: float) -> None:
+        """Command a new orientation (rad, relative to the blind grasp); gamma_i becomes the current gamma."""
+        if not (np.isfinite(gamma_d_rad) and abs(gamma_d_rad) <= math.pi / 2):
+            raise ValueError(f"gamma_d_rad={gamma_d_rad!r} must be an angle within +-pi/2 rad")
+        self.gamma_d = float(gamma_d_rad)
+        self.gamma_i = self.gamma if self._grasped_ever else 0.0
+
+    def _reset_task(self, options: dict) -> None:
+        if "gamma_d_deg" in options:
+            self.set_gamma_d(float(options["gamma_d_deg"]) * DEG)
+        elif "gamma_d" in options:
+            self.set_gamma_d(float(options["gamma_d"]))
+        else:
+            lo, hi = self.gamma_range_rad
+            sign = 1.0 if self.np_random.random() < 0.5 else -1.0
+            self.set_gamma_d(sign * float(self.np_random.uniform(lo, hi)))
+        self._prev_action = self._grasp_action.astype(np.float64)
+
+    def _on_grasp(self) -> None:
+        self.gamma_i = 0.0
+
+    def _error(self) -> float:
+        return self.gamma_d - self.gamma if self._grasped_ever else self.gamma_d
+
+    def _success(self) -> bool:
+        if self._dropped or not self._grasped_ever or self._reading is None or not self.reading.in_contact.all():
+            return False
+        return abs(self._error()) <= self.orientation_tolerance_rad
+
+    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
+        w = self.reward_weights
+        i_oe = orientation_index(self.gamma_d, self.gamma_d - self._error(), self.gamma_i)
+        terms = {
+            "orientation": -w["orientation"] * min(2.0, i_oe),
+            "success": w["success"] if self._success() else 0.0,
+            **_common_terms(self, action, self._prev_action),
+        }
+        self._prev_action = action
+        return terms
+
+    def _task_info(self) -> dict[str, Any]:
+        err = self._error()
+        return {
+            "gamma_d": self.gamma_d,
+            "I_oe": orientation_index(self.gamma_d, self.gamma_d - err, self.gamma_i),
+            "orientation_error": err,
+        }
+
+
+class TactileRegraspEnv(TactileTwoFingerEnv):
+    """Improve the grasp of an unknown object without dropping it (seed 004, sections 3.1, 3.2 and 3.4).
+
+    See :class:`TactileTwoFingerEnv` for the scene, start, action, observation, info and termination.
+
+    Goal: ``obs["goal"] = [w_hc, w_gq]``, the weights of the combined index
+    ``I_cq = w_hc I_hc + w_gq I_gq`` (eq. 24) to minimise: ``I_hc`` the hand configuration index
+    (eq. 6, distance to Q0 = (-45, 45, -45, 45) deg), ``I_gq`` the grasp quality index (eq. 11, the
+    mean |beta|, rad). ``weights="random"`` (default) draws per episode one of ``(0, 1)`` (improve the
+    grasp quality), ``(1, 0)`` (the hand configuration) and ``(0.5, 0.5)`` (both: seed 004's example 6);
+    a pair fixes them; ``reset(options={"weights": (a, b)})`` sets them for one episode. Weights are
+    normalised to sum 1 (eq. 25).
+
+    Success (``info["is_success"]``): the true ``I_cq`` is at least ``improvement`` (default 20 %)
+    below its value at the start of the episode, with both pads touching, not dropped, at this step.
+
+    Reward terms (the reward is their sum; weights via ``reward_weights``):
+        ``index``: -w * min(2, I_cq / I_cq at the start).
+        ``success``: +w while successful.
+        ``grip``, ``slip``, ``drop``, ``action_rate``: as :class:`TactileRotateEnv`.
+
+    Extra info: ``I_cq`` (true), ``I_cq_initial``, ``weights``.
+    Episode: 10 s, 200 steps at 20 Hz.
+
+    Version history: v0 -- initial release.
+    """
+
+    episode_seconds: ClassVar[float] = 10.0
+    default_reward_weights: ClassVar[dict[str, float]] = {
+        "index": 1.0,
+        "success": 1.0,
+        "grip": 0.5,
+        "slip": 0.5,
+        "drop": 10.0,
+        "action_rate": 0.05,
+    }
+    task_template: ClassVar[str] = "Improve the two-finger grasp of the unknown {object} object without dropping it."
+
+    #: the goals drawn by ``weights="random"``: grasp quality, hand configuration, both (example 6)
+    GOALS: ClassVar[tuple[tuple[float, float], ...]] = ((0.0, 1.0), (1.0, 0.0), (0.5, 0.5))
+
+    def __init__(self, weights: tuple[float, float] | str = "random", improvement: float = 0.2, **kwargs: Any) -> None:
+        if isinstance(weights, str):
+            _check_choice("weights", weights, ("random",))
+            self.weights = None
+        else:
+            self.weights = self._check_weights(weights)
+        if not (0 < improvement < 1):
+            raise ValueError(f"improvement={improvement!r} must be a fraction in (0, 1)")
+        self.improvement = float(improvement)
+        self._weights_episode = np.array(self.GOALS[2]) if self.weights is None else self.weights.copy()
+        self._i_cq0 = 1.0
+        self._prev_action = np.zeros(4)
+        super().__init__(**kwargs)
+
+    @staticmethod
+    def _check_weights(weights: Any) -> np.ndarray:
+        w = np.asarray(weights, dtype=float)
+        if w.shape != (2,) or not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
+            raise ValueError(f"weights={weights!r} must be two non-negative numbers (w_hc, w_gq) with a positive sum")
+        return w / w.sum()
+
+    def _goal(self) -> np.ndarray:
+        return self._weights_episode
+
+    def _goal_space(self) -> spaces.Box:
+        return spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float64)
+
+    def combined_index(self) -> float:
+        idx = self.indices()
+        w = self._weights_episode
+        return float(w[0] * idx["I_hc"] + w[1] * idx["I_gq"])
+
+    def _reset_task(self, options: dict) -> None:
+        if "weights" in options:
+            self._weights_episode = self._check_weights(options["weights"])
+        elif self.weights is None:
+            self._weights_episode = np.array(self.GOALS[int(self.np_random.integers(len(self.GOALS)))])
+        else:
+            self._weights_episode = self.weights.copy()
+        self._i_cq0 = max(self.combined_index(), 1e-6)
+        self._prev_action = self._grasp_action.astype(np.float64)
+
+    def _on_grasp(self) -> None:
+        self._i_cq0 = max(self.combined_index(), 1e-6)
+
+    def _success(self) -> bool:
+        if self._dropped or not self._grasped_ever or self._reading is None or not self.reading.in_contact.all():
+            return False
+        return self.combined_index() <= (1.0 - self.improvement) * self._i_cq0
+
+    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
+        w = self.reward_weights
+        terms = {
+            "index": -w["index"] * min(2.0, self.combined_index() / self._i_cq0),
+            "success": w["success"] if self._success() else 0.0,
+            **_common_terms(self, action, self._prev_action),
+        }
+        self._prev_action = action
+        return terms
+
+    def _task_info(self) -> dict[str, Any]:
+        return {"I_cq": self.combined_index(), "I_cq_initial": self._i_cq0, "weights": self._weights_episode.copy()}

@@ -1,0 +1,189 @@
+"""Planar kinematics of the two opposed fingers, derived from the hand's DH rows (seed 004, fig. 1).
+
+The **plane frame** (seed 004's absolute frame Sigma_O): origin on the proximal axis of f1 (the
+paper's finger f_1), +X towards the proximal axis of f3 (f_2), +Y along the fingers at zero
+angles (palm z), +Z = X x Y (world -y). Angles in the plane are counter-clockwise about +Z; the
+object's hinge turns about +Z too, so its joint angle is the plane orientation gamma.
+
+Each finger is a planar 2R chain: base point ``B``, proximal length ``l1`` and, on the distal
+phalanx, the pad frame of :mod:`dexgym.sdh2.hand` whose x (the pad normal) and z (along the
+phalanx) axes lie in the plane. With ``theta1 = phi0 + sigma q1`` and ``theta2 = phi0 + sigma
+(q1 + q2)``, a pad-frame point ``(x, z)`` is at ``B + l1 u(theta1) + x u(theta2 + kappa pi/2) + z
+u(theta2)`` with ``u(a) = (cos a, sin a)``; ``sigma``, ``kappa`` (+-1), ``phi0`` and ``l1`` are read
+off the 3-D forward kinematics of :mod:`dexgym.kinematics` once, so this is the same hand (tests hold
+it to MuJoCo's site poses). The contact point with its pad-frame coordinates held fixed is seed 004's
+*virtual link* (fig. 1): inverse kinematics solves the 2R chain ``B -> distal joint -> contact``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dexgym.hands.model import HandModel
+from dexgym.kinematics import finger_frames
+from dexgym.sdh2.hand import two_finger_view
+from dexgym.sdh2.pad import surface_point
+
+
+def _u(a: np.ndarray) -> np.ndarray:
+    return np.stack([np.cos(a), np.sin(a)], axis=-1)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class PlanarFinger:
+    """One finger in the plane (lengths in m, angles in rad)."""
+
+    base: tuple[float, float]
+    l1: float
+    phi0: float
+    sigma: float
+    kappa: float
+    q_range: tuple[tuple[float, float], tuple[float, float]]
+
+    def angles(self, q1: float, q2: float) -> tuple[float, float]:
+        """Plane angles of the proximal and distal phalanges (rad)."""
+        t1 = self.phi0 + self.sigma * q1
+        return t1, t1 + self.sigma * q2
+
+    def point(self, q: np.ndarray, xz: np.ndarray) -> np.ndarray:
+        """Plane position (2,) of the pad-frame point ``xz = (x, z)`` at joint angles ``q = (q1, q2)``."""
+        t1, t2 = self.angles(q[0], q[1])
+        d = np.asarray(self.base) + self.l1 * _u(t1)
+        return d + xz[0] * _u(t2 + self.kappa * math.pi / 2) + xz[1] * _u(t2)
+
+    def direction(self, q: np.ndarray, nxz: np.ndarray) -> np.ndarray:
+        """Plane direction (2,) of the pad-frame vector ``nxz`` (e.g. a pad normal)."""
+        _, t2 = self.angles(q[0], q[1])
+        return nxz[0] * _u(t2 + self.kappa * math.pi / 2) + nxz[1] * _u(t2)
+
+    def jacobian(self, q: np.ndarray, xz: np.ndarray) -> np.ndarray:
+        """(2, 2) d point / d (q1, q2) of a point fixed on the distal phalanx."""
+        c = self.point(q, xz)
+        t1, _ = self.angles(q[0], q[1])
+        d = np.asarray(self.base) + self.l1 * _u(t1)
+        perp = np.array([[0.0, -1.0], [1.0, 0.0]])
+        return self.sigma * np.stack([perp @ (c - np.asarray(self.base)), perp @ (c - d)], axis=1)
+
+    def ik(self, target: np.ndarray, xz: np.ndarray, q_ref: np.ndarray) -> np.ndarray | None:
+        """Joint angles (2,) placing the pad point ``xz`` at ``target``, the branch nearest ``q_ref``.
+
+        Returns None when the target is outside the finger's workspace (out of reach, or every
+        solution violates the joint limits).
+        """
+        v = np.asarray(target, dtype=float) - np.asarray(self.base)
+        dist = math.hypot(v[0], v[1])
+        r = math.hypot(xz[0], xz[1])
+        psi = math.atan2(self.kappa * xz[0], xz[1])
+        cos_d = (dist * dist - self.l1 * self.l1 - r * r) / (2.0 * self.l1 * r)
+        if abs(cos_d) > 1.0:
+            return None
+        best, best_cost = None, math.inf
+        (lo1, hi1), (lo2, hi2) = self.q_range
+        for delta in (math.acos(cos_d), -math.acos(cos_d)):
+            t1 = math.atan2(v[1], v[0]) - math.atan2(r * math.sin(delta), self.l1 + r * math.cos(delta))
+            q1 = _wrap(self.sigma * (t1 - self.phi0))
+            q2 = _wrap((delta - psi) * self.sigma)
+            if not (lo1 <= q1 <= hi1 and lo2 <= q2 <= hi2):
+                continue
+            cost = (q1 - q_ref[0]) ** 2 + (q2 - q_ref[1]) ** 2
+            if cost < best_cost:
+                best, best_cost = np.array([q1, q2]), cost
+        return best
+
+
+class PlanarHand:
+    """The two opposed fingers (f1, f3) as planar chains in the plane frame.
+
+    Args:
+        view: the two-finger :class:`HandModel` (default :func:`dexgym.sdh2.hand.two_finger_view`).
+
+    Attributes:
+        origin_world, axes_world: the plane frame in the world (palm) frame: origin (3,) and the
+            rows X, Y, Z (3, 3).
+        fingers: the two :class:`PlanarFinger` (f1 first).
+        q_min, q_max: (4,) joint limits in hand order (f1 prox, f1 dist, f3 prox, f3 dist).
+    """
+
+    def __init__(self, view: HandModel | None = None) -> None:
+        self.view = view or two_finger_view()
+        fr0 = [finger_frames(f, [0.0, 0.0], np.eye(4)) for f in self.view.fingers]
+        b1, b2 = fr0[0][0][:3, 3], fr0[1][0][:3, 3]
+        x = (b2 - b1) / np.linalg.norm(b2 - b1)
+        y = fr0[0][1][:3, 3] - b1
+        y = y - (y @ x) * x
+        y /= np.linalg.norm(y)
+        self.origin_world = b1
+        self.axes_world = np.stack([x, y, np.cross(x, y)])
+        fingers = []
+        for f, frames in zip(self.view.fingers, fr0, strict=True):
+            base = self.to_plane(frames[0][:3, 3])
+            dist = self.to_plane(frames[1][:3, 3])
+            l1 = float(np.linalg.norm(dist - base))
+            phi0 = math.atan2(*(dist - base)[::-1])
+            moved = self.to_plane(finger_frames(f, [0.1, 0.0], np.eye(4))[1][:3, 3]) - base
+            sigma = 1.0 if _wrap(math.atan2(moved[1], moved[0]) - phi0) > 0 else -1.0
+            tip = frames[-1][:3, :3]
+            e_p, e_l = self.axes_world[:2] @ tip[:, 0], self.axes_world[:2] @ tip[:, 2]
+            kappa = 1.0 if _wrap(math.atan2(e_p[1], e_p[0]) - math.atan2(e_l[1], e_l[0])) > 0 else -1.0
+            q_range = tuple(j.range_rad for j in f.joints)
+            fingers.append(PlanarFinger((float(base[0]), float(base[1])), l1, phi0, sigma, kappa, q_range))
+        self.fingers = tuple(fingers)
+        rng = self.view.joint_ranges
+        self.q_min, self.q_max = rng[:, 0].copy(), rng[:, 1].copy()
+
+    def to_plane(self, p_world: np.ndarray) -> np.ndarray:
+        """Plane coordinates (..., 2) of world points (..., 3)."""
+        return (np.asarray(p_world) - self.origin_world) @ self.axes_world[:2].T
+
+    def dir_to_plane(self, v_world: np.ndarray) -> np.ndarray:
+        return np.asarray(v_world) @ self.axes_world[:2].T
+
+    def to_world(self, p_plane: np.ndarray) -> np.ndarray:
+        return self.origin_world + np.asarray(p_plane) @ self.axes_world[:2]
+
+    def contacts(
+        self, q: np.ndarray, s_m: np.ndarray, compression_m: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Plane contact points (2, 2) and inward pad normals (2, 2) at pad arc lengths ``s_m`` (2,).
+
+        ``compression_m`` (2,): how far each pad's rubber layer is pressed in (m, along pad-frame -x);
+        the contact then lies on the compressed surface.
+        """
+        xz, nxz = surface_point(np.asarray(s_m, dtype=float))
+        if compression_m is not None:
+            xz = xz.copy()
+            xz[:, 0] -= compression_m
+        pts = np.stack([f.point(q[2 * i : 2 * i + 2], xz[i]) for i, f in enumerate(self.fingers)])
+        nrm = np.stack([f.direction(q[2 * i : 2 * i + 2], nxz[i]) for i, f in enumerate(self.fingers)])
+        return pts, nrm
+
+    def ik(
+        self, targets: np.ndarray, s_m: np.ndarray, q_ref: np.ndarray, compression_m: np.ndarray | None = None
+    ) -> np.ndarray | None:
+        """Joints (4,) putting the pad points at ``s_m`` on ``targets`` (2, 2); None outside the workspace."""
+        xz, _ = surface_point(np.asarray(s_m, dtype=float))
+        if compression_m is not None:
+            xz = xz.copy()
+            xz[:, 0] -= compression_m
+        out = []
+        for i, f in enumerate(self.fingers):
+            sol = f.ik(targets[i], xz[i], q_ref[2 * i : 2 * i + 2])
+            if sol is None:
+                return None
+            out.append(sol)
+        return np.concatenate(out)
+
+    def point_displacement(
+        self, q0: np.ndarray, q1: np.ndarray, s_m: np.ndarray, compression_m: np.ndarray | None = None
+    ) -> np.ndarray:
+        """(2, 2) plane displacement of the pad material points at ``s_m`` when the joints go ``q0 -> q1``."""
+        a, _ = self.contacts(q0, s_m, compression_m)
+        b, _ = self.contacts(q1, s_m, compression_m)
+        return b - a
