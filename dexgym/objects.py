@@ -166,6 +166,9 @@ def add_object(spec: mujoco.MjSpec, obj: ObjectSpec, pos_m: np.ndarray, quat: np
         contype=OBJECT_BIT,
         conaffinity=HAND_BIT | ENV_BIT,
         condim=3,
+        # The object's friction is the contact's: with a higher priority MuJoCo takes this geom's
+        # friction instead of the larger of the pair (the hand geoms keep MuJoCo's default of 1).
+        priority=1,
         rgba=(0.85, 0.45, 0.2, 1.0) if obj.shape != "bottle" else (0.3, 0.7, 0.9, 0.6),
     )
     liquid = None

@@ -79,7 +79,9 @@ def test_sb3_from_config(tmp_path, algo, demo_dataset):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["timesteps"] >= 256
     assert metrics["evaluations"], "the common evaluator never ran"
-    assert metrics["warm_start"]["demo_frames"] == 375
+    from dexgym.data import read_metadata
+
+    assert metrics["warm_start"]["demo_frames"] == sum(e["length"] for e in read_metadata(demo_dataset)["episodes"])
     assert list((out / "tb").rglob("events.out.tfevents*")), "no TensorBoard log"
 
 

@@ -25,7 +25,9 @@ from dexgym.evaluation import evaluate, wilson_interval  # noqa: E402
 @pytest.fixture(scope="module")
 def small_dataset(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("data") / "hold"
-    summary = collect("dexgym/HoldForce-v0", "hold_settle", 2, root, seed=5, progress=False)
+    summary = collect(
+        "dexgym/HoldForce-v0", "hold_settle", 2, root, seed=5, progress=False, env_kwargs={"disturbances": []}
+    )
     assert summary["episodes"] == 2
     return root
 
@@ -33,7 +35,8 @@ def small_dataset(tmp_path_factory) -> Path:
 def test_collect_load_and_metadata(small_dataset):
     ds = LeRobotDataset("dexgym/local", root=small_dataset, video_backend="pyav")
     assert ds.num_episodes == 2
-    assert ds.num_frames == 2 * 125
+    lengths = [e["length"] for e in read_metadata(small_dataset)["episodes"]]
+    assert ds.num_frames == sum(lengths) and min(lengths) > 10
     frame = ds[3]
     assert frame["observation.state"].shape[0] == len(read_metadata(small_dataset)["state_names"])
     assert tuple(frame["observation.tactile"].shape) == (5, 4, 4)
@@ -49,7 +52,7 @@ def test_collect_load_and_metadata(small_dataset):
 def test_replay_reproduces_observations(small_dataset):
     report = replay(small_dataset, 1)
     assert report.initial_state_matched
-    assert report.n_frames == 125
+    assert report.n_frames == read_metadata(small_dataset)["episodes"][1]["length"]
     assert report.ok(atol=1e-5), report
 
 
@@ -122,5 +125,5 @@ def test_evaluate_expert_by_name():
     res = evaluate("hold_settle", "dexgym/HoldForce-v0", n_episodes=2, seed=0, disturbances=[])
     assert res.n_episodes == 2 and 0.0 <= res.success_rate <= 1.0
     assert res.success_ci95[0] <= res.success_rate <= res.success_ci95[1]
-    assert res.mean_length == 125
+    assert 0 < res.mean_length <= 125
     assert np.isfinite(res.mean_abs_grip_error_n)

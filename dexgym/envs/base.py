@@ -29,8 +29,9 @@ Common ``info`` keys:
     solver forces at each fingertip; ``link_contact_force`` (n_fingers, N): normal force on a
     finger's other links; ``slip`` (n_fingers, bool) and ``slip_speed`` (n_fingers, m/s):
     tangential speed of the object relative to a touching fingertip above
-    ``slip_speed_threshold``; ``grip_force`` (N): mean fingertip normal force over fingertips
-    in contact; ``object_displacement`` (m) from the episode's reference position;
+    ``slip_speed_threshold``; ``grip_force`` (N): half the sum of the fingertip normal forces
+    (the equivalent two-finger squeeze; seed 004's (F_1 + F_2)/2 for two fingers);
+    ``object_displacement`` (m) from the episode's reference position;
     ``dropped``; ``action_clipped``, ``action_clipped_total``; ``reward_<term>`` for every
     reward term (the reward is exactly their sum).
 """
@@ -481,10 +482,14 @@ class DexHandEnv(gym.Env):
         return cvel[:, 3:] + np.cross(cvel[:, :3], points - origin)
 
     def grip_force(self) -> float:
-        """Mean fingertip normal force over fingertips in contact (N); 0 without contact."""
+        """Grip force (N): half the sum of the fingertip normal forces.
+
+        The squeeze of the equivalent two-finger (antipodal) grasp: for two fingers it is seed
+        004's F_k = (F_1 + F_2) / 2 (eq. 2); for a thumb opposing several fingers it is about the
+        thumb's normal force. 0 without contact.
+        """
         thr = self.tactile_options.contact_threshold_n
-        touching = [x for x in self._fn_tip if x > thr]
-        return sum(touching) / len(touching) if touching else 0.0
+        return 0.5 * sum(x for x in self._fn_tip if x > thr)
 
     def object_displacement(self) -> float:
         """Distance (m) of the object centre from the episode's reference position."""

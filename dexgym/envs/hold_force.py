@@ -17,7 +17,8 @@ from dexgym.pregrasp import first_contact_pose
 #: Per-episode random disturbance families and the ranges their parameters are drawn from.
 DEFAULT_DISTURBANCES: dict[str, dict[str, Any]] = {
     # The object's mass grows (something poured in) from `start_s`, over `ramp_s`, by `scale`.
-    "mass": {"start_s": (1.0, 2.5), "ramp_s": 0.5, "scale": (1.3, 2.0)},
+    # (x1.6 keeps the weight a 5 N grip can carry at mu = 0.3 with a ~30 % margin: 0.24 kg needs 3.9 N.)
+    "mass": {"start_s": (1.0, 2.5), "ramp_s": 0.5, "scale": (1.2, 1.6)},
     # External force pulses on the object: `count` pulses of `force_n` in random directions.
     "wrench": {"count": (1, 3), "force_n": (0.3, 1.0), "duration_s": 0.2, "window_s": (0.5, 4.5)},
     # The hand carries the object along a 3-D sinusoid, no rotation (seed 000), for the episode:
@@ -88,13 +89,17 @@ class HoldForceEnv(DexHandEnv):
     """Hold a grasped object without slip, at a target grip force, while the load changes.
 
     The episode starts from a *settled grasp*: every finger is closed along its path from
-    the open to the closed pose until it touches the object (MuJoCo collision detection),
-    servo targets are set ``squeeze_rad`` beyond contact, and the hand squeezes for 0.2 s
-    without gravity and 0.3 s with it. ``info["settle_action"]`` (at reset) is the action
-    that reproduces the settle squeeze. Then, for ``episode_seconds`` = 5 s, a disturbance
+    the open to the closed pose until it touches the object (MuJoCo collision detection;
+    fingers that never touch stay open); at that configuration a squeeze -- the internal force
+    (null space of the grasp matrix, so it pushes the object nowhere) deepest inside the friction
+    cones -- is ramped in over 0.15 s without gravity and held 0.1 s; then gravity acts and the
+    seed-000 QP's load-carrying forces join it, the grip topped up to the target (0.3 s).
+    ``info["settle_action"]`` (at reset) is the action that holds that squeeze. Should a drawn
+    pose not settle (the object moves over 1 cm or fewer than two fingertips hold it), another is
+    drawn (up to ``settle_attempts``). Then, for ``episode_seconds`` = 5 s, a disturbance
     schedule acts (drawn per episode, ``disturbances=``):
 
-    * ``mass``: the object's mass grows by x1.3-2.0 over 0.5 s from a time in [1, 2.5] s;
+    * ``mass``: the object's mass grows by x1.2-1.6 over 0.5 s from a time in [1, 2.5] s;
     * ``wrench``: 1-3 force pulses of 0.3-1 N, 0.2 s each, in random directions;
     * ``carry``: the hand carries the object along a 3-D sinusoid with no rotation (seed 000),
       1-4 cm amplitude, 0.3-0.8 Hz per axis. Simulated in the hand's frame: a translating
@@ -109,7 +114,8 @@ class HoldForceEnv(DexHandEnv):
     or a dict name -> parameter overrides (see ``DEFAULT_DISTURBANCES``); ``()`` for none.
 
     Goal: ``obs["goal"] = [grip_target_n]`` (default 5 N, as seed 004's F_d). The *grip
-    force* is the mean fingertip normal force over fingertips in contact.
+    force* is half the sum of the fingertip normal forces: the squeeze of the equivalent
+    two-finger grasp (seed 004's F_k = (F_1 + F_2)/2 for two fingers).
 
     Success: never dropped, the object's displacement from its settled position stays under
     1 cm (``slip_tolerance_m``), and the mean |grip force - target| over the last second is
@@ -144,14 +150,12 @@ class HoldForceEnv(DexHandEnv):
         self,
         grip_target_n: float = 5.0,
         disturbances: Sequence[str] | Mapping[str, Mapping[str, Any]] = DEFAULT_ENABLED,
-        squeeze_rad: float = 0.15,
         **kwargs: Any,
     ) -> None:
         if not (np.isfinite(grip_target_n) and grip_target_n > 0):
             raise ValueError(f"grip_target_n={grip_target_n!r} must be a positive force in N")
         self.grip_target_n = float(grip_target_n)
         self.disturbance_config = self._parse_disturbances(disturbances)
-        self.squeeze_rad = float(squeeze_rad)
         super().__init__(**kwargs)
         self._drawn = DrawnDisturbances()
         self._grip_errors: deque[float] = deque(maxlen=int(round(1.0 / self.dt)))
@@ -242,58 +246,111 @@ class HoldForceEnv(DexHandEnv):
             self.data.xfrc_applied[self.scene.object_body, :3] = dr.force(t)
 
     # ------------------------------------------------------------------ reset
+    #: settle attempts before giving up (each redraws the object's pose)
+    settle_attempts: ClassVar[int] = 8
+
     def _reset_task(self, options: dict | None) -> None:
         m, d, sc = self.model, self.data, self.scene
         self._mass_scale0 = float(m.body_mass[sc.object_body] / self._mass0[sc.object_body])
-        q_contact, _, _ = first_contact_pose(sc, d.qpos.copy(), self.hand.open_pose, self.hand.close_pose)
-        d.qpos[sc.joint_qpos] = q_contact
-        c = sc.coupling
-        theta_contact = np.linalg.lstsq(c, q_contact, rcond=None)[0]
-        theta_open = np.linalg.lstsq(c, self.hand.open_pose, rcond=None)[0]
-        theta_close = np.linalg.lstsq(c, self.hand.close_pose, rcond=None)[0]
-        direction = theta_close - theta_open
-        target = theta_contact.copy()
-        for sl in self.hand.finger_joint_slices():
-            acts = np.nonzero(np.abs(c[sl]).sum(axis=0))[0]
-            dvec = direction[acts]
-            norm = np.linalg.norm(dvec)
-            if norm > 0:
-                target[acts] += self.squeeze_rad * dvec / norm
-        lo, hi = sc.actuated_ranges.T
-        target = np.clip(target, lo, hi)
-        # Settle: 0.2 s without gravity, 0.3 s with it.
-        m.opt.gravity[:] = 0.0
-        self._servo(target, 0.2)
-        m.opt.gravity[:] = self._gravity0
-        self._servo(target, 0.3)
+        for _ in range(self.settle_attempts):
+            pose = d.qpos[sc.object_qpos].copy()
+            self._settle()
+            moved = float(np.linalg.norm(d.qpos[sc.object_qpos[:3]] - pose[:3]))
+            if moved < 0.01 and self._fn_tip_now().astype(bool).sum() >= 2:
+                break
+            # The grasp did not hold this pose: draw another (deterministic under the seed).
+            mujoco.mj_resetData(m, d)
+            m.opt.gravity[:] = self._gravity0
+            pos, quat = self._draw_object_pose()
+            d.qpos[sc.object_qpos[:3]], d.qpos[sc.object_qpos[3:]] = pos, quat
+            d.qpos[sc.joint_qpos] = self.hand.open_pose
+            self._set_ctrl_for_pose(self.hand.open_pose)
         d.time = 0.0
-        if self.control == "position":
-            self._settle_action = self.joint_targets_to_action(target)
-        else:
-            mujoco.mj_forward(m, d)
-            self._settle_action = self.torques_to_action(d.actuator_force.copy())
         self._drawn = self._draw()
         self._mass_factor = 1.0
         self._gravity_varies = "carry" in self.disturbance_config or "turn" in self.disturbance_config
         self._apply_schedule(0.0)
 
-    def _servo(self, target: np.ndarray, seconds: float) -> None:
-        """Hold servo targets for ``seconds`` (position mode: the actuators; torque: a PD in torques)."""
+    def _fn_tip_now(self) -> np.ndarray:
+        """Fingertip normal forces of the current state (N), from the contact sensors."""
+        sc = self.scene
+        tc = self.data.sensordata[sc.sensor_tip_contact].reshape(sc.n_fingers, -1)
+        return np.maximum(tc[:, 1], 0.0) > self.tactile_options.contact_threshold_n
+
+    def _settle(self) -> None:
         m, d = self.model, self.data
-        n = int(round(seconds / m.opt.timestep))
-        if self.control == "position":
-            d.ctrl[:] = target
-            mujoco.mj_step(m, d, nstep=n)
-            return
-        kp = np.array([a.kp_nm_per_rad for a in self.hand.actuators])
-        kd = 2.0 * np.sqrt(kp * 2e-3)
-        lim = self.scene.torque_limits
-        c = self.scene.coupling
-        for _ in range(n):
-            theta = np.linalg.lstsq(c, d.qpos[self.scene.joint_qpos], rcond=None)[0]
-            dtheta = np.linalg.lstsq(c, d.qvel[self.scene.joint_dof], rcond=None)[0]
-            d.ctrl[:] = np.clip(kp * (target - theta) - kd * dtheta, -lim, lim)
-            mujoco.mj_step(m, d)
+        squeeze, loaded = self._settle_commands()
+        # Settle: ramp the squeeze in without gravity (0.15 s) and hold it (0.1 s); then gravity
+        # acts and the load-carrying forces join the squeeze (0.3 s).
+        m.opt.gravity[:] = 0.0
+        start = d.ctrl.copy()
+        for k in range(1, 6):
+            self._hold(start + (k / 5.0) * (squeeze - start), 0.03)
+        self._hold(squeeze, 0.1)
+        m.opt.gravity[:] = self._gravity0
+        self._hold(loaded, 0.3)
+        self._settle_action = self.ctrl_to_action(loaded).clip(-1.0, 1.0)
+
+    def _hold(self, ctrl: np.ndarray, seconds: float) -> None:
+        self.data.ctrl[:] = ctrl
+        mujoco.mj_step(self.model, self.data, nstep=int(round(seconds / self.model.opt.timestep)))
+
+    def _settle_commands(self) -> tuple[np.ndarray, np.ndarray]:
+        """Actuator controls of the settle: (the squeeze alone, the squeeze plus the load forces).
+
+        Every finger closes along its path to first contact (MuJoCo collision detection); fingers
+        that never touch stay open. At the touching configuration, with the solver's contacts:
+        the load forces are the seed-000 QP's answer to the object's weight (min 1/2|tau|^2,
+        G f = -m g, friction pyramids, torque limits); the squeeze -- the internal force (in N(G),
+        pushing the object nowhere) deepest inside the friction cones,
+        :func:`dexgym.grasp.closure.squeeze_force` -- tops the grip up to the target. Forces map to
+        motor torques tau = C^T (J^T f + g(q)); in position mode to servo targets
+        theta = theta_touch + tau / kp (seed 003, eq. 9.27).
+        """
+        from dexgym.grasp import ForceOptimizer, grasp_state_from_contacts, hand_jacobian
+        from dexgym.grasp.closure import squeeze_force
+
+        m, d, sc, hand = self.model, self.data, self.scene, self.hand
+        q_open, q_close = hand.open_pose, hand.close_pose
+        _, s, _ = first_contact_pose(sc, d.qpos.copy(), q_open, q_close, tol=2e-4)
+        q_touch = q_open.copy()
+        for k, sl in enumerate(hand.finger_joint_slices()):
+            if s[k] < 1.0:  # a hair past first contact, so the solver reports the contact
+                q_touch[sl] = q_open[sl] + min(1.0, s[k] + 4e-3) * (q_close[sl] - q_open[sl])
+        d.qpos[sc.joint_qpos] = q_touch
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        c = sc.coupling
+        theta = np.linalg.lstsq(c, q_touch, rcond=None)[0]
+        gravity_tau = c.T @ d.qfrc_bias[sc.joint_dof]  # with qvel = 0: the fingers' own weight
+        lim = 0.9 * sc.torque_limits
+        mu = self.obj.friction
+        state = grasp_state_from_contacts(self.contacts, d.xipos[sc.object_body], mu, tips_only=True)
+        f_load = f_squeeze = np.zeros(3 * state.n_contacts)
+        if state.n_contacts >= 2:
+            jac = hand_jacobian(sc, d, state)
+            w = np.zeros(6)
+            w[:3] = self.object_mass_kg() * self._gravity0
+            sol = ForceOptimizer(state.n_contacts, hand.n_actuators, 8, "qp").solve(
+                state.G, jac, w, mu, lim, tau_offset=gravity_tau
+            )
+            if sol.feasible:
+                f_load = sol.forces.reshape(-1)
+            unit = squeeze_force(state.G, mu)
+            if unit is not None:
+                f_squeeze = max(0.0, self.grip_target_n - 0.5 * float(f_load[0::3].sum())) * unit
+            tau_squeeze = gravity_tau + jac.T @ f_squeeze
+            tau_loaded = tau_squeeze + jac.T @ f_load
+        else:
+            tau_squeeze = tau_loaded = gravity_tau
+        if self.control == "torque":
+            return np.clip(tau_squeeze, -lim, lim), np.clip(tau_loaded, -lim, lim)
+        kp = np.array([a.kp_nm_per_rad for a in hand.actuators])
+        lo, hi = m.actuator_ctrlrange[sc.actuator_id].T
+        return (
+            np.clip(theta + np.clip(tau_squeeze, -lim, lim) / kp, lo, hi),
+            np.clip(theta + np.clip(tau_loaded, -lim, lim) / kp, lo, hi),
+        )
 
     def _after_reset(self) -> None:
         self._grip_errors.clear()

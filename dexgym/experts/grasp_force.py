@@ -66,7 +66,7 @@ class TactileForceController(ExpertBase):
         close_speed: float = 0.02,
         contact_threshold_n: float = 0.1,
         preload_rad: float = 0.05,
-        min_normal_n: float = 0.5,
+        min_normal_n: float = 0.3,
     ) -> None:
         super().__init__(env)
         u = self.unwrapped
@@ -191,11 +191,18 @@ class TactileForceController(ExpertBase):
             w[:3] = np.where(np.abs(est[:3]) > np.abs(w[:3]), est[:3], w[:3])
         opt = self.optimizer(tc.n)
         lim = self.tau_max * (1.0 - self.torque_margin)
+        # A minimum normal force on every touching fingertip (so none goes slack and drifts), by
+        # the shift f = f' + f0 with f0 = f_min along each normal: f' >= 0 in its cone puts f in the
+        # cone too (the cone is convex and contains f0), G f' = -(w + G f0), tau_u += J^T f0.
+        f0 = np.zeros(3 * tc.n)
+        f0[0::3] = self.min_normal_n
+        w_shift = w + G @ f0
+        offset = g_act + J.T @ f0
         t0 = time.perf_counter()
         # Friction safety cascade: the full margin first; if the contacts cannot carry the load
         # with it, a smaller margin, then none (an infeasible problem keeps the least-infeasible forces).
         for factor in (self.mu_safety, 0.5 * (1.0 + self.mu_safety), 1.0):
-            sol = opt.solve(G, J, w, factor * self.mu_nominal, lim, tau_offset=g_act)
+            sol = opt.solve(G, J, w_shift, factor * self.mu_nominal, lim, tau_offset=offset)
             if sol.feasible:
                 break
         diag.update(
@@ -205,16 +212,15 @@ class TactileForceController(ExpertBase):
             method=self.method,
             mu_factor=factor,
         )
-        f = sol.forces.reshape(-1)
-        # Internal force (in N(G): the object's balance is unchanged) for a minimum normal force
-        # on every touching fingertip -- so none goes slack and drifts -- or for the grip target.
-        e = self.grip_internal_force(G, tc.n)
-        e_n, f_n = e[0::3], f[0::3]
+        f = sol.forces.reshape(-1) + f0
+        # The grip target: an internal force (in N(G), so the object's balance is unchanged) close
+        # to a uniform squeeze, added until the grip (half the summed normal forces) reaches it.
         scale = 0.0
-        if np.all(e_n > 1e-6):
-            scale = max(0.0, float(np.max((self.min_normal_n - f_n) / e_n)))
-            if grip_target_n is not None:
-                scale = max(scale, (grip_target_n - float(f_n.mean())) / float(e_n.mean()))
+        if grip_target_n is not None:
+            e = self.grip_internal_force(G, tc.n)
+            e_n = e[0::3]
+            if e_n.sum() > 1e-6 and np.all(e_n > -1e-9):
+                scale = max(0.0, (grip_target_n - 0.5 * float(f[0::3].sum())) / (0.5 * float(e_n.sum())))
         if scale > 0:
             tau_e = J.T @ e
             tau0 = J.T @ f + g_act
@@ -316,16 +322,35 @@ class HoldQPExpert(TactileForceController):
 
     The load is the larger (per axis) of the nominal weight times ``load_safety`` and the wrench
     the grasp is measured to carry (from the motor torques); the internal force along N(G) then
-    sets the mean fingertip normal force to the task's target (``obs["goal"]``).
+    sets the grip (half the summed fingertip normal forces) to the task's target (``obs["goal"]``),
+    with an integral correction on the grip the pads measure.
     """
 
     track_load = True
+    grip_integral_gain = 0.3
+
+    def __init__(self, env: gym.Env, mu_safety: float = 0.9, load_safety: float = 1.1, **kwargs: Any) -> None:
+        # The squeeze up to the target grip is the margin here; the load-bearing solution needs little more.
+        super().__init__(env, mu_safety=mu_safety, load_safety=load_safety, **kwargs)
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self.grip_correction = 0.0
 
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
         self.closing_step(obs)
         w = np.zeros(6)
         w[:3] = self.load_safety * self.mass_nominal * GRAVITY
         target = float(np.asarray(obs["goal"]).ravel()[0]) if "goal" in obs else None
+        if target is not None:
+            # Integral correction on the measured grip (half the pad totals of the touching fingertips):
+            # servo friction, damping and off-pad contact shares make the realised grip differ from the plan.
+            totals = np.asarray(obs["tactile_total"])
+            touching = totals > self.threshold
+            if touching.any():
+                error = target - 0.5 * float(totals[touching].sum())
+                self.grip_correction = float(np.clip(self.grip_correction + self.grip_integral_gain * error, -2.0, 4.0))
+            target += self.grip_correction
         tau, diag = self.solve_forces(obs, w, grip_target_n=target)
         self.diagnostics = diag
         action = self.blended_action(obs, tau)

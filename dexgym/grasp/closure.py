@@ -291,3 +291,23 @@ def _depth(lam: np.ndarray, mu: np.ndarray, n_edges: int, pyramid: bool) -> floa
         else:
             d[i] = (m * li[0] - np.hypot(li[1], li[2])) / np.sqrt(1.0 + m * m)
     return float(d.min())
+
+
+def squeeze_force(G: np.ndarray, mu: float | np.ndarray, n_edges: int = 8) -> np.ndarray | None:
+    """A squeeze: an internal force (G f = 0) deepest inside the friction pyramids, per unit grip.
+
+    It is the internal force of the force-closure test (the least-norm lambda in N(G) whose every
+    cone-face distance is at least 1), scaled so that half its summed normal forces is 1 N: add
+    ``s * squeeze_force(...)`` to any balanced forces to raise the grip (half the summed normal
+    forces) by ``s`` newtons without pushing the object anywhere and without leaving the cones.
+
+    Returns:
+        (3n,) stacked contact-frame forces, or None when no internal force lies strictly inside
+        the cones (no force closure).
+    """
+    res = force_closure(G, mu, n_edges)
+    if not res.force_closure or res.internal_force is None:
+        return None
+    f = np.asarray(res.internal_force, dtype=float).reshape(-1)
+    grip = 0.5 * float(f[0::3].sum())
+    return f / grip if grip > 1e-12 else None

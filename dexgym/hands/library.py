@@ -79,8 +79,9 @@ _DLR_BASES = {
     ),
 }
 
-# Pad centre 30 deg from the palmar direction towards the fingertip apex.
-_PAD_TILT = 30.0 * DEG
+# Pad centre 20 deg from the palmar direction towards the fingertip apex (where grasps of the
+# shipped objects put the contacts, measured over the experts' grasps).
+_PAD_TILT = 20.0 * DEG
 DEFAULT_PAD = PadSpec(
     normal_tip=(float(np.cos(_PAD_TILT)), 0.0, float(np.sin(_PAD_TILT))),
     row_axis_tip=(float(-np.sin(_PAD_TILT)), 0.0, float(np.cos(_PAD_TILT))),

@@ -108,7 +108,7 @@ class PadSpec:
 
     rows: int = 4
     cols: int = 4
-    pitch_m: float = 0.0035
+    pitch_m: float = 0.004
     normal_tip: tuple[float, float, float] = (1.0, 0.0, 0.0)
     row_axis_tip: tuple[float, float, float] = (0.0, 0.0, 1.0)
     skin_sigma_m: float = 0.0012
