@@ -21,7 +21,7 @@ from dexgym.hands.builder import CONTROL_MODES
 from dexgym.sdh2.hand import DEG, two_finger_view
 from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
 from dexgym.sdh2.objects import FAMILIES, UnknownObject, generate_object
-from dexgym.sdh2.pad import N_COLS, N_ROWS, SDH2_TACTILE_DEFAULTS, PadReading, PadSensor
+from dexgym.sdh2.pad import N_COLS, N_ROWS, PAD_LENGTH_M, ROW_PITCH_M, SDH2_TACTILE_DEFAULTS, PadReading, PadSensor
 from dexgym.sdh2.planar import PlanarHand
 from dexgym.sdh2.scene import SDH2Scene
 from dexgym.tactile import TactileOptions
@@ -47,7 +47,7 @@ class TactileTwoFingerEnv(gym.Env):
     motion is **constrained to the fingers' plane** (two slides and a hinge about the plane normal:
     a prism against a frictionless vertical guide plate). Gravity acts *in* the plane, so only the
     grasp holds it up and a failed grasp drops it. Each pad (13 x 6 cells, 68 texels, 12 bits over
-    0-3 N per texel) sits on a 4 N/mm rubber layer; the servos are stiff.
+    0-3 N per texel) sits on a 2 N/mm rubber layer; the servos are stiff.
 
     **Start** (``start="grasped"``, default): the object is drawn (``object``), placed between the
     open fingers at a random position (+-4 mm across, +-6 mm in height) and orientation (any angle),
@@ -55,7 +55,9 @@ class TactileTwoFingerEnv(gym.Env):
     (proximal joints closing, distal joints opening at the same rate, so the distal phalanges stay
     parallel) until the mean pad force reaches ``grip_force_n`` (seed 004's blind grasp, Algorithm 1
     lines 2-4). Then gravity is switched on and the grasp settles for 0.3 s. Draws that do not end
-    in a grasp of both pads are redrawn. The episode starts from this blind grasp; its object
+    in a valid grasp -- both pads pressing the object with at least 40 % of F_d each on their sensing
+    area (the contact centroid at least one row inside it) and no other finger link touching it --
+    are redrawn. The episode starts from this blind grasp; its object
     orientation is gamma = 0. ``start="open"``: the episode starts with the fingers open and the
     object floating (gravity off); gravity comes on, and gamma = 0 is set, at the first step whose
     mean pad force reaches ``grip_force_n`` -- the agent does the blind grasp.
@@ -220,6 +222,7 @@ class TactileTwoFingerEnv(gym.Env):
         self._clipped_total = 0
         self._reading: PadReading | None = None
         self._acc = [[0.0] * 10, [0.0] * 10]
+        self._pad_state = None
         self._net = np.zeros(2)
         self._grasped_ever = False
         self._no_contact = 0
@@ -389,8 +392,25 @@ class TactileTwoFingerEnv(gym.Env):
                 return True
         return False
 
+    def _valid_grasp(self) -> bool:
+        """A blind grasp the task starts from: both pads press the object (at least 40 % of F_d each) on
+        their sensing area (the solver's contact centroid at least one row inside it), and no other
+        finger link touches it."""
+        r = self._read()
+        s = self._pad_state.centroid_s()
+        margin = ROW_PITCH_M
+        nets = self.data.sensordata[self.scene.sensor_nets].reshape(2, 3, 3)
+        link = np.linalg.norm(nets[:, 0] - nets[:, 1] - nets[:, 2], axis=1)
+        return bool(
+            np.all(r.total_n > 0.4 * self.grip_force_n)
+            and np.all(np.isfinite(s))
+            and np.all((s > margin) & (s < PAD_LENGTH_M - margin))
+            and np.all(link < 0.1 * self.grip_force_n)
+        )
+
     def _read(self) -> PadReading:
         state = self.scene.read_pads(self.data)
+        self._pad_state = state
         self._acc = state.acc
         self._reading = self.tactile.read_groups(state.groups)
         return self._reading
@@ -410,8 +430,7 @@ class TactileTwoFingerEnv(gym.Env):
                 continue
             m.opt.gravity[:] = self._gravity0
             self._servo(self._q_hold, int(round(self.settle_s / m.opt.timestep)))
-            r = self._read()
-            if r.in_contact.all() and r.total_n.mean() > 0.4 * self.grip_force_n:
+            if self._valid_grasp():
                 break
         else:
             raise RuntimeError("no blind grasp succeeded in 20 draws; check the object options")

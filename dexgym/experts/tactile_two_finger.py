@@ -26,6 +26,18 @@ STRATEGIES = ("hc", "gq", "oe")
 STOP_REASONS = ("optimal", "no_improvement", "friction", "workspace")
 
 
+def distance_step(e_n: float, lam_m_per_n: float) -> float:
+    """Change of the contact distance (m) for a force error ``e = F_k - F_d`` (N) (seed 004, eq. 4).
+
+    ``2 lambda (e - e^2)`` for ``e <= 0`` (the paper prints ``e + e^2``, which changes sign at e = -1 and
+    would open the grasp when it is weakest; ``e - e^2`` keeps its stated intent: a larger gain, the
+    larger the deficit), ``lambda e`` for ``e > 0``. Negative: close; positive: open.
+    """
+    if e_n <= 0:
+        return 2.0 * lam_m_per_n * (e_n - e_n * e_n)
+    return lam_m_per_n * e_n
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> float:
     return float(a[0] * b[1] - a[1] * b[0])
 
@@ -45,10 +57,9 @@ class TactileTwoFingerExpert(ExpertBase):
 
     Per step (one step = one iteration k of Algorithm 1):
 
-    1. *Blind grasp* (lines 2-4), while the mean pad force F_k is below F_d (``grasp_fraction`` = 0.8
-       of it: an environment's own blind grasp may relax by a few percent as it settles, and the force
-       loop below restores F_d) or a pad does not touch: close both fingers along the predefined path
-       (1 deg/step until a pad touches, then 0.05 deg/step).
+    1. *Blind grasp* (lines 2-4), while the mean pad force F_k is below F_d or a pad does not touch:
+       close both fingers along the predefined path (1 deg/step until a pad touches, then 0.05 deg/step,
+       about 0.1 N/step). From an environment's own blind grasp this takes at most a step or two.
     2. *State* (lines 6-7): per pad the force-weighted barycentre of the active texels (the contact
        point, mapped onto the pad surface), the pad total F_i, ``F_k = (F_1 + F_2)/2`` (eq. 2); the
        contact points C_i and inward normals by forward kinematics with the contact fixed on the pad
@@ -81,8 +92,9 @@ class TactileTwoFingerExpert(ExpertBase):
        and delta_i from C*; joints by inverse kinematics (branch nearest Q*).
     6. *Stop* (line 13), then hold the last command: ``optimal`` -- the index reaches its optimum
        (within ``tolerances``); ``no_improvement`` -- no new best for ``patience`` iterations;
-       ``friction`` -- at the targets a predicted |beta_i| would reach ``atan(mu)`` and grow (moving
-       *towards* the cone from outside is allowed, so a grasp that starts outside it can be improved);
+       ``friction`` -- at the targets a predicted |beta_i| would reach ``atan(mu)`` (with
+       ``allow_recovery``, only if it also grows, so that a blind grasp that starts outside the cone
+       can be improved; off by default, as the paper: the real friction is unknown);
        ``workspace`` -- the targets are unreachable or outside the joint limits.
 
     A change of ``obs["goal"]`` (a new set-point or new weights) starts a new run from the current
@@ -101,6 +113,8 @@ class TactileTwoFingerExpert(ExpertBase):
             press it in by ``F_i / stiffness`` (contact points lie on the compressed surface).
         substeps: integration steps of the orientation estimate between two measurements.
         grasp_fraction: the blind grasp ends at ``F_k >= grasp_fraction * F_d``.
+        allow_recovery: let the friction stop pass moves that bring a predicted |beta_i| back towards
+            the cone (see step 6).
     """
 
     def __init__(
@@ -117,7 +131,8 @@ class TactileTwoFingerExpert(ExpertBase):
         max_dd_m: float = 3e-3,
         pad_stiffness_n_per_m: float = PAD_STIFFNESS_N_PER_M,
         substeps: int = 4,
-        grasp_fraction: float = 0.8,
+        grasp_fraction: float = 1.0,
+        allow_recovery: bool = False,
     ) -> None:
         super().__init__(env)
         u = self.unwrapped
@@ -147,6 +162,7 @@ class TactileTwoFingerExpert(ExpertBase):
         self.pad_stiffness = float(pad_stiffness_n_per_m)
         self.substeps = int(substeps)
         self.grasp_fraction = float(grasp_fraction)
+        self.allow_recovery = bool(allow_recovery)
         self.planar = PlanarHand(u.hand)
         self.q_min, self.q_max = self.planar.q_min, self.planar.q_max
         path = u.hand.close_pose - u.hand.open_pose
@@ -344,7 +360,7 @@ class TactileTwoFingerExpert(ExpertBase):
         delta /= np.linalg.norm(delta, axis=1, keepdims=True)
         # Grasp-force regulation through the contact distance (eqs. 3-4), targets (eq. 5), IK.
         e = float(forces.mean()) - self.grip_force_n
-        dd = 2.0 * self.lam * (e - e * e) if e <= 0 else self.lam * e
+        dd = distance_step(e, self.lam)
         if e < 0 and saturated.any():
             dd = 0.0  # the reading under-estimates a saturated pad: do not push for more (section 4.1)
         dd = float(np.clip(dd, -self.max_dd, self.max_dd))
@@ -359,7 +375,10 @@ class TactileTwoFingerExpert(ExpertBase):
         _, n_next = ph.contacts(q_next, s, comp)
         beta_next = contact_angles(targets, n_next)
         diag["beta_next"] = beta_next.copy()
-        if np.any((np.abs(beta_next) >= self.alpha) & (np.abs(beta_next) > np.abs(beta) - 1e-9)):
+        outside = np.abs(beta_next) >= self.alpha
+        if self.allow_recovery:  # moving towards the cone from outside it is allowed
+            outside &= np.abs(beta_next) > np.abs(beta) - 1e-9
+        if outside.any():
             self.stop_reason = "friction"
             return
         self._q_cmd = q_next

@@ -16,8 +16,8 @@ What is in it
   poses, mass and friction into the compiled model, unused slots are disabled (no collision, not
   drawn), so a new unknown object needs no recompilation and ``model``/``data`` stay the same
   objects for the whole life of an environment.
-* Each pad's solids ride on a spring along the pad normal: the rubber layer of the sensor, 4 N/mm
-  (1.25 mm at 5 N). The servos are stiff (see :mod:`dexgym.sdh2.hand`), so the grasp's compliance is
+* Each pad's solids ride on a spring along the pad normal: the rubber layer of the sensor, 2 N/mm
+  (2.5 mm at 5 N). The servos are stiff (see :mod:`dexgym.sdh2.hand`), so the grasp's compliance is
   in the pads, as on the real hand, and the joint angles the kinematics read are the commanded ones
   to within a few hundredths of a degree.
 * :meth:`SDH2Scene.pad_contacts` reads the pad-object contacts from ``mjData.contact`` and the
@@ -52,12 +52,14 @@ PAD_SOLIDS = ("pad_lo", "pad_hi")
 PAD_RGBA = (0.15, 0.15, 0.17, 1.0)
 HAND_RGBA = (0.62, 0.64, 0.68, 1.0)
 OBJECT_RGBA = (0.85, 0.55, 0.20, 1.0)
-# The pads' rubber layer: a spring of 4 N/mm along the pad normal (1.25 mm at 5 N), near-critically
-# damped; its travel is limited to 3 mm of compression. The contact itself is stiff.
-PAD_STIFFNESS_N_PER_M = 4000.0
-PAD_DAMPING_NS_PER_M = 15.0
+# The pads' rubber layer: a spring of 2 N/mm along the pad normal (2.5 mm at 5 N), near-critically
+# damped; its travel is limited to 4 mm of compression. The contact itself is stiff. (With 4 N/mm the
+# paper's force loop, lambda = 0.25 mm/N with its quadratic gain on deficits, rings on objects whose
+# width at the contacts changes fast -- polygons -- and the grasp slips.)
+PAD_STIFFNESS_N_PER_M = 2000.0
+PAD_DAMPING_NS_PER_M = 10.6
 PAD_ARMATURE_KG = 0.02
-PAD_TRAVEL_M = (-0.003, 0.0005)
+PAD_TRAVEL_M = (-0.004, 0.0005)
 PAD_DENSITY_KG_M3 = 1100.0
 PAD_SOLREF = (0.004, 1.0)
 _FLAT, _RADIUS, _PAD_Z0 = FLAT_LENGTH_M, CURVE_RADIUS_M, PAD_START_M
@@ -310,6 +312,14 @@ class PadState:
 
     acc: list[list[float]] = field(default_factory=lambda: [[0.0] * 10, [0.0] * 10])
     groups: list[tuple[int, float, float, float, float, int]] = field(default_factory=list)
+
+    def centroid_s(self) -> np.ndarray:
+        """(2,) force-weighted chart arc length of each pad's solver contacts (m); NaN without contact."""
+        num, den = np.zeros(2), np.zeros(2)
+        for pad, total, c, *_ in self.groups:
+            num[pad] += total * c
+            den[pad] += total
+        return np.where(den > 0, num / np.maximum(den, 1e-12), np.nan)
 
 
 @dataclass(frozen=True)

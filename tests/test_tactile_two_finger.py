@@ -1,0 +1,223 @@
+"""TactileRotate-v0 / TactileRegrasp-v0 and the tactile_two_finger expert (seed 004, Algorithm 1)."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import dexgym  # noqa: F401 - registers the environments
+from dexgym.experts import make_expert
+from dexgym.experts.tactile_two_finger import distance_step
+from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
+from dexgym.sdh2.objects import generate_object
+
+DEG = math.pi / 180
+
+
+def _solver_pad_forces(env) -> np.ndarray:
+    """Per pad the normal force of its contacts with the object, from mj_contactForce (independent path)."""
+    u = env.unwrapped
+    m, d, sc = u.model, u.data, u.scene
+    out, f6 = np.zeros(2), np.zeros(6)
+    for i in range(d.ncon):
+        g = d.contact.geom[i]
+        for k in range(2):
+            if np.isin(g, sc.pad_geoms[k]).any() and sc.geom_is_object[g].any():
+                mujoco.mj_contactForce(m, d, i, f6)
+                out[k] += f6[0]
+    return out
+
+
+@pytest.mark.parametrize("family", ["disc", "stadium"])
+def test_static_grasp_taxel_sum_matches_solver_force(family):
+    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(4, family), tactile={"bits": 0})
+    obs, info = env.reset(seed=4)
+    hold = info["grasp_action"]
+    for _ in range(5):
+        obs, *_, info = env.step(hold)
+    solver = _solver_pad_forces(env)
+    assert np.all(solver > 2.0)
+    np.testing.assert_allclose(obs["tactile"].sum(axis=(1, 2)), solver, rtol=0.05)
+    assert np.all((obs["tactile"] > 0.02 * solver[:, None, None]).sum(axis=(1, 2)) >= 6)
+    np.testing.assert_allclose(info["contact_normal_force"], solver, rtol=1e-6)
+
+
+def test_flat_face_lights_several_texels_and_teeth_make_several_regions():
+    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(3, "rounded_box"))
+    obs, _ = env.reset(seed=3)
+    assert np.all((obs["tactile"] > 0.05).sum(axis=(1, 2)) >= 8)
+    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(13, "toothed"))
+    obs, _ = env.reset(seed=13)
+    rows = obs["tactile"].sum(axis=2)  # (2, 13) load along each pad
+    peaks = [
+        sum(1 for r in range(1, 12) if row[r] > 0.2 and row[r] >= row[r - 1] and row[r] > row[r + 1]) for row in rows
+    ]
+    assert max(peaks) >= 2, rows.round(2)
+
+
+def test_reset_is_a_blind_grasp_at_fd_and_info_has_the_indices():
+    env = gym.make("dexgym/TactileRotate-v0")
+    obs, info = env.reset(seed=0, options={"gamma_d_deg": 10.0})
+    assert set(obs) == {"joint_pos", "tactile", "goal"}  # joint angles + tactile (+ the command)
+    assert obs["tactile"].shape == (2, 13, 6) and obs["joint_pos"].shape == (4,)
+    assert obs["goal"][0] == pytest.approx(10 * DEG)
+    assert 4.0 < info["F_k"] < 6.0 and info["grasped"]
+    for key in ("I_hc", "I_gq", "I_oe", "gamma", "beta", "grasp_action", "slip", "grip_force"):
+        assert key in info
+    assert info["I_oe"] == pytest.approx(1.0) and abs(info["gamma"]) < 1e-9
+    u = env.unwrapped
+    u.set_gamma_d(-5 * DEG)
+    obs, *_, info = env.step(info["grasp_action"])
+    assert obs["goal"][0] == pytest.approx(-5 * DEG) and info["gamma_d"] == pytest.approx(-5 * DEG)
+    with pytest.raises(ValueError, match="gamma_d_rad"):
+        u.set_gamma_d(3.0)
+    env = gym.make("dexgym/TactileRegrasp-v0")
+    obs, info = env.reset(seed=1, options={"weights": (1, 3)})
+    np.testing.assert_allclose(obs["goal"], [0.25, 0.75])
+    assert info["I_cq"] == pytest.approx(0.25 * info["I_hc"] + 0.75 * info["I_gq"])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "names"),
+    [
+        ({"object": "teapot"}, ("object", "teapot", "disc")),
+        ({"obs_mode": "pixels"}, ("obs_mode", "pixels", "tactile")),
+        ({"control": "velocity"}, ("control", "velocity", "torque")),
+        ({"start": "midair"}, ("start", "midair", "open")),
+        ({"friction": -1.0}, ("friction", "-1.0", "positive")),
+        ({"tactile": {"bitz": 3}}, ("bitz", "bits")),
+        ({"reward_weights": {"bogus": 1.0}}, ("reward_weights", "bogus", "orientation")),
+        ({"gamma_range_deg": (20, 10)}, ("gamma_range_deg", "20")),
+    ],
+)
+def test_bad_arguments_name_the_argument(kwargs, names):
+    with pytest.raises(ValueError) as err:
+        gym.make("dexgym/TactileRotate-v0", **kwargs)
+    for n in names:
+        assert n in str(err.value)
+
+
+def test_bad_regrasp_weights():
+    with pytest.raises(ValueError, match="weights"):
+        gym.make("dexgym/TactileRegrasp-v0", weights=(-1, 1))
+    with pytest.raises(ValueError, match="weights='fixed'"):
+        gym.make("dexgym/TactileRegrasp-v0", weights="fixed")
+
+
+def test_indices_by_hand():
+    q0 = np.array([-45, 45, -45, 45]) * DEG
+    lo, hi = np.full(4, -90 * DEG), np.full(4, 90 * DEG)
+    assert hand_configuration_index(q0, q0, lo, hi) == 0.0
+    assert hand_configuration_index(q0 + 90 * DEG * np.array([1, 0, 0, 0]), q0, lo, hi) == pytest.approx(0.25)
+    # two contacts facing each other across a line: beta = 0; tilt one normal by 10 deg: beta_1 = -10 deg
+    c = np.array([[0.0, 0.1], [0.06, 0.1]])
+    n = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    np.testing.assert_allclose(contact_angles(c, n), 0.0, atol=1e-12)
+    n[0] = [math.cos(10 * DEG), math.sin(10 * DEG)]
+    beta = contact_angles(c, n)
+    assert beta[0] == pytest.approx(-10 * DEG) and grasp_quality_index(beta) == pytest.approx(5 * DEG)
+    assert orientation_index(10 * DEG, 5 * DEG, 0.0) == pytest.approx(0.5)
+    assert orientation_index(0.0, 0.0, 0.0) == 0.0
+
+
+def test_distance_step_reads_eq4_with_its_intent():
+    lam = 0.25e-3
+    assert distance_step(0.0, lam) == 0.0
+    assert distance_step(2.0, lam) == pytest.approx(0.5e-3)  # too much force: open by lambda e
+    deficits = [distance_step(-e, lam) for e in (0.5, 1.0, 2.0, 5.0)]
+    assert all(x < 0 for x in deficits)  # too little force always closes ...
+    assert all(b < a for a, b in zip(deficits, deficits[1:], strict=False))  # ... harder the larger the deficit
+    assert distance_step(-2.0, lam) == pytest.approx(2 * lam * (-2.0 - 4.0))
+
+
+def test_expert_rotates_an_unknown_object_to_the_setpoint():
+    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(6, "disc"))
+    obs, info = env.reset(seed=6, options={"gamma_d_deg": 10.0})
+    expert = make_expert("tactile_two_finger", env)
+    expert.reset(seed=6)
+    slipped = False
+    for _ in range(80):
+        obs, _, term, _, info = env.step(expert.act(obs, info))
+        slipped |= bool(info["slip"].any())
+        assert not term
+        if expert.diagnostics["stop_reason"]:
+            break
+    dg = expert.diagnostics
+    assert dg["stop_reason"] == "optimal" and 30 <= dg["iteration"] <= 70
+    assert info["is_success"] and abs(info["gamma"] - 10 * DEG) < 0.5 * DEG
+    assert abs(dg["gamma_est"] - info["gamma"]) < 0.5 * DEG  # the tactile + kinematic estimate
+    assert abs(info["F_k"] - 5.0) < 1.0 and not slipped
+    for key in ("iteration", "strategy", "stop_reason", "solve_time_s", "gamma_est", "I_oe", "beta_est"):
+        assert key in dg
+
+
+def test_friction_stop_fires_before_slip_on_a_flat_faced_object():
+    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(1, "rounded_box"))
+    obs, info = env.reset(seed=1, options={"gamma_d_deg": 15.0})
+    expert = make_expert("tactile_two_finger", env)
+    expert.reset(seed=1)
+    for _ in range(100):
+        obs, _, term, _, info = env.step(expert.act(obs, info))
+        assert not info["slip"].any() and not term
+        if expert.diagnostics["stop_reason"]:
+            break
+    assert expert.diagnostics["stop_reason"] == "friction"
+    assert np.abs(expert.diagnostics["beta_next"]).max() >= math.atan(0.4)
+    # after the stop the expert holds the object
+    for _ in range(10):
+        obs, _, term, _, info = env.step(expert.act(obs, info))
+    assert not term and info["grasped"]
+
+
+def test_expert_improves_grasp_quality_with_flat_obs_and_predict():
+    env = gym.make("dexgym/TactileRegrasp-v0", flat_obs=True, object=generate_object(6, "polygon"))
+    obs, info = env.reset(seed=6, options={"weights": (0.0, 1.0)})
+    expert = make_expert("tactile_two_finger", env)
+    expert.reset(seed=6)
+    i_gq0 = info["I_gq"]
+    for _ in range(80):
+        action, _ = expert.predict(obs)
+        obs, _, term, _, info = env.step(action)
+        assert not term
+        if expert.diagnostics["stop_reason"]:
+            break
+    assert expert.diagnostics["strategy"] == {"gq": 1.0}
+    assert info["I_gq"] < 0.5 * i_gq0 and info["is_success"]
+
+
+def test_expert_does_the_blind_grasp_from_an_open_hand():
+    env = gym.make("dexgym/TactileRotate-v0", start="open", object=generate_object(1, "disc"))
+    obs, info = env.reset(seed=1, options={"gamma_d_deg": 5.0})
+    assert not info["grasped"]
+    expert = make_expert("tactile_two_finger", env)
+    expert.reset(seed=1)
+    phases = []
+    for _ in range(150):
+        obs, _, term, _, info = env.step(expert.act(obs, info))
+        phases.append(expert.diagnostics["phase"])
+        if expert.diagnostics["stop_reason"]:
+            break
+    assert phases[0] == "blind_grasp" and phases[-1] == "manipulate"
+    assert info["grasped"] and info["is_success"]
+
+
+def test_expert_refuses_what_it_cannot_run():
+    with pytest.raises(ValueError, match="control='position'.*torque"):
+        make_expert("tactile_two_finger", gym.make("dexgym/TactileRotate-v0", control="torque"))
+    with pytest.raises(ValueError, match="obs_mode.*'state'"):
+        make_expert("tactile_two_finger", gym.make("dexgym/TactileRotate-v0", obs_mode="state"))
+    env = gym.make("dexgym/TactileRotate-v0")
+    with pytest.raises(ValueError, match="strategy='spin'"):
+        make_expert("tactile_two_finger", env, strategy="spin")
+
+
+def test_render_has_scene_and_heat_maps():
+    env = gym.make("dexgym/TactileRotate-v0", render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    img = env.render()
+    assert img.ndim == 3 and img.shape[1] == 160 and img.shape[0] > 120 and img.dtype == np.uint8
+    env.close()
