@@ -204,3 +204,17 @@ def test_state_observation_frames():
     mujoco.mju_negQuat(palm_q, palm_q)
     mujoco.mju_mulQuat(rel, palm_q, d.xquat[u.scene.object_body])
     np.testing.assert_allclose(np.abs(obs["object_quat"] @ rel), 1.0, atol=1e-9)
+
+
+def test_quality_info_keys_and_off_switch():
+    env = _unwrapped_check("dexgym/HoldForce-v0", disturbances=[])
+    _, info = env.reset(seed=0)
+    _, _, _, _, info = env.step(info["settle_action"])
+    for key in ("force_closure", "epsilon", "epsilon_error_bound", "friction_margin"):
+        assert key in info
+    assert info["force_closure"] is True and info["epsilon"] > 0
+    assert info["epsilon_error_bound"] >= 0
+    quiet = _unwrapped_check("dexgym/HoldForce-v0", disturbances=[], quality_info=False)
+    _, info = quiet.reset(seed=0)
+    _, _, _, _, info = quiet.step(info["settle_action"])
+    assert "epsilon" not in info

@@ -3,7 +3,7 @@ kind: sb3
 algo: ppo
 env:
   id: dexgym/Grasp-v0
-  kwargs: {flat_obs: true, obs_mode: state+tactile}
+  kwargs: {flat_obs: true, obs_mode: state+tactile, quality_info: false}
   n_envs: 2
 training:
   total_timesteps: 300000

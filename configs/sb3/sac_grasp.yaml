@@ -3,7 +3,7 @@ kind: sb3
 algo: sac
 env:
   id: dexgym/Grasp-v0
-  kwargs: {flat_obs: true, obs_mode: state+tactile}
+  kwargs: {flat_obs: true, obs_mode: state+tactile, quality_info: false}
   n_envs: 1
 training:
   total_timesteps: 60000

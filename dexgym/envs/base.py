@@ -33,7 +33,10 @@ Common ``info`` keys:
     (the equivalent two-finger squeeze; seed 004's (F_1 + F_2)/2 for two fingers);
     ``object_displacement`` (m) from the episode's reference position;
     ``dropped``; ``action_clipped``, ``action_clipped_total``; ``reward_<term>`` for every
-    reward term (the reward is exactly their sum).
+    reward term (the reward is exactly their sum); with ``quality_info`` (default) the grasp
+    quality ``force_closure``, ``epsilon``, ``epsilon_error_bound``, ``friction_margin`` (N) of
+    :mod:`dexgym.envs.quality`; when an expert acts, ``expert_solve_time_s``, ``expert_status``
+    and its other diagnostics.
 """
 
 from __future__ import annotations
@@ -80,6 +83,8 @@ class DexHandEnv(gym.Env):
         object_yaw_noise_rad: half-width of the uniform initial yaw noise about world z.
         mass_noise: relative half-width of the uniform object mass noise.
         slip_speed_threshold: tangential speed (m/s) above which a touching fingertip slips.
+        quality_info: add grasp quality to every ``info`` (``force_closure``, ``epsilon``,
+            ``epsilon_error_bound``, ``friction_margin``; see :mod:`dexgym.envs.quality`; ~0.2 ms a step).
         reward_weights: overrides of the task's reward weights (unknown keys are refused).
         render_mode: ``None`` or ``"rgb_array"``.
         width, height: rendered image size (pixels).
@@ -105,6 +110,7 @@ class DexHandEnv(gym.Env):
         object_yaw_noise_rad: float = 0.26,
         mass_noise: float = 0.1,
         slip_speed_threshold: float = 0.01,
+        quality_info: bool = True,
         reward_weights: Mapping[str, float] | None = None,
         render_mode: str | None = None,
         width: int = 480,
@@ -144,6 +150,7 @@ class DexHandEnv(gym.Env):
         self.object_yaw_noise_rad = float(object_yaw_noise_rad)
         self.mass_noise = float(mass_noise)
         self.slip_speed_threshold = float(slip_speed_threshold)
+        self.quality_info = bool(quality_info)
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
         self.reward_weights = dict(self.default_reward_weights)
@@ -198,6 +205,11 @@ class DexHandEnv(gym.Env):
         self._episode_steps = max(1, self.max_episode_steps)
         self._n_taxels = int(np.prod(self.tactile.shape))
 
+        self._quality = None
+        if self.quality_info:
+            from dexgym.envs.quality import QualityInfo
+
+            self._quality = QualityInfo(self.scene, self.obj.friction, self.obj.bounding_radius_m)
         self._policy_diagnostics: dict[str, Any] = {}
         self._renderer: mujoco.Renderer | None = None
         self._step_count = 0
@@ -390,6 +402,8 @@ class DexHandEnv(gym.Env):
         self._clipped_total = 0
         self._dropped = False
         self._reset_task(options)
+        if self._quality is not None:
+            self._quality.reset()
         mujoco.mj_forward(m, d)
         self._ref_object_pos = self.object_pos.copy()
         self._ref_object_list = self._ref_object_pos.tolist()
@@ -537,6 +551,8 @@ class DexHandEnv(gym.Env):
             "action_clipped": clipped,
             "action_clipped_total": self._clipped_total,
         }
+        if self._quality is not None:
+            info.update(self._quality(self.data.sensordata, self.data.xipos[self.scene.object_body]))
         for k, v in reward_terms.items():
             info[f"reward_{k}"] = v
         info.update(self._task_info())
