@@ -52,15 +52,16 @@ class TactileTwoFingerEnv(gym.Env):
     **Start** (``start="grasped"``, default): the object is drawn (``object``), placed between the
     open fingers at a random position (+-4 mm across, +-6 mm in height) and orientation (any angle),
     and -- gravity off, as if resting on a support -- both fingers close along the predefined path
-    (proximal joints closing, distal joints opening at the same rate, so the distal phalanges stay
-    parallel) until the mean pad force reaches ``grip_force_n`` (seed 004's blind grasp, Algorithm 1
-    lines 2-4). Then gravity is switched on and the grasp settles for 0.3 s. Draws that do not end
-    in a valid grasp -- both pads pressing the object with at least 40 % of F_d each on their sensing
-    area (the contact centroid at least one row inside it) and no other finger link touching it --
-    are redrawn. The episode starts from this blind grasp; its object
-    orientation is gamma = 0. ``start="open"``: the episode starts with the fingers open and the
-    object floating (gravity off); gravity comes on, and gamma = 0 is set, at the first step whose
-    mean pad force reaches ``grip_force_n`` -- the agent does the blind grasp.
+    (proximal joints closing, distal joints opening at the same rate, so the distal phalanges keep a
+    15 deg pinch) until the mean pad force reaches ``grip_force_n`` (seed 004's blind grasp, Algorithm 1
+    lines 2-4; the free-space part of the path is skipped by collision checks). Then gravity is
+    switched on and the grasp settles for 0.3 s. Draws that do not end in a valid grasp -- both pads
+    pressing the object with at least 40 % of F_d each on their sensing area (the contact centroid at
+    least one row inside it) and no other finger link touching it -- are redrawn. The episode starts
+    from this blind grasp; its object orientation is gamma = 0. ``start="open"``: the episode starts
+    with the fingers open and the object floating (gravity off); gravity comes on, and gamma = 0 is
+    set, at the first step whose mean pad force reaches ``grip_force_n`` -- the agent does the blind
+    grasp.
 
     **Action** ``Box(-1, 1, (4,))``: f1 proximal, f1 distal, f3 proximal, f3 distal. Position
     control (default): a component maps linearly onto its joint's range (-90..90 deg; PD servos,
@@ -223,6 +224,8 @@ class TactileTwoFingerEnv(gym.Env):
         self._reading: PadReading | None = None
         self._acc = [[0.0] * 10, [0.0] * 10]
         self._pad_state = None
+        self._beta = np.zeros(2)
+        self._indices = {"I_hc": 0.0, "I_gq": 0.0}
         self._net = np.zeros(2)
         self._grasped_ever = False
         self._no_contact = 0
@@ -376,18 +379,57 @@ class TactileTwoFingerEnv(gym.Env):
         m.opt.gravity[:] = 0.0
         mujoco.mj_forward(m, d)
 
+    def _touches(self, q: np.ndarray) -> bool:
+        """Whether the planar fingers at joint angles ``q`` would penetrate the object (collision only)."""
+        m, d, sc = self.model, self.data, self.scene
+        saved = d.qpos[sc.joint_qpos].copy()
+        d.qpos[sc.joint_qpos] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        n = d.ncon
+        hit = False
+        if n:
+            geom = d.contact.geom[:n]
+            obj = self.scene.geom_is_object
+            hit = bool(np.any((obj[geom[:, 0]] | obj[geom[:, 1]]) & (d.contact.dist[:n] < 0)))
+        d.qpos[sc.joint_qpos] = saved
+        mujoco.mj_forward(m, d)
+        return hit
+
     def _blind_grasp(self) -> bool:
-        """Close along the predefined path until the mean pad force reaches F_d (seed 004, Alg. 1 lines 2-4)."""
+        """Close along the predefined path until the mean pad force reaches F_d (seed 004, Alg. 1 lines 2-4).
+
+        The free-space part of the path is skipped: the first touching point of the path is found by
+        collision checks (bisection), the fingers are put 0.6 deg before it, and from there they close
+        in simulation -- 6.5 deg/s until both pads touch, then 3.3 deg/s -- until ``F_k >= F_d``.
+        """
         q_open, q_close = self.hand.open_pose, self.hand.close_pose
         path = q_close - q_open
-        s, fast, slow, substeps = 0.0, 0.002, 0.0004, 5
-        touching = False
+        lo, hi = 0.0, 1.0
+        if self._touches(q_open):
+            return False
+        if not self._touches(q_close):
+            return False
+        for _ in range(14):
+            mid = 0.5 * (lo + hi)
+            if self._touches(q_open + mid * path):
+                hi = mid
+            else:
+                lo = mid
+        s = max(0.0, lo - 0.01)
+        m, d, sc = self.model, self.data, self.scene
+        d.qpos[sc.joint_qpos] = q_open + s * path
+        d.ctrl[sc.planar_actuators] = q_open + s * path if self.control == "position" else 0.0
+        if m.na:
+            d.act[m.actuator_actadr[self._act_ctrl]] = d.ctrl[self._act_ctrl]
+        mujoco.mj_forward(m, d)
+        both, substeps = False, 5
         while s < 1.0:
-            s += slow if touching else fast
+            s += 0.0005 if both else 0.0010
             self._servo(q_open + s * path, substeps)
             r = self._read()
-            touching = bool(r.in_contact.any())
-            if r.total_n.mean() >= self.grip_force_n and r.in_contact.all():
+            both = bool(r.in_contact.all())
+            if both and r.total_n.mean() >= self.grip_force_n:
                 self._q_hold = q_open + s * path
                 return True
         return False
@@ -493,6 +535,11 @@ class TactileTwoFingerEnv(gym.Env):
         nets = self.data.sensordata[self.scene.sensor_nets].reshape(2, 3, 3)
         link = nets[:, 0] - nets[:, 1] - nets[:, 2]
         self._net = np.sqrt((link * link).sum(axis=1))
+        self._beta = self._true_beta()
+        self._indices = {
+            "I_hc": hand_configuration_index(self.joint_pos, Q0_RAD, self.planar.q_min, self.planar.q_max),
+            "I_gq": grasp_quality_index(self._beta),
+        }
         if self._grasped_ever:
             self._no_contact = 0 if r.in_contact.any() else self._no_contact + 1
             disp = float(np.linalg.norm(self.data.qpos[self.scene.object_qpos[:2]] - self._pos_ref))
@@ -519,18 +566,18 @@ class TactileTwoFingerEnv(gym.Env):
         return pts, nrm, ok
 
     def true_beta(self) -> np.ndarray:
-        """True contact angles (2,) (rad); pi/2 for a pad without contact."""
+        """True contact angles (2,) (rad) of the current step; pi/2 for a pad without contact."""
+        return self._beta.copy()
+
+    def _true_beta(self) -> np.ndarray:
         pts, nrm, ok = self.contact_state()
         if not ok.all():
             return np.where(ok, 0.0, math.pi / 2)
         return contact_angles(pts, nrm)
 
     def indices(self) -> dict[str, float]:
-        """The true I_hc and I_gq of the current state (seed 004, eqs. 6 and 11)."""
-        return {
-            "I_hc": hand_configuration_index(self.joint_pos, Q0_RAD, self.planar.q_min, self.planar.q_max),
-            "I_gq": grasp_quality_index(self.true_beta()),
-        }
+        """The true I_hc and I_gq of the current step (seed 004, eqs. 6 and 11)."""
+        return dict(self._indices)
 
     def grip_force(self) -> float:
         """Mean solver normal force over touching pads (N); 0 without contact."""
@@ -561,7 +608,7 @@ class TactileTwoFingerEnv(gym.Env):
         r = self.reading
         acc = self._acc
         slip = self._slip()
-        idx = self.indices()
+        idx = self._indices
         info: dict[str, Any] = {
             "is_success": bool(self._success()),
             "contact_normal_force": np.array([acc[0][0], acc[1][0]]),
@@ -573,7 +620,7 @@ class TactileTwoFingerEnv(gym.Env):
             "tactile_force": r.total_n.copy(),
             "F_k": float(r.total_n.mean()),
             "gamma": self.gamma,
-            "beta": self.true_beta(),
+            "beta": self._beta.copy(),
             "I_hc": idx["I_hc"],
             "I_gq": idx["I_gq"],
             "grasped": bool(r.in_contact.all()),
@@ -685,12 +732,16 @@ class TactileRotateEnv(TactileTwoFingerEnv):
     def _goal_space(self) -> spaces.Box:
         return spaces.Box(-math.pi / 2, math.pi / 2, shape=(1,), dtype=np.float64)
 
-    def set_gamma_d(self, gamma_d_rad: float) -> None:
-        """Command a new orientation (rad, relative to the blind grasp); gamma_i becomes the current gamma."""
+    def set_gamma_d(self, gamma_d_rad: float) -> dict[str, np.ndarray] | np.ndarray | None:
+        """Command a new orientation (rad, relative to the blind grasp); gamma_i becomes the current gamma.
+
+        Returns the observation with the new goal (None before the first reset).
+        """
         if not (np.isfinite(gamma_d_rad) and abs(gamma_d_rad) <= math.pi / 2):
             raise ValueError(f"gamma_d_rad={gamma_d_rad!r} must be an angle within +-pi/2 rad")
         self.gamma_d = float(gamma_d_rad)
         self.gamma_i = self.gamma if self._grasped_ever else 0.0
+        return self._observation() if self._reading is not None else None
 
     def _reset_task(self, options: dict) -> None:
         if "gamma_d_deg" in options:
@@ -803,7 +854,7 @@ class TactileRegraspEnv(TactileTwoFingerEnv):
         return spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float64)
 
     def combined_index(self) -> float:
-        idx = self.indices()
+        idx = self._indices
         w = self._weights_episode
         return float(w[0] * idx["I_hc"] + w[1] * idx["I_gq"])
 
