@@ -76,6 +76,9 @@ class ObjectSpec:
 
     @property
     def bounding_radius_m(self) -> float:
+        """Radius (m) of the smallest centred sphere containing the object."""
+        if self.shape == "sphere":
+            return float(self.size_m[0])
         return float(np.linalg.norm(self.size_m)) if self.shape == "box" else float(np.hypot(*self.size_m))
 
     def surface_distance(self, points_obj: np.ndarray) -> np.ndarray:

@@ -218,3 +218,10 @@ def test_quality_info_keys_and_off_switch():
     _, info = quiet.reset(seed=0)
     _, _, _, _, info = quiet.step(info["settle_action"])
     assert "epsilon" not in info
+
+
+@pytest.mark.parametrize("obj", ["cylinder", "bottle", "sphere", "box"])
+def test_every_object_builds_and_steps(obj):
+    env = _unwrapped_check("dexgym/Grasp-v0", object=obj)
+    env.reset(seed=0)
+    env.step(np.zeros(env.action_space.shape))

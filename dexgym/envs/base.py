@@ -366,9 +366,14 @@ class DexHandEnv(gym.Env):
         return np.clip(a, -1.0, 1.0), int(np.count_nonzero(np.abs(a) > 1.0))
 
     # ------------------------------------------------------------------ reset / step
+    def _object_offset_m(self) -> np.ndarray:
+        """World offset of the object's nominal centre from the hand's grasp centre (task hook)."""
+        return np.zeros(3)
+
     def _draw_object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         rng = self.np_random
-        pos = self.scene.object_centre_m + rng.uniform(-1.0, 1.0, 3) * self.object_pos_noise_m
+        centre = self.scene.object_centre_m + self._object_offset_m()
+        pos = centre + rng.uniform(-1.0, 1.0, 3) * self.object_pos_noise_m
         yaw = rng.uniform(-1.0, 1.0) * self.object_yaw_noise_rad
         quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
         return pos, quat

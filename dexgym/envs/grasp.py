@@ -79,6 +79,9 @@ class GraspEnv(DexHandEnv):
         self._tip_radii = [f.tip_radius_m for f in self.hand.fingers]
         self._hold_start_s = self.release_s + self.support_drop_s
 
+    def _object_offset_m(self) -> np.ndarray:
+        return self._palm_rot @ np.asarray(self.hand.grasp_object_offset_m)
+
     def _after_reset(self) -> None:
         self._window.clear()
         self._window.append(self.object_pos.tolist())

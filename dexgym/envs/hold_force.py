@@ -189,6 +189,9 @@ class HoldForceEnv(DexHandEnv):
             out[name] = {**DEFAULT_DISTURBANCES[name], **(overrides or {})}
         return out
 
+    def _object_offset_m(self) -> np.ndarray:
+        return self._palm_rot @ np.asarray(self.hand.grasp_object_offset_m)
+
     def _uses_support(self) -> bool:
         return False
 

@@ -34,6 +34,7 @@ import numpy as np
 from dexgym.experts.base import ExpertBase, register_expert
 from dexgym.experts.perception import HandDynamics, tactile_contacts
 from dexgym.grasp import ForceOptimizer, contact_frames, contact_hand_jacobian, grasp_matrix
+from dexgym.grasp.closure import squeeze_force
 from dexgym.kinematics import HandKinematics
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -52,7 +53,8 @@ class TactileForceController(ExpertBase):
         close_speed: closing-path progress per control step before contact (fraction of the path).
         contact_threshold_n: a fingertip is in contact when its pad total exceeds this (N).
         preload_rad: extra closing of a finger's servo target once it touches, before the first solve.
-        min_normal_n: every touching fingertip is kept at least this normal force (N) by an internal force.
+        min_normal_n: every touching fingertip is kept at least this normal force (N).
+        extra_grip_n: grip (N) added by an in-cone squeeze on top of the load-bearing forces (no grip target).
     """
 
     def __init__(
@@ -67,6 +69,7 @@ class TactileForceController(ExpertBase):
         contact_threshold_n: float = 0.1,
         preload_rad: float = 0.05,
         min_normal_n: float = 0.3,
+        extra_grip_n: float = 2.0,
     ) -> None:
         super().__init__(env)
         u = self.unwrapped
@@ -79,6 +82,7 @@ class TactileForceController(ExpertBase):
         self.mu_safety, self.load_safety, self.torque_margin = mu_safety, load_safety, torque_margin
         self.close_speed, self.threshold, self.preload = close_speed, contact_threshold_n, preload_rad
         self.min_normal_n = float(min_normal_n)
+        self.extra_grip_n = float(extra_grip_n)
         self.hand = u.hand
         self.kin = HandKinematics(u.hand)
         self.palm_pose = u.palm_pose.copy()
@@ -108,6 +112,7 @@ class TactileForceController(ExpertBase):
         self.touched = np.zeros(self.n_fingers, dtype=bool)
         self.last_ctrl: np.ndarray | None = None
         self.load_estimate: np.ndarray | None = None
+        self.last_feasible: tuple[tuple[int, ...], np.ndarray] | None = None
 
     def optimizer(self, n_contacts: int) -> ForceOptimizer:
         if n_contacts not in self._optimizers:
@@ -172,7 +177,7 @@ class TactileForceController(ExpertBase):
         )
         diag: dict[str, Any] = {"n_contacts": tc.n, "solve_time_s": 0.0, "status": "none"}
         thumb_in = 0 in tc.fingers.tolist()
-        if tc.n < 2 or not thumb_in:
+        if tc.n < self.min_contacts or not thumb_in:
             return None, diag
         frames = contact_frames(tc.normals)
         centre = self.object_centre(obs, tc.points, tc.normals)
@@ -194,15 +199,15 @@ class TactileForceController(ExpertBase):
         # A minimum normal force on every touching fingertip (so none goes slack and drifts), by
         # the shift f = f' + f0 with f0 = f_min along each normal: f' >= 0 in its cone puts f in the
         # cone too (the cone is convex and contains f0), G f' = -(w + G f0), tau_u += J^T f0.
-        f0 = np.zeros(3 * tc.n)
-        f0[0::3] = self.min_normal_n
-        w_shift = w + G @ f0
-        offset = g_act + J.T @ f0
+        # Safety cascade: the full friction margin first, then a smaller one; then without the
+        # minimum force; last the bare friction (an infeasible problem keeps the least-infeasible forces).
         t0 = time.perf_counter()
-        # Friction safety cascade: the full margin first; if the contacts cannot carry the load
-        # with it, a smaller margin, then none (an infeasible problem keeps the least-infeasible forces).
-        for factor in (self.mu_safety, 0.5 * (1.0 + self.mu_safety), 1.0):
-            sol = opt.solve(G, J, w_shift, factor * self.mu_nominal, lim, tau_offset=offset)
+        cascade = [(self.min_normal_n, self.mu_safety), (self.min_normal_n, 0.5 * (1.0 + self.mu_safety))]
+        cascade += [(0.0, self.mu_safety), (0.0, 0.5 * (1.0 + self.mu_safety)), (0.0, 1.0)]
+        for f_min, factor in cascade:
+            f0 = np.zeros(3 * tc.n)
+            f0[0::3] = f_min
+            sol = opt.solve(G, J, w + G @ f0, factor * self.mu_nominal, lim, tau_offset=g_act + J.T @ f0)
             if sol.feasible:
                 break
         diag.update(
@@ -211,24 +216,33 @@ class TactileForceController(ExpertBase):
             objective=float(sol.objective),
             method=self.method,
             mu_factor=factor,
+            min_normal_n=f_min,
         )
         f = sol.forces.reshape(-1) + f0
-        # The grip target: an internal force (in N(G), so the object's balance is unchanged) close
-        # to a uniform squeeze, added until the grip (half the summed normal forces) reaches it.
-        scale = 0.0
-        if grip_target_n is not None:
-            e = self.grip_internal_force(G, tc.n)
-            e_n = e[0::3]
-            if e_n.sum() > 1e-6 and np.all(e_n > -1e-9):
-                scale = max(0.0, (grip_target_n - 0.5 * float(f[0::3].sum())) / (0.5 * float(e_n.sum())))
-        if scale > 0:
-            tau_e = J.T @ e
+        # A squeeze on top: the internal force (in N(G), so the object's balance is unchanged)
+        # deepest inside the friction cones (squeeze_force), per newton of grip (half the summed
+        # normal forces). Grasp: a fixed extra grip as a margin against slip; hold: up to the target.
+        grip = 0.5 * float(f[0::3].sum())
+        extra = self.extra_grip_n if grip_target_n is None else max(0.0, grip_target_n - grip)
+        if extra > 0:
+            unit = squeeze_force(G, self.mu_nominal, self.n_edges)
+            if unit is None:  # no internal force inside the cones: the normal squeeze projected on N(G)
+                unit = self.grip_internal_force(G, tc.n)
+                unit = unit / max(0.5 * float(unit[0::3].sum()), 1e-9)
+            tau_e = J.T @ unit
             tau0 = J.T @ f + g_act
             with np.errstate(divide="ignore", invalid="ignore"):
                 room = np.where(tau_e > 0, (lim - tau0) / tau_e, np.where(tau_e < 0, (-lim - tau0) / tau_e, np.inf))
-            f = f + min(scale, max(0.0, float(np.min(room)))) * e
+            f = f + min(extra, max(0.0, float(np.min(room)))) * unit
         tau = J.T @ f + g_act
         diag["mean_normal_force_n"] = float(f[0::3].mean())
+        if not sol.feasible:
+            # Least-infeasible forces are no command: keep the last feasible torques if there are
+            # any for these fingers, else hold the fingers where they touch (tau None).
+            if self.last_feasible is not None and self.last_feasible[0] == tuple(tc.fingers.tolist()):
+                return self.last_feasible[1], diag
+            return None, diag
+        self.last_feasible = (tuple(tc.fingers.tolist()), tau)
         # fingers without contact keep closing (their rows of tau are only gravity compensation)
         return tau, diag
 
@@ -238,6 +252,10 @@ class TactileForceController(ExpertBase):
         return pts
 
     track_load = False
+    #: close the thumb (finger 0) before the others
+    thumb_first = True
+    #: contacts (thumb included) before forces are optimised
+    min_contacts = 3
 
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:  # pragma: no cover - subclasses
         raise NotImplementedError
@@ -253,7 +271,13 @@ class TactileForceController(ExpertBase):
         # A finger without contact closes on from where it actually is (the object may have moved
         # away from it); a stale, further-closed target would make it strike the object.
         self.touched = touching
-        self.progress[~touching] = where[~touching] + self.close_speed
+        # The thumb closes first and waits for the object; the fingers follow once it touches
+        # (or once it has run its path), so they push the object into the thumb, not past it.
+        speed = np.full(self.n_fingers, self.close_speed)
+        if self.thumb_first and not touching[0] and where[0] < 0.999:
+            speed[1:] = 0.0
+        free = ~touching
+        self.progress[free] = where[free] + speed[free]
         self.progress = np.clip(self.progress, 0.0, 1.0)
 
     def path_position(self, theta: np.ndarray) -> np.ndarray:

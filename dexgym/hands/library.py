@@ -125,6 +125,10 @@ def dlr_hit2(pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
         palm=(BoxGeom((0.012, 0.05, 0.045), (0.0, 0.0, 0.065)),),
         palm_mass_kg=0.6,
         grasp_centre_m=(-0.06, 0.0, 0.20),
+        # 5 mm nearer the palm and 5 mm towards the fingers' base: the thumb then meets the round
+        # objects opposite the fingers (force-closure margin 0.018-0.027 vs 0.004-0.024 at first
+        # contact over +-4 mm of position noise; the LP's least grip 2.3-2.8 N vs 2.4-8 N).
+        grasp_object_offset_m=(0.005, 0.0, -0.005),
         mount_rot=mount_rot,
         open_pose_rad=open_pose,
         close_pose_rad=close_pose,

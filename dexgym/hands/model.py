@@ -209,6 +209,9 @@ class HandModel:
         palm_mass_kg: mass of the palm body.
         link_density_kg_m3: density of phalanx and fingertip geoms.
         grasp_centre_m: nominal object centre for a grasp, in the palm frame (m).
+        grasp_object_offset_m: where the Grasp and HoldForce tasks put the object's nominal centre
+            relative to ``grasp_centre_m`` (palm frame, m): the spot where this hand's thumb best
+            opposes its fingers (chosen by measuring force-closure margins at first contact).
         mount_rot: default mounting rotation world <- palm (3x3, rows), used by the
             environments: a palm-frame vector v points along ``mount_rot @ v`` in the world.
         open_pose_rad: preshape joint angles by global joint name (others: range midpoint
@@ -225,6 +228,7 @@ class HandModel:
     palm_mass_kg: float = 0.5
     link_density_kg_m3: float = 1500.0
     grasp_centre_m: tuple[float, float, float] = (0.0, 0.0, 0.1)
+    grasp_object_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     mount_rot: tuple[tuple[float, float, float], ...] = ((1.0, 0, 0), (0, 1.0, 0), (0, 0, 1.0))
     open_pose_rad: dict[str, float] = field(default_factory=dict)
     close_pose_rad: dict[str, float] = field(default_factory=dict)
