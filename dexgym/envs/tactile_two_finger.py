@@ -85,7 +85,9 @@ class TactileTwoFingerEnv(gym.Env):
     ``grip_force`` (N, mean solver normal force over touching pads); ``tactile_force`` (2, N, pad
     totals) and ``F_k`` (their mean, seed 004 eq. 2); ``gamma`` (rad, true orientation since the
     blind grasp); ``beta`` (2, rad, true contact angles, eqs. 12-13); the true indices ``I_hc``
-    (eq. 6, Q0 = (-45, 45, -45, 45) deg), ``I_gq`` (eq. 11, rad), ``I_oe`` (eq. 16); ``grasped``
+    (eq. 6, Q0 = (-45, 45, -45, 45) deg) and ``I_gq`` (eq. 11, rad; pi/2 while a pad does not touch),
+    and in TactileRotate ``I_oe`` (eq. 16; Regrasp has no orientation set-point: its ``gamma`` is the
+    drift); the true values come from the solver's contacts, the expert's from the tactile pads; ``grasped``
     (both pads touch); ``object_displacement`` (m); ``dropped``; ``action_clipped``,
     ``action_clipped_total``; ``object_family``; ``time_s``; ``reward_<term>`` (the reward is their
     sum); at reset ``grasp_action`` (the action that holds the blind grasp).

@@ -208,7 +208,6 @@ class TactileTwoFingerExpert(ExpertBase):
         self._prev: tuple[np.ndarray, np.ndarray] | None = None
         self._q_cmd: np.ndarray | None = None
         self._begin_run(None, np.zeros(1))
-        self.history: list[dict[str, Any]] = []
 
     def begin(self, strategy: str | Mapping[str, float] | None = None, gamma_d: float | None = None) -> None:
         """Start a new manipulation run from the current grasp (as a change of set-point does)."""
@@ -288,7 +287,6 @@ class TactileTwoFingerExpert(ExpertBase):
             }
         )
         self.diagnostics = diag
-        self.history.append(diag)
         return self.unwrapped.joint_targets_to_action(self._q_cmd)
 
     def _indices(self, q: np.ndarray, beta: np.ndarray) -> dict[str, float]:
