@@ -16,14 +16,15 @@ from dexgym.pregrasp import first_contact_pose
 
 #: Per-episode random disturbance families and the ranges their parameters are drawn from.
 DEFAULT_DISTURBANCES: dict[str, dict[str, Any]] = {
+    # Ranges chosen so that the worst combined load stays within what the default 5 N grip can
+    # carry at mu = 0.3 with the shipped objects (the LP's least grip for a 1.4x cylinder is 3.6 N).
     # The object's mass grows (something poured in) from `start_s`, over `ramp_s`, by `scale`.
-    # (x1.6 keeps the weight a 5 N grip can carry at mu = 0.3 with a ~30 % margin: 0.24 kg needs 3.9 N.)
-    "mass": {"start_s": (1.0, 2.5), "ramp_s": 0.5, "scale": (1.2, 1.6)},
+    "mass": {"start_s": (1.0, 2.5), "ramp_s": 0.5, "scale": (1.1, 1.4)},
     # External force pulses on the object: `count` pulses of `force_n` in random directions.
-    "wrench": {"count": (1, 3), "force_n": (0.3, 1.0), "duration_s": 0.2, "window_s": (0.5, 4.5)},
+    "wrench": {"count": (1, 3), "force_n": (0.2, 0.5), "duration_s": 0.2, "window_s": (0.5, 4.5)},
     # The hand carries the object along a 3-D sinusoid, no rotation (seed 000), for the episode:
     # per world axis an amplitude (m) and a frequency (Hz), random phase.
-    "carry": {"amplitude_m": (0.01, 0.04), "frequency_hz": (0.3, 0.8)},
+    "carry": {"amplitude_m": (0.01, 0.03), "frequency_hz": (0.3, 0.6)},
     # The hand turns about a palm-frame axis through a list of angles (deg), holding each for
     # `dwell_s`, then turns continuously at `rate_deg_s` (the seed-003 bottle experiment).
     "turn": {"axis_palm": (0.0, 0.0, 1.0), "angles_deg": (0.0, 30.0, 60.0, 90.0), "dwell_s": 0.8, "rate_deg_s": 0.0},
@@ -99,10 +100,10 @@ class HoldForceEnv(DexHandEnv):
     drawn (up to ``settle_attempts``). Then, for ``episode_seconds`` = 5 s, a disturbance
     schedule acts (drawn per episode, ``disturbances=``):
 
-    * ``mass``: the object's mass grows by x1.2-1.6 over 0.5 s from a time in [1, 2.5] s;
-    * ``wrench``: 1-3 force pulses of 0.3-1 N, 0.2 s each, in random directions;
+    * ``mass``: the object's mass grows by x1.1-1.4 over 0.5 s from a time in [1, 2.5] s;
+    * ``wrench``: 1-3 force pulses of 0.2-0.5 N, 0.2 s each, in random directions;
     * ``carry``: the hand carries the object along a 3-D sinusoid with no rotation (seed 000),
-      1-4 cm amplitude, 0.3-0.8 Hz per axis. Simulated in the hand's frame: a translating
+      1-3 cm amplitude, 0.3-0.6 Hz per axis. Simulated in the hand's frame: a translating
       frame adds the fictitious force -m a(t) to every body, realised exactly by setting
       ``model.opt.gravity = g - a(t)`` each control step;
     * ``turn`` (off by default): the hand turns about a palm-frame axis through a list of
@@ -166,6 +167,7 @@ class HoldForceEnv(DexHandEnv):
         self._gravity_varies = False
         self._prev_action = np.zeros(self.action_space.shape)
         self._settle_action = np.zeros(self.action_space.shape, dtype=np.float32)
+        self._settle_expert = None
         self._max_displacement = 0.0
 
     @staticmethod
@@ -193,7 +195,7 @@ class HoldForceEnv(DexHandEnv):
         return self._palm_rot @ np.asarray(self.hand.grasp_object_offset_m)
 
     def _uses_support(self) -> bool:
-        return False
+        return True  # only during the settle; then parked far below
 
     def _goal(self) -> np.ndarray:
         return np.array([self.grip_target_n])
@@ -255,19 +257,19 @@ class HoldForceEnv(DexHandEnv):
     def _reset_task(self, options: dict | None) -> None:
         m, d, sc = self.model, self.data, self.scene
         self._mass_scale0 = float(m.body_mass[sc.object_body] / self._mass0[sc.object_body])
-        for _ in range(self.settle_attempts):
-            pose = d.qpos[sc.object_qpos].copy()
+        for attempt in range(self.settle_attempts):
+            if attempt:  # the grasp did not hold the last pose: draw another (deterministic under the seed)
+                mujoco.mj_resetData(m, d)
+                pos, quat = self._draw_object_pose()
+                d.qpos[sc.object_qpos[:3]], d.qpos[sc.object_qpos[3:]] = pos, quat
+                d.mocap_pos[sc.support_mocap] = [pos[0], pos[1], pos[2] - self.obj.half_height_m - 0.01]
+                d.qpos[sc.joint_qpos] = self.hand.open_pose
+                self._set_ctrl_for_pose(self.hand.open_pose)
+            start = d.qpos[sc.object_qpos[:3]].copy()
             self._settle()
-            moved = float(np.linalg.norm(d.qpos[sc.object_qpos[:3]] - pose[:3]))
-            if moved < 0.01 and self._fn_tip_now().astype(bool).sum() >= 2:
+            moved = float(np.linalg.norm(d.qpos[sc.object_qpos[:3]] - start))
+            if moved < 0.01 and self._fn_tip_now().sum() >= 2:
                 break
-            # The grasp did not hold this pose: draw another (deterministic under the seed).
-            mujoco.mj_resetData(m, d)
-            m.opt.gravity[:] = self._gravity0
-            pos, quat = self._draw_object_pose()
-            d.qpos[sc.object_qpos[:3]], d.qpos[sc.object_qpos[3:]] = pos, quat
-            d.qpos[sc.joint_qpos] = self.hand.open_pose
-            self._set_ctrl_for_pose(self.hand.open_pose)
         d.time = 0.0
         self._drawn = self._draw()
         self._mass_factor = 1.0
@@ -275,85 +277,64 @@ class HoldForceEnv(DexHandEnv):
         self._apply_schedule(0.0)
 
     def _fn_tip_now(self) -> np.ndarray:
-        """Fingertip normal forces of the current state (N), from the contact sensors."""
+        """Which fingertips touch the object now (normal force above the contact threshold)."""
         sc = self.scene
         tc = self.data.sensordata[sc.sensor_tip_contact].reshape(sc.n_fingers, -1)
-        return np.maximum(tc[:, 1], 0.0) > self.tactile_options.contact_threshold_n
+        return tc[:, 1] > self.tactile_options.contact_threshold_n
 
     def _settle(self) -> None:
-        m, d = self.model, self.data
-        squeeze, loaded = self._settle_commands()
-        # Settle: ramp the squeeze in without gravity (0.15 s) and hold it (0.1 s); then gravity
-        # acts and the load-carrying forces join the squeeze (0.3 s).
-        m.opt.gravity[:] = 0.0
-        start = d.ctrl.copy()
-        for k in range(1, 6):
-            self._hold(start + (k / 5.0) * (squeeze - start), 0.03)
-        self._hold(squeeze, 0.1)
-        m.opt.gravity[:] = self._gravity0
-        self._hold(loaded, 0.3)
-        self._settle_action = self.ctrl_to_action(loaded).clip(-1.0, 1.0)
+        """Grasp the object on its support with the ``grasp_qp`` expert, then take the support away.
 
-    def _hold(self, ctrl: np.ndarray, seconds: float) -> None:
-        self.data.ctrl[:] = ctrl
-        mujoco.mj_step(self.model, self.data, nstep=int(round(seconds / self.model.opt.timestep)))
-
-    def _settle_commands(self) -> tuple[np.ndarray, np.ndarray]:
-        """Actuator controls of the settle: (the squeeze alone, the squeeze plus the load forces).
-
-        Every finger closes along its path to first contact (MuJoCo collision detection); fingers
-        that never touch stay open. At the touching configuration, with the solver's contacts:
-        the load forces are the seed-000 QP's answer to the object's weight (min 1/2|tau|^2,
-        G f = -m g, friction pyramids, torque limits); the squeeze -- the internal force (in N(G),
-        pushing the object nowhere) deepest inside the friction cones,
-        :func:`dexgym.grasp.closure.squeeze_force` -- tops the grip up to the target. Forces map to
-        motor torques tau = C^T (J^T f + g(q)); in position mode to servo targets
-        theta = theta_touch + tau / kp (seed 003, eq. 9.27).
+        The expert (tactile closing, thumb first, then the seed-000 force QP with an in-cone squeeze)
+        runs at the control rate for ``settle_close_s`` with the object on its support; the support
+        then drops 5 cm over 0.1 s and the grasp holds alone for 0.2 s. The action it ends with is
+        ``info["settle_action"]``.
         """
-        from dexgym.grasp import ForceOptimizer, grasp_state_from_contacts, hand_jacobian
-        from dexgym.grasp.closure import squeeze_force
+        from dexgym.experts.grasp_force import GraspQPExpert
 
-        m, d, sc, hand = self.model, self.data, self.scene, self.hand
-        q_open, q_close = hand.open_pose, hand.close_pose
-        _, s, _ = first_contact_pose(sc, d.qpos.copy(), q_open, q_close, tol=2e-4)
-        q_touch = q_open.copy()
-        for k, sl in enumerate(hand.finger_joint_slices()):
-            if s[k] < 1.0:  # a hair past first contact, so the solver reports the contact
-                q_touch[sl] = q_open[sl] + min(1.0, s[k] + 4e-3) * (q_close[sl] - q_open[sl])
-        d.qpos[sc.joint_qpos] = q_touch
-        d.qvel[:] = 0.0
-        mujoco.mj_forward(m, d)
-        c = sc.coupling
-        theta = np.linalg.lstsq(c, q_touch, rcond=None)[0]
-        gravity_tau = c.T @ d.qfrc_bias[sc.joint_dof]  # with qvel = 0: the fingers' own weight
-        lim = 0.9 * sc.torque_limits
-        mu = self.obj.friction
-        state = grasp_state_from_contacts(self.contacts, d.xipos[sc.object_body], mu, tips_only=True)
-        f_load = f_squeeze = np.zeros(3 * state.n_contacts)
-        if state.n_contacts >= 2:
-            jac = hand_jacobian(sc, d, state)
-            w = np.zeros(6)
-            w[:3] = self.object_mass_kg() * self._gravity0
-            sol = ForceOptimizer(state.n_contacts, hand.n_actuators, 8, "qp").solve(
-                state.G, jac, w, mu, lim, tau_offset=gravity_tau
-            )
-            if sol.feasible:
-                f_load = sol.forces.reshape(-1)
-            unit = squeeze_force(state.G, mu)
-            if unit is not None:
-                f_squeeze = max(0.0, self.grip_target_n - 0.5 * float(f_load[0::3].sum())) * unit
-            tau_squeeze = gravity_tau + jac.T @ f_squeeze
-            tau_loaded = tau_squeeze + jac.T @ f_load
-        else:
-            tau_squeeze = tau_loaded = gravity_tau
-        if self.control == "torque":
-            return np.clip(tau_squeeze, -lim, lim), np.clip(tau_loaded, -lim, lim)
-        kp = np.array([a.kp_nm_per_rad for a in hand.actuators])
-        lo, hi = m.actuator_ctrlrange[sc.actuator_id].T
-        return (
-            np.clip(theta + np.clip(tau_squeeze, -lim, lim) / kp, lo, hi),
-            np.clip(theta + np.clip(tau_loaded, -lim, lim) / kp, lo, hi),
-        )
+        d, sc = self.data, self.scene
+        expert = self._settle_expert
+        if expert is None:
+            expert = self._settle_expert = GraspQPExpert(self)
+        expert.reset(0)
+        mujoco.mj_forward(self.model, d)
+        self._update_contacts()
+        obs = self._settle_observation()
+        steps = int(round(self.settle_close_s / self.dt))
+        z0 = float(d.mocap_pos[sc.support_mocap, 2])
+        action = np.zeros(self.action_space.shape)
+        for k in range(steps + 8):
+            action = expert.act(obs, {})
+            if k >= steps:  # the support drops 5 cm over 0.1 s (then it is parked far below)
+                drop = min(1.0, (k - steps + 1) * self.dt / 0.1)
+                d.mocap_pos[sc.support_mocap, 2] = z0 - (0.05 * drop if drop < 1.0 else self.support_park_m)
+            d.ctrl[:] = self.action_to_ctrl(action)
+            mujoco.mj_step(self.model, d, nstep=self.frame_skip)
+            self._update_contacts()
+            obs = self._settle_observation()
+        self._settle_action = np.asarray(action, dtype=np.float32)
+
+    def _settle_observation(self) -> dict[str, np.ndarray]:
+        """The observation the settle expert needs (joint state, tactile, object pose)."""
+        d, sc = self.data, self.scene
+        tf = self.tactile.summarise(self._tactile_frame.taxels)  # with centroids, whatever obs_mode
+        return {
+            "joint_pos": d.qpos[sc.joint_qpos].copy(),
+            "joint_vel": d.qvel[sc.joint_dof].copy(),
+            "tactile_total": tf.total_n,
+            "tactile_centroid": tf.centroid_tip,
+            "object_pos": d.sensordata[sc.sensor_object][0:3].copy(),
+        }
+
+    #: seconds the settle expert closes on the supported object before the support goes
+    settle_close_s: ClassVar[float] = 1.0
+    #: how far below the object the support is parked after the settle (m)
+    support_park_m: ClassVar[float] = 0.5
+
+    def __getstate__(self) -> dict:
+        state = super().__getstate__()
+        state["_settle_expert"] = None  # rebuilt on demand (its solvers do not pickle)
+        return state
 
     def _after_reset(self) -> None:
         self._grip_errors.clear()

@@ -190,10 +190,17 @@ class TactileForceController(ExpertBase):
         tau_m = self.motor_torques(theta, theta_dot)
         if tau_m is not None and self.track_load:
             f_est = np.linalg.lstsq(J.T, tau_m - g_act, rcond=None)[0]
+            self.grip_estimate = 0.5 * float(np.maximum(f_est[0::3], 0.0).sum())
             carried = -(G @ f_est)  # the external wrench the contacts balance
             est = carried if self.load_estimate is None else 0.7 * self.load_estimate + 0.3 * carried
             self.load_estimate = est
-            w[:3] = np.where(np.abs(est[:3]) > np.abs(w[:3]), est[:3], w[:3])
+            # Only the weight is tracked: the carried load's component along the nominal load. The
+            # estimate's other components are mostly its own error (contact location, servo
+            # friction); resisting them would push the object with a net force and make it creep.
+            norm = float(np.linalg.norm(w[:3]))
+            if norm > 0:
+                along = float(est[:3] @ w[:3]) / norm
+                w[:3] *= max(1.0, along / norm)
         opt = self.optimizer(tc.n)
         lim = self.tau_max * (1.0 - self.torque_margin)
         # A minimum normal force on every touching fingertip (so none goes slack and drifts), by
@@ -353,13 +360,22 @@ class HoldQPExpert(TactileForceController):
     track_load = True
     grip_integral_gain = 0.3
 
-    def __init__(self, env: gym.Env, mu_safety: float = 0.9, load_safety: float = 1.1, **kwargs: Any) -> None:
-        # The squeeze up to the target grip is the margin here; the load-bearing solution needs little more.
-        super().__init__(env, mu_safety=mu_safety, load_safety=load_safety, **kwargs)
+    def __init__(
+        self,
+        env: gym.Env,
+        mu_safety: float = 1.0,
+        load_safety: float = 1.0,
+        min_normal_n: float = 0.1,
+        **kwargs: Any,
+    ) -> None:
+        # The squeeze up to the target grip is the margin here: the load-bearing solution itself
+        # takes no more than the load needs, or it alone would push the grip past the target.
+        super().__init__(env, mu_safety=mu_safety, load_safety=load_safety, min_normal_n=min_normal_n, **kwargs)
 
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)
         self.grip_correction = 0.0
+        self.grip_estimate: float | None = None
 
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
         self.closing_step(obs)
@@ -367,12 +383,11 @@ class HoldQPExpert(TactileForceController):
         w[:3] = self.load_safety * self.mass_nominal * GRAVITY
         target = float(np.asarray(obs["goal"]).ravel()[0]) if "goal" in obs else None
         if target is not None:
-            # Integral correction on the measured grip (half the pad totals of the touching fingertips):
-            # servo friction, damping and off-pad contact shares make the realised grip differ from the plan.
-            totals = np.asarray(obs["tactile_total"])
-            touching = totals > self.threshold
-            if touching.any():
-                error = target - 0.5 * float(totals[touching].sum())
+            # Integral correction on the grip sensed through the joint torques (f = J^-T (tau - g),
+            # half its summed normal forces): servo friction and damping make the realised grip differ
+            # from the plan, and the pads miss the share of a contact that falls off them.
+            if self.grip_estimate is not None:
+                error = target - self.grip_estimate
                 self.grip_correction = float(np.clip(self.grip_correction + self.grip_integral_gain * error, -2.0, 4.0))
             target += self.grip_correction
         tau, diag = self.solve_forces(obs, w, grip_target_n=target)
