@@ -12,7 +12,6 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.envs.base import DexHandEnv
-from dexgym.pregrasp import first_contact_pose
 
 #: Per-episode random disturbance families and the ranges their parameters are drawn from.
 DEFAULT_DISTURBANCES: dict[str, dict[str, Any]] = {
@@ -89,14 +88,11 @@ def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
 class HoldForceEnv(DexHandEnv):
     """Hold a grasped object without slip, at a target grip force, while the load changes.
 
-    The episode starts from a *settled grasp*: every finger is closed along its path from
-    the open to the closed pose until it touches the object (MuJoCo collision detection;
-    fingers that never touch stay open); at that configuration a squeeze -- the internal force
-    (null space of the grasp matrix, so it pushes the object nowhere) deepest inside the friction
-    cones -- is ramped in over 0.15 s without gravity and held 0.1 s; then gravity acts and the
-    seed-000 QP's load-carrying forces join it, the grip topped up to the target (0.3 s).
-    ``info["settle_action"]`` (at reset) is the action that holds that squeeze. Should a drawn
-    pose not settle (the object moves over 1 cm or fewer than two fingertips hold it), another is
+    The episode starts from a *settled grasp*: the object stands on a support and the
+    ``grasp_qp`` expert closes on it (tactile closing, thumb first, then the seed-000 force QP
+    with an in-cone squeeze) for 1 s; the support then drops away and the grasp holds alone for
+    0.2 s. ``info["settle_action"]`` (at reset) is the action the settle ended with. Should a
+    drawn pose not settle (the object moves over 1 cm or fewer than two fingertips hold it), another is
     drawn (up to ``settle_attempts``). Then, for ``episode_seconds`` = 5 s, a disturbance
     schedule acts (drawn per episode, ``disturbances=``):
 
