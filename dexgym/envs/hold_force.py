@@ -309,6 +309,7 @@ class HoldForceEnv(DexHandEnv):
             self._update_contacts()
             obs = self._settle_observation()
         self._settle_action = np.asarray(action, dtype=np.float32)
+        self._policy_diagnostics = {}  # the settle expert's reports are not the episode's
 
     def _settle_observation(self) -> dict[str, np.ndarray]:
         """The observation the settle expert needs (joint state, tactile, object pose)."""
