@@ -29,6 +29,10 @@ Reading of the appendix and the choices made where the OCR is unreadable:
 * Torque limits 1.2 N m (flexion 1), 0.8 N m (flexion 2), 0.6 N m (a/a): a fingertip
   force of ~10 N at full extension, as the DLR/HIT II's published 10 N.
 
+``tendon3`` -- one motor, a tendon network, three spring-loaded fingers (seed 001)
+---------------------------------------------------------------------------------
+See :mod:`dexgym.hands.tendon` for the mechanism and the choice of every parameter.
+
 ``four_finger`` -- four 3-DoF fingers (seed 000)
 ------------------------------------------------
 A thumb opposed to three fingers; each finger has a/a + two flexions and a rigid distal
@@ -40,6 +44,7 @@ from __future__ import annotations
 import numpy as np
 
 from dexgym.hands.model import ActuatorSpec, BoxGeom, DHRow, FingerSpec, HandModel, JointSpec, PadSpec
+from dexgym.hands.tendon import tendon3
 from dexgym.transforms import orthonormalize, rot_z
 
 DEG = np.pi / 180.0
@@ -136,61 +141,60 @@ def dlr_hit2(pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
     )
 
 
-def _four_finger_finger(name: str, base: np.ndarray, pad: PadSpec | None) -> FingerSpec:
+def _four_finger_finger(name: str, pad: PadSpec | None) -> FingerSpec:
+    """A 3-DoF finger on a DLR/HIT II finger base: a/a, two flexions, a rigid distal phalanx."""
+    rotation, translation = _DLR_BASES[name]
     joints = (
-        JointSpec("aa", DHRow(), (-20 * DEG, 20 * DEG)),
-        JointSpec("flex1", DHRow(alpha_rad=90 * DEG), (0 * DEG, 90 * DEG)),
-        JointSpec("flex2", DHRow(a_m=0.050), (0 * DEG, 100 * DEG)),
+        JointSpec("aa", DHRow(), (-15 * DEG, 15 * DEG)),
+        JointSpec("flex1", DHRow(alpha_rad=90 * DEG), (5 * DEG, 85 * DEG)),
+        JointSpec("flex2", DHRow(a_m=0.055), (5 * DEG, 85 * DEG)),
     )
-    # Rigid distal phalanx of 35 mm, then the fingertip frame (x palmar, z along the phalanx).
-    tip = (DHRow(a_m=0.035, theta_rad=-90 * DEG), DHRow(alpha_rad=-90 * DEG, theta_rad=180 * DEG))
-    return FingerSpec(name, _as_tuple4(base), joints, tip, tip_radius_m=0.010, pad=pad)
+    # Middle and distal phalanges as one rigid 50 mm link bent 10 deg, then the fingertip frame
+    # (x palmar, z along the phalanx) -- the DLR finger's last rows with the distal joint frozen.
+    tip = (
+        DHRow(a_m=0.025, theta_rad=10 * DEG - 90 * DEG),
+        DHRow(alpha_rad=-90 * DEG, d_m=0.025, theta_rad=180 * DEG),
+    )
+    return FingerSpec(name, _base(rotation, translation), joints, tip, tip_radius_m=0.010, pad=pad)
 
 
 def four_finger(pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
-    """A four-finger hand with 3-DoF fingers (seed 000): thumb + three fingers, 12 motors."""
-    # Finger base frames: x up the finger (palm z), y along palm y, z = palm normal side (-x).
-    finger_rot = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
-    bases = {}
-    for name, y in (("index", -0.028), ("middle", 0.0), ("ring", 0.028)):
-        t = np.eye(4)
-        t[:3, :3] = finger_rot
-        t[:3, 3] = (0.0, y, 0.10)
-        bases[name] = t
-    # Thumb: below the fingers on the palm side, pointing up and out of the palm, opposing.
-    thumb_rot, thumb_pos = _DLR_BASES["thumb"]
-    flip = rot_z(np.pi)
-    t = np.eye(4)
-    t[:3, :3] = flip @ orthonormalize(np.asarray(thumb_rot))
-    t[:3, 3] = (-0.050, -0.040, 0.060)
-    bases["thumb"] = t
+    """A four-finger hand with 3-DoF fingers (seed 000): thumb + three fingers, 12 motors.
+
+    Seed 000 specifies only the structure (four 3-DoF fingers, 3 contact-force components each,
+    12 in all); we take the DLR/HIT II's thumb, index, middle and ring bases and phalanges and
+    freeze the distal joint 10 deg bent, so the hand grasps the same objects at the same place.
+    """
     names = ("thumb", "index", "middle", "ring")
-    fingers = tuple(_four_finger_finger(n, bases[n], pad) for n in names)
+    fingers = tuple(_four_finger_finger(n, pad) for n in names)
     limits = {"aa": 0.6, "flex1": 1.2, "flex2": 0.8}
     actuators = tuple(
         ActuatorSpec(f"{n}_{j}", limits[j], kp_nm_per_rad=3.0 if j == "aa" else 4.0) for n in names for j in limits
     )
-    open_pose = {f"{n}_flex1": 10 * DEG for n in names} | {f"{n}_flex2": 10 * DEG for n in names}
-    close_pose = {f"{n}_flex1": 85 * DEG for n in names} | {f"{n}_flex2": 90 * DEG for n in names}
+    open_pose = {f"{n}_flex1": 5 * DEG for n in names} | {f"{n}_flex2": 5 * DEG for n in names}
+    open_pose["thumb_aa"] = -15 * DEG
+    close_pose = {f"{n}_flex1": 80 * DEG for n in names} | {f"{n}_flex2": 40 * DEG for n in names}
+    close_pose |= {"thumb_aa": 0.0, "thumb_flex1": 85 * DEG, "thumb_flex2": 15 * DEG}
     return HandModel(
         name="four_finger",
         fingers=fingers,
         actuators=actuators,
-        palm=(BoxGeom((0.012, 0.045, 0.05), (0.0, 0.0, 0.05)),),
+        palm=(BoxGeom((0.012, 0.05, 0.045), (0.0, 0.0, 0.065)),),
         palm_mass_kg=0.5,
-        grasp_centre_m=(-0.055, 0.0, 0.15),
+        grasp_centre_m=(-0.06, 0.0, 0.20),
+        grasp_object_offset_m=(0.005, 0.0, -0.005),
         mount_rot=((0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
         open_pose_rad=open_pose,
         close_pose_rad=close_pose,
-        description="four 3-DoF fingers (thumb + 3), 12 motors, 12 contact-force components (seed 000)",
+        description="four 3-DoF fingers (thumb + 3, DLR/HIT II geometry, distal joint frozen), 12 motors (seed 000)",
     )
 
 
-HANDS = {"dlr_hit2": dlr_hit2, "four_finger": four_finger}
+HANDS = {"dlr_hit2": dlr_hit2, "four_finger": four_finger, "tendon3": tendon3}
 
 
 def make_hand(name: str, **kwargs) -> HandModel:
-    """Build a shipped hand by name (``dlr_hit2``, ``four_finger``)."""
+    """Build a shipped hand by name (``dlr_hit2``, ``four_finger``, ``tendon3``)."""
     if name not in HANDS:
         raise ValueError(f"hand={name!r} is not a known hand; expected one of {sorted(HANDS)}")
     return HANDS[name](**kwargs)
