@@ -11,12 +11,24 @@ ENV_SPECS: dict[str, tuple[str, int]] = {
     **{f"dexgym/Tactile{t}-v0": (f"dexgym.envs.tactile_two_finger:Tactile{t}Env", 200) for t in ("Rotate", "Regrasp")},
 }
 
+#: id -> native vector entry point (``gym.make_vec``; batched ``mujoco.batch`` simulation, see
+#: :mod:`dexgym.vector`). Ids without one vectorise with Gymnasium's Sync/AsyncVectorEnv.
+VECTOR_ENTRY_POINTS: dict[str, str] = {
+    "dexgym/Grasp-v0": "dexgym.vector.tasks:GraspVectorEnv",
+    "dexgym/HoldForce-v0": "dexgym.vector.tasks:HoldForceVectorEnv",
+}
+
 
 def register_envs() -> None:
     """Register every dexgym id with Gymnasium (idempotent)."""
     for env_id, (entry_point, steps) in ENV_SPECS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=steps)
+            gym.register(
+                id=env_id,
+                entry_point=entry_point,
+                max_episode_steps=steps,
+                vector_entry_point=VECTOR_ENTRY_POINTS.get(env_id),
+            )
 
 
-__all__ = ["ENV_SPECS", "register_envs"]
+__all__ = ["ENV_SPECS", "VECTOR_ENTRY_POINTS", "register_envs"]

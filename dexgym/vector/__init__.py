@@ -1,0 +1,31 @@
+"""Batched simulation: native Gymnasium vector environments on ``mujoco.batch``.
+
+    import gymnasium as gym
+    import dexgym
+
+    envs = gym.make_vec("dexgym/Grasp-v0", num_envs=64, vectorization_mode="vector_entry_point", nthread=2)
+    obs, info = envs.reset(seed=0)
+    obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+
+``gym.make_vec`` with ``vectorization_mode="vector_entry_point"`` (the default for these ids) builds
+a :class:`~dexgym.vector.env.DexHandVectorEnv`: all N simulations step through one
+``mujoco.batch.Batch`` on ``nthread`` threads, and observations, tactile readings, rewards and
+resets are computed vectorised in numpy -- bit-identical to N single environments for the same
+seeds and actions. Autoreset: ``NEXT_STEP`` by default (Gymnasium's, as ``SyncVectorEnv``),
+``SAME_STEP`` or ``DISABLED`` via ``autoreset_mode=`` (see :mod:`dexgym.vector.env`).
+
+Supported: ``dexgym/Grasp-v0`` and ``dexgym/HoldForce-v0`` (the :class:`~dexgym.envs.base.DexHandEnv`
+family, every hand, object, observation and control mode). The two-finger tactile tasks
+(``dexgym/TactileRotate-v0``, ``dexgym/TactileRegrasp-v0``) have no vector entry point and use
+Gymnasium's ``SyncVectorEnv``/``AsyncVectorEnv``.
+
+Also here: :mod:`dexgym.vector.sb3` (an SB3 ``VecEnv`` adapter, used by ``train.py``),
+:mod:`dexgym.vector.experts` (N experts acting on batched observations) and
+:mod:`dexgym.vector.record` (N episodes recorded at once into a LeRobot dataset).
+"""
+
+from dexgym.envs import VECTOR_ENTRY_POINTS
+from dexgym.vector.env import DexHandVectorEnv, parse_autoreset_mode
+from dexgym.vector.tasks import GraspVectorEnv, HoldForceVectorEnv
+
+__all__ = ["VECTOR_ENTRY_POINTS", "DexHandVectorEnv", "GraspVectorEnv", "HoldForceVectorEnv", "parse_autoreset_mode"]

@@ -1,0 +1,645 @@
+"""The native vector environment: N dexgym hands stepped together by ``mujoco.batch``.
+
+:class:`DexHandVectorEnv` is a :class:`gymnasium.vector.VectorEnv` for the
+:class:`~dexgym.envs.base.DexHandEnv` family. One ``step`` does, for all N simulations at once:
+
+1. action validation and mapping (``ctrl = mid + half * clip(a)``), in numpy;
+2. the task's schedules (support drop, disturbances) written into the batch's state rows and its
+   per-simulation model fields (``opt.gravity``, ``body_mass``, ``body_inertia``);
+3. physics: ``mujoco.batch.Batch.step(nstep=frame_skip)`` on ``nthread`` threads, the GIL released;
+4. contact bookkeeping, tactile pads (:mod:`dexgym.vector.tactile`), observations, rewards,
+   termination, truncation and ``info``, vectorised in numpy over the N simulations.
+
+Equality with single environments. For the same seeds and actions, observations, rewards,
+terminations, truncations and ``info`` are *bit-identical* to N ``gym.make`` environments
+(stepped by ``SyncVectorEnv``): ``mujoco.batch`` is bit-identical to ``mj_step`` on one ``MjData``,
+and every per-step quantity is computed in the scalar code's floating-point operation order (see
+:mod:`dexgym.vector._exact`). ``tests/test_vector.py`` checks it with ``assert_array_equal``.
+
+Resets reuse the single-environment code: a scalar ``worker`` environment is reset with the
+simulation's own random generator (so seeding is exactly that of a single env: ``reset(seed=s)``
+seeds, ``reset()`` continues the stream), then its whole integration state
+(``mjSTATE_INTEGRATION``) and per-episode model fields are copied into the simulation's batch row.
+Resets are therefore serial Python (about 0.4 ms for Grasp-v0; HoldForce-v0's settled-grasp reset
+simulates ~0.55 s and costs ~10-20 ms), while steps are vectorised.
+
+Autoreset (``autoreset_mode=``, Gymnasium's documented modes; ``metadata["autoreset_mode"]``):
+
+* ``NEXT_STEP`` (default, as ``SyncVectorEnv``/``AsyncVectorEnv``): a sub-environment that
+  terminated or truncated is reset by the *next* ``step`` call, which ignores its action and returns
+  its reset observation with reward 0, ``terminated = truncated = False`` and the reset ``info``.
+* ``SAME_STEP``: it is reset within the step that ended it; the returned observation is the reset
+  one, ``info["final_obs"]`` / ``info["final_info"]`` hold the last observation and info (SB3 style).
+* ``DISABLED``: nothing is reset automatically; call
+  ``reset(seed=..., options={"reset_mask": mask})``; stepping a finished sub-environment raises.
+
+Not vectorised (per simulation, in Python): resets; the tactile sensor model when noise,
+quantisation, dead taxels or latency are on; saturated pads; ``quality_info=True`` (~0.2 ms per
+simulation and step: the shipped SB3 configs turn it off); rendering.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
+
+import mujoco
+import mujoco.batch
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from dexgym.envs.base import DexHandEnv
+from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
+from dexgym.vector._exact import masked_add, py_square, py_sum
+from dexgym.vector.tactile import BatchTactile, SensorState, TactileBatch
+
+_STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+_AUTORESET_NAMES = {
+    **{m.value.lower(): m for m in AutoresetMode},
+    **{m.name.lower(): m for m in AutoresetMode},
+}
+
+
+def parse_autoreset_mode(value: AutoresetMode | str) -> AutoresetMode:
+    """An :class:`AutoresetMode` from itself or a name (``"next_step"``, ``"NextStep"``, ...)."""
+    if isinstance(value, AutoresetMode):
+        return value
+    if isinstance(value, str) and value.lower() in _AUTORESET_NAMES:
+        return _AUTORESET_NAMES[value.lower()]
+    raise ValueError(
+        f"autoreset_mode={value!r} is not valid; expected an AutoresetMode or one of "
+        f"{sorted({m.value for m in AutoresetMode} | {m.name.lower() for m in AutoresetMode})}"
+    )
+
+
+def available_cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+class DexHandVectorEnv(VectorEnv):
+    """N simulations of one dexgym task, stepped by ``mujoco.batch`` (see the module docstring).
+
+    Args:
+        num_envs: number of simulations N (>= 1).
+        nthread: threads of the batch: ``None`` for one per available CPU core (at most N), ``0``
+            for all CPUs (``mujoco.batch``'s convention) or a positive count.
+        autoreset_mode: ``NEXT_STEP`` (default), ``SAME_STEP`` or ``DISABLED`` (an
+            :class:`gymnasium.vector.AutoresetMode` or its name).
+        max_episode_steps: truncation after this many steps (``gym.make_vec`` passes the registered
+            value); ``None`` for the task's ``episode_seconds / dt``.
+        persistent: keep one ``MjData`` per simulation in the batch (``mujoco.batch`` semantics;
+            results are identical either way, the default ``False`` measured ~5 % faster here).
+        **env_kwargs: the task's keyword arguments (hand, object, obs_mode, control, tactile,
+            frame_skip, flat_obs, ...), exactly those of the single environment.
+
+    Attributes:
+        worker: the scalar environment that computes resets (and renders).
+        batch: the ``mujoco.batch.Batch``.
+    """
+
+    #: the scalar task class this vector env reproduces
+    env_class: ClassVar[type[DexHandEnv]] = DexHandEnv
+    #: model fields given per-simulation values (the reset and the tasks change them)
+    expanded_fields: ClassVar[tuple[str, ...]] = ("opt.gravity", "body_mass", "body_inertia")
+    #: observation keys the vectorised pipeline computes (a task adding others must compute them too)
+    computed_obs_keys: ClassVar[frozenset[str]] = frozenset(
+        {"joint_pos", "joint_vel", "time", "object_pos", "object_quat", "object_vel", "tactile", "tactile_total"}
+        | {"tactile_centroid", "goal"}
+    )
+
+    def __init__(
+        self,
+        num_envs: int,
+        *,
+        nthread: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        max_episode_steps: int | None = None,
+        persistent: bool = False,
+        **env_kwargs: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+            raise ValueError(f"num_envs={num_envs!r} is invalid; expected an integer >= 1")
+        if nthread is not None and (isinstance(nthread, bool) or not isinstance(nthread, int | np.integer)):
+            raise ValueError(f"nthread={nthread!r} is invalid; expected None, 0 (all CPUs) or a positive integer")
+        if nthread is not None and nthread < 0:
+            raise ValueError(f"nthread={nthread!r} is invalid; expected None, 0 (all CPUs) or a positive integer")
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, int | np.integer)
+            or max_episode_steps < 1
+        ):
+            raise ValueError(f"max_episode_steps={max_episode_steps!r} is invalid; expected None or an integer >= 1")
+        self.autoreset_mode = parse_autoreset_mode(autoreset_mode)
+        self.num_envs = n = int(num_envs)
+        self.env_kwargs = dict(env_kwargs)
+        self.worker = w = self.env_class(**env_kwargs)
+        self.nthread = min(n, available_cpus()) if nthread is None else int(nthread)
+        self.render_mode = w.render_mode
+        self.metadata = {**w.metadata, "autoreset_mode": self.autoreset_mode}
+        self.single_observation_space = w.observation_space
+        self.single_action_space = w.action_space
+        self.observation_space = batch_space(w.observation_space, n)
+        self.action_space = batch_space(w.action_space, n)
+        self.dict_observation_space = w.dict_observation_space
+        self.max_episode_steps = int(max_episode_steps) if max_episode_steps is not None else w.max_episode_steps
+
+        # ---------------------------------------------------------------- the batch
+        m = w.model
+        self.model = m
+        self.batch = b = mujoco.batch.Batch(m, n, self.nthread, persistent=bool(persistent))
+        self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self._time = b.bind("time")
+        self._xfrc = b.bind("xfrc_applied")
+        self._mocap_pos = b.bind("mocap_pos") if m.nmocap else None
+        self._act = b.bind("act") if m.na else None
+        self._sensordata = b.bind("sensordata")
+        self._site_xmat = b.bind("site_xmat")
+        self._xipos = b.bind("xipos") if w.quality_info else None
+        self._model_fields = {name: b.expand(name) for name in self.expanded_fields}
+        self._gravity = self._model_fields["opt.gravity"]
+        self._body_mass = self._model_fields["body_mass"]
+        self._body_inertia = self._model_fields["body_inertia"]
+
+        # ---------------------------------------------------------------- constants
+        sc = w.scene
+        self.scene = sc
+        self.hand, self.obj = w.hand, w.obj
+        self.frame_skip = w.frame_skip
+        self.dt = w.dt
+        self.n_fingers = nf = sc.n_fingers
+        self._ctrl_mid, self._ctrl_half = w._ctrl_mid, w._ctrl_half
+        self._n_act = int(w.action_space.shape[0])
+        self._jq, self._jv = w._jq, w._jv
+        self._obj_qpos3 = sc.object_qpos[:3]
+        self._obs_keys = list(w._obs_keys)
+        unknown = set(self._obs_keys) - self.computed_obs_keys
+        if unknown:
+            raise ValueError(
+                f"observation key(s) {sorted(unknown)} of {type(w).__name__} with {env_kwargs} are not computed by "
+                f"the native vector env (it computes {sorted(self.computed_obs_keys)}); "
+                "use gym.make_vec(..., vectorization_mode='sync' or 'async')"
+            )
+        self._flat = w.flat_obs
+        self._observe_state, self._observe_tactile = w._observe_state, w._observe_tactile
+        self._episode_steps = w._episode_steps
+        self._contact_thr = w.tactile_options.contact_threshold_n
+        self._slip_thr = w.slip_speed_threshold
+        self.reward_weights = dict(w.reward_weights)
+        self._tactile = BatchTactile(w.tactile, TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH)
+        self._tip_site = sc.tip_site
+        self._tip_slice = sc.sensor_tip_contact
+        self._nets_slice = sc.sensor_nets
+        self._obj_slice = sc.sensor_object
+
+        # ---------------------------------------------------------------- per-simulation state
+        self._step_count = np.zeros(n, dtype=np.int64)
+        self._clipped_total = np.zeros(n, dtype=np.int64)
+        self._dropped = np.zeros(n, dtype=bool)
+        self._ref_pos = np.zeros((n, 3))
+        self._fn_tip = np.zeros((n, nf))
+        self._force_table = np.zeros((n, 4, nf))
+        self._tac = TactileBatch.zeros(n, w.tactile.shape)
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._rng_seeds: list[int | None] = [None] * n
+        self._sensor_states = [SensorState(w.tactile) for _ in range(n)] if self._tactile.per_sim_model else None
+        self._quality = None
+        if w.quality_info:
+            from dexgym.envs.quality import QualityInfo
+
+            self._quality = [QualityInfo(sc, w.obj.friction, w.obj.bounding_radius_m) for _ in range(n)]
+        self._diagnostics: list[dict[str, Any] | None] = [None] * n
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._has_reset = np.zeros(n, dtype=bool)
+        self._obs: Any = None
+        self._task_init()
+
+    # ------------------------------------------------------------------ task hooks (vectorised)
+    def _task_init(self) -> None:
+        """Allocate the task's per-simulation arrays."""
+
+    def _capture_task(self, i: int) -> None:
+        """Copy the task's episode state of simulation ``i`` from the worker right after its reset."""
+
+    def _before_physics(self) -> None:
+        """Per step, before physics: write the task's schedules into the batch (all simulations)."""
+
+    def _after_physics(self) -> None:
+        """Per step, after physics and the contact bookkeeping."""
+
+    def _reward_terms(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        return {}
+
+    def _success(self) -> np.ndarray:
+        return np.zeros(self.num_envs, dtype=bool)
+
+    def _terminated(self) -> np.ndarray:
+        return self._dropped.copy()
+
+    def _task_info(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def _goal(self) -> np.ndarray | None:
+        return None
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def object_pos(self) -> np.ndarray:
+        """(N, 3) object centres, world frame (m)."""
+        return self._qpos[:, self._obj_qpos3]
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """(N,) simulation times (s)."""
+        return self._time.copy()
+
+    @property
+    def step_count(self) -> np.ndarray:
+        """(N,) steps taken in each simulation's current episode."""
+        return self._step_count.copy()
+
+    def describe_task(self) -> str:
+        return self.worker.describe_task()
+
+    def action_to_ctrl(self, action: np.ndarray) -> np.ndarray:
+        return self.worker.action_to_ctrl(action)
+
+    def ctrl_to_action(self, ctrl: np.ndarray) -> np.ndarray:
+        return self.worker.ctrl_to_action(ctrl)
+
+    def sim_state(self, i: int) -> dict[str, Any]:
+        """Simulation ``i``'s state as :func:`dexgym.data.features.sim_state` gives a single env's."""
+        out: dict[str, Any] = {"qpos": self._qpos[i].copy(), "qvel": self._qvel[i].copy(), "time": float(self._time[i])}
+        if self._act is not None:
+            out["act"] = self._act[i].copy()
+        return out
+
+    def grip_force(self) -> np.ndarray:
+        """(N,) grip forces (N): half the sum of the fingertip normal forces above the contact threshold."""
+        fn = self._fn_tip
+        cols = [fn[:, f] for f in range(self.n_fingers)]
+        return 0.5 * py_sum(cols, [c > self._contact_thr for c in cols])
+
+    def object_displacement(self) -> np.ndarray:
+        """(N,) distances (m) of the object centres from the episodes' reference positions."""
+        p, r = self.object_pos, self._ref_pos
+        return np.sqrt(py_square(p[:, 0] - r[:, 0]) + py_square(p[:, 1] - r[:, 1]) + py_square(p[:, 2] - r[:, 2]))
+
+    def set_policy_diagnostics(self, diagnostics: Sequence[Mapping[str, Any] | None]) -> None:
+        """Per simulation, the acting policy's diagnostics for the next ``info`` (``info["expert_<key>"]``)."""
+        if len(diagnostics) != self.num_envs:
+            raise ValueError(f"diagnostics has {len(diagnostics)} entries; expected num_envs={self.num_envs}")
+        self._diagnostics = [dict(d) if d else None for d in diagnostics]
+
+    # ------------------------------------------------------------------ reset
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ):
+        """Reset all simulations, or those of ``options["reset_mask"]``.
+
+        Args:
+            seed: ``None`` (continue each simulation's random stream, or draw a fresh one), an int
+                (simulation i gets ``seed + i``) or a list of N seeds/None.
+            options: passed to each reset; ``"reset_mask"`` ((N,) bool numpy array) resets only those.
+
+        Returns:
+            (observations, info) as ``SyncVectorEnv``: batched observations and a dict of arrays
+            with ``_<key>`` masks.
+        """
+        n = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, int | np.integer) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed has {len(seeds)} entries; a list of seeds must have num_envs={n} entries")
+        options = dict(options) if options is not None else None
+        mask = np.ones(n, dtype=bool)
+        if options is not None and "reset_mask" in options:
+            mask = options.pop("reset_mask")
+            if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,):
+                raise ValueError(
+                    f"options['reset_mask'] must be a numpy bool array of shape ({n},), got {type(mask).__name__} "
+                    f"{getattr(mask, 'dtype', '')} {getattr(mask, 'shape', '')}"
+                )
+            if not mask.any():
+                raise ValueError("options['reset_mask'] must select at least one environment")
+        if self._obs is None or mask.all():
+            self._obs = self._empty_obs()
+        else:
+            self._obs = self._copy_obs(self._obs)
+        infos: dict[str, Any] = {}
+        for i in np.flatnonzero(mask):
+            obs_i, info_i = self._reset_one(int(i), seeds[i], options)
+            self._write_obs_row(self._obs, int(i), obs_i)
+            infos = self._add_info(infos, info_i, int(i))
+        self._autoreset[mask] = False
+        return self._copy_obs(self._obs), infos
+
+    def _reset_one(self, i: int, seed: int | None, options: dict | None) -> tuple[Any, dict[str, Any]]:
+        """Reset simulation ``i`` with the worker and copy its state into the batch."""
+        w = self.worker
+        if seed is None:
+            w._np_random, w._np_random_seed = self._rngs[i], self._rng_seeds[i]
+        w.tactile._history = deque(maxlen=w.tactile_options.latency_steps + 1)
+        if self._quality is not None:
+            w._quality = self._quality[i]
+        w._policy_diagnostics = {}
+        obs, info = w.reset(seed=seed, options=options)
+        self._rngs[i], self._rng_seeds[i] = w._np_random, w._np_random_seed
+        mujoco.mj_getState(w.model, w.data, self.batch.state[i], _STATE_SPEC)
+        self._gravity[i] = w.model.opt.gravity
+        self._body_mass[i] = w.model.body_mass
+        self._body_inertia[i] = w.model.body_inertia
+        self._step_count[i] = w._step_count
+        self._clipped_total[i] = w._clipped_total
+        self._dropped[i] = w._dropped
+        self._ref_pos[i] = w._ref_object_pos
+        self._fn_tip[i] = w._fn_tip
+        self._force_table[i] = w._force_table
+        self._tac.set_row(i, w._tactile_frame)
+        if self._sensor_states is not None:
+            self._sensor_states[i].save(w.tactile)
+        self._diagnostics[i] = None
+        self._has_reset[i] = True
+        self._capture_task(i)
+        return obs, info
+
+    # ------------------------------------------------------------------ step
+    def step(self, actions: Any):
+        """Step every simulation (see the module docstring for the autoreset modes).
+
+        Args:
+            actions: (N, n_actuators) normalised actions; components outside [-1, 1] are clipped
+                and counted in ``info["action_clipped"]``.
+
+        Returns:
+            (observations, rewards (N,) float64, terminated (N,) bool, truncated (N,) bool, info).
+        """
+        n = self.num_envs
+        if not self._has_reset.all():
+            raise RuntimeError(
+                f"call reset() before step(): environment(s) {np.flatnonzero(~self._has_reset).tolist()} "
+                "were never reset"
+            )
+        a = np.array(actions, dtype=np.float64)
+        if a.shape != (n, self._n_act):
+            raise ValueError(f"actions has shape {a.shape}; expected (num_envs, n_actuators) = {(n, self._n_act)}")
+        mode = self.autoreset_mode
+        if mode == AutoresetMode.DISABLED and self._autoreset.any():
+            raise RuntimeError(
+                f"environment(s) {np.flatnonzero(self._autoreset).tolist()} finished their episodes and "
+                "autoreset_mode is DISABLED: reset them with reset(options={'reset_mask': mask}) before stepping"
+            )
+        resetting = self._autoreset.copy() if mode == AutoresetMode.NEXT_STEP else np.zeros(n, dtype=bool)
+        stepping = ~resetting
+        if resetting.any():
+            a[resetting] = 0.0  # their actions are ignored (and may be anything)
+        a, clipped = self._validate_actions(a)
+        self._clipped_total += clipped
+        ids = None if not resetting.any() else np.flatnonzero(stepping).astype(np.int32)
+        if ids is None or ids.size:
+            self._ctrl[stepping] = self._ctrl_mid + self._ctrl_half * a[stepping]
+            self._before_physics()
+            self.batch.step(ids, nstep=self.frame_skip)
+            self._step_count += stepping
+            self._update_contacts()
+            self._after_physics()
+        terms = self._reward_terms(a)
+        reward = py_sum(list(terms.values())) if terms else np.zeros(n)
+        terminated = self._terminated()
+        truncated = self._step_count >= self.max_episode_steps
+        obs = self._observation()
+        info = self._info(terms, clipped, stepping)
+        if any(d is not None for d in self._diagnostics):
+            self._add_diagnostics(info, stepping)
+
+        if resetting.any():
+            reward[resetting] = 0.0
+            terminated[resetting] = False
+            truncated[resetting] = False
+            self._clear_rows(info, resetting)
+            for i in np.flatnonzero(resetting):
+                obs_i, info_i = self._reset_one(int(i), None, None)
+                self._write_obs_row(obs, int(i), obs_i)
+                info = self._add_info(info, info_i, int(i))
+        done = terminated | truncated
+        if mode == AutoresetMode.SAME_STEP and done.any():
+            for i in np.flatnonzero(done):
+                i = int(i)
+                final_info = self._info_row(info, i)
+                info = self._add_info(info, {"final_obs": self._obs_row(obs, i), "final_info": final_info}, i)
+                self._clear_rows(info, i, keep=("final_obs", "final_info"))
+                obs_i, info_i = self._reset_one(i, None, None)
+                self._write_obs_row(obs, i, obs_i)
+                info = self._add_info(info, info_i, i)
+            self._autoreset[:] = False
+        else:
+            self._autoreset = done.copy()
+        self._obs = obs
+        return self._copy_obs(obs), reward, terminated, truncated, info
+
+    @staticmethod
+    def _clear_rows(info: dict[str, Any], rows: Any, keep: tuple[str, ...] = ()) -> None:
+        """Unset ``rows`` of every top-level info key (mask False, value zero), as an env that did not report it."""
+        for key in [k for k in info if not k.startswith("_") and k not in keep]:
+            value = info[key]
+            if isinstance(value, np.ndarray):
+                value[rows] = None if value.dtype == object else 0
+            info[f"_{key}"][rows] = False
+            if not info[f"_{key}"].any():  # no environment reports it (as SyncVectorEnv: the key is absent)
+                del info[key], info[f"_{key}"]
+
+    def _validate_actions(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Clip to [-1, 1] and count the clipped components per row; refuse non-finite actions."""
+        if a.min() >= -1.0 and a.max() <= 1.0:
+            return a, np.zeros(self.num_envs, dtype=np.int64)
+        bad = ~np.isfinite(a)
+        if bad.any():
+            i = int(np.flatnonzero(bad.any(axis=1))[0])
+            cols = np.nonzero(bad[i])[0]
+            raise ValueError(
+                f"actions[{i}] has non-finite component(s) at index {cols.tolist()}: {a[i, cols].tolist()}; "
+                "expected finite values in [-1, 1]"
+            )
+        return np.clip(a, -1.0, 1.0), np.count_nonzero(np.abs(a) > 1.0, axis=1).astype(np.int64)
+
+    # ------------------------------------------------------------------ bookkeeping (vectorised)
+    def _update_contacts(self) -> None:
+        """Per-fingertip forces, slip and tactile readings of every simulation (``DexHandEnv._update_contacts``)."""
+        n, nf = self.num_envs, self.n_fingers
+        sd = self._sensordata
+        slots = sd[:, self._tip_slice].reshape(n, nf, TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH)
+        nets = sd[:, self._nets_slice].reshape(n, nf, 6)
+        found = slots[:, :, 0, 0].astype(np.int64)
+        n_read = np.minimum(found, TIP_CONTACT_SLOTS)
+        fn_tip = np.zeros((n, nf))
+        ft = np.zeros((n, nf))
+        slip = np.zeros((n, nf))
+        for s in range(TIP_CONTACT_SLOTS):
+            visit = s < n_read
+            if not visit.any():
+                continue
+            sl = slots[:, :, s]
+            fn = np.where(sl[..., 1] > 0.0, sl[..., 1], 0.0)
+            fn_tip = masked_add(fn_tip, fn, visit)
+            t_sq = np.zeros((n, nf))
+            v_sq = np.zeros((n, nf))
+            t_sq[visit] = py_square(sl[..., 2][visit]) + py_square(sl[..., 3][visit])
+            v_sq[visit] = py_square(sl[..., 14][visit]) + py_square(sl[..., 15][visit])
+            ft = masked_add(ft, np.sqrt(t_sq), visit)
+            slip = masked_add(slip, fn * np.sqrt(v_sq), visit)
+        touching = (found != 0) & (fn_tip > 0.0)
+        slip = np.where(touching, slip / np.where(touching, fn_tip, 1.0), slip)
+        lx = nets[:, :, 3] - nets[:, :, 0]
+        ly = nets[:, :, 4] - nets[:, :, 1]
+        lz = nets[:, :, 5] - nets[:, :, 2]
+        link = np.sqrt(lx * lx + ly * ly + lz * lz)
+        self._fn_tip = fn_tip
+        self._force_table = np.stack([fn_tip, ft, link, slip], axis=1)
+        any_contact = (found != 0).any(axis=1)
+        xmat = self._site_xmat[:, self._tip_site]
+        self._tac = self._tactile.read(slots, xmat, any_contact, self._observe_tactile, self._sensor_states)
+
+    def _observation(self) -> dict[str, np.ndarray] | np.ndarray:
+        n = self.num_envs
+        obs: dict[str, np.ndarray] = {
+            "joint_pos": self._qpos[:, self._jq].copy(),
+            "joint_vel": self._qvel[:, self._jv].copy(),
+            "time": np.minimum(1.0, self._step_count / self._episode_steps)[:, None],
+        }
+        if self._observe_state:
+            so = self._sensordata[:, self._obj_slice]
+            obs["object_pos"] = so[:, 0:3].copy()
+            obs["object_quat"] = so[:, 3:7].copy()
+            obs["object_vel"] = so[:, 7:13].copy()
+        if self._observe_tactile:
+            tb = self._tac
+            obs["tactile"] = tb.taxels.copy()
+            obs["tactile_total"] = tb.total_n.copy()
+            obs["tactile_centroid"] = tb.centroid_tip.copy()
+        goal = self._goal()
+        if goal is not None:
+            obs["goal"] = np.broadcast_to(np.asarray(goal, dtype=np.float64), (n, *np.shape(goal))).copy()
+        if self._flat:
+            return np.concatenate([obs[k].reshape(n, -1) for k in self._obs_keys], axis=1)
+        return {k: obs[k] for k in self._obs_keys}
+
+    def _info(self, terms: dict[str, np.ndarray], clipped: np.ndarray, stepping: np.ndarray) -> dict[str, Any]:
+        f = self._force_table
+        info: dict[str, Any] = {
+            "is_success": self._success(),
+            "contact_normal_force": f[:, 0].copy(),
+            "contact_tangential_force": f[:, 1].copy(),
+            "link_contact_force": f[:, 2].copy(),
+            "slip_speed": f[:, 3].copy(),
+            "slip": f[:, 3] > self._slip_thr,
+            "grip_force": self.grip_force(),
+            "object_displacement": self.object_displacement(),
+            "dropped": self._dropped.copy(),
+            "action_clipped": clipped,
+            "action_clipped_total": self._clipped_total.copy(),
+        }
+        if self._quality is not None:
+            info.update(self._quality_info(stepping))
+        for k, v in terms.items():
+            info[f"reward_{k}"] = v
+        info.update(self._task_info())
+        for k in list(info):
+            info[f"_{k}"] = stepping.copy()
+        return info
+
+    def _quality_info(self, stepping: np.ndarray) -> dict[str, np.ndarray]:
+        n = self.num_envs
+        out = {
+            "force_closure": np.zeros(n, dtype=bool),
+            "epsilon": np.zeros(n),
+            "epsilon_error_bound": np.zeros(n),
+            "friction_margin": np.zeros(n),
+        }
+        body = self.scene.object_body
+        for i in np.flatnonzero(stepping):
+            q = self._quality[i](self._sensordata[i], self._xipos[i, body])
+            for k, v in q.items():
+                out[k][i] = v
+        return out
+
+    def _add_diagnostics(self, info: dict[str, Any], stepping: np.ndarray) -> None:
+        for i, diag in enumerate(self._diagnostics):
+            if diag and stepping[i]:
+                self._add_info(info, {f"expert_{k}": v for k, v in diag.items()}, i)
+        self._diagnostics = [None] * self.num_envs
+
+    # ------------------------------------------------------------------ observation rows
+    def _empty_obs(self) -> dict[str, np.ndarray] | np.ndarray:
+        n = self.num_envs
+        if self._flat:
+            return np.zeros((n, *self.single_observation_space.shape))
+        return {k: np.zeros((n, *sp.shape), dtype=sp.dtype) for k, sp in self.dict_observation_space.items()}
+
+    def _copy_obs(self, obs: Any) -> Any:
+        return {k: v.copy() for k, v in obs.items()} if isinstance(obs, dict) else obs.copy()
+
+    @staticmethod
+    def _write_obs_row(obs: Any, i: int, row: Any) -> None:
+        if isinstance(obs, dict):
+            for k, v in obs.items():
+                v[i] = row[k]
+        else:
+            obs[i] = row
+
+    @staticmethod
+    def _obs_row(obs: Any, i: int) -> Any:
+        if isinstance(obs, dict):
+            return {k: v[i].copy() for k, v in obs.items()}
+        return obs[i].copy()
+
+    @staticmethod
+    def _info_row(info: dict[str, Any], i: int) -> dict[str, Any]:
+        """Simulation ``i``'s entries of a vector info, as a single env's info (Python scalars)."""
+        out: dict[str, Any] = {}
+        for k, v in info.items():
+            if k.startswith("_") or not info.get(f"_{k}", np.zeros(i + 1, bool))[i]:
+                continue
+            if isinstance(v, dict):
+                continue
+            x = v[i]
+            out[k] = x.item() if isinstance(x, np.generic) else (x.copy() if isinstance(x, np.ndarray) else x)
+        return out
+
+    def info_rows(self, info: dict[str, Any]) -> list[dict[str, Any]]:
+        """A vector ``info`` as N single-env info dicts (the keys each simulation has)."""
+        return [self._info_row(info, i) for i in range(self.num_envs)]
+
+    # ------------------------------------------------------------------ rendering / closing
+    def render(self) -> tuple[np.ndarray | None, ...] | None:
+        """One RGB image per simulation (``render_mode="rgb_array"``), drawn by the worker."""
+        if self.render_mode is None:
+            return None
+        w = self.worker
+        frames = []
+        for i in range(self.num_envs):
+            self.batch.get_data(i, w.data)
+            mujoco.mj_forward(w.model, w.data)
+            w._tactile_frame = self._tac.row(i)
+            frames.append(w.render())
+        return tuple(frames)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self.worker.close()
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(num_envs={self.num_envs}, nthread={self.nthread}, "
+            f"autoreset_mode={self.autoreset_mode.name}, env={self.env_class.__name__})"
+        )

@@ -1,0 +1,218 @@
+"""Tactile readings of N simulations at once: :meth:`TactileSensor.read_slots`, vectorised in numpy.
+
+The single environment reads its pads contact by contact in plain Python (a handful of contacts,
+where numpy's per-call overhead would cost more than the arithmetic). For N simulations the same
+computation runs once over every (simulation, finger, slot) contact as numpy arrays, in the same
+floating-point operation order, with the C library's ``acos``/``cos``/``sin`` (see
+:mod:`dexgym.vector._exact`), so the readings are bit-identical to N single environments.
+
+The sensor model (noise, quantisation, dead taxels, latency) and saturated pads go through the
+scalar :meth:`TactileSensor.read` / :meth:`TactileSensor.summarise` per simulation, with each
+simulation's own random generator, dead-taxel mask and latency buffer swapped into the sensor:
+those options draw random numbers per simulation in the scalar order, so they are not vectorised.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from dexgym.tactile import _TABLE_STEP, TactileFrame, TactileSensor
+from dexgym.vector._exact import py_acos, py_cos, py_sin
+
+
+@dataclass
+class TactileBatch:
+    """The tactile reading of N simulations (the fields of :class:`~dexgym.tactile.TactileFrame`, batched).
+
+    Attributes:
+        taxels: (N, n_fingers, rows, cols) normal force per taxel (N).
+        total_n: (N, n_fingers) pad totals (N).
+        centroid_uv: (N, n_fingers, 2) chart centroids (m).
+        centroid_tip: (N, n_fingers, 3) centroids on the fingertip surface, fingertip frame (m).
+        in_contact: (N, n_fingers) bool.
+    """
+
+    taxels: np.ndarray
+    total_n: np.ndarray
+    centroid_uv: np.ndarray
+    centroid_tip: np.ndarray
+    in_contact: np.ndarray
+
+    @classmethod
+    def zeros(cls, n: int, shape: tuple[int, int, int]) -> TactileBatch:
+        f = shape[0]
+        return cls(
+            np.zeros((n, *shape)), np.zeros((n, f)), np.zeros((n, f, 2)), np.zeros((n, f, 3)), np.zeros((n, f), bool)
+        )
+
+    def set_row(self, i: int, frame: TactileFrame) -> None:
+        self.taxels[i] = frame.taxels
+        self.total_n[i] = frame.total_n
+        self.centroid_uv[i] = frame.centroid_uv
+        self.centroid_tip[i] = frame.centroid_tip
+        self.in_contact[i] = frame.in_contact
+
+    def row(self, i: int) -> TactileFrame:
+        return TactileFrame(
+            self.taxels[i].copy(),
+            self.total_n[i].copy(),
+            self.centroid_uv[i].copy(),
+            self.centroid_tip[i].copy(),
+            self.in_contact[i].copy(),
+        )
+
+
+class SensorState:
+    """One simulation's tactile sensor state: random generator, dead taxels, latency buffer."""
+
+    __slots__ = ("dead", "history", "rng")
+
+    def __init__(self, sensor: TactileSensor) -> None:
+        self.dead = np.zeros(sensor.shape, dtype=bool)
+        self.history: deque[np.ndarray] = deque(maxlen=sensor.options.latency_steps + 1)
+        self.rng = np.random.default_rng(0)
+
+    def load(self, sensor: TactileSensor) -> None:
+        sensor._dead, sensor._history, sensor._rng = self.dead, self.history, self.rng
+
+    def save(self, sensor: TactileSensor) -> None:
+        self.dead, self.history, self.rng = sensor._dead, sensor._history, sensor._rng
+
+
+class BatchTactile:
+    """Vectorised :meth:`TactileSensor.read_slots` for N simulations sharing one pad layout.
+
+    Args:
+        sensor: the scalar sensor (its tables, pad axes and options are used; for the sensor model
+            its per-episode state is swapped in per simulation).
+        slots_per_finger: contact slots per fingertip sensor; width: values per slot.
+    """
+
+    def __init__(self, sensor: TactileSensor, slots_per_finger: int, width: int) -> None:
+        self.sensor = sensor
+        self.shape = sensor.shape
+        self.n_slots, self.width = int(slots_per_finger), int(width)
+        _, self.rows, self.cols = sensor.shape
+        self.u_table = np.array(sensor._u_table)  # (T, rows + 2): weights, sum, centre-weighted sum
+        self.v_table = np.array(sensor._v_table)
+        self.x0, self.last, self.inv_h = sensor._table_x0, sensor._table_last, 1.0 / _TABLE_STEP
+        self.axes = sensor._axes  # (F, 3, 3) rows: normal, e_u, e_v (fingertip frame)
+        self.radius = sensor._radius  # (F,)
+        self.k_r = np.array([r * sensor._inv_s for r in sensor._radius_list])  # per finger, as read_slots
+        o = sensor.options
+        self.full_scale_n, self.threshold_n = o.full_scale_n, o.contact_threshold_n
+        #: the sensor model (noise, quantisation, dead taxels, latency) runs per simulation
+        self.per_sim_model = bool(sensor._corrupts or o.latency_steps)
+
+    def read(
+        self,
+        slots: np.ndarray,
+        tip_xmat: np.ndarray,
+        any_contact: np.ndarray,
+        centroids: bool,
+        states: list[SensorState] | None,
+        rows: np.ndarray | None = None,
+    ) -> TactileBatch:
+        """The readings of the simulations ``rows`` (all if None).
+
+        Args:
+            slots: (n, n_fingers, n_slots, width) fingertip contact-sensor data of those simulations.
+            tip_xmat: (n, n_fingers, 9) fingertip frame orientations (world).
+            any_contact: (n,) whether any fingertip sensor found a contact (the scalar env reads the
+                pads only then, and an all-zero reading otherwise).
+            centroids: compute contact centroids (else zeros).
+            states: per-simulation sensor states (all N), needed when the sensor model is on.
+            rows: the simulation index of each of the n rows (for ``states``).
+        """
+        n = slots.shape[0]
+        n_f, r_, c_ = self.shape
+        out = TactileBatch.zeros(n, self.shape)
+        found = slots[:, :, 0, 0].astype(np.int64)  # int(slots[base]): a count, stored as a float
+        fn_all = slots[:, :, :, 1]
+        s_range = np.arange(self.n_slots)
+        used = (s_range[None, None, :] < np.minimum(found, self.n_slots)[:, :, None]) & (fn_all > 0.0)
+        total = np.zeros((n, n_f))
+        mom_u = np.zeros((n, n_f))
+        mom_v = np.zeros((n, n_f))
+        taxels = out.taxels
+        if used.any():
+            ni, fi, si = np.nonzero(used)  # ordered by simulation, finger, slot: the scalar loop order
+            fn = fn_all[ni, fi, si]
+            nrm = slots[ni, fi, si, 7:10]
+            nx, ny, nz = nrm[:, 0], nrm[:, 1], nrm[:, 2]
+            r = tip_xmat[ni, fi]
+            # contact direction in the fingertip frame (R^T n), then in the pad's axes
+            dx = r[:, 0] * nx + r[:, 3] * ny + r[:, 6] * nz
+            dy = r[:, 1] * nx + r[:, 4] * ny + r[:, 7] * nz
+            dz = r[:, 2] * nx + r[:, 5] * ny + r[:, 8] * nz
+            a = self.axes[fi]
+            c = a[:, 0, 0] * dx + a[:, 0, 1] * dy + a[:, 0, 2] * dz
+            w0 = a[:, 1, 0] * dx + a[:, 1, 1] * dy + a[:, 1, 2] * dz
+            w1 = a[:, 2, 0] * dx + a[:, 2, 1] * dy + a[:, 2, 2] * dz
+            rho = np.sqrt(w0 * w0 + w1 * w1)
+            k = self.k_r[fi] * py_acos(np.maximum(-1.0, np.minimum(1.0, c))) / np.maximum(rho, 1e-12)
+            iu = np.clip(((w0 * k - self.x0) * self.inv_h + 0.5).astype(np.int64), 0, self.last)
+            iv = np.clip(((w1 * k - self.x0) * self.inv_h + 0.5).astype(np.int64), 0, self.last)
+            cu, cv = self.u_table[iu], self.v_table[iv]
+            t_total = fn * cu[:, r_] * cv[:, c_]
+            t_mu = fn * cu[:, r_ + 1] * cv[:, c_]
+            t_mv = fn * cu[:, r_] * cv[:, c_ + 1]
+            first = used & (np.cumsum(used, axis=2) == 1)
+            is_first = first[ni, fi, si]
+            for s in range(self.n_slots):  # accumulate slot by slot, as the scalar loop
+                sel = si == s
+                if not sel.any():
+                    continue
+                a_n, a_f = ni[sel], fi[sel]
+                total[a_n, a_f] += t_total[sel]
+                mom_u[a_n, a_f] += t_mu[sel]
+                mom_v[a_n, a_f] += t_mv[sel]
+                f_sel = sel & is_first
+                if f_sel.any():
+                    cu_w = cu[f_sel, :r_] * fn[f_sel][:, None]
+                    taxels[ni[f_sel], fi[f_sel]] = cu_w[:, :, None] * cv[f_sel, None, :c_]
+                x_sel = sel & ~is_first
+                if x_sel.any():
+                    outer = cu[x_sel, :r_, None] * cv[x_sel, None, :c_]
+                    taxels[ni[x_sel], fi[x_sel]] += fn[x_sel][:, None, None] * outer
+        out.total_n = total
+        if self.per_sim_model:
+            sensor = self.sensor
+            for j in range(n):
+                st = states[int(rows[j]) if rows is not None else j]
+                st.load(sensor)
+                if any_contact[j]:
+                    frame = sensor.read(taxels[j].copy(), summarise=centroids)
+                else:
+                    frame = sensor.read(np.zeros(self.shape), summarise=False)
+                st.save(sensor)
+                out.set_row(j, frame)
+            return out
+        full = self.full_scale_n
+        saturated = (total.max(axis=1) > full) & (taxels.reshape(n, -1).max(axis=1) > full)
+        contact = total > self.threshold_n
+        out.in_contact = contact
+        if centroids and contact.any():
+            ci, cf = np.nonzero(contact)
+            tot = total[ci, cf]
+            u, v = mom_u[ci, cf] / tot, mom_v[ci, cf] / tot
+            rho = np.sqrt(u * u + v * v)
+            rad = self.radius[cf]
+            ang = rho / rad
+            cp = py_cos(ang)
+            sp = py_sin(ang) / np.maximum(rho, 1e-12)
+            ax = self.axes[cf]
+            nrm, eu, ev = ax[:, 0], ax[:, 1], ax[:, 2]
+            tip = np.empty((len(ci), 3))
+            for k3 in range(3):
+                tip[:, k3] = rad * (cp * nrm[:, k3] + sp * (u * eu[:, k3] + v * ev[:, k3]))
+            out.centroid_uv[ci, cf, 0] = u
+            out.centroid_uv[ci, cf, 1] = v
+            out.centroid_tip[ci, cf] = tip
+        if saturated.any():
+            for j in np.nonzero(saturated)[0]:
+                out.set_row(j, self.sensor.summarise(np.minimum(taxels[j], full), centroids=centroids))
+        return out
