@@ -372,15 +372,43 @@ class HoldQPExpert(TactileForceController):
         # takes no more than the load needs, or it alone would push the grip past the target.
         super().__init__(env, mu_safety=mu_safety, load_safety=load_safety, min_normal_n=min_normal_n, **kwargs)
 
+    #: object-position impedance (seed 002, eq. 4.2's K_p dp): N per m of drift, N s per m of velocity
+    hold_stiffness_n_per_m = 60.0
+    hold_damping_ns_per_m = 3.0
+
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)
         self.grip_correction = 0.0
         self.grip_estimate: float | None = None
+        self.hold_reference: np.ndarray | None = None
+        self.last_centre: np.ndarray | None = None
+
+    def _restoring_force(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """A force pulling the object back to where the episode found it (an object impedance).
+
+        The object's position is read from the observation when observed, else from the centroid
+        of the tactile contact points (then only its drift relative to the fingers is seen).
+        """
+        if "object_pos" in obs:
+            centre = self.palm_pose[:3, :3] @ obs["object_pos"] + self.palm_pose[:3, 3]
+        else:
+            q = np.asarray(obs["joint_pos"], dtype=float)
+            tc = tactile_contacts(self.kin, q, self.palm_pose, obs["tactile_centroid"], obs["tactile_total"])
+            if tc.n == 0:
+                return np.zeros(3)
+            centre = tc.points.mean(axis=0)
+        if self.hold_reference is None:
+            self.hold_reference = centre.copy()
+        velocity = np.zeros(3) if self.last_centre is None else (centre - self.last_centre) / self.unwrapped.dt
+        self.last_centre = centre
+        return self.hold_stiffness_n_per_m * (centre - self.hold_reference) + self.hold_damping_ns_per_m * velocity
 
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
         self.closing_step(obs)
         w = np.zeros(6)
         w[:3] = self.load_safety * self.mass_nominal * GRAVITY
+        # w is the wrench the object suffers; adding the drift makes the contacts push it back.
+        w[:3] += self._restoring_force(obs)
         target = float(np.asarray(obs["goal"]).ravel()[0]) if "goal" in obs else None
         if target is not None:
             # Integral correction on the grip sensed through the joint torques (f = J^-T (tau - g),
