@@ -5,10 +5,16 @@
 ``--episodes`` is the number of episodes the dataset should hold: an existing dataset of the
 same env and kwargs at ``--out`` is resumed and topped up (a folder holding anything else is
 refused). Every finished episode is on disk and readable by ``LeRobotDataset`` the moment it
-ends, so a killed collection loses at most the episode in progress; run the same command again
-to continue. ``--only-success`` keeps successful episodes only (at most ``--max-attempts``
-episodes are tried). Env kwargs: ``--set object=bottle --set control=torque`` (values parsed
-as JSON when possible).
+ends, so a killed collection loses at most the episode in progress (with ``--num-envs N``, the up
+to N episodes in progress); run the same command again to continue. ``--only-success`` keeps
+successful episodes only (at most ``--max-attempts`` episodes are tried). Env kwargs:
+``--set object=bottle --set control=torque`` (values parsed as JSON when possible).
+
+``--num-envs N`` (N > 1) collects N episodes at once through the native vector env
+(:mod:`dexgym.vector`: one ``mujoco.batch`` for the N simulations, N expert instances): the
+episodes are the same (the same seeds, frames and actions) as a one-at-a-time collection -- unless
+``--only-success``, where which seeds are tried last can differ -- and they land in the dataset in
+the order they finish. Ids without a native vector env refuse it.
 """
 
 from __future__ import annotations
@@ -50,8 +56,11 @@ def collect(
     only_success: bool = False,
     max_attempts: int | None = None,
     progress: bool = True,
+    num_envs: int = 1,
 ) -> dict[str, Any]:
     """Run ``expert`` on ``env_id`` until the dataset at ``out`` holds ``episodes`` episodes.
+
+    ``num_envs`` > 1 runs that many episodes at once in the native vector env (see the module docstring).
 
     Returns a summary: episodes saved, attempts, successes, dataset path.
     """
@@ -61,6 +70,11 @@ def collect(
         raise ValueError(f"episodes={episodes} must be at least 1")
     if env_id not in gym.registry:
         raise ValueError(f"env={env_id!r} is not registered; expected one of {sorted(dexgym.ENV_SPECS)}")
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"num_envs={num_envs!r} is invalid; expected an integer >= 1")
+    if num_envs > 1:
+        args = (env_id, expert, episodes, out, env_kwargs, expert_config, seed, only_success, max_attempts, progress)
+        return _collect_vector(*args, num_envs)
     env = gym.make(env_id, **(env_kwargs or {}))
     policy = make_expert(expert, env, **(expert_config or {}))
     rec = RecordEpisodes(
@@ -108,6 +122,99 @@ def collect(
     }
 
 
+def _collect_vector(
+    env_id: str,
+    expert: str,
+    episodes: int,
+    out: str | Path,
+    env_kwargs: dict[str, Any] | None,
+    expert_config: dict[str, Any] | None,
+    seed: int,
+    only_success: bool,
+    max_attempts: int | None,
+    progress: bool,
+    num_envs: int,
+) -> dict[str, Any]:
+    """:func:`collect` with ``num_envs`` simulations in one native vector env."""
+    import numpy as np
+
+    from dexgym.vector.experts import BatchedExpert
+    from dexgym.vector.record import RecordVectorEpisodes
+
+    if gym.spec(env_id).vector_entry_point is None:
+        native = sorted(k for k, v in dexgym.VECTOR_ENTRY_POINTS.items() if v)
+        raise ValueError(f"--num-envs {num_envs}: {env_id} has no native vector env; expected one of {native}")
+    kwargs = dict(env_kwargs or {})
+    env = gym.make(env_id, **kwargs)
+    venv = gym.make_vec(
+        env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", autoreset_mode="disabled", **kwargs
+    ).unwrapped
+    policy = BatchedExpert(expert, env, num_envs, **(expert_config or {}))
+    rec = RecordVectorEpisodes(
+        venv, env, out, policy_name=expert, policy_config=expert_config, only_success=only_success, base_seed=seed
+    )
+    start = rec.num_episodes
+    todo = max(0, episodes - start)
+    limit = max_attempts if max_attempts is not None else (5 * todo if only_success else todo)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=episodes, initial=start, desc=f"{expert} on {env_id} x{num_envs}", unit="ep")
+    attempts = successes = started = 0
+
+    def wanted() -> int:  # recorded episodes still to start
+        if rec.num_episodes >= episodes:
+            return 0
+        return max(0, min(episodes - rec.num_episodes - int(rec.recording.sum()), limit - started))
+
+    def begin(mask: np.ndarray, rows: list[dict[str, Any]]) -> Any:
+        """Reset the simulations of ``mask`` (recorded episodes while wanted, else unrecorded ones)."""
+        nonlocal started
+        k = min(wanted(), int(mask.sum()))
+        rec_mask = mask & (np.cumsum(mask) <= k)
+        obs = None
+        for part, record in ((rec_mask, True), (mask & ~rec_mask, False)):
+            if part.any():  # unrecorded: nothing left to record, but every simulation steps
+                obs, info = rec.start(part, record=record)
+                for i in np.flatnonzero(part):
+                    rows[i] = venv._info_row(info, int(i))
+                    policy.reset(int(i), rec.seeds[i])
+        started += int(rec_mask.sum())
+        return obs
+
+    rows: list[dict[str, Any]] = [{} for _ in range(num_envs)]
+    obs = begin(np.ones(num_envs, dtype=bool), rows)
+    while rec.recording.any():
+        actions = policy.act(obs, rows)
+        obs, _, _, _, info, finished = rec.step(actions, policy.diagnostics)
+        rows = venv.info_rows(info)
+        for _i, success, recorded in finished:
+            if recorded:
+                attempts += 1
+                successes += success
+        if finished:
+            mask = np.zeros(num_envs, dtype=bool)
+            mask[[i for i, _, _ in finished]] = True
+            obs = begin(mask, rows)
+            if bar is not None:
+                bar.n = rec.num_episodes
+                bar.set_postfix(success=f"{successes}/{attempts}")
+                bar.refresh()
+    if bar is not None:
+        bar.close()
+    venv.close()
+    env.close()
+    return {
+        "dataset": str(Path(out)),
+        "episodes": rec.num_episodes,
+        "new_episodes": rec.num_episodes - start,
+        "attempts": attempts,
+        "successes": successes,
+        "success_rate": successes / attempts if attempts else float("nan"),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--env", required=True, help=f"env id, one of {sorted(dexgym.ENV_SPECS)}")
@@ -119,6 +226,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-attempts", type=int, default=None, help="stop after this many episodes tried")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="env kwarg")
     parser.add_argument("--expert-set", action="append", default=[], metavar="KEY=VALUE", help="expert config")
+    parser.add_argument(
+        "--num-envs", type=int, default=1, help="episodes collected at once (native vector env, mujoco.batch)"
+    )
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     try:
@@ -135,6 +245,7 @@ def main(argv: list[str] | None = None) -> int:
             only_success=args.only_success,
             max_attempts=args.max_attempts,
             progress=not args.no_progress,
+            num_envs=args.num_envs,
         )
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)

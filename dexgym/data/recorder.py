@@ -205,6 +205,15 @@ class RecordEpisodes(gym.Wrapper):
 
     def _commit(self, success: bool) -> None:
         frames, self._frames = self._frames, []
+        self.save_episode(frames, self._seed, self._return, success)
+
+    def save_episode(self, frames: list[dict[str, Any]], seed: int, episode_return: float, success: bool) -> None:
+        """Write one finished episode (its frames, made by :func:`make_frame`) and finalize the dataset.
+
+        The episode is readable the moment this returns (see the module docstring). With
+        ``only_success`` an unsuccessful episode is counted in the metadata and dropped. Recorders of
+        several environments (:mod:`dexgym.vector.record`) call this once per finished episode.
+        """
         if not frames:
             return
         if self.only_success and not success:
@@ -240,10 +249,10 @@ class RecordEpisodes(gym.Wrapper):
         self._meta["episodes"].append(
             {
                 "index": self.num_episodes,
-                "seed": self._seed,
+                "seed": int(seed),
                 "length": len(frames),
                 "success": success,
-                "return": self._return,
+                "return": float(episode_return),
             }
         )
         self._save_meta()
