@@ -26,7 +26,16 @@ DEFAULT_DISTURBANCES: dict[str, dict[str, Any]] = {
     "carry": {"amplitude_m": (0.01, 0.03), "frequency_hz": (0.3, 0.6)},
     # The hand turns about a palm-frame axis through a list of angles (deg), holding each for
     # `dwell_s`, then turns continuously at `rate_deg_s` (the seed-003 bottle experiment).
-    "turn": {"axis_palm": (0.0, 0.0, 1.0), "angles_deg": (0.0, 30.0, 60.0, 90.0), "dwell_s": 0.8, "rate_deg_s": 0.0},
+    # `tilt_deg` about `tilt_axis_palm` first (e.g. to lay a bottle's axis horizontal), then the turn.
+    "turn": {
+        "axis_palm": (0.0, 0.0, 1.0),
+        "angles_deg": (0.0, 30.0, 60.0, 90.0),
+        "dwell_s": 0.8,
+        "rate_deg_s": 0.0,
+        "tilt_axis_palm": (1.0, 0.0, 0.0),
+        "tilt_deg": 0.0,
+        "tilt_s": 0.5,
+    },
 }
 DEFAULT_ENABLED = ("mass", "wrench", "carry")
 
@@ -43,6 +52,19 @@ class DrawnDisturbances:
     carry_freq_hz: np.ndarray = field(default_factory=lambda: np.ones(3))
     carry_phase: np.ndarray = field(default_factory=lambda: np.zeros(3))
     turn_axis_world: np.ndarray | None = None
+    tilt_axis_world: np.ndarray | None = None  # the hand first tilts about this axis ...
+    tilt_rad: float = 0.0  # ... by this angle ...
+    tilt_s: float = 0.0  # ... over this time, then the turn schedule starts
+
+    def rotation(self, t: float) -> np.ndarray:
+        """World rotation of the hand at time t: the tilt ramp, then the turn about the tilted axis."""
+        if self.turn_axis_world is None:
+            return np.eye(3)
+        ramp = 1.0 if self.tilt_s <= 0 else min(1.0, t / self.tilt_s)
+        tilt = _rotation(self.tilt_axis_world, ramp * self.tilt_rad)
+        axis = tilt @ self.turn_axis_world
+        return _rotation(axis, self.turn_angle(max(0.0, t - self.tilt_s))) @ tilt
+
     turn_angles_rad: tuple[float, ...] = ()
     turn_dwell_s: float = 1.0
     turn_rate_rad_s: float = 0.0
@@ -226,6 +248,8 @@ class HoldForceEnv(DexHandEnv):
         if "turn" in cfg:
             c = cfg["turn"]
             out.turn_axis_world = self._palm_rot @ np.asarray(c["axis_palm"], dtype=float)
+            out.tilt_axis_world = self._palm_rot @ np.asarray(c["tilt_axis_palm"], dtype=float)
+            out.tilt_rad, out.tilt_s = float(np.deg2rad(c["tilt_deg"])), float(c["tilt_s"])
             out.turn_angles_rad = tuple(np.deg2rad(a) for a in c["angles_deg"])
             out.turn_dwell_s = float(c["dwell_s"])
             out.turn_rate_rad_s = float(np.deg2rad(c["rate_deg_s"]))
@@ -240,8 +264,8 @@ class HoldForceEnv(DexHandEnv):
         if self._gravity_varies:
             g = self._gravity0
             if dr.turn_axis_world is not None:
-                # The hand turned by R(angle): in the hand's (our) frame gravity turns by R^T.
-                g = _rotation(dr.turn_axis_world, dr.turn_angle(t)).T @ g
+                # The hand turned by R (tilt, then turn): in the hand's (our) frame gravity turns by R^T.
+                g = dr.rotation(t).T @ g
             self.model.opt.gravity[:] = g - dr.carry_accel(t)
         if dr.pulses:
             self.data.xfrc_applied[self.scene.object_body, :3] = dr.force(t)

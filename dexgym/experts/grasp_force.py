@@ -366,11 +366,14 @@ class HoldQPExpert(TactileForceController):
         mu_safety: float = 1.0,
         load_safety: float = 1.0,
         min_normal_n: float = 0.1,
+        regulate_grip: bool = True,
         **kwargs: Any,
     ) -> None:
         # The squeeze up to the target grip is the margin here: the load-bearing solution itself
         # takes no more than the load needs, or it alone would push the grip past the target.
+        # regulate_grip=False: only the optimiser's forces (e.g. the seed-003 LP's least normal forces).
         super().__init__(env, mu_safety=mu_safety, load_safety=load_safety, min_normal_n=min_normal_n, **kwargs)
+        self.regulate_grip = bool(regulate_grip)
 
     #: object-position impedance (seed 002, eq. 4.2's K_p dp): N per m of drift, N s per m of velocity
     hold_stiffness_n_per_m = 60.0
@@ -409,7 +412,7 @@ class HoldQPExpert(TactileForceController):
         w[:3] = self.load_safety * self.mass_nominal * GRAVITY
         # w is the wrench the object suffers; adding the drift makes the contacts push it back.
         w[:3] += self._restoring_force(obs)
-        target = float(np.asarray(obs["goal"]).ravel()[0]) if "goal" in obs else None
+        target = float(np.asarray(obs["goal"]).ravel()[0]) if ("goal" in obs and self.regulate_grip) else None
         if target is not None:
             # Integral correction on the grip sensed through the joint torques (f = J^-T (tau - g),
             # half its summed normal forces): servo friction and damping make the realised grip differ
