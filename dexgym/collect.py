@@ -138,11 +138,12 @@ def _collect_vector(
     """:func:`collect` with ``num_envs`` simulations in one native vector env."""
     import numpy as np
 
+    from dexgym.envs import VECTOR_ENTRY_POINTS
     from dexgym.vector.experts import BatchedExpert
     from dexgym.vector.record import RecordVectorEpisodes
 
     if gym.spec(env_id).vector_entry_point is None:
-        native = sorted(k for k, v in dexgym.VECTOR_ENTRY_POINTS.items() if v)
+        native = sorted(VECTOR_ENTRY_POINTS)
         raise ValueError(f"--num-envs {num_envs}: {env_id} has no native vector env; expected one of {native}")
     kwargs = dict(env_kwargs or {})
     env = gym.make(env_id, **kwargs)

@@ -413,7 +413,7 @@ class DexHandVectorEnv(VectorEnv):
             self._before_physics()
             self.batch.step(ids, nstep=self.frame_skip)
             self._step_count += stepping
-            self._update_contacts()
+            self._update_contacts(stepping)
             self._after_physics()
         terms = self._reward_terms(a)
         reward = py_sum(list(terms.values())) if terms else np.zeros(n)
@@ -475,7 +475,7 @@ class DexHandVectorEnv(VectorEnv):
         return np.clip(a, -1.0, 1.0), np.count_nonzero(np.abs(a) > 1.0, axis=1).astype(np.int64)
 
     # ------------------------------------------------------------------ bookkeeping (vectorised)
-    def _update_contacts(self) -> None:
+    def _update_contacts(self, stepping: np.ndarray) -> None:
         """Per-fingertip forces, slip and tactile readings of every simulation (``DexHandEnv._update_contacts``)."""
         n, nf = self.num_envs, self.n_fingers
         sd = self._sensordata
@@ -509,7 +509,9 @@ class DexHandVectorEnv(VectorEnv):
         self._force_table = np.stack([fn_tip, ft, link, slip], axis=1)
         any_contact = (found != 0).any(axis=1)
         xmat = self._site_xmat[:, self._tip_site]
-        self._tac = self._tactile.read(slots, xmat, any_contact, self._observe_tactile, self._sensor_states)
+        self._tac = self._tactile.read(
+            slots, xmat, any_contact, self._observe_tactile, self._sensor_states, active=stepping
+        )
 
     def _observation(self) -> dict[str, np.ndarray] | np.ndarray:
         n = self.num_envs

@@ -115,6 +115,7 @@ class BatchTactile:
         centroids: bool,
         states: list[SensorState] | None,
         rows: np.ndarray | None = None,
+        active: np.ndarray | None = None,
     ) -> TactileBatch:
         """The readings of the simulations ``rows`` (all if None).
 
@@ -126,6 +127,8 @@ class BatchTactile:
             centroids: compute contact centroids (else zeros).
             states: per-simulation sensor states (all N), needed when the sensor model is on.
             rows: the simulation index of each of the n rows (for ``states``).
+            active: (n,) the rows that stepped; the sensor model (which draws random numbers) runs
+                only for those (the others are about to be reset and read zeros).
         """
         n = slots.shape[0]
         n_f, r_, c_ = self.shape
@@ -182,6 +185,8 @@ class BatchTactile:
         if self.per_sim_model:
             sensor = self.sensor
             for j in range(n):
+                if active is not None and not active[j]:
+                    continue
                 st = states[int(rows[j]) if rows is not None else j]
                 st.load(sensor)
                 if any_contact[j]:
