@@ -15,7 +15,7 @@ import sys
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Train a dexgym policy from a YAML config.")
-    parser.add_argument("config", help="a YAML file under configs/ (kind: bc | sb3)")
+    parser.add_argument("config", help="a YAML file under configs/ (kind: bc | sb3 | force_net)")
     parser.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key, e.g. training.seed=1"
     )
@@ -32,6 +32,15 @@ def main(argv: list[str] | None = None) -> int:
 
         metrics = run_bc(cfg, args.config)
         print(f"BC: {metrics['episodes']} episodes, val mse {metrics['final_val_mse']:.5f}")
+    elif cfg.kind == "force_net":
+        from agents.force_net import run_force_net
+
+        m = run_force_net(cfg, args.config)
+        print(
+            f"force net: test force error {100 * m['test_rel_force_error_mean']:.1f} % (mean), "
+            f"{m['speedup_single_numpy']:.0f}x faster than the optimiser per pattern, "
+            f"{m['speedup_batched']:.0f}x batched"
+        )
     else:
         from agents.sb3 import train_sb3
 

@@ -103,7 +103,18 @@ class BcConfig:
     description: str = ""  # free text for humans
 
 
-KINDS: dict[str, type] = {"sb3": Sb3Config, "bc": BcConfig}
+@dataclass
+class ForceNetConfig:
+    kind: str  # "force_net"
+    episodes: int = 40  # HoldForce episodes of the four-finger hand carrying the cylinder (patterns source)
+    hidden: int = 50  # hidden units (seed 000: 50)
+    max_iter: int = 2000  # L-BFGS iterations at most (early stopping on the validation split)
+    seed: int = 0  # pattern and split seed
+    output_dir: str = "runs/force_net"  # checkpoint, config and metrics go here
+    description: str = ""  # free text for humans
+
+
+KINDS: dict[str, type] = {"sb3": Sb3Config, "bc": BcConfig, "force_net": ForceNetConfig}
 
 
 # ----------------------------------------------------------------------------- validation
@@ -195,7 +206,7 @@ def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]
     return out
 
 
-def load_config(path: str | Path, overrides: list[str] | None = None) -> Sb3Config | BcConfig:
+def load_config(path: str | Path, overrides: list[str] | None = None) -> Sb3Config | BcConfig | ForceNetConfig:
     """Read, override and validate a config file; raise :class:`ConfigError` on any problem."""
     path = Path(path)
     source = str(path)
@@ -239,6 +250,10 @@ def validate_semantics(cfg: Any, source: str) -> None:
             raise ConfigError(f"{source}: warm_start.mode 'replay_buffer' needs an off-policy algo (sac, td3), not ppo")
         if cfg.training.total_timesteps < 1:
             raise ConfigError(f"{source}: key 'training.total_timesteps' must be positive")
+    elif isinstance(cfg, ForceNetConfig):
+        for key, least in (("episodes", 3), ("hidden", 1), ("max_iter", 1)):
+            if getattr(cfg, key) < least:
+                raise ConfigError(f"{source}: key {key!r} = {getattr(cfg, key)} must be at least {least}")
     elif isinstance(cfg, BcConfig):
         if cfg.model.activation not in ("relu", "tanh", "elu"):
             raise ConfigError(

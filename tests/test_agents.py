@@ -118,3 +118,23 @@ def test_config_wrong_type_and_bad_hyperparam(tmp_path):
 def test_shipped_sb3_configs_are_valid(path):
     cfg = load_config(ROOT / path)
     assert cfg.kind == "sb3"
+
+
+def test_force_net_learns_the_optimiser_on_a_small_set(tmp_path):
+    from agents.force_net import generate_patterns, time_inference, train_force_net
+
+    patterns = generate_patterns(episodes=3, seed=0)
+    assert patterns.inputs.shape[1] == 18 and patterns.outputs.shape[1] == 12
+    assert len(patterns.inputs) > 100
+    net, metrics = train_force_net(patterns, max_iter=200, log=lambda *a: None)
+    assert metrics["test_rel_force_error_mean"] < 0.5  # learns something even from 3 episodes
+    timing = time_inference(net, patterns.inputs, repeats=50)
+    assert timing["batch1000_per_pattern_s"] < timing["single_torch_s"]
+
+
+def test_force_net_config_runs(tmp_path):
+    proc = _run(["configs/force_net/seed000.yaml", "--set", "episodes=3", "--set", "max_iter=60",
+                 "--set", f"output_dir={tmp_path / 'fn'}"])  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    metrics = json.loads((tmp_path / "fn" / "metrics.json").read_text())
+    assert metrics["optimizer_solve_median_s"] > 0 and "speedup_single_numpy" in metrics
