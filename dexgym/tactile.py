@@ -30,6 +30,12 @@ the pad's row and column axes (azimuthal-equidistant projection on the fingertip
 Options model a real sensor: Gaussian noise (N), quantisation to ``bits`` over
 ``full_scale_n`` (with saturation), dead taxels (a fraction, drawn per episode) and a
 latency of whole control steps.
+
+Tangential force (``tangential`` option; by default where the pads say so, ``PadSpec.measures_tangential``):
+per fingertip the tangential part of the contact force the pad applies to the object, summed over
+its contacts, as a vector in the fingertip frame (N) -- the shear sensor of seed 001's fingertip
+(section 4.2: one FlexiForce for the normal, one for the tangential component). It takes the
+Gaussian noise (per component) and the latency of the taxels.
 """
 
 from __future__ import annotations
@@ -82,6 +88,8 @@ class TactileOptions:
         dead_fraction: fraction of taxels that read zero, drawn anew at every reset.
         latency_steps: readings are delayed by this many control steps.
         contact_threshold_n: a fingertip is "in contact" when its pad total exceeds this.
+        tangential: read the tangential-force channel (``True``/``False``); ``None`` (default):
+            where every pad has ``measures_tangential``.
     """
 
     noise_std_n: float = 0.0
@@ -90,6 +98,7 @@ class TactileOptions:
     dead_fraction: float = 0.0
     latency_steps: int = 0
     contact_threshold_n: float = 0.05
+    tangential: bool | None = None
 
     def __post_init__(self) -> None:
         checks = {
@@ -99,6 +108,7 @@ class TactileOptions:
             "dead_fraction": 0 <= self.dead_fraction < 1,
             "latency_steps": isinstance(self.latency_steps, int | np.integer) and self.latency_steps >= 0,
             "contact_threshold_n": self.contact_threshold_n >= 0,
+            "tangential": self.tangential is None or isinstance(self.tangential, bool | np.bool_),
         }
         expected = {
             "noise_std_n": "a non-negative force in N",
@@ -107,6 +117,7 @@ class TactileOptions:
             "dead_fraction": "a fraction in [0, 1)",
             "latency_steps": "a non-negative integer number of control steps",
             "contact_threshold_n": "a non-negative force in N",
+            "tangential": "True, False or None (as the pads say)",
         }
         for key, ok in checks.items():
             if not ok:
@@ -233,15 +244,56 @@ class TactileSensor:
         self._build_tables()
         o = self.options
         self._corrupts = o.noise_std_n > 0 or o.bits > 0 or o.dead_fraction > 0
+        #: whether the tangential-force channel is read (the option, else every pad's ``measures_tangential``)
+        self.tangential = bool(o.tangential) if o.tangential is not None else all(p.measures_tangential for p in pads)
+        self._tangential_history: deque[np.ndarray] = deque(maxlen=o.latency_steps + 1)
 
     def reset(self, rng: np.random.Generator) -> None:
-        """Draw dead taxels and clear the latency buffer."""
+        """Draw dead taxels and clear the latency buffers."""
         self._rng = rng
         if self.options.dead_fraction > 0:
             self._dead = rng.random(self.shape) < self.options.dead_fraction
         else:
             self._dead = np.zeros(self.shape, dtype=bool)
         self._history.clear()
+        self._tangential_history.clear()
+
+    def read_tangential(self, slots: list[float], tip_xmat: list[list[float]], stride: int, width: int) -> np.ndarray:
+        """(n_fingers, 3) tangential force (N) each pad applies to the object, fingertip frame.
+
+        Per contact slot (layout of :meth:`read_slots`: found, f_n, f_t1, f_t2, pos, normal, tangent 1, ...)
+        the force in the contact frame has the tangential part ``f_t1 t1 + f_t2 (n x t1)`` (world), summed
+        per fingertip and rotated into its frame; then the sensor's noise and latency.
+        """
+        n_f = self.n_fingers
+        out = [[0.0, 0.0, 0.0] for _ in range(n_f)]
+        n_slots = stride // width
+        for f in range(n_f):
+            base = f * stride
+            found = int(slots[base])
+            if found <= 0:
+                continue
+            vx = vy = vz = 0.0
+            for s_ in range(min(n_slots, found)):
+                b = base + s_ * width
+                if slots[b + 1] <= 0.0:
+                    continue
+                f1, f2 = slots[b + 2], slots[b + 3]
+                nx, ny, nz = slots[b + 7], slots[b + 8], slots[b + 9]
+                ax, ay, az = slots[b + 10], slots[b + 11], slots[b + 12]
+                bx, by, bz = ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax  # t2 = n x t1
+                vx += f1 * ax + f2 * bx
+                vy += f1 * ay + f2 * by
+                vz += f1 * az + f2 * bz
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = tip_xmat[f]
+            out[f] = [r0 * vx + r3 * vy + r6 * vz, r1 * vx + r4 * vy + r7 * vz, r2 * vx + r5 * vy + r8 * vz]
+        tangential = np.array(out)
+        if self.options.noise_std_n > 0:
+            tangential = tangential + self._rng.normal(0.0, self.options.noise_std_n, size=tangential.shape)
+        if self.options.latency_steps:
+            self._tangential_history.append(tangential)
+            tangential = self._tangential_history[0].copy()
+        return tangential
 
     def ideal(self, finger: np.ndarray, directions_tip: np.ndarray, force_n: np.ndarray) -> np.ndarray:
         """Noise-free taxel forces (n_fingers, rows, cols) of contacts on given fingers.

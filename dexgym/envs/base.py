@@ -9,6 +9,9 @@ Control (``control=``)
     ``position``: each action component in [-1, 1] maps linearly onto its actuated joint's
     range; PD servos (stiffness ``kp``, critically damped, torque-limited to the motor's
     peak) track it. ``torque``: each component in [-1, 1] scales the motor's peak torque.
+    (Generally: the action maps affinely onto each actuator's ``ctrlrange``; a tendon actuator that
+    only pulls spans ``[0, peak]`` in torque mode, and in position mode its transmission's range --
+    e.g. ``tendon3``'s screw angle; see :mod:`dexgym.hands.tendon`.)
     Components outside [-1, 1] are clipped and counted in ``info["action_clipped"]`` (this
     step) and ``info["action_clipped_total"]`` (this episode). A NaN or infinite component,
     or a wrong shape, raises ``ValueError``.
@@ -21,7 +24,10 @@ Observation (``obs_mode=``; a ``Dict`` by default, ``flat_obs=True`` for one ``B
     ``object_vel`` (6: linear m/s, angular rad/s), all in the palm frame.
     ``tactile`` and ``state+tactile`` add ``tactile`` (n_fingers, rows, cols: normal force per
     taxel, N), ``tactile_total`` (n_fingers, N) and ``tactile_centroid`` (n_fingers, 3: the
-    seed-003 eq. 9.19 centroid on the fingertip surface, fingertip frame, m).
+    seed-003 eq. 9.19 centroid on the fingertip surface, fingertip frame, m); where the pads
+    sense shear (``PadSpec.measures_tangential``, or the ``tangential`` tactile option) also
+    ``tactile_tangential`` (n_fingers, 3: tangential force each pad applies to the object, fingertip
+    frame, N -- seed 001's second fingertip sensor).
     Tasks with a target add ``goal``.
 
 Common ``info`` keys:
@@ -217,6 +223,7 @@ class DexHandEnv(gym.Env):
         self._tactile_frame: TactileFrame | None = None
         self._force_table = np.zeros((4, self.scene.n_fingers))
         self._fn_tip = [0.0] * self.scene.n_fingers
+        self._tangential = np.zeros((self.scene.n_fingers, 3))
         self._ref_object_pos = np.zeros(3)
         self._ref_object_list = [0.0, 0.0, 0.0]
         self._dropped = False
@@ -256,6 +263,11 @@ class DexHandEnv(gym.Env):
     def contacts(self) -> ContactSet:
         """All hand-object contacts of the current state with their solver forces (computed on demand)."""
         return self.scene.contacts(self.data)
+
+    @property
+    def tactile_tangential(self) -> np.ndarray:
+        """(n_fingers, 3) the tangential-force channel of the current step (fingertip frames, N; zeros if off)."""
+        return self._tangential
 
     @property
     def tactile_frame(self) -> TactileFrame:
@@ -320,6 +332,8 @@ class DexHandEnv(gym.Env):
             d["tactile_total"] = spaces.Box(0.0, np.inf, shape=(n_f,), dtype=np.float64)
             r = max(f.tip_radius_m for f in self.hand.fingers)
             d["tactile_centroid"] = spaces.Box(-1.001 * r, 1.001 * r, shape=(n_f, 3), dtype=np.float64)
+            if self.tactile.tangential:
+                d["tactile_tangential"] = spaces.Box(-np.inf, np.inf, shape=(n_f, 3), dtype=np.float64)
         goal = self._goal_space()
         if goal is not None:
             d["goal"] = goal
@@ -420,11 +434,17 @@ class DexHandEnv(gym.Env):
         """Hook: after the initial state is final (e.g. to set reference positions)."""
 
     def _set_ctrl_for_pose(self, q: np.ndarray) -> None:
-        """Position mode: servo targets at the pose q; torque mode: zero torque."""
+        """Position mode: servo targets at the pose q; torque mode: zero torque.
+
+        Tendon actuators go to the bottom of their range: no pull (the fingers rest on their springs).
+        """
         if self.control == "position":
             self.data.ctrl[:] = np.linalg.lstsq(self.scene.coupling, q, rcond=None)[0]
         else:
             self.data.ctrl[:] = 0.0
+        tendon_acts = self.hand.tendon_actuators
+        if tendon_acts.size:
+            self.data.ctrl[tendon_acts] = self.model.actuator_ctrlrange[self.scene.actuator_id[tendon_acts], 0]
 
     def set_policy_diagnostics(self, diagnostics: dict[str, Any]) -> None:
         """Let the acting policy (an expert) report its solve time and status for the next ``info``.
@@ -486,12 +506,15 @@ class DexHandEnv(gym.Env):
         self._fn_tip = fn_tip
         # rows: fingertip normal force, tangential force, other-link force (N), slip speed (m/s)
         self._force_table = np.array([fn_tip, ft, link, slip])
+        tip_xmat = d.site_xmat[sc.tip_site].tolist() if any_contact else []
         if any_contact:
             self._tactile_frame = self.tactile.read_slots(
-                slots, d.site_xmat[sc.tip_site].tolist(), stride, width, centroids=self._observe_tactile
+                slots, tip_xmat, stride, width, centroids=self._observe_tactile
             )
         else:
             self._tactile_frame = self.tactile.read(np.zeros(self.tactile.shape), summarise=False)
+        if self.tactile.tangential:
+            self._tangential = self.tactile.read_tangential(slots, tip_xmat, stride, width)
 
     def _point_velocity(self, bodies: np.ndarray, points: np.ndarray) -> np.ndarray:
         """World linear velocity of points rigidly attached to bodies (from MuJoCo's cvel)."""
@@ -534,6 +557,8 @@ class DexHandEnv(gym.Env):
             obs["tactile"] = tf.taxels
             obs["tactile_total"] = tf.total_n
             obs["tactile_centroid"] = tf.centroid_tip
+            if self.tactile.tangential:
+                obs["tactile_tangential"] = self._tangential
         goal = self._goal()
         if goal is not None:
             obs["goal"] = np.asarray(goal, dtype=np.float64)

@@ -8,6 +8,9 @@ Names in the compiled model (``<f>`` a finger, ``<j>`` a joint):
 ``palm`` (body), ``<f>_<j>`` (joint and its body), ``<f>_tip`` (site at the fingertip
 frame), ``<f>_tip_geom`` (fingertip sphere), ``<f>_link<k>`` (phalanx capsules),
 ``act_<f>_<j>`` (actuators), ``couple_<f>_<j>`` (coupling equalities).
+Tendon-driven hands (seed 001): ``tendon_<t>`` (a fixed tendon per :class:`TendonSpec`, length
+``l = H_c theta``, eq. 4), ``<name>`` of the actuator (``drive_<t1>_<t2>...``: the fixed tendon of its
+pulley differential, length = the mean branch displacement) and ``act_<name>`` (its actuator).
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ class HandNames:
     tip_sites: tuple[str, ...]
     tip_geoms: tuple[str, ...]
     finger_geoms: tuple[tuple[str, ...], ...]
+    tendons: tuple[str, ...] = ()
 
 
 def _set_pose(element, t: np.ndarray) -> None:
@@ -182,18 +186,27 @@ def add_hand(
                 eq.data[:5] = [0.0, j.coupling_ratio, 0.0, 0.0, 0.0]
                 eq.solref = [0.004, 1.0]
 
+    tendon_names = _add_tendons(spec, hand)
     ranges = hand.actuated_ranges
     act_names = []
     for act, (lo, hi) in zip(hand.actuators, ranges, strict=True):
-        a = spec.add_actuator(name=f"act_{act.joint}", target=act.joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        if act.tendons:
+            target = _add_drive(spec, hand, act)
+            tendon_names.append(target)
+            a = spec.add_actuator(name=f"act_{act.name}", target=target, trntype=mujoco.mjtTrn.mjTRN_TENDON)
+        else:
+            a = spec.add_actuator(name=f"act_{act.joint}", target=act.joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        if act.gear != 1.0:
+            a.gear[0] = act.gear
+        low = 0.0 if act.pull_only else -act.torque_limit_nm
         if control == "position":
             a.set_to_position(kp=act.kp_nm_per_rad, dampratio=act.dampratio)
             a.ctrlrange = [lo, hi]
-            a.forcerange = [-act.torque_limit_nm, act.torque_limit_nm]
+            a.forcerange = [low, act.torque_limit_nm]
             a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         else:
             a.set_to_motor()
-            a.ctrlrange = [-act.torque_limit_nm, act.torque_limit_nm]
+            a.ctrlrange = [low, act.torque_limit_nm]
         a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         act_names.append(a.name)
 
@@ -204,7 +217,36 @@ def add_hand(
         tip_sites=tuple(f"{f.name}_tip" for f in hand.fingers),
         tip_geoms=tuple(f"{f.name}_tip_geom" for f in hand.fingers),
         finger_geoms=finger_geoms,
+        tendons=tuple(tendon_names),
     )
+
+
+def _add_tendons(spec: mujoco.MjSpec, hand: HandModel) -> list[str]:
+    """One fixed tendon per :class:`TendonSpec`: length ``l = sum_j r_j q_j`` (seed 001, eq. 4)."""
+    names = []
+    for t in hand.tendons:
+        ten = spec.add_tendon(name=f"tendon_{t.name}")
+        for joint, radius in t.joints:
+            ten.wrap_joint(joint, radius)
+        ten.frictionloss = t.frictionloss_n
+        names.append(ten.name)
+    return names
+
+
+def _add_drive(spec: mujoco.MjSpec, hand: HandModel, act) -> str:
+    """The fixed tendon of a tendon actuator's pulley differential: the mean displacement of its branches.
+
+    A force F_a along it puts ``F_a / n`` on each of the n branches (equal tension), i.e. the joint
+    torques ``(r_j / n) F_a`` (seed 001, eqs. 3 and 5).
+    """
+    coef: dict[str, float] = {}
+    for name in act.tendons:
+        for joint, radius in hand.tendon(name).joints:
+            coef[joint] = coef.get(joint, 0.0) + radius / len(act.tendons)
+    ten = spec.add_tendon(name=act.name)
+    for joint, c in coef.items():
+        ten.wrap_joint(joint, c)
+    return ten.name
 
 
 def build_hand_spec(hand: HandModel, control: str = "position", timestep_s: float = 0.002) -> mujoco.MjSpec:

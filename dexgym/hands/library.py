@@ -29,6 +29,10 @@ Reading of the appendix and the choices made where the OCR is unreadable:
 * Torque limits 1.2 N m (flexion 1), 0.8 N m (flexion 2), 0.6 N m (a/a): a fingertip
   force of ~10 N at full extension, as the DLR/HIT II's published 10 N.
 
+``tendon3`` -- one motor, a tendon network, three spring-loaded fingers (seed 001)
+---------------------------------------------------------------------------------
+See :mod:`dexgym.hands.tendon` for the mechanism and the choice of every parameter.
+
 ``four_finger`` -- four 3-DoF fingers (seed 000)
 ------------------------------------------------
 A thumb opposed to three fingers; each finger has a/a + two flexions and a rigid distal
@@ -40,6 +44,7 @@ from __future__ import annotations
 import numpy as np
 
 from dexgym.hands.model import ActuatorSpec, BoxGeom, DHRow, FingerSpec, HandModel, JointSpec, PadSpec
+from dexgym.hands.tendon import tendon3
 from dexgym.transforms import orthonormalize, rot_z
 
 DEG = np.pi / 180.0
@@ -185,11 +190,11 @@ def four_finger(pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
     )
 
 
-HANDS = {"dlr_hit2": dlr_hit2, "four_finger": four_finger}
+HANDS = {"dlr_hit2": dlr_hit2, "four_finger": four_finger, "tendon3": tendon3}
 
 
 def make_hand(name: str, **kwargs) -> HandModel:
-    """Build a shipped hand by name (``dlr_hit2``, ``four_finger``)."""
+    """Build a shipped hand by name (``dlr_hit2``, ``four_finger``, ``tendon3``)."""
     if name not in HANDS:
         raise ValueError(f"hand={name!r} is not a known hand; expected one of {sorted(HANDS)}")
     return HANDS[name](**kwargs)

@@ -17,6 +17,11 @@ Conventions
   points out of the palmar (gripping) side and +z along the distal phalanx.
 * A joint may be *coupled*: ``q = ratio * q_leader`` (the DLR/HIT II distal joint follows
   the middle joint 1:1, seed 002 appendix A). Coupled joints are not actuated.
+* A hand may instead be *tendon-driven* (seed 001): :class:`TendonSpec` tendons run over pulleys on
+  a finger's joints (``l = H_c theta``, eq. 4), and an actuator with ``tendons`` pulls several of them
+  through a pulley differential (equal tension in every branch). Such joints are positioned by no
+  actuator (their rows of :meth:`HandModel.coupling_matrix` are zero): their torsional springs,
+  the tendon tension and the contacts set them.
 """
 
 from __future__ import annotations
@@ -104,6 +109,8 @@ class PadSpec:
         row_axis_tip: tangent direction (fingertip frame) along which the row index grows.
         skin_sigma_m: standard deviation (m) of the elastomer skin's load spreading;
             a point load is read as a Gaussian pressure of this width.
+        measures_tangential: the fingertip also senses the tangential (shear) contact force
+            (seed 001's second FlexiForce sensor); the environments then observe ``tactile_tangential``.
     """
 
     rows: int = 4
@@ -112,6 +119,7 @@ class PadSpec:
     normal_tip: tuple[float, float, float] = (1.0, 0.0, 0.0)
     row_axis_tip: tuple[float, float, float] = (0.0, 0.0, 1.0)
     skin_sigma_m: float = 0.0012
+    measures_tangential: bool = False
 
     def __post_init__(self) -> None:
         for key in ("rows", "cols"):
@@ -172,21 +180,78 @@ class FingerSpec:
 
 
 @dataclass(frozen=True)
-class ActuatorSpec:
-    """A motor driving one joint.
+class TendonSpec:
+    """A tendon routed over pulleys on one finger's joints (seed 001, eqs. 3-4).
+
+    Its displacement is linear in the joint angles, ``l = H_c theta`` (eq. 4, tendon friction and
+    elasticity neglected): closing joint j by dq takes up ``r_j dq`` of tendon, and a tension F_t puts
+    ``r_j F_t`` on the joint (``tau = H_c^T F_t``, eq. 3). Built as a MuJoCo fixed tendon
+    ``tendon_<name>`` (its ``ten_length`` is l).
 
     Attributes:
-        joint: global joint name (``<finger>_<joint>``).
+        name: tendon name, unique in the hand.
+        joints: ``(global joint name, pulley radius r_j in m)`` pairs: the row of H_c.
+        frictionloss_n: dry friction of the tendon over its pulleys (N), 0 as in eq. 4.
+    """
+
+    name: str
+    joints: tuple[tuple[str, float], ...]
+    frictionloss_n: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.joints:
+            raise ValueError(f"tendon {self.name!r}: joints must name at least one (joint, pulley radius) pair")
+        for joint, radius in self.joints:
+            if not (np.isfinite(radius) and radius != 0):
+                raise ValueError(
+                    f"tendon {self.name!r}: pulley radius of {joint!r} must be finite and non-zero, got {radius!r}"
+                )
+        if not (np.isfinite(self.frictionloss_n) and self.frictionloss_n >= 0):
+            raise ValueError(f"tendon {self.name!r}: frictionloss_n must be non-negative, got {self.frictionloss_n!r}")
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """A motor driving one joint, or pulling tendons.
+
+    Attributes:
+        joint: global joint name (``<finger>_<joint>``) of a joint actuator; ``""`` for a tendon actuator.
         torque_limit_nm: peak motor torque (N m); the torque-mode action range and the
             position servo's force limit.
         kp_nm_per_rad: position-servo stiffness (N m / rad) in position mode.
         dampratio: position-servo damping ratio in position mode.
+        tendons: names of :class:`TendonSpec` tendons this actuator pulls (instead of a joint) through a
+            pulley differential: every branch carries the same tension, and the actuator's transmission
+            is the mean branch displacement ``x = (1/n) sum_i l_i`` (the travel of the pulley block,
+            e.g. the nut of a power screw, seed 001 section 4.1).
+        gear: transmission ratio: actuator length = ``gear * x`` and the force along the transmission
+            = ``gear *`` actuator force (a power screw of lead p: ``gear = 2 pi / p``, so the actuator
+            length is the screw angle and its force the screw torque T, seed 001 eq. 5).
+        pull_only: the actuator can only pull (a tendon): torque mode spans ``[0, torque_limit_nm]`` and
+            the position servo's force is limited to ``[0, torque_limit_nm]``.
     """
 
     joint: str
     torque_limit_nm: float
     kp_nm_per_rad: float = 4.0
     dampratio: float = 1.0
+    tendons: tuple[str, ...] = ()
+    gear: float = 1.0
+    pull_only: bool = False
+
+    def __post_init__(self) -> None:
+        if bool(self.joint) == bool(self.tendons):
+            raise ValueError(
+                f"actuator {self.joint or self.tendons!r}: give either joint (a joint actuator) or tendons "
+                f"(a tendon actuator, with joint=''), not both or neither"
+            )
+        if not (np.isfinite(self.gear) and self.gear > 0):
+            raise ValueError(f"actuator {self.name!r}: gear must be positive, got {self.gear!r}")
+
+    @property
+    def name(self) -> str:
+        """The actuator's name stem (the MuJoCo actuator is ``act_<name>``)."""
+        return self.joint if self.joint else "drive_" + "_".join(self.tendons)
 
 
 @dataclass(frozen=True)
@@ -219,6 +284,7 @@ class HandModel:
         close_pose_rad: fully closed joint angles by global joint name, used by the
             settle-grasp routine and experts as a closing direction.
         description: one line for docs.
+        tendons: the tendons of a tendon-driven hand (pulled by actuators with ``tendons``).
     """
 
     name: str
@@ -233,13 +299,31 @@ class HandModel:
     open_pose_rad: dict[str, float] = field(default_factory=dict)
     close_pose_rad: dict[str, float] = field(default_factory=dict)
     description: str = ""
+    tendons: tuple[TendonSpec, ...] = ()
 
     def __post_init__(self) -> None:
         names = self.joint_names
         if len(set(names)) != len(names):
             raise ValueError(f"hand {self.name!r}: duplicate joint names")
         known = set(names)
+        tendon_names = [t.name for t in self.tendons]
+        if len(set(tendon_names)) != len(tendon_names):
+            raise ValueError(f"hand {self.name!r}: duplicate tendon names {tendon_names}")
+        for t in self.tendons:
+            for joint, _ in t.joints:
+                if joint not in known:
+                    raise ValueError(f"hand {self.name!r}: tendon {t.name!r} runs over unknown joint {joint!r}")
+                if self.joint(joint).coupled_to is not None:
+                    raise ValueError(f"hand {self.name!r}: tendon {t.name!r} runs over coupled joint {joint!r}")
         for act in self.actuators:
+            if act.tendons:
+                unknown = [t for t in act.tendons if t not in tendon_names]
+                if unknown:
+                    raise ValueError(
+                        f"hand {self.name!r}: actuator pulls unknown tendon(s) {unknown}; "
+                        f"expected some of {tendon_names}"
+                    )
+                continue
             if act.joint not in known:
                 raise ValueError(f"hand {self.name!r}: actuator on unknown joint {act.joint!r}")
             if self.joint(act.joint).coupled_to is not None:
@@ -292,10 +376,12 @@ class HandModel:
 
         Column k is actuator k's joint plus every joint coupled to it (with its ratio).
         The actuated torque that balances joint torques tau is ``C.T @ tau`` (virtual work).
+        A tendon actuator positions no joint rigidly: its column is zero (its transmission is
+        :meth:`drive_matrix`, the tendons' :meth:`tendon_matrix`).
         """
         names = self.joint_names
         c = np.zeros((len(names), self.n_actuators))
-        act_index = {a.joint: k for k, a in enumerate(self.actuators)}
+        act_index = {a.joint: k for k, a in enumerate(self.actuators) if a.joint}
         for f in self.fingers:
             for j in f.joints:
                 row = names.index(f.joint_name(j))
@@ -309,12 +395,24 @@ class HandModel:
 
     @property
     def actuated_ranges(self) -> np.ndarray:
-        """(n_actuators, 2) limits of the actuated coordinates (rad), coupled limits included."""
+        """(n_actuators, 2) limits of the actuated coordinates (rad), coupled limits included.
+
+        For a tendon actuator: its actuator length (``gear * x``, e.g. the screw angle) from the open
+        pose (every tendon just taut) to the joints' closing limits plus the servo's stretch at peak torque.
+        """
         names = self.joint_names
         c = self.coupling_matrix()
         ranges = self.joint_ranges
         out = np.empty((self.n_actuators, 2))
+        drive = self.drive_matrix()
         for k, act in enumerate(self.actuators):
+            if act.tendons:
+                # gear * [x at the open pose (tendons just taut), x with every joint closed to its limit
+                # plus the position servo's stretch at peak torque]
+                x_open = drive[k] @ self._passive_pose(self.open_pose_rad)
+                x_max = float(np.maximum(drive[k] * ranges[:, 0], drive[k] * ranges[:, 1]).sum())
+                out[k] = act.gear * x_open, act.gear * x_max + act.torque_limit_nm / act.kp_nm_per_rad
+                continue
             lo, hi = ranges[names.index(act.joint)]
             for row in np.nonzero(c[:, k])[0]:
                 ratio = c[row, k]
@@ -325,16 +423,19 @@ class HandModel:
 
     @property
     def actuator_fingers(self) -> np.ndarray:
-        """(n_actuators,) index of the finger each actuator drives."""
+        """(n_actuators,) index of the finger each actuator drives (-1: a tendon actuator, several fingers)."""
         owner = {f.joint_name(j): i for i, f in enumerate(self.fingers) for j in f.joints}
-        return np.array([owner[a.joint] for a in self.actuators], dtype=int)
+        return np.array([owner[a.joint] if a.joint else -1 for a in self.actuators], dtype=int)
 
     @property
     def torque_limits(self) -> np.ndarray:
         return np.array([a.torque_limit_nm for a in self.actuators], dtype=float)
 
     def pose_vector(self, pose: dict[str, float]) -> np.ndarray:
-        """Full joint vector from a pose dict (actuated joints; coupled joints follow)."""
+        """Full joint vector from a pose dict (actuated joints; coupled joints follow).
+
+        Joints no actuator positions (tendon-driven ones) take the pose's value, else their spring's rest angle.
+        """
         ranges = self.actuated_ranges
         theta = np.array(
             [
@@ -342,7 +443,57 @@ class HandModel:
                 for a, (lo, hi) in zip(self.actuators, ranges, strict=True)
             ]
         )
-        return self.coupling_matrix() @ theta
+        c = self.coupling_matrix()
+        q = c @ theta
+        passive = ~np.any(c != 0, axis=1)
+        if passive.any():
+            q[passive] = self._passive_pose(pose)[passive]
+        return q
+
+    def _passive_pose(self, pose: dict[str, float]) -> np.ndarray:
+        """Joint vector of a pose dict where every joint takes its own value or its spring's rest angle."""
+        return np.array(
+            [np.clip(pose.get(f.joint_name(j), j.springref_rad), *j.range_rad) for f in self.fingers for j in f.joints]
+        )
+
+    # -- tendons ------------------------------------------------------------------------
+    def tendon(self, name: str) -> TendonSpec:
+        for t in self.tendons:
+            if t.name == name:
+                return t
+        raise KeyError(name)
+
+    def tendon_matrix(self) -> np.ndarray:
+        """``H`` (n_tendons x n_joints): tendon displacements ``l = H q`` (seed 001, eq. 4, one row per tendon).
+
+        A tension vector F_t puts the joint torques ``H.T @ F_t`` on the fingers (eq. 3).
+        """
+        names = self.joint_names
+        h = np.zeros((len(self.tendons), len(names)))
+        for i, t in enumerate(self.tendons):
+            for joint, radius in t.joints:
+                h[i, names.index(joint)] += radius
+        return h
+
+    def drive_matrix(self) -> np.ndarray:
+        """``D`` (n_actuators x n_joints): transmission displacement ``x = D q`` of each tendon actuator.
+
+        A tendon actuator pulls its n tendons through a differential: ``x`` is the mean of their
+        displacements, and a transmission force F_a puts ``F_a / n`` on every branch, so the joint
+        torques are ``D.T @ F_a``. Rows of joint actuators are zero.
+        """
+        h = self.tendon_matrix()
+        index = {t.name: i for i, t in enumerate(self.tendons)}
+        d = np.zeros((self.n_actuators, self.n_joints))
+        for k, act in enumerate(self.actuators):
+            for t in act.tendons:
+                d[k] += h[index[t]] / len(act.tendons)
+        return d
+
+    @property
+    def tendon_actuators(self) -> np.ndarray:
+        """Indices of the actuators that pull tendons."""
+        return np.array([k for k, a in enumerate(self.actuators) if a.tendons], dtype=int)
 
     @property
     def open_pose(self) -> np.ndarray:
