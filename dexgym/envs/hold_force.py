@@ -308,14 +308,13 @@ class HoldForceEnv(DexHandEnv):
         The expert (tactile closing, thumb first, then the seed-000 force QP with an in-cone squeeze)
         runs at the control rate for ``settle_close_s`` with the object on its support; the support
         then drops 5 cm over 0.1 s and the grasp holds alone for 0.2 s. The action it ends with is
-        ``info["settle_action"]``.
+        ``info["settle_action"]``. A one-actuator tendon hand (``tendon3``) settles with ``tendon_grip``
+        instead: the screw torque ramped to the grip target (see :meth:`_make_settle_expert`).
         """
-        from dexgym.experts.grasp_force import GraspQPExpert
-
         d, sc = self.data, self.scene
         expert = self._settle_expert
         if expert is None:
-            expert = self._settle_expert = GraspQPExpert(self)
+            expert = self._settle_expert = self._make_settle_expert()
         expert.reset(0)
         mujoco.mj_forward(self.model, d)
         self._update_contacts()
@@ -334,6 +333,17 @@ class HoldForceEnv(DexHandEnv):
             obs = self._settle_observation()
         self._settle_action = np.asarray(action, dtype=np.float32)
         self._policy_diagnostics = {}  # the settle expert's reports are not the episode's
+
+    def _make_settle_expert(self) -> Any:
+        """The settle's expert: ``grasp_qp``, or for a hand driven by one tendon actuator (seed 001; no
+        per-joint torques to distribute) ``tendon_grip``'s torque ramp to the grip target through it."""
+        if self.hand.tendon_actuators.size and self.hand.n_actuators == 1:
+            from dexgym.experts.tendon import TendonGripExpert
+
+            return TendonGripExpert(self, grip_target_n=self.grip_target_n)
+        from dexgym.experts.grasp_force import GraspQPExpert
+
+        return GraspQPExpert(self)
 
     def _settle_observation(self) -> dict[str, np.ndarray]:
         """The observation the settle expert needs (joint state, tactile, object pose)."""

@@ -134,4 +134,5 @@ _EXPERT_MODULES: list[str] = [
     "dexgym.experts.scripted",
     "dexgym.experts.tactile_two_finger",
     "dexgym.experts.grasp_force",
+    "dexgym.experts.tendon",
 ]

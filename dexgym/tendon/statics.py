@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dexgym.hands.model import HandModel
-from dexgym.kinematics import HandKinematics
+from dexgym.kinematics import HandKinematics, point_jacobian
 
 
 @dataclass
@@ -149,6 +149,62 @@ class TendonStatics:
         return tau - self.friction_torques(friction_sign) - self.spring_torques(q) - self.gravity_torques(q)
 
     # ------------------------------------------------------------------ eq. 6
+    def force_maps(
+        self, q: np.ndarray, contact_points: np.ndarray | None = None, normals: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The linear part of eq. 6 at a configuration: ``F_c,k = M_k tau_k`` for every finger k.
+
+        Args:
+            q: (n_joints,) joint angles (rad).
+            contact_points: (n_fingers, 3) world contact points on the fingertips (default: each
+                fingertip's pad centre).
+            normals: (n_fingers, 3) contact normals from the fingertip into the object (default: the
+                radial direction of the fingertip sphere at the contact point).
+
+        Returns:
+            ``(maps, frames)``: (n_fingers, 3, n_joints) matrices ``R (J^T)^+`` (rows: normal, in-plane
+            tangent, joint axis -- the last is zero) acting on the hand's joint-torque vector, and the
+            (n_fingers, 3, 3) contact frames (rows ``n, t, a``, world).
+        """
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.hand.n_joints,):
+            raise ValueError(f"q must have shape ({self.hand.n_joints},) for hand {self.hand.name!r}, got {q.shape}")
+        frames_all = self.kin.finger_frames(q, self.palm_pose)
+        n_f = len(self.hand.fingers)
+        if contact_points is None:
+            contact_points = np.array(
+                [
+                    fr[-1][:3, 3]
+                    + fr[-1][:3, :3] @ (np.asarray(f.pad.normal_tip if f.pad else (1, 0, 0)) * f.tip_radius_m)
+                    for f, fr in zip(self.hand.fingers, frames_all, strict=True)
+                ]
+            )
+        contact_points = np.asarray(contact_points, dtype=float)
+        if contact_points.shape != (n_f, 3):
+            raise ValueError(f"contact_points must have shape ({n_f}, 3), got {contact_points.shape}")
+        if normals is None:
+            normals = contact_points - np.array([fr[-1][:3, 3] for fr in frames_all])
+        normals = np.asarray(normals, dtype=float)
+        if normals.shape != (n_f, 3):
+            raise ValueError(f"normals must have shape ({n_f}, 3), got {normals.shape}")
+        maps = np.zeros((n_f, 3, self.hand.n_joints))
+        frames = np.zeros((n_f, 3, 3))
+        for k, (fr, s) in enumerate(zip(frames_all, self.slices, strict=True)):
+            axes = np.array([f[:3, 2] for f in fr[:-1]])
+            if np.max(np.linalg.norm(np.cross(axes, axes[0]), axis=1)) > 1e-9:
+                raise ValueError(
+                    f"finger {self.hand.fingers[k].name!r} is not planar (its joint axes are not parallel); "
+                    "eq. 6's Jacobian would not be square in a plane"
+                )
+            axis = axes[0]
+            jp, _ = point_jacobian(fr, contact_points[k])  # 3 x n_k, columns in the finger's plane
+            n = normals[k] - (normals[k] @ axis) * axis  # the normal's in-plane part
+            n /= max(np.linalg.norm(n), 1e-12)
+            frames[k] = np.stack([n, np.cross(axis, n), axis])
+            # R (J^T)^+: the in-plane force balancing the finger's joint torques (eq. 6's J^-T), in the contact frame
+            maps[k][:, s] = frames[k] @ np.linalg.pinv(jp.T)
+        return maps, frames
+
     def contact_forces(
         self,
         torque_nm: float,
@@ -162,73 +218,46 @@ class TendonStatics:
         Args:
             torque_nm: actuator torque T (N m).
             q: (n_joints,) joint angles (rad).
-            contact_points: (n_fingers, 3) world contact points on the fingertips (default: each
-                fingertip's pad centre).
-            normals: (n_fingers, 3) contact normals from the fingertip into the object (default: the
-                radial direction of the fingertip sphere at the contact point).
+            contact_points, normals: see :meth:`force_maps`.
             friction_sign: see :meth:`friction_torques`.
         """
-        q = np.asarray(q, dtype=float)
-        if q.shape != (self.hand.n_joints,):
-            raise ValueError(f"q must have shape ({self.hand.n_joints},) for hand {self.hand.name!r}, got {q.shape}")
-        poses = self.kin.fingertip_poses(q, self.palm_pose)
-        centres = poses[:, :3, 3]
-        if contact_points is None:
-            local = np.array(
-                [np.asarray(f.pad.normal_tip if f.pad else (1.0, 0.0, 0.0)) * f.tip_radius_m for f in self.hand.fingers]
-            )
-            contact_points = centres + np.einsum("nij,nj->ni", poses[:, :3, :3], local)
-        contact_points = np.asarray(contact_points, dtype=float)
-        if normals is None:
-            normals = contact_points - centres
-        normals = np.asarray(normals, dtype=float)
-        normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+        maps, frames = self.force_maps(q, contact_points, normals)
         tau = self.net_joint_torques(torque_nm, q, friction_sign)
-        jacp, _ = self.kin.fingertip_jacobians(q, self.palm_pose, contact_points)
-        n_f = len(self.hand.fingers)
-        world = np.zeros((n_f, 3))
-        frames = np.zeros((n_f, 3, 3))
-        for k, s in enumerate(self.slices):
-            jk = jacp[k][:, s]  # 3 x n_k, columns in the finger's plane
-            world[k] = np.linalg.pinv(jk.T) @ tau[s]  # (J^T)^+ tau: the in-plane force (eq. 6's J^-T)
-            axis = self._joint_axis(poses, k, q)
-            n = normals[k] - (normals[k] @ axis) * axis  # the normal's in-plane part
-            n /= max(np.linalg.norm(n), 1e-12)
-            frames[k] = np.stack([n, np.cross(axis, n), axis])
-        local = np.einsum("nij,nj->ni", frames, world)  # R: into the contact frames
-        tension = self.tensions(torque_nm)
-        return StaticForces(local[:, 0], local[:, 1], world, tau, tension, frames)
+        local = maps @ tau  # seed 001, eq. 6
+        world = np.einsum("nji,nj->ni", frames, local)
+        return StaticForces(local[:, 0], local[:, 1], world, tau, self.tensions(torque_nm), frames)
 
-    def _joint_axis(self, poses: np.ndarray, finger: int, q: np.ndarray) -> np.ndarray:
-        frames = self.kin.finger_frames(q, self.palm_pose)[finger]
-        axes = np.array([fr[:3, 2] for fr in frames[:-1]])
-        if np.max(np.linalg.norm(np.cross(axes, axes[0]), axis=1)) > 1e-9:
-            raise ValueError(
-                f"finger {self.hand.fingers[finger].name!r} is not planar (its joint axes are not parallel); "
-                "eq. 6's Jacobian would not be square in a plane"
-            )
-        return axes[0]
-
-    def torque_for_normal_forces(
+    def normal_force_line(
         self,
-        target_normal_n: np.ndarray | float,
         q: np.ndarray,
         contact_points: np.ndarray | None = None,
         normals: np.ndarray | None = None,
-        fingers: np.ndarray | None = None,
+        friction_sign: float | np.ndarray = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. 6's normal forces are affine in T at a configuration: ``f_n(T) = slope T + offset``.
+
+        Returns ``(slope, offset)`` per finger (N per N m, N).
+        """
+        maps, _ = self.force_maps(q, contact_points, normals)
+        normal = maps[:, 0, :]
+        slope = normal @ (self.H.T @ self.tensions(1.0))
+        offset = normal @ (self.net_joint_torques(0.0, q, friction_sign))
+        return slope, offset
+
+    def torque_for_grip(
+        self,
+        grip_n: float,
+        q: np.ndarray,
+        contact_points: np.ndarray | None = None,
+        normals: np.ndarray | None = None,
         friction_sign: float | np.ndarray = 0.0,
     ) -> float:
-        """The actuator torque whose eq.-6 normal forces best match ``target_normal_n`` (least squares).
+        """The actuator torque whose eq.-6 grip (half the summed normal forces) is ``grip_n``, clipped at 0.
 
-        Eq. 6 is affine in T at a fixed configuration: ``f_n(T) = a T + b``; the answer is the
-        least-squares T over the selected ``fingers`` (default all), clipped at 0 (a tendon only pulls).
+        The grip is the environments' ``grip_force`` (the equivalent two-finger squeeze).
         """
-        f0 = self.contact_forces(0.0, q, contact_points, normals, friction_sign).normal
-        f1 = self.contact_forces(1.0, q, contact_points, normals, friction_sign).normal
-        a, b = f1 - f0, f0
-        sel = np.arange(len(a)) if fingers is None else np.asarray(fingers)
-        target = np.broadcast_to(np.asarray(target_normal_n, dtype=float), a.shape)[sel]
-        denom = float(a[sel] @ a[sel])
-        if denom <= 1e-12:
-            raise ValueError("the actuator torque does not change the selected fingers' normal forces")
-        return max(0.0, float(a[sel] @ (target - b[sel])) / denom)
+        slope, offset = self.normal_force_line(q, contact_points, normals, friction_sign)
+        rate = 0.5 * float(slope.sum())
+        if rate <= 1e-12:
+            raise ValueError("the actuator torque does not raise the grip at this configuration")
+        return max(0.0, (float(grip_n) - 0.5 * float(offset.sum())) / rate)
