@@ -174,9 +174,14 @@ def test_thread_count_does_not_change_results():
 
 
 def test_tactile_sensor_model_per_simulation_matches():
-    # noise, quantisation, dead taxels and latency draw from each simulation's own generator
-    tactile = {"noise_std_n": 0.02, "bits": 8, "dead_fraction": 0.1, "latency_steps": 1}
+    # noise, quantisation, dead taxels and latency draw from each simulation's own generator; shear channel too
+    tactile = {"noise_std_n": 0.02, "bits": 8, "dead_fraction": 0.1, "latency_steps": 1, "tangential": True}
     _compare("dexgym/Grasp-v0", 2, 8, seed=1, quality_info=False, tactile=tactile)
+
+
+@pytest.mark.parametrize(("hand", "obj"), [("four_finger", "box"), ("dlr_hit2", "sphere"), ("dlr_hit2", "bottle")])
+def test_other_hands_and_objects_bit_identical(hand, obj):
+    _compare("dexgym/Grasp-v0", 2, 8, seed=4, hand=hand, object=obj, quality_info=False, max_episode_steps=5)
 
 
 def test_continued_random_streams_without_seed():

@@ -41,7 +41,6 @@ simulation and step: the shipped SB3 configs turn it off); rendering.
 from __future__ import annotations
 
 import os
-from collections import deque
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
@@ -54,7 +53,7 @@ from gymnasium.vector.utils import batch_space
 from dexgym.envs.base import DexHandEnv
 from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
 from dexgym.vector._exact import masked_add, py_square, py_sum
-from dexgym.vector.tactile import BatchTactile, SensorState, TactileBatch
+from dexgym.vector.tactile import BatchTactile, SensorState, TactileBatch, fresh_buffers
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 _AUTORESET_NAMES = {
@@ -110,7 +109,7 @@ class DexHandVectorEnv(VectorEnv):
     #: observation keys the vectorised pipeline computes (a task adding others must compute them too)
     computed_obs_keys: ClassVar[frozenset[str]] = frozenset(
         {"joint_pos", "joint_vel", "time", "object_pos", "object_quat", "object_vel", "tactile", "tactile_total"}
-        | {"tactile_centroid", "goal"}
+        | {"tactile_centroid", "tactile_tangential", "goal"}
     )
 
     def __init__(
@@ -205,6 +204,7 @@ class DexHandVectorEnv(VectorEnv):
         self._fn_tip = np.zeros((n, nf))
         self._force_table = np.zeros((n, 4, nf))
         self._tac = TactileBatch.zeros(n, w.tactile.shape)
+        self._tangential = np.zeros((n, nf, 3))
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._rng_seeds: list[int | None] = [None] * n
         self._sensor_states = [SensorState(w.tactile) for _ in range(n)] if self._tactile.per_sim_model else None
@@ -351,7 +351,7 @@ class DexHandVectorEnv(VectorEnv):
         w = self.worker
         if seed is None:
             w._np_random, w._np_random_seed = self._rngs[i], self._rng_seeds[i]
-        w.tactile._history = deque(maxlen=w.tactile_options.latency_steps + 1)
+        fresh_buffers(w.tactile)
         if self._quality is not None:
             w._quality = self._quality[i]
         w._policy_diagnostics = {}
@@ -368,6 +368,8 @@ class DexHandVectorEnv(VectorEnv):
         self._fn_tip[i] = w._fn_tip
         self._force_table[i] = w._force_table
         self._tac.set_row(i, w._tactile_frame)
+        if self._tactile.tangential:
+            self._tangential[i] = w._tangential
         if self._sensor_states is not None:
             self._sensor_states[i].save(w.tactile)
         self._diagnostics[i] = None
@@ -512,6 +514,8 @@ class DexHandVectorEnv(VectorEnv):
         self._tac = self._tactile.read(
             slots, xmat, any_contact, self._observe_tactile, self._sensor_states, active=stepping
         )
+        if self._tactile.tangential:
+            self._tangential = self._tactile.read_tangential(slots, xmat, self._sensor_states, active=stepping)
 
     def _observation(self) -> dict[str, np.ndarray] | np.ndarray:
         n = self.num_envs
@@ -530,6 +534,8 @@ class DexHandVectorEnv(VectorEnv):
             obs["tactile"] = tb.taxels.copy()
             obs["tactile_total"] = tb.total_n.copy()
             obs["tactile_centroid"] = tb.centroid_tip.copy()
+            if self._tactile.tangential:
+                obs["tactile_tangential"] = self._tangential.copy()
         goal = self._goal()
         if goal is not None:
             obs["goal"] = np.broadcast_to(np.asarray(goal, dtype=np.float64), (n, *np.shape(goal))).copy()

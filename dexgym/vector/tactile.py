@@ -66,20 +66,31 @@ class TactileBatch:
 
 
 class SensorState:
-    """One simulation's tactile sensor state: random generator, dead taxels, latency buffer."""
+    """One simulation's tactile sensor state: random generator, dead taxels, latency buffers."""
 
-    __slots__ = ("dead", "history", "rng")
+    __slots__ = ("dead", "history", "rng", "tangential_history")
 
     def __init__(self, sensor: TactileSensor) -> None:
         self.dead = np.zeros(sensor.shape, dtype=bool)
         self.history: deque[np.ndarray] = deque(maxlen=sensor.options.latency_steps + 1)
+        self.tangential_history: deque[np.ndarray] = deque(maxlen=sensor.options.latency_steps + 1)
         self.rng = np.random.default_rng(0)
 
     def load(self, sensor: TactileSensor) -> None:
         sensor._dead, sensor._history, sensor._rng = self.dead, self.history, self.rng
+        if hasattr(sensor, "_tangential_history"):
+            sensor._tangential_history = self.tangential_history
 
     def save(self, sensor: TactileSensor) -> None:
         self.dead, self.history, self.rng = sensor._dead, sensor._history, sensor._rng
+        self.tangential_history = getattr(sensor, "_tangential_history", self.tangential_history)
+
+
+def fresh_buffers(sensor: TactileSensor) -> None:
+    """Give the sensor new latency buffers (before a reset, so no simulation's buffer is cleared)."""
+    sensor._history = deque(maxlen=sensor.options.latency_steps + 1)
+    if hasattr(sensor, "_tangential_history"):
+        sensor._tangential_history = deque(maxlen=sensor.options.latency_steps + 1)
 
 
 class BatchTactile:
@@ -106,6 +117,9 @@ class BatchTactile:
         self.full_scale_n, self.threshold_n = o.full_scale_n, o.contact_threshold_n
         #: the sensor model (noise, quantisation, dead taxels, latency) runs per simulation
         self.per_sim_model = bool(sensor._corrupts or o.latency_steps)
+        #: the pads' tangential-force channel (``TactileSensor.read_tangential``)
+        self.tangential = bool(getattr(sensor, "tangential", False))
+        self._tangential_model = bool(o.noise_std_n > 0 or o.latency_steps)
 
     def read(
         self,
@@ -220,4 +234,56 @@ class BatchTactile:
         if saturated.any():
             for j in np.nonzero(saturated)[0]:
                 out.set_row(j, self.sensor.summarise(np.minimum(taxels[j], full), centroids=centroids))
+        return out
+
+    def read_tangential(
+        self,
+        slots: np.ndarray,
+        tip_xmat: np.ndarray,
+        states: list[SensorState] | None,
+        active: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(n, n_fingers, 3) tangential forces (N, fingertip frames): :meth:`TactileSensor.read_tangential`.
+
+        Call after :meth:`read` for the same step (the sensor model draws its noise after the taxels').
+        """
+        n, n_f = slots.shape[0], self.shape[0]
+        found = slots[:, :, 0, 0].astype(np.int64)
+        n_read = np.minimum(found, self.n_slots)
+        vx, vy, vz = np.zeros((n, n_f)), np.zeros((n, n_f)), np.zeros((n, n_f))
+        for s in range(self.n_slots):
+            sl = slots[:, :, s]
+            use = (s < n_read) & ~(sl[..., 1] <= 0.0)
+            if not use.any():
+                continue
+            f1, f2 = sl[..., 2], sl[..., 3]
+            nx, ny, nz = sl[..., 7], sl[..., 8], sl[..., 9]
+            ax, ay, az = sl[..., 10], sl[..., 11], sl[..., 12]
+            bx, by, bz = ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax  # t2 = n x t1
+            vx = np.where(use, vx + (f1 * ax + f2 * bx), vx)
+            vy = np.where(use, vy + (f1 * ay + f2 * by), vy)
+            vz = np.where(use, vz + (f1 * az + f2 * bz), vz)
+        r = tip_xmat
+        out = np.stack(
+            [
+                r[..., 0] * vx + r[..., 3] * vy + r[..., 6] * vz,
+                r[..., 1] * vx + r[..., 4] * vy + r[..., 7] * vz,
+                r[..., 2] * vx + r[..., 5] * vy + r[..., 8] * vz,
+            ],
+            axis=-1,
+        )
+        out = np.where((found > 0)[..., None], out, 0.0)
+        if self._tangential_model:
+            o = self.sensor.options
+            for j in range(n):
+                if active is not None and not active[j]:
+                    continue
+                st = states[j]
+                t = out[j]
+                if o.noise_std_n > 0:
+                    t = t + st.rng.normal(0.0, o.noise_std_n, size=t.shape)
+                if o.latency_steps:
+                    st.tangential_history.append(t)
+                    t = st.tangential_history[0].copy()
+                out[j] = t
         return out
