@@ -135,4 +135,5 @@ _EXPERT_MODULES: list[str] = [
     "dexgym.experts.tactile_two_finger",
     "dexgym.experts.grasp_force",
     "dexgym.experts.tendon",
+    "dexgym.experts.sensitivity_planner",
 ]

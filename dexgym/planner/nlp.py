@@ -535,6 +535,12 @@ class GraspNLP:
             x[lay.x["sigma"]] = np.clip(syn.matrix @ (theta - syn.mean), syn.sigma_low, syn.sigma_high)
         return x
 
+    def nominal_posture(self) -> np.ndarray:
+        """A fixed starting posture (actuated coordinates): a tenth of the way from the open to the closed pose."""
+        pinv = np.linalg.pinv(self.C)
+        theta_open, theta_close = pinv @ self.hand.open_pose, pinv @ self.hand.close_pose
+        return theta_open + 0.1 * (theta_close - theta_open)
+
     def contact_points_object(self, x: np.ndarray) -> np.ndarray:
         """(n_f, 3) contact points in the object frame (the material points)."""
         u = np.asarray(x)[self.layout.x["u"]].reshape(self.n_f, 2)
