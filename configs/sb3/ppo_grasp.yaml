@@ -6,7 +6,7 @@ env:
   kwargs: {flat_obs: true, obs_mode: state+tactile, quality_info: false}
   n_envs: 2
 training:
-  total_timesteps: 300000
+  total_timesteps: 200000
   seed: 0
   output_dir: runs/ppo_grasp
   eval_every_steps: 25000

@@ -6,7 +6,7 @@ env:
   kwargs: {flat_obs: true, obs_mode: state+tactile, quality_info: false}
   n_envs: 1
 training:
-  total_timesteps: 60000
+  total_timesteps: 30000
   seed: 0
   output_dir: runs/sac_hold_force
   eval_every_steps: 10000
