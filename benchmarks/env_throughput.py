@@ -7,7 +7,9 @@ wrappers a user gets) and, at every step, time two things on the same state and 
 * a bare ``mujoco.mj_step(model, copy, nstep=frame_skip)`` on a copy of the state.
 
 The *overhead ratio* is their ratio summed over the run (1.0 = the Python layer is free).
-Tactile "on" is ``obs_mode="state+tactile"``, "off" is ``obs_mode="state"``. Where
+Tactile "on" is ``obs_mode="state+tactile"``, "off" is ``obs_mode="state"``; quality "on" is the
+default ``quality_info=True`` (force closure, epsilon, friction margin in every info), "off" is
+``quality_info=False`` (what the shipped SB3 configs use). Where
 ``gymnasium-robotics`` is installed, its Shadow-hand ``HandManipulateBlock-v1`` and the
 touch-sensor variant are measured the same way, side by side. Its 1.4.x release asserts on
 MuJoCo >= 3.12 (joint-type enums no longer compare equal to numpy ints); we apply an
@@ -98,12 +100,19 @@ def _benchmark_policy(env_id: str, env: gym.Env):
 
 def _dexgym_rows(steps: int) -> list[dict]:
     rows = []
-    cases = [(e, "dlr_hit2", m) for e in ("dexgym/Grasp-v0", "dexgym/HoldForce-v0") for m in ("state+tactile", "state")]
-    cases += [(e, "four_finger", "state+tactile") for e in ("dexgym/Grasp-v0", "dexgym/HoldForce-v0")]
-    for env_id, hand, mode in cases:
-        env = gym.make(env_id, hand=hand, obs_mode=mode)
+    envs = ("dexgym/Grasp-v0", "dexgym/HoldForce-v0")
+    # (env, hand, obs_mode, quality_info): the default env (tactile + quality), then without quality
+    # (what the shipped SB3 configs train with), then without tactile either.
+    cases = [(e, "dlr_hit2", "state+tactile", True) for e in envs]
+    cases += [(e, "dlr_hit2", m, False) for e in envs for m in ("state+tactile", "state")]
+    cases += [(e, "four_finger", "state+tactile", False) for e in envs]
+    for env_id, hand, mode, quality in cases:
+        env = gym.make(env_id, hand=hand, obs_mode=mode, quality_info=quality)
         r = _paired_timing(env, _benchmark_policy(env_id, env), steps, seed=0)
-        rows.append({"env": env_id, "hand": hand, "tactile": "on" if "tactile" in mode else "off", **r})
+        rows.append(
+            {"env": env_id, "hand": hand, "tactile": "on" if "tactile" in mode else "off",
+             "quality": "on" if quality else "off", **r}
+        )  # fmt: skip
         env.close()
     return rows
 
@@ -147,7 +156,9 @@ def _robotics_rows(steps: int) -> tuple[list[dict], str]:
             return env.action_space.sample()
 
         r = _paired_timing(env, policy, steps, seed=0)
-        rows.append({"env": env_id, "hand": "shadow", "tactile": "touch" if "Touch" in env_id else "off", **r})
+        rows.append(
+            {"env": env_id, "hand": "shadow", "tactile": "touch" if "Touch" in env_id else "off", "quality": "-", **r}
+        )
         env.close()
     return rows, note
 
@@ -159,7 +170,17 @@ def main() -> None:
     rows = _dexgym_rows(args.steps)
     peer_rows, note = _robotics_rows(args.steps)
     rows += peer_rows
-    cols = ["env", "hand", "tactile", "steps_per_s", "env_step_us", "bare_mj_step_us", "frame_skip", "overhead_ratio"]
+    cols = [
+        "env",
+        "hand",
+        "tactile",
+        "quality",
+        "steps_per_s",
+        "env_step_us",
+        "bare_mj_step_us",
+        "frame_skip",
+        "overhead_ratio",
+    ]
     cols.append("mean_contacts")
     print(format_table(rows, cols))
     print(note)
