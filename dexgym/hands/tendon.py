@@ -2,31 +2,39 @@
 
 The mechanism (seed 001, section 4.1 and figures 1-2): a geared DC motor turns a power screw whose
 nut carries a group of pulleys; a tendon network over those pulleys and over a pulley at every finger
-joint closes the three fingers; torsional springs at the joints open them. Our reading, and the
-choices made where the paper gives no numbers:
+joint closes the three fingers; torsional springs at the joints open them; "if the pull is to continue
+after grasping, the springs are expanded to increase the contact forces". Our reading, and the choices
+made where the paper gives no numbers:
 
 Fingers
     Three identical planar fingers, each a serial chain of two flexion joints (proximal, distal) --
-    the smallest chain that makes the hand underactuated and keeps the fingertip Jacobian square, so
-    the static contact force of eq. 6 is well defined (``J`` 2x2 in the finger's plane; the paper's two
-    FlexiForce sensors read the normal and the tangential component in that plane). A thumb on one
-    side opposes two fingers on the other (the ``thumb`` at mid-height, ``index`` above and ``middle``
-    below it, 44 mm apart), so a box (the paper's polyhedral object) is held between two opposed faces.
-    The joint axes are vertical when the hand is mounted (palm frame = world orientation): the fingers
-    close in horizontal planes, gravity loads no joint (``g(theta) = 0``) and an object's weight is
-    carried by fingertip friction along the joint axes.
+    the smallest chain that makes the hand underactuated and keeps the fingertip Jacobian square in
+    the finger's plane, so the static contact force of eq. 6 is well defined (the paper's two
+    FlexiForce sensors read the normal and the tangential component). A thumb on one side opposes two
+    fingers on the other (``thumb`` at mid-height, ``index`` 22 mm above and ``middle`` 22 mm below it).
+    The joint axes are vertical when the hand is mounted (palm frame = world orientation, x forward):
+    the fingers close in horizontal planes, gravity loads no joint (``g(theta) = 0``) and an object's
+    weight is carried by friction along the joint axes. Phalanges 35 mm (joint to joint) and 25 mm
+    (distal joint to the fingertip centre), fingertip spheres of 10 mm, phalanx capsules of 5 mm radius;
+    finger bases 5 mm in front of the palm and 55 mm either side of its mid-plane.
 
-    Phalanges 60 mm (proximal joint to distal joint) and 40 mm (distal joint to the fingertip centre),
-    finger bases 50 mm either side of the palm's mid-plane, fingertip spheres of 10 mm radius. The grasp
-    centre is 90 mm in front of the palm: there, a cylinder of 30 mm radius is touched at
-    ``q = (-13.8, 51.3) deg`` with the contact normal along the opposition axis.
+The grasp: the fingertips pull the object against the palm
+    With constant pulley radii the tendon drives a finger that touches an object to where the tendon's
+    take-up ``l = r_1 q_1 + r_2 q_2`` is largest along the object's surface. For a pinch across the
+    object (contact normals along the opposition axis) that point is a *minimum* of l: the fingertips
+    slide round the object ("pull-in") and the grasp collapses -- measured in the design study of this
+    hand, the cylinder drifted and fell at every grip. So the fingers reach round the front of the
+    object and their contact normals point back into the palm: for the 30 mm cylinder against the palm
+    the fingertip rests at ``q ~ (15, 26) deg`` (computed; 17-19, 27-30 deg in simulation) with its
+    normal tilted 42 deg from the opposition axis towards the palm, a *maximum* of l (stable without
+    friction), and the palm takes the pull. The grasp centre is 40 mm in
+    front of the palm: a 30 mm cylinder standing there is drawn 10 mm back onto it as the hand closes.
 
 Tendons and pulleys (eqs. 3-4)
-    One tendon per finger over a pulley at each joint: ``l_i = r_1 q_1 + r_2 q_2``. Radii 14 / 5 mm for
-    the fingers: their ratio (2.8) is the ratio of the moment arms of the contact normal about the two
-    joints at the cylinder grasp above (2.84), so the tendon pushes the fingertip along the normal and
-    needs almost no friction in the finger's plane. The thumb's pulleys are twice as large (28 / 10 mm):
-    it opposes two fingers, so under equal tension it presses as hard as both together.
+    One tendon per finger over a pulley at each joint: ``l_i = r_1 q_1 + r_2 q_2``, radii 13.5 / 6 mm
+    (the ratio 2.25 puts that stable point on the fingertip pad for objects of 22-35 mm radius). The
+    thumb's pulleys are twice as large (27 / 12 mm): it opposes two fingers, so under equal tension it
+    presses as hard as both together and the lateral forces balance.
 
 The differential and the screw (eq. 5)
     The nut's pulley group is a differential: the tendon network carries the same tension F_t in all
@@ -34,26 +42,26 @@ The differential and the screw (eq. 5)
     (MuJoCo fixed tendon ``drive_...``). The screw is a TR8x8 lead screw (8 mm lead): the screw torque
     ``T = (p / 2 pi) * 3 F_t``, i.e. ``T = sigma F_t`` with ``sigma = (p / 2 pi) [1, 1, 1]`` (eq. 5). The
     screw is taken as lossless (MuJoCo transmissions conserve power); the single actuator *is* that
-    torque: ``gear = 2 pi / p``, its length the screw angle (rad), its force T (N m), peak 0.25 N m
-    (about 65 N per tendon branch, a fingertip force of about 9.5 N, the thumb's 19 N).
+    torque: ``gear = 2 pi / p``, its length the screw angle (rad), its force T (N m), peak 0.15 N m
+    (39 N per branch; about 0.1 N m gives the thumb 10 N and each finger 5 N).
 
 Torsional springs, extension springs, friction (eq. 2)
     Each joint's torsional spring ``tau_r = K (q - q_open)`` holds the finger open at
-    ``q_open = (-30, 5) deg``. Under a tension F the free finger closes to ``q = q_open + (r / K) F``,
-    a straight line in joint space (the ``close_pose``, which ends where the distal joint meets its
-    100 deg stop). K is chosen so that this line passes through the cylinder grasp above at F = 4 N:
-    ``K = (0.2, 0.025) N m/rad`` (the thumb's twice that, so it closes along the same path). After
-    contact the spring torques no longer grow and every further newton of tension goes into the grip.
+    ``q_open = (-15, 0) deg``. Under a tension F a free finger closes along the straight line
+    ``q = q_open + (r / K) F`` (the ``close_pose`` is where it meets the distal 100 deg stop);
+    ``K = (0.104, 0.053) N m/rad`` (the thumb's twice that, so it closes along the same line) puts that
+    line through the cylinder grasp above at F = 4 N, so the fingertip lands where it will rest. After
+    contact the spring torques stop growing and every further newton of tension goes into the grip.
     The *extension springs* of the paper, stretched after contact to raise the grip, are the series
     elasticity of the nut: in position mode the actuator is a servo on the screw angle whose stiffness
-    ``kp`` is that spring, ``k_s = kp * gear^2 = 4 N/mm`` at the nut (seed 001: "if the pull is to continue
-    after grasping, the springs are expanded to increase the contact forces"); in torque mode the motor
-    sets the tension directly. Joint friction 3 / 1.5 mN m (proximal / distal; thumb twice), viscous
-    damping 4 / 2 mN m s/rad: the ``tau_f`` of eqs. 2 and 6 and the hysteresis of squeeze-and-release.
+    ``kp`` is that spring, ``k_s = kp gear^2 = 4 N/mm`` at the nut; in torque mode the motor sets the
+    tension directly. Joint friction 3 / 1.5 mN m (proximal / distal; thumb twice), viscous damping
+    4 / 2 mN m s/rad: the ``tau_f`` of eqs. 2 and 6 and the hysteresis of squeeze-and-release.
 
-Pads: the default 4x4 taxel array, its centre 38 deg from the palmar direction towards the fingertip
-apex (where the grasps above touch), and a tangential-force channel (``measures_tangential``): the
-normal and tangential FlexiForce sensors of the paper's fingertip (section 4.2).
+Pads: the default 4x4 taxel array, its centre 10 deg from the palmar direction towards the fingertip
+apex (round objects touch within -5..+18 deg, the box's faces at 25-40 deg), and a tangential-force
+channel (``measures_tangential``): the normal and tangential FlexiForce sensors of the paper's
+fingertip (section 4.2).
 """
 
 from __future__ import annotations
