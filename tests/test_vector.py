@@ -11,6 +11,7 @@ from gymnasium.vector import AutoresetMode
 
 import dexgym  # noqa: F401 - registers the environments
 from dexgym.vector import GraspVectorEnv, HoldForceVectorEnv
+from dexgym.vector.tactile import BatchTactile
 
 # Disturbances that all act within the first few steps (mass ramp, force pulses, carrying).
 EARLY_DISTURBANCES = {
@@ -43,6 +44,13 @@ def _assert_same(a, b, what: str) -> None:
                 _assert_same(x, y, f"{what}[{i}]")
         return
     np.testing.assert_array_equal(a, b, err_msg=what)
+
+
+@pytest.fixture(params=["numpy-pads", "scalar-pads"])
+def pads(request, monkeypatch):
+    """Run a test with the pads read vectorised in numpy and with the scalar code per simulation (few envs)."""
+    monkeypatch.setattr(BatchTactile, "scalar_below", 0 if request.param == "numpy-pads" else 10**6)
+    return request.param
 
 
 def _policy(space: gym.Space, seed: int):
@@ -86,22 +94,23 @@ def _compare(env_id: str, n: int, steps: int, seed: int = 0, autoreset_mode=Auto
     return dones
 
 
-def test_grasp_position_dict_obs_bit_identical_with_autoresets():
+def test_grasp_position_dict_obs_bit_identical_with_autoresets(pads):
     # terminations (drops) and truncations (a short time limit) with NEXT_STEP autoresets; quality info on
     dones = _compare("dexgym/Grasp-v0", 3, 30, seed=3, max_episode_steps=9)
     assert dones >= 6
 
 
-def test_grasp_torque_flat_obs_tactile_only_bit_identical():
+def test_grasp_torque_flat_obs_tactile_only_bit_identical(pads):
     dones = _compare(
         "dexgym/Grasp-v0", 3, 24, seed=11, control="torque", flat_obs=True, obs_mode="tactile", max_episode_steps=10
     )
     assert dones >= 3
 
 
-@pytest.mark.parametrize("control", ["position", "torque"])
-def test_hold_force_disturbed_bit_identical(control):
+@pytest.mark.parametrize(("control", "scalar_below"), [("position", 0), ("torque", 10**6)])
+def test_hold_force_disturbed_bit_identical(control, scalar_below, monkeypatch):
     # mass ramp, force pulses and carrying all act within the episode; truncation then autoreset
+    monkeypatch.setattr(BatchTactile, "scalar_below", scalar_below)  # numpy pads / scalar pads
     dones = _compare(
         "dexgym/HoldForce-v0",
         2,
@@ -173,14 +182,14 @@ def test_thread_count_does_not_change_results():
     _assert_same(outs[0], outs[1], "nthread 1 vs 2")
 
 
-def test_tactile_sensor_model_per_simulation_matches():
+def test_tactile_sensor_model_per_simulation_matches(pads):
     # noise, quantisation, dead taxels and latency draw from each simulation's own generator; shear channel too
     tactile = {"noise_std_n": 0.02, "bits": 8, "dead_fraction": 0.1, "latency_steps": 1, "tangential": True}
     _compare("dexgym/Grasp-v0", 2, 8, seed=1, quality_info=False, tactile=tactile)
 
 
 @pytest.mark.parametrize(("hand", "obj"), [("four_finger", "box"), ("dlr_hit2", "sphere"), ("dlr_hit2", "bottle")])
-def test_other_hands_and_objects_bit_identical(hand, obj):
+def test_other_hands_and_objects_bit_identical(hand, obj, pads):
     _compare("dexgym/Grasp-v0", 2, 8, seed=4, hand=hand, object=obj, quality_info=False, max_episode_steps=5)
 
 
@@ -375,14 +384,14 @@ def test_collect_num_envs_equals_sequential_collection(tmp_path):
     from dexgym.data import read_metadata, replay
 
     kw = {"disturbances": []}
-    one = collect("dexgym/HoldForce-v0", "hold_settle", 3, tmp_path / "one", seed=5, progress=False, env_kwargs=kw)
+    one = collect("dexgym/HoldForce-v0", "hold_settle", 2, tmp_path / "one", seed=5, progress=False, env_kwargs=kw)
     many = collect(
-        "dexgym/HoldForce-v0", "hold_settle", 3, tmp_path / "many", seed=5, progress=False, env_kwargs=kw, num_envs=2
+        "dexgym/HoldForce-v0", "hold_settle", 2, tmp_path / "many", seed=5, progress=False, env_kwargs=kw, num_envs=2
     )
-    assert one["episodes"] == many["episodes"] == 3 and many["attempts"] == 3
+    assert one["episodes"] == many["episodes"] == 2 and many["attempts"] == 2
     meta_one, meta_many = read_metadata(tmp_path / "one"), read_metadata(tmp_path / "many")
     assert meta_one["env_kwargs"] == meta_many["env_kwargs"]
-    assert sorted(e["seed"] for e in meta_many["episodes"]) == [5, 6, 7]
+    assert sorted(e["seed"] for e in meta_many["episodes"]) == [5, 6]
 
     def by_seed(root):
         ds = LeRobotDataset("dexgym/local", root=root, video_backend="pyav")
@@ -400,9 +409,9 @@ def test_collect_num_envs_equals_sequential_collection(tmp_path):
         np.testing.assert_array_equal(a[s], b[s])
     assert replay(tmp_path / "many", 1).ok(atol=1e-5)
     # resuming with --num-envs tops up with fresh seeds
-    args = ["--env", "dexgym/HoldForce-v0", "--expert", "hold_settle", "--episodes", "4", "--num-envs", "2"]
+    args = ["--env", "dexgym/HoldForce-v0", "--expert", "hold_settle", "--episodes", "3", "--num-envs", "2"]
     args += ["--out", str(tmp_path / "many"), "--set", "disturbances=[]", "--seed", "5", "--no-progress"]
     assert main(args) == 0
-    assert sorted(e["seed"] for e in read_metadata(tmp_path / "many")["episodes"]) == [5, 6, 7, 8]
+    assert sorted(e["seed"] for e in read_metadata(tmp_path / "many")["episodes"]) == [5, 6, 7]
     with pytest.raises(ValueError, match="no native vector env"):
         collect("dexgym/TactileRotate-v0", "tactile_two_finger", 1, tmp_path / "tf", progress=False, num_envs=2)

@@ -7,7 +7,8 @@ Three things are not, and are reproduced here:
 
 * ``x ** 2`` on a Python float calls the C library's ``pow``, which is not always the correctly
   rounded ``x * x`` (measured: 372 of 500 000 random values differ in the last bit);
-* ``sum()`` of floats uses Neumaier's compensated summation since Python 3.12;
+* ``sum()`` of floats uses Neumaier's compensated summation since Python 3.12 (reproduced by
+  calling ``sum`` per row);
 * ``math.acos`` / ``math.cos`` / ``math.sin`` are the C library's, while numpy may use its own SIMD
   implementations (``np.arccos`` differs from ``math.acos`` in the last bit for ~10 % of arguments
   on an AVX-512 machine).
@@ -20,13 +21,10 @@ scalar ones.
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable, Sequence
-from itertools import repeat
+from itertools import compress, repeat
 
 import numpy as np
-
-_NEUMAIER = sys.version_info >= (3, 12)
 
 
 def py_map(fn: Callable[[float], float], x: np.ndarray) -> np.ndarray:
@@ -58,31 +56,20 @@ def py_sin(x: np.ndarray) -> np.ndarray:
 
 
 def py_sum(columns: Sequence[np.ndarray], masks: Sequence[np.ndarray] | None = None) -> np.ndarray:
-    """Row-wise ``sum()`` of Python floats, as CPython computes it, over a sequence of (N,) columns.
+    """Row-wise ``sum()`` of Python floats over a sequence of (N,) columns -- by Python's own ``sum``.
 
-    ``sum([x1, x2, ...])`` in Python >= 3.12 is Neumaier's compensated sum starting at 0; before
-    3.12 a plain left-to-right sum. ``masks[k]`` (optional) marks the rows where column k takes
-    part (a generator's filter, e.g. ``sum(x for x in xs if x > t)``); elsewhere it is skipped.
+    ``sum([x1, x2, ...])`` is Neumaier's compensated sum in Python >= 3.12 (a plain left-to-right
+    sum before), which numpy does not reproduce; a few columns are summed fastest, and exactly, by
+    ``sum`` itself over the rows. ``masks[k]`` (optional) marks the rows where column k takes part
+    (a generator's filter, e.g. ``sum(x for x in xs if x > t)``); elsewhere it is skipped.
     """
-    f = np.zeros_like(np.asarray(columns[0], dtype=np.float64)) if columns else np.zeros(0)
-    c = np.zeros_like(f)
-    for k, col in enumerate(columns):
-        x = np.asarray(col, dtype=np.float64)
-        t = f + x
-        if _NEUMAIER:
-            comp = np.where(np.abs(f) >= np.abs(x), (f - t) + x, (x - t) + f)
-            c_new = c + comp
-        if masks is not None:
-            m = masks[k]
-            t = np.where(m, t, f)
-            if _NEUMAIER:
-                c_new = np.where(m, c_new, c)
-        f = t
-        if _NEUMAIER:
-            c = c_new
-    if _NEUMAIER:
-        f = np.where((c != 0.0) & np.isfinite(c), f + c, f)
-    return f
+    if not columns:
+        return np.zeros(0)
+    rows = np.column_stack([np.asarray(c, dtype=np.float64) for c in columns]).tolist()
+    if masks is None:
+        return np.array([sum(r) for r in rows], dtype=np.float64)
+    keep = np.column_stack(masks).tolist()
+    return np.array([sum(compress(r, m)) for r, m in zip(rows, keep, strict=True)], dtype=np.float64)
 
 
 def masked_add(acc: np.ndarray, x: np.ndarray, mask: np.ndarray) -> np.ndarray:

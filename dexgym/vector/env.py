@@ -511,11 +511,11 @@ class DexHandVectorEnv(VectorEnv):
         self._force_table = np.stack([fn_tip, ft, link, slip], axis=1)
         any_contact = (found != 0).any(axis=1)
         xmat = self._site_xmat[:, self._tip_site]
-        self._tac = self._tactile.read(
+        self._tac, tangential = self._tactile.read_all(
             slots, xmat, any_contact, self._observe_tactile, self._sensor_states, active=stepping
         )
-        if self._tactile.tangential:
-            self._tangential = self._tactile.read_tangential(slots, xmat, self._sensor_states, active=stepping)
+        if tangential is not None:
+            self._tangential = tangential
 
     def _observation(self) -> dict[str, np.ndarray] | np.ndarray:
         n = self.num_envs

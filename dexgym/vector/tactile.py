@@ -121,6 +121,55 @@ class BatchTactile:
         self.tangential = bool(getattr(sensor, "tangential", False))
         self._tangential_model = bool(o.noise_std_n > 0 or o.latency_steps)
 
+    #: below this many simulations the scalar :meth:`TactileSensor.read_slots` runs per simulation
+    #: (plain Python beats numpy's per-call overhead for a few simulations; the results are the same)
+    scalar_below: int = 6
+
+    def read_all(
+        self,
+        slots: np.ndarray,
+        tip_xmat: np.ndarray,
+        any_contact: np.ndarray,
+        centroids: bool,
+        states: list[SensorState] | None,
+        active: np.ndarray | None = None,
+    ) -> tuple[TactileBatch, np.ndarray | None]:
+        """The taxel readings and (with the shear channel) the tangential forces of every simulation.
+
+        Args: as :meth:`read`. Returns (readings, (n, n_fingers, 3) tangential forces or None).
+        """
+        n = slots.shape[0]
+        if n < self.scalar_below:
+            return self._read_scalar(slots, tip_xmat, any_contact, centroids, states, active)
+        tb = self.read(slots, tip_xmat, any_contact, centroids, states, active=active)
+        tangential = self.read_tangential(slots, tip_xmat, states, active=active) if self.tangential else None
+        return tb, tangential
+
+    def _read_scalar(self, slots, tip_xmat, any_contact, centroids, states, active):
+        """Per simulation, the scalar sensor's own code (as ``DexHandEnv._update_contacts`` calls it)."""
+        n = slots.shape[0]
+        sensor = self.sensor
+        out = TactileBatch.zeros(n, self.shape)
+        tangential = np.zeros((n, self.shape[0], 3)) if self.tangential else None
+        stride, width = self.n_slots * self.width, self.width
+        for j in range(n):
+            if active is not None and not active[j]:
+                continue
+            if states is not None:
+                states[j].load(sensor)
+            flat = slots[j].ravel().tolist()
+            xmat = tip_xmat[j].tolist() if any_contact[j] else []
+            if any_contact[j]:
+                frame = sensor.read_slots(flat, xmat, stride, width, centroids=centroids)
+            else:
+                frame = sensor.read(np.zeros(self.shape), summarise=False)
+            out.set_row(j, frame)
+            if tangential is not None:
+                tangential[j] = sensor.read_tangential(flat, xmat, stride, width)
+            if states is not None:
+                states[j].save(sensor)
+        return out, tangential
+
     def read(
         self,
         slots: np.ndarray,

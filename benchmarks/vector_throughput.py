@@ -1,0 +1,435 @@
+"""How fast do N dexgym hands step: the native vector env against Gymnasium's vectorisers and peers.
+
+Throughput (``--part throughput``): env steps per second (N x vector steps / wall time) of
+``dexgym/Grasp-v0`` (dlr_hit2, ``obs_mode="state+tactile"``: tactile on, flat observations and
+``quality_info=False`` as the shipped SB3 configs) for N = 1, 8, 64, 256 and 1-2 threads:
+
+* ``native``: ``gym.make_vec(..., vectorization_mode="vector_entry_point", nthread=t)``
+  (:mod:`dexgym.vector`: one ``mujoco.batch``, numpy pipeline);
+* ``ceiling``: bare ``mujoco.batch.Batch.step`` of the same model on *the same inputs*: the state
+  rows, controls and per-simulation model fields the native run fed to each of its physics calls,
+  recorded and replayed -- the physics alone, with no Python on top;
+* ``sync``: Gymnasium's ``SyncVectorEnv`` (one process); ``async``: ``AsyncVectorEnv`` (one
+  process per env; N = 256 is not run: 256 worker processes);
+* ``robotics-async``: Gymnasium-Robotics' ``HandManipulateBlock-v1`` (Shadow hand, 20 substeps)
+  under ``AsyncVectorEnv`` (its 1.4.x release asserts on MuJoCo >= 3.12; the ``int()`` shim of
+  ``benchmarks/env_throughput.py`` is applied in every worker process), random actions;
+* ``robotics-ceiling``: bare ``mujoco.batch`` stepping of that Shadow-hand model (nsim = 64).
+
+Every dexgym method runs the same episodes: seeds 0..N-1 and a closing-grasp workload (each
+finger ramps from the open to the closed pose over 25 steps, +-0.05 noise; contact-rich: the
+hand strikes and grasps the object, episodes end by a drop after ~15-20 steps or by the time
+limit), ``NEXT_STEP`` autoresets included. The native env is bit-identical to the single envs, so
+the methods simulate exactly the same trajectories. Each timing is the best of ``--repeats``
+(other processes share this 2-core machine; the load average is recorded).
+
+PPO (``--part ppo``): ``configs/sb3/ppo_grasp_native.yaml`` trained twice by ``train.py``, with the
+native vector env and with SB3's ``SubprocVecEnv`` (SB3's process-per-env vectoriser, the
+counterpart of ``AsyncVectorEnv``); both runs see identical environments and seeds, so they learn
+identically and differ only in wall-clock time. Reported: wall-clock time to the target success
+rate (``training.target_success_rate``), to a fixed mean evaluation return, and per 1000 steps.
+
+Usage::
+
+    python benchmarks/vector_throughput.py                 # throughput table, ~5 minutes
+    python benchmarks/vector_throughput.py --part ppo      # the two PPO runs, ~10-15 minutes
+    python benchmarks/vector_throughput.py --part all
+
+Results: ``benchmarks/results/vector_throughput.json`` (each part updates its own section).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import mujoco.batch
+import numpy as np
+
+import dexgym  # noqa: F401 - registers the environments
+
+try:  # allow `python benchmarks/vector_throughput.py` and `python -m benchmarks.vector_throughput`
+    from benchmarks._common import RESULTS_DIR, format_table, machine_info
+    from benchmarks.env_throughput import _shim_gymnasium_robotics
+except ImportError:  # pragma: no cover
+    from _common import RESULTS_DIR, format_table, machine_info
+    from env_throughput import _shim_gymnasium_robotics
+
+#: AsyncVectorEnv's start method: a fork server (a fresh process that preloads dexgym and forks the
+#: workers). Plain fork deadlocks here: the parent already runs mujoco.batch's thread pool.
+MP_CONTEXT = "forkserver"
+ENV_ID = "dexgym/Grasp-v0"
+ENV_KWARGS: dict[str, Any] = {"obs_mode": "state+tactile", "flat_obs": True, "quality_info": False}
+ROOT = Path(__file__).resolve().parents[1]
+RESULT = "vector_throughput"
+
+
+# --------------------------------------------------------------------------------------------- workload
+class ClosingGrasp:
+    """Per env: ramp every actuator from the open to the closed pose over ``ramp`` steps, plus noise.
+
+    Deterministic given the seed and the done flags (the same for every method, since they
+    simulate the same trajectories); after a done the next step is the reset step (NEXT_STEP).
+    """
+
+    def __init__(self, n: int, seed: int = 0, ramp: int = 25, noise: float = 0.05) -> None:
+        w = gym.make(ENV_ID, **ENV_KWARGS).unwrapped
+        pinv = np.linalg.pinv(w.scene.coupling)
+        self.open = w.ctrl_to_action(pinv @ w.hand.open_pose).clip(-1, 1).astype(np.float64)
+        self.close = w.ctrl_to_action(pinv @ w.hand.close_pose).clip(-1, 1).astype(np.float64)
+        self.n, self.ramp, self.noise = n, ramp, noise
+        self.rng = np.random.default_rng(seed)
+        self.k = np.zeros(n)
+
+    def __call__(self) -> np.ndarray:
+        s = np.minimum(1.0, self.k / self.ramp)[:, None]
+        a = self.open + s * (self.close - self.open) + self.noise * self.rng.standard_normal((self.n, self.open.size))
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+    def update(self, done: np.ndarray) -> None:
+        self.k = np.where(done, -1.0, self.k + 1.0)
+
+
+def vector_steps_for(n: int, env_steps: int) -> int:
+    return max(40, int(math.ceil(env_steps / n)))
+
+
+# --------------------------------------------------------------------------------------------- dexgym methods
+def run_dexgym(vec: gym.vector.VectorEnv, n: int, steps: int, record: list | None = None) -> float:
+    """Reset (untimed) and time ``steps`` vector steps of the workload; returns seconds.
+
+    With ``record``, the native env's physics inputs are captured before every ``Batch.step`` (time
+    excluded) for the ceiling replay.
+    """
+    policy = ClosingGrasp(n)
+    vec.reset(seed=0)
+    excluded = 0.0
+    if record is not None:
+        u = vec.unwrapped
+        batch, orig = u.batch, u.batch.step
+        fields = u._model_fields
+
+        def recording_step(ids=None, nstep=1, stage=0):
+            nonlocal excluded
+            t0 = time.perf_counter()
+            record.append(
+                (None if ids is None else np.array(ids), batch.state.copy(), {k: v.copy() for k, v in fields.items()})
+            )
+            excluded += time.perf_counter() - t0
+            return orig(ids, nstep=nstep, stage=stage)
+
+        batch.step = recording_step
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = vec.step(policy())
+        policy.update(term | trunc)
+    elapsed = time.perf_counter() - t0 - excluded
+    if record is not None:
+        vec.unwrapped.batch.step = orig
+    return elapsed
+
+
+def run_ceiling(model: mujoco.MjModel, n: int, nthread: int, frame_skip: int, record: list) -> float:
+    """Bare ``Batch.step`` on the recorded inputs; times the physics calls only."""
+    b = mujoco.batch.Batch(model, n, nthread)
+    fields = {k: b.expand(k) for k in record[0][2]}
+    for output in ("sensordata", "site_xmat"):  # the outputs the env reads: copied out after every call
+        b.bind(output)
+    total = 0.0
+    for ids, state, values in record:
+        b.state[:] = state
+        for k, v in values.items():
+            fields[k][:] = v
+        t0 = time.perf_counter()
+        b.step(ids, nstep=frame_skip)
+        total += time.perf_counter() - t0
+    return total
+
+
+def dexgym_rows(ns: list[int], env_steps: int, repeats: int, threads: list[int]) -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+    probe = gym.make(ENV_ID, **ENV_KWARGS).unwrapped
+    model, frame_skip = probe.model, probe.frame_skip
+    for n in ns:
+        steps = vector_steps_for(n, env_steps)
+        best: dict[tuple[str, int], float] = {}
+        for _ in range(repeats):
+            for t in threads:
+                vec = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", nthread=t, **ENV_KWARGS)
+                record: list = []
+                sec = run_dexgym(vec, n, steps, record)
+                vec.close()
+                best[("native", t)] = min(best.get(("native", t), np.inf), sec)
+                sec = run_ceiling(model, n, t, frame_skip, record)
+                best[("ceiling", t)] = min(best.get(("ceiling", t), np.inf), sec)
+                del record
+            vec = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync", **ENV_KWARGS)
+            best[("sync", 1)] = min(best.get(("sync", 1), np.inf), run_dexgym(vec, n, steps))
+            vec.close()
+            if n <= 64:
+                vec = gym.make_vec(
+                    ENV_ID, num_envs=n, vectorization_mode="async", vector_kwargs={"context": MP_CONTEXT}, **ENV_KWARGS
+                )
+                best[("async", n)] = min(best.get(("async", n), np.inf), run_dexgym(vec, n, steps))
+                vec.close()
+        for (impl, t), sec in best.items():
+            rows.append(
+                {
+                    "impl": impl,
+                    "env": ENV_ID,
+                    "N": n,
+                    "threads": t if impl != "async" else f"{t} procs",
+                    "vector_steps": steps,
+                    "seconds": sec,
+                    "env_steps_per_s": n * steps / sec,
+                    "mj_steps_per_s": n * steps * frame_skip / sec,
+                }
+            )
+        print(f"  N={n}: " + ", ".join(f"{i}/{t} {n * steps / s:.0f}" for (i, t), s in best.items()), flush=True)
+    return rows
+
+
+# --------------------------------------------------------------------------------------------- Gymnasium-Robotics
+ROBOTICS_ID = "HandManipulateBlock-v1"
+
+
+def _robotics_env() -> gym.Env:
+    """A Shadow-hand block env, with the MuJoCo >= 3.12 shim applied in this (worker) process."""
+    import gymnasium_robotics
+
+    gym.register_envs(gymnasium_robotics)
+    _shim_gymnasium_robotics()
+    return gym.make(ROBOTICS_ID)
+
+
+def robotics_rows(ns: list[int], env_steps: int, repeats: int) -> tuple[list[dict[str, Any]], str]:
+    try:
+        import gymnasium_robotics
+    except ImportError:
+        return [], "gymnasium-robotics not installed: peer rows skipped"
+    note = (
+        f"gymnasium-robotics {gymnasium_robotics.__version__} {ROBOTICS_ID} (int() shim on joint-type enums in every "
+        "worker process: that release asserts on mujoco>=3.12)"
+    )
+    rows = []
+    for n in ns:
+        steps = vector_steps_for(n, env_steps)
+        best = np.inf
+        for _ in range(repeats):
+            vec = gym.vector.AsyncVectorEnv([_robotics_env] * n, context=MP_CONTEXT)
+            vec.action_space.seed(0)
+            vec.reset(seed=0)
+            actions = [vec.action_space.sample() for _ in range(steps)]
+            t0 = time.perf_counter()
+            for a in actions:
+                vec.step(a)
+            best = min(best, time.perf_counter() - t0)
+            vec.close()
+        rows.append(
+            {
+                "impl": "robotics-async",
+                "env": ROBOTICS_ID,
+                "N": n,
+                "threads": f"{n} procs",
+                "vector_steps": steps,
+                "seconds": best,
+                "env_steps_per_s": n * steps / best,
+                "mj_steps_per_s": n * steps * 20 / best,
+            }
+        )
+        print(f"  robotics N={n}: {n * steps / best:.0f}", flush=True)
+    # the ceiling of that model: bare mujoco.batch, nsim 64, from its reset state, random controls
+    env = _robotics_env()
+    env.reset(seed=0)
+    u = env.unwrapped
+    model, data = u.model, u.data
+    n_sub = int(getattr(u, "n_substeps", 20))
+    rng = np.random.default_rng(0)
+    lo, hi = model.actuator_ctrlrange.T
+    for t in (1, 2):
+        b = mujoco.batch.Batch(model, 64, t)
+        state = np.empty(b.nstate)
+        mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        b.state[:] = state
+        ctrl = b.bind("ctrl")
+        b.bind("sensordata")
+        best = np.inf
+        for _ in range(repeats):
+            total = 0.0
+            for _k in range(10):
+                ctrl[:] = rng.uniform(lo, hi, ctrl.shape)
+                t0 = time.perf_counter()
+                b.step(nstep=n_sub)
+                total += time.perf_counter() - t0
+            best = min(best, total)
+        rows.append(
+            {
+                "impl": "robotics-ceiling",
+                "env": ROBOTICS_ID,
+                "N": 64,
+                "threads": t,
+                "vector_steps": 10,
+                "seconds": best,
+                "env_steps_per_s": 64 * 10 / best,
+                "mj_steps_per_s": 64 * 10 * n_sub / best,
+            }
+        )
+    env.close()
+    return rows, note
+
+
+def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Ratios: native / ceiling (same N, threads) and native (2 threads) / async (same N)."""
+    by = {(r["impl"], r["N"], r["threads"]): r["env_steps_per_s"] for r in rows}
+    out: dict[str, Any] = {}
+    for r in rows:
+        if r["impl"] != "native":
+            continue
+        n, t = r["N"], r["threads"]
+        ceiling = by.get(("ceiling", n, t))
+        if ceiling:
+            r["frac_of_ceiling"] = r["env_steps_per_s"] / ceiling
+        a = by.get(("async", n, f"{n} procs"))
+        if a:
+            r["vs_async"] = r["env_steps_per_s"] / a
+        s = by.get(("sync", n, 1))
+        if s:
+            r["vs_sync"] = r["env_steps_per_s"] / s
+    native64 = by.get(("native", 64, 2))
+    if native64:
+        out["native_N64_2threads_frac_of_ceiling"] = native64 / by[("ceiling", 64, 2)]
+        async64 = by.get(("async", 64, "64 procs"))
+        out["native_N64_2threads_vs_async"] = native64 / async64 if async64 else None
+        out["target_frac_of_ceiling_0.85_met"] = out["native_N64_2threads_frac_of_ceiling"] >= 0.85
+        if out["native_N64_2threads_vs_async"] is not None:
+            out["target_vs_async_1.5_met"] = out["native_N64_2threads_vs_async"] >= 1.5
+    return out
+
+
+def throughput(args: argparse.Namespace) -> dict[str, Any]:
+    load0 = os.getloadavg()
+    t0 = time.time()
+    print(f"dexgym {ENV_ID} {ENV_KWARGS}, closing-grasp workload", flush=True)
+    rows = dexgym_rows(args.n, args.env_steps, args.repeats, [1, 2])
+    peer, note = robotics_rows([n for n in args.n if n <= 64], args.env_steps, args.repeats)
+    rows += peer
+    summary = summarise(rows)
+    cols = ["impl", "env", "N", "threads", "env_steps_per_s", "mj_steps_per_s", "frac_of_ceiling", "vs_async"]
+    cols.append("vs_sync")
+    print(format_table(rows, cols))
+    print(note)
+    print(json.dumps(summary, indent=2))
+    return {
+        "rows": rows,
+        "summary": summary,
+        "note": note,
+        "env_kwargs": ENV_KWARGS,
+        "workload": "closing grasp: open -> closed over 25 steps, noise 0.05; seeds 0..N-1; NEXT_STEP autoresets",
+        "env_steps_per_measurement": args.env_steps,
+        "repeats": args.repeats,
+        "loadavg_before": load0,
+        "loadavg_after": os.getloadavg(),
+        "wall_s": time.time() - t0,
+    }
+
+
+# --------------------------------------------------------------------------------------------- PPO
+def ppo(args: argparse.Namespace) -> dict[str, Any]:
+    """Train the native config twice (native vs SubprocVecEnv); compare wall-clock times."""
+    import yaml
+
+    cfg_path = ROOT / args.ppo_config
+    cfg = yaml.safe_load(cfg_path.read_text())
+    runs = {}
+    for mode in ("native", "subproc"):
+        out = Path(args.ppo_out) / mode
+        cmd = [sys.executable, str(ROOT / "train.py"), str(cfg_path), "--set", f"env.vectorization={mode}"]
+        cmd += ["--set", f"training.output_dir={out}", "--set", "training.progress_bar=false"]
+        for o in args.ppo_set:
+            cmd += ["--set", o]
+        print(" ".join(cmd), flush=True)
+        t0 = time.time()
+        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"train.py failed ({mode}):\n{proc.stderr[-3000:]}")
+        metrics = json.loads((out / "metrics.json").read_text())
+        metrics["process_wall_s"] = time.time() - t0
+        runs[mode] = metrics
+        print(proc.stdout.strip().splitlines()[-1], flush=True)
+    evals = {m: r["evaluations"] for m, r in runs.items()}
+    same = [(a["timesteps"], a["success_rate"], a["mean_return"]) for a in evals["native"]] == [
+        (b["timesteps"], b["success_rate"], b["mean_return"]) for b in evals["subproc"]
+    ]
+    target_return = args.target_return
+    if target_return is None:  # the return half-way from the first to the best evaluation of the native run
+        rets = [e["mean_return"] for e in evals["native"]]
+        target_return = rets[0] + 0.5 * (max(rets) - rets[0]) if rets else float("nan")
+    table = []
+    for mode, r in runs.items():
+        first = next((e for e in r["evaluations"] if e["mean_return"] >= target_return), None)
+        table.append(
+            {
+                "vectorization": mode,
+                "timesteps": r["timesteps"],
+                "train_wall_time_s": r["train_wall_time_s"],
+                "s_per_1000_steps": 1000 * r["train_wall_time_s"] / r["timesteps"],
+                "time_to_target_success_s": r["time_to_target_s"],
+                "best_success_rate": max(e["success_rate"] for e in r["evaluations"]),
+                "time_to_mean_return_s": first["wall_time_s"] if first else None,
+                "steps_to_mean_return": first["timesteps"] if first else None,
+            }
+        )
+    cols = ["vectorization", "timesteps", "train_wall_time_s", "s_per_1000_steps", "time_to_target_success_s"]
+    cols += ["best_success_rate", "time_to_mean_return_s", "steps_to_mean_return"]
+    print(format_table(table, cols))
+    print(f"identical learning curves (timesteps, success, return per evaluation): {same}")
+    return {
+        "config": str(args.ppo_config),
+        "overrides": args.ppo_set,
+        "n_envs": cfg["env"]["n_envs"],
+        "target_success_rate": cfg["training"].get("target_success_rate"),
+        "target_mean_return": target_return,
+        "identical_learning_curves": same,
+        "table": table,
+        "runs": runs,
+        "loadavg_after": os.getloadavg(),
+    }
+
+
+def main() -> None:
+    import multiprocessing
+
+    multiprocessing.get_context(MP_CONTEXT).set_forkserver_preload(["dexgym", "gymnasium_robotics", "numpy"])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--part", choices=["throughput", "ppo", "all"], default="throughput")
+    parser.add_argument("--n", type=int, nargs="+", default=[1, 8, 64, 256], help="numbers of envs")
+    parser.add_argument("--env-steps", type=int, default=2048, help="env steps per measurement (>= 40 vector steps)")
+    parser.add_argument("--repeats", type=int, default=2, help="timings per method; the best is kept")
+    parser.add_argument("--ppo-config", default="configs/sb3/ppo_grasp_native.yaml")
+    parser.add_argument("--ppo-out", default="/tmp/vec_ppo_benchmark")
+    parser.add_argument("--ppo-set", action="append", default=[], metavar="KEY=VALUE", help="config override")
+    parser.add_argument("--target-return", type=float, default=None, help="mean return for time-to-return")
+    args = parser.parse_args()
+    path = RESULTS_DIR / f"{RESULT}.json"
+    payload = json.loads(path.read_text()) if path.exists() else {}
+    payload["machine"] = machine_info()
+    if args.part in ("throughput", "all"):
+        payload["throughput"] = throughput(args)
+    if args.part in ("ppo", "all"):
+        payload["ppo"] = ppo(args)
+    RESULTS_DIR.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(payload, indent=2, default=float))
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
