@@ -1,0 +1,29 @@
+# PPO on Grasp-v0 with 16 environments in one native batched simulation (dexgym.vector: all 16
+# hands step in one mujoco.batch on every CPU core, observations/rewards vectorised in numpy;
+# bit-identical to 16 single envs, so `--set env.vectorization=subproc` learns exactly the same,
+# only slower). benchmarks/vector_throughput.py --part ppo times both.
+kind: sb3
+algo: ppo
+description: PPO, Grasp-v0, 16 envs in the native vector env (mujoco.batch); flat state+tactile observations
+env:
+  id: dexgym/Grasp-v0
+  kwargs: {flat_obs: true, obs_mode: state+tactile, quality_info: false}
+  n_envs: 16
+  vectorization: native
+training:
+  total_timesteps: 163840  # 40 rollouts of 16 x 256 steps
+  seed: 0
+  output_dir: runs/ppo_grasp_native
+  eval_every_steps: 16384
+  eval_episodes: 10
+  target_success_rate: 0.5
+hyperparams:
+  n_steps: 256
+  batch_size: 512
+  n_epochs: 10
+  learning_rate: 3.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [256, 256], log_std_init: -1.0}
