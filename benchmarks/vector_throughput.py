@@ -14,7 +14,10 @@ Throughput (``--part throughput``): env steps per second (N x vector steps / wal
 * ``robotics-async``: Gymnasium-Robotics' ``HandManipulateBlock-v1`` (Shadow hand, 20 substeps)
   under ``AsyncVectorEnv`` (its 1.4.x release asserts on MuJoCo >= 3.12; the ``int()`` shim of
   ``benchmarks/env_throughput.py`` is applied in every worker process), random actions;
-* ``robotics-ceiling``: bare ``mujoco.batch`` stepping of that Shadow-hand model (nsim = 64).
+* ``robotics-ceiling``: bare ``mujoco.batch`` stepping of that Shadow-hand model (nsim = 64);
+* ``dexgym/HoldForce-v0`` rows (N = ``--hold-n``): native (2 threads), sync and async holding the
+  settled grasp for one episode and its autoresets -- there the settled-grasp reset (~0.1-0.3 s of
+  serial Python and physics per episode, more than the episode's own physics) dominates.
 
 Every dexgym method runs the same episodes: seeds 0..N-1 and a closing-grasp workload (each
 finger ramps from the open to the closed pose over 25 steps, +-0.05 noise; contact-rich: the
@@ -198,6 +201,58 @@ def dexgym_rows(ns: list[int], env_steps: int, repeats: int, threads: list[int])
     return rows
 
 
+# --------------------------------------------------------------------------------------------- HoldForce
+HOLD_ID = "dexgym/HoldForce-v0"
+
+
+def run_hold(vec: gym.vector.VectorEnv, n: int, steps: int) -> float:
+    """HoldForce: hold each env's settled grasp (``info["settle_action"]``) with +-0.02 noise; seconds."""
+    rng = np.random.default_rng(0)
+    _, info = vec.reset(seed=0)
+    hold = np.zeros((n, vec.single_action_space.shape[0]))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        if "settle_action" in info:
+            m = info["_settle_action"]
+            hold[m] = info["settle_action"][m]
+        a = np.clip(hold + 0.02 * rng.standard_normal(hold.shape), -1, 1).astype(np.float32)
+        _, _, _, _, info = vec.step(a)
+    return time.perf_counter() - t0
+
+
+def hold_rows(n: int, steps: int, repeats: int) -> list[dict[str, Any]]:
+    """HoldForce-v0 (settled-grasp resets, ~0.1-0.3 s each, dominate): native vs sync vs async."""
+    kw = {"obs_mode": "state+tactile", "flat_obs": True, "quality_info": False}
+    makers = {
+        ("native", 2): lambda: gym.make_vec(HOLD_ID, num_envs=n, vectorization_mode="vector_entry_point", **kw),
+        ("sync", 1): lambda: gym.make_vec(HOLD_ID, num_envs=n, vectorization_mode="sync", **kw),
+        ("async", f"{n} procs"): lambda: gym.make_vec(
+            HOLD_ID, num_envs=n, vectorization_mode="async", vector_kwargs={"context": MP_CONTEXT}, **kw
+        ),
+    }
+    rows = []
+    for (impl, t), make in makers.items():
+        best = np.inf
+        for _ in range(repeats):
+            vec = make()
+            best = min(best, run_hold(vec, n, steps))
+            vec.close()
+        rows.append(
+            {
+                "impl": impl,
+                "env": HOLD_ID,
+                "N": n,
+                "threads": t,
+                "vector_steps": steps,
+                "seconds": best,
+                "env_steps_per_s": n * steps / best,
+                "mj_steps_per_s": n * steps * 20 / best,
+            }
+        )
+        print(f"  hold N={n} {impl}: {n * steps / best:.0f}", flush=True)
+    return rows
+
+
 # --------------------------------------------------------------------------------------------- Gymnasium-Robotics
 ROBOTICS_ID = "HandManipulateBlock-v1"
 
@@ -289,10 +344,17 @@ def robotics_rows(ns: list[int], env_steps: int, repeats: int) -> tuple[list[dic
 
 def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Ratios: native / ceiling (same N, threads) and native (2 threads) / async (same N)."""
-    by = {(r["impl"], r["N"], r["threads"]): r["env_steps_per_s"] for r in rows}
+    by = {(r["impl"], r["N"], r["threads"]): r["env_steps_per_s"] for r in rows if r["env"] == ENV_ID}
     out: dict[str, Any] = {}
+    hold = {(r["impl"], r["threads"]): r["env_steps_per_s"] for r in rows if r["env"] == HOLD_ID}
     for r in rows:
-        if r["impl"] != "native":
+        if r["env"] == HOLD_ID and r["impl"] == "native":
+            n = r["N"]
+            if ("async", f"{n} procs") in hold:
+                r["vs_async"] = r["env_steps_per_s"] / hold[("async", f"{n} procs")]
+            if ("sync", 1) in hold:
+                r["vs_sync"] = r["env_steps_per_s"] / hold[("sync", 1)]
+        if r["impl"] != "native" or r["env"] != ENV_ID:
             continue
         n, t = r["N"], r["threads"]
         ceiling = by.get(("ceiling", n, t))
@@ -322,6 +384,8 @@ def throughput(args: argparse.Namespace) -> dict[str, Any]:
     rows = dexgym_rows(args.n, args.env_steps, args.repeats, [1, 2])
     peer, note = robotics_rows([n for n in args.n if n <= 64], args.env_steps, args.repeats)
     rows += peer
+    if args.hold_n > 0:  # one HoldForce episode (125 steps) and its autoresets
+        rows += hold_rows(args.hold_n, 130, args.repeats)
     summary = summarise(rows)
     cols = ["impl", "env", "N", "threads", "env_steps_per_s", "mj_steps_per_s", "frac_of_ceiling", "vs_async"]
     cols.append("vs_sync")
@@ -414,6 +478,7 @@ def main() -> None:
     parser.add_argument("--n", type=int, nargs="+", default=[1, 8, 64, 256], help="numbers of envs")
     parser.add_argument("--env-steps", type=int, default=2048, help="env steps per measurement (>= 40 vector steps)")
     parser.add_argument("--repeats", type=int, default=2, help="timings per method; the best is kept")
+    parser.add_argument("--hold-n", type=int, default=8, help="envs of the HoldForce rows (0: skip them)")
     parser.add_argument("--ppo-config", default="configs/sb3/ppo_grasp_native.yaml")
     parser.add_argument("--ppo-out", default="/tmp/vec_ppo_benchmark")
     parser.add_argument("--ppo-set", action="append", default=[], metavar="KEY=VALUE", help="config override")

@@ -320,7 +320,7 @@ class DexHandVectorEnv(VectorEnv):
         elif isinstance(seed, int | np.integer) and not isinstance(seed, bool):
             seeds = [int(seed) + i for i in range(n)]
         else:
-            seeds = list(seed)
+            seeds = [None if s is None else int(s) for s in seed]
             if len(seeds) != n:
                 raise ValueError(f"seed has {len(seeds)} entries; a list of seeds must have num_envs={n} entries")
         options = dict(options) if options is not None else None
