@@ -84,6 +84,11 @@ class TactileForceController(ExpertBase):
         self.min_normal_n = float(min_normal_n)
         self.extra_grip_n = float(extra_grip_n)
         self.hand = u.hand
+        if np.any(np.abs(u.scene.coupling).sum(axis=0) == 0):
+            raise ValueError(
+                f"expert {self.name!r} needs a motor on every actuated joint; hand {u.hand.name!r} drives "
+                "its joints through tendons (use the tendon_grip expert)"
+            )
         self.kin = HandKinematics(u.hand)
         self.palm_pose = u.palm_pose.copy()
         self.dyn = HandDynamics(u.hand, self.palm_pose, u.model.opt.gravity.copy())
