@@ -123,7 +123,7 @@ def test_shipped_sb3_configs_are_valid(path):
 def test_force_net_learns_the_optimiser_on_a_small_set(tmp_path):
     from agents.force_net import generate_patterns, time_inference, train_force_net
 
-    patterns = generate_patterns(episodes=3, seed=0)
+    patterns = generate_patterns(episodes=5, seed=0)
     assert patterns.inputs.shape[1] == 18 and patterns.outputs.shape[1] == 12
     assert len(patterns.inputs) > 100
     net, metrics = train_force_net(patterns, max_iter=200, log=lambda *a: None)
@@ -133,7 +133,7 @@ def test_force_net_learns_the_optimiser_on_a_small_set(tmp_path):
 
 
 def test_force_net_config_runs(tmp_path):
-    proc = _run(["configs/force_net/seed000.yaml", "--set", "episodes=3", "--set", "max_iter=60",
+    proc = _run(["configs/force_net/seed000.yaml", "--set", "episodes=5", "--set", "max_iter=60",
                  "--set", f"output_dir={tmp_path / 'fn'}"])  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
     metrics = json.loads((tmp_path / "fn" / "metrics.json").read_text())
