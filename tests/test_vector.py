@@ -124,6 +124,29 @@ def test_hold_force_disturbed_bit_identical(control, scalar_below, monkeypatch):
     assert dones >= 2
 
 
+def test_grasp_full_episode_held_by_the_expert_bit_identical(pads):
+    # support drop, the hold window, success at the end, then the autoreset
+    from dexgym.vector.experts import BatchedExpert
+
+    kw = {"quality_info": False}
+    native = gym.make_vec("dexgym/Grasp-v0", num_envs=2, vectorization_mode="vector_entry_point", **kw)
+    sync = gym.make_vec("dexgym/Grasp-v0", num_envs=2, vectorization_mode="sync", **kw)
+    expert = BatchedExpert("grasp_qp", gym.make("dexgym/Grasp-v0", **kw), 2)
+    expert.reset(seed=[0, 1])
+    obs, info = native.reset(seed=0)
+    _assert_same((obs, info), sync.reset(seed=0), "reset")
+    successes = 0
+    for k in range(77):
+        a = expert.act(obs, info)
+        out = native.step(a)
+        _assert_same(out, sync.step(a), f"step {k}")
+        obs, info = out[0], out[4]
+        if k == 74:
+            assert out[3].all() and info["support_removed"].all()
+            successes = int(info["is_success"].sum())
+    assert successes >= 1
+
+
 def test_same_step_autoreset_bit_identical():
     dones = _compare(
         "dexgym/Grasp-v0",

@@ -164,6 +164,15 @@ class DexHandVectorEnv(VectorEnv):
         self._gravity = self._model_fields["opt.gravity"]
         self._body_mass = self._model_fields["body_mass"]
         self._body_inertia = self._model_fields["body_inertia"]
+        # Constants mj_setConst derives from masses (inverse weights, subtree masses, ...): expanded
+        # the first time the worker's model holds other values than the batch's (a task that refreshes
+        # them when it changes a mass), then mirrored from the worker at every reset / mass change.
+        self._const_fields = [
+            f
+            for f in getattr(mujoco.MjModel, "_setconst_outputs", ())
+            if f in mujoco.batch.MODEL_FIELDS and getattr(m, f).dtype.kind == "f" and getattr(m, f).size
+        ]
+        self._const_base = {f: getattr(m, f).copy() for f in self._const_fields}
 
         # ---------------------------------------------------------------- constants
         sc = w.scene
@@ -173,6 +182,8 @@ class DexHandVectorEnv(VectorEnv):
         self.dt = w.dt
         self.n_fingers = nf = sc.n_fingers
         self._ctrl_mid, self._ctrl_half = w._ctrl_mid, w._ctrl_half
+        self._action_offset = getattr(w, "_action_offset", None)
+        self._action_matrix = getattr(w, "_action_matrix", None)
         self._n_act = int(w.action_space.shape[0])
         self._jq, self._jv = w._jq, w._jv
         self._obj_qpos3 = sc.object_qpos[:3]
@@ -358,9 +369,7 @@ class DexHandVectorEnv(VectorEnv):
         obs, info = w.reset(seed=seed, options=options)
         self._rngs[i], self._rng_seeds[i] = w._np_random, w._np_random_seed
         mujoco.mj_getState(w.model, w.data, self.batch.state[i], _STATE_SPEC)
-        self._gravity[i] = w.model.opt.gravity
-        self._body_mass[i] = w.model.body_mass
-        self._body_inertia[i] = w.model.body_inertia
+        self._mirror_model(i)
         self._step_count[i] = w._step_count
         self._clipped_total[i] = w._clipped_total
         self._dropped[i] = w._dropped
@@ -376,6 +385,29 @@ class DexHandVectorEnv(VectorEnv):
         self._has_reset[i] = True
         self._capture_task(i)
         return obs, info
+
+    def _mirror_model(self, i: int) -> None:
+        """Copy the worker model's per-episode fields (gravity, masses, derived constants) into simulation ``i``."""
+        wm = self.worker.model
+        self._gravity[i] = wm.opt.gravity
+        self._body_mass[i] = wm.body_mass
+        self._body_inertia[i] = wm.body_inertia
+        for f in self._const_fields:
+            value = getattr(wm, f)
+            arr = self._model_fields.get(f)
+            if arr is None:
+                if np.array_equal(value, self._const_base[f]):
+                    continue
+                arr = self._model_fields[f] = self.batch.expand(f)  # every simulation keeps the base values
+            arr[i] = value
+
+    def _set_object_mass(self, rows: np.ndarray, scales: np.ndarray) -> None:
+        """Scale the object's mass in simulations ``rows`` with the scalar env's own code (and its constants)."""
+        w = self.worker
+        for i, scale in zip(rows.tolist(), scales.tolist(), strict=True):
+            w.model.opt.gravity[:] = self._gravity[i]
+            w._set_object_mass(scale)
+            self._mirror_model(i)
 
     # ------------------------------------------------------------------ step
     def step(self, actions: Any):
@@ -411,7 +443,11 @@ class DexHandVectorEnv(VectorEnv):
         self._clipped_total += clipped
         ids = None if not resetting.any() else np.flatnonzero(stepping).astype(np.int32)
         if ids is None or ids.size:
-            self._ctrl[stepping] = self._ctrl_mid + self._ctrl_half * a[stepping]
+            if self._action_matrix is None:
+                self._ctrl[stepping] = self._ctrl_mid + self._ctrl_half * a[stepping]
+            else:  # the hand's action transform, per row as the scalar env computes it
+                for i in np.flatnonzero(stepping):
+                    self._ctrl[i] = self._action_offset + self._action_matrix @ a[i]
             self._before_physics()
             self.batch.step(ids, nstep=self.frame_skip)
             self._step_count += stepping

@@ -177,7 +177,6 @@ class HoldForceVectorEnv(DexHandVectorEnv):
         self._disp = np.zeros(n)
         self._max_disp = np.zeros(n)
         self._prev_action = np.zeros((n, self._n_act))
-        self._bodies = self.scene.object_bodies
         self._obj_body = self.scene.object_body
 
     def _capture_task(self, i: int) -> None:
@@ -236,12 +235,8 @@ class HoldForceVectorEnv(DexHandVectorEnv):
         t = self._time
         factor = self._mass_factor_at(t)
         changed = factor != self._mass_factor
-        if changed.any():
-            scale = self._mass_scale0[changed] * factor[changed]
-            w = self.worker
-            for b in self._bodies:
-                self._body_mass[changed, b] = w._mass0[b] * scale
-                self._body_inertia[changed, b] = w._inertia0[b][None, :] * scale[:, None]
+        if changed.any():  # the scalar env's own _set_object_mass per changed simulation (and its constants)
+            self._set_object_mass(np.flatnonzero(changed), self._mass_scale0[changed] * factor[changed])
             self._mass_factor[changed] = factor[changed]
         if self._gravity_varies:
             g0 = self.worker._gravity0
