@@ -12,6 +12,11 @@ Control (``control=``)
     (Generally: the action maps affinely onto each actuator's ``ctrlrange``; a tendon actuator that
     only pulls spans ``[0, peak]`` in torque mode, and in position mode its transmission's range --
     e.g. ``tendon3``'s screw angle; see :mod:`dexgym.hands.tendon`.)
+    *Action transform*: a hand may define ``action_transform(control, ctrl_low, ctrl_high) ->
+    (offset, matrix)``; the action is then ``a`` in [-1, 1]^k with ``ctrl = offset + matrix @ a`` (clamped to
+    each actuator's ``ctrlrange``), ``k = matrix.shape[1]`` -- e.g. the synergy-actuated DLR/HIT II
+    (:mod:`dexgym.hands.synergy`: ``a`` are the n_s synergy coordinates, ``q_target = qbar + P^T sigma``).
+    :meth:`ctrl_to_action` is then the least-squares inverse (the nearest realisable command).
     Components outside [-1, 1] are clipped and counted in ``info["action_clipped"]`` (this
     step) and ``info["action_clipped_total"]`` (this episode). A NaN or infinite component,
     or a wrong shape, raises ``ValueError``.
@@ -71,6 +76,29 @@ DEFAULT_OBJECT_CENTRE_M = (0.0, 0.0, 0.30)
 def _check_choice(name: str, value: Any, choices: Any) -> None:
     if value not in choices:
         raise ValueError(f"{name}={value!r} is not valid; expected one of {sorted(choices)}")
+
+
+def _action_transform(
+    hand: HandModel, control: str, ctrl_low: np.ndarray, ctrl_high: np.ndarray
+) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    """``(offset, matrix, pinv(matrix))`` of the hand's own action transform, or three Nones.
+
+    A hand defines one with a method ``action_transform(control, ctrl_low, ctrl_high) -> (offset, matrix)``:
+    the actuator controls are ``offset + matrix @ a`` for the action ``a`` in [-1, 1]^k.
+    """
+    fn = getattr(hand, "action_transform", None)
+    if fn is None:
+        return None, None, None
+    offset, matrix = (np.asarray(v, dtype=float) for v in fn(control, ctrl_low, ctrl_high))
+    n = len(ctrl_low)
+    if offset.shape != (n,) or matrix.ndim != 2 or matrix.shape[0] != n or matrix.shape[1] < 1:
+        raise ValueError(
+            f"hand {hand.name!r}: action_transform must return offset ({n},) and matrix ({n}, k), "
+            f"got {offset.shape} and {matrix.shape}"
+        )
+    if not (np.all(np.isfinite(offset)) and np.all(np.isfinite(matrix))):
+        raise ValueError(f"hand {hand.name!r}: action_transform returned non-finite values")
+    return offset, matrix, np.linalg.pinv(matrix)
 
 
 class DexHandEnv(gym.Env):
@@ -186,12 +214,15 @@ class DexHandEnv(gym.Env):
         self.palm_pose[:3, :3], self.palm_pose[:3, 3] = self._palm_rot, self._palm_pos
 
         n_act = self.hand.n_actuators
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
         # The action maps affinely onto each actuator's control range (the model's ctrlrange):
         # actuated joint range in position mode, +- peak torque in torque mode.
         lo, hi = self.model.actuator_ctrlrange[self.scene.actuator_id].T
         self._ctrl_mid = 0.5 * (lo + hi)
         self._ctrl_half = 0.5 * (hi - lo)
+        # ... unless the hand has its own action transform (e.g. synergies): ctrl = offset + matrix @ a.
+        self._action_offset, self._action_matrix, self._action_pinv = _action_transform(self.hand, control, lo, hi)
+        n_in = n_act if self._action_matrix is None else self._action_matrix.shape[1]
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_in,), dtype=np.float32)
         self.dict_observation_space = self._make_dict_space()
         dict_space = self.dict_observation_space
         self.observation_space = spaces.flatten_space(dict_space) if self.flat_obs else dict_space
@@ -341,11 +372,19 @@ class DexHandEnv(gym.Env):
 
     # ------------------------------------------------------------------ control mapping
     def action_to_ctrl(self, action: np.ndarray) -> np.ndarray:
-        """Actuator controls (rad targets or N m) of a normalised action."""
+        """Actuator controls (rad targets or N m) of a normalised action (through the hand's action transform)."""
+        if self._action_matrix is not None:
+            return self._action_offset + self._action_matrix @ np.asarray(action, dtype=float)
         return self._ctrl_mid + self._ctrl_half * np.asarray(action, dtype=float)
 
     def ctrl_to_action(self, ctrl: np.ndarray) -> np.ndarray:
-        """Normalised action (unclipped) of actuator controls (rad targets or N m)."""
+        """Normalised action (unclipped) of actuator controls (rad targets or N m).
+
+        With an action transform: the least-squares action, whose controls are the realisable ones
+        nearest to ``ctrl``.
+        """
+        if self._action_matrix is not None:
+            return (self._action_pinv @ (np.asarray(ctrl, dtype=float) - self._action_offset)).astype(np.float32)
         return ((np.asarray(ctrl, dtype=float) - self._ctrl_mid) / self._ctrl_half).astype(np.float32)
 
     def joint_targets_to_action(self, theta_rad: np.ndarray) -> np.ndarray:
@@ -456,7 +495,10 @@ class DexHandEnv(gym.Env):
     def step(self, action: Any):
         a, n_clipped = self._validate_action(action)
         self._clipped_total += n_clipped
-        self.data.ctrl[:] = self._ctrl_mid + self._ctrl_half * a
+        if self._action_matrix is None:
+            self.data.ctrl[:] = self._ctrl_mid + self._ctrl_half * a
+        else:  # the hand's action transform (MuJoCo clamps the controls to their ctrlrange)
+            self.data.ctrl[:] = self._action_offset + self._action_matrix @ a
         self._before_physics()
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         self._step_count += 1

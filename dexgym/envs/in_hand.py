@@ -15,10 +15,16 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.envs.base import DexHandEnv
+from dexgym.objects import ObjectSpec
 from dexgym.transforms import mat_to_quat, quat_to_mat
 
 DEG = np.pi / 180.0
 AXES = "xyz"
+
+#: A slimmer cylinder (r = 1.5 cm, the seed-002 cylinder's height and density) that the DLR/HIT II can move
+#: in hand, and the start offset (palm frame) where its grasp keeps every joint clear of its limits.
+SLIM_CYLINDER = ObjectSpec("slim_cylinder", "cylinder", (0.015, 0.065), 0.0375)
+SLIM_START_OFFSET_M = (0.0, 0.0, -0.01)
 
 #: task -> families; a family names the commanded axes: "x" translate along x, "rx" rotate about x,
 #: "xy" translate along x and y, "rxrz" rotate about x and z, "z+rx" translate along z and rotate about x.
@@ -127,8 +133,13 @@ class InHandEnv(DexHandEnv):
         families: tuple[str, ...] | list[str] | None = None,
         translation_range_m: tuple[float, float] = (0.003, 0.005),
         rotation_range_rad: tuple[float, float] = (4.0 * DEG, 8.0 * DEG),
+        start_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
         **kwargs: Any,
     ) -> None:
+        offset = np.asarray(start_offset_m, dtype=float)
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise ValueError(f"start_offset_m={start_offset_m!r} must be 3 finite lengths (m, palm frame)")
+        self.start_offset_m = offset
         if task not in TASK_FAMILIES:
             raise ValueError(f"task={task!r} is not an in-hand task; expected one of {sorted(TASK_FAMILIES)}")
         fams = tuple(TASK_FAMILIES[task] if families is None else families)
@@ -211,7 +222,7 @@ class InHandEnv(DexHandEnv):
         """The NLP's grasp at the nominal pose, from a fixed posture: the start of every reset's solve."""
         if self._nominal is None:
             nlp = self.grasp_nlp()
-            pos = self._palm_rot_t @ (self.scene.object_centre_m - self._palm_pos)
+            pos = self._palm_rot_t @ (self.scene.object_centre_m - self._palm_pos) + self.start_offset_m
             rot0 = self._palm_rot_t  # the object's nominal world orientation is the identity
             p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot0, mass_kg=self.obj.total_mass_kg)
             sol = nlp.solve(p, nlp.initial_guess(nlp.nominal_posture(), p))
@@ -221,11 +232,12 @@ class InHandEnv(DexHandEnv):
     def _settle_once(self) -> bool:
         """Place the NLP's grasp for the current object pose, command its forces, settle; True if it holds."""
         m, d, sc = self.model, self.data, self.scene
+        d.qpos[sc.object_qpos[:3]] += self._palm_rot @ self.start_offset_m
         nlp = self.grasp_nlp()
         nominal = self._nominal_solution()
         pos, rot = self._object_pose_palm()
         p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, mass_kg=self.object_mass_kg())
-        sol = nlp.solve(p, nominal.x)
+        sol = nlp.solve(p, nominal.x, max_iter=100)  # from the nominal grasp: ~10 iterations, ~10 ms
         if not sol.success or sol.violation > 1e-5:
             return False
         theta = nlp.split(sol.x)["theta"]

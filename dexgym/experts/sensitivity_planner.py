@@ -69,6 +69,11 @@ class SensitivityPlannerExpert(ExpertBase):
         mu_safety: friction coefficient factor of the force QP.
         load_safety: the object's nominal weight is multiplied by this in the force QP.
         torque_margin: fraction of the torque limits the force QP leaves in reserve.
+        force_method: the contact forces commanded: ``qp`` (seed 000's torque QP) or ``lp`` (seed 003's normal-force
+            LP) of :class:`dexgym.grasp.ForceOptimizer` at the felt contacts, or ``plan`` (the NLP's own forces).
+        synergy_planning: for a synergy hand, ``subspace`` plans with the NLP restricted to the synergy
+            subspace (servo references ``qbar + P^T sigma``); ``project`` plans for the fully actuated hand and
+            commands the nearest realisable references (least squares through the action transform).
     """
 
     def __init__(
@@ -87,6 +92,8 @@ class SensitivityPlannerExpert(ExpertBase):
         mu_safety: float = 0.7,
         load_safety: float = 1.2,
         torque_margin: float = 0.1,
+        synergy_planning: str = "subspace",
+        force_method: str = "qp",
     ) -> None:
         super().__init__(env)
         from dexgym.hands.synergy import synergy_actuation
@@ -100,7 +107,15 @@ class SensitivityPlannerExpert(ExpertBase):
         if not (np.isfinite(integral_gain) and integral_gain >= 0):
             raise ValueError(f"integral_gain={integral_gain!r} must be non-negative")
         self.hand, self.obj = u.hand, u.obj
-        self.synergy = synergy_actuation(self.hand)
+        if synergy_planning not in ("subspace", "project"):
+            raise ValueError(
+                f"synergy_planning={synergy_planning!r} is not valid; expected one of ['project', 'subspace']"
+            )
+        self.synergy_planning = synergy_planning
+        if force_method not in ("qp", "lp", "plan"):
+            raise ValueError(f"force_method={force_method!r} is not valid; expected one of ['lp', 'plan', 'qp']")
+        self.force_method = force_method
+        self.synergy = synergy_actuation(self.hand) if synergy_planning == "subspace" else None
         options = NLPOptions(mu_safety=0.7, min_normal_n=0.5, joint_margin_rad=0.5 * DEG)
         self.nlp = GraspNLP(self.hand, self.obj, options=options, synergy=self.synergy)
         self.planner = SensitivityPlanner(
@@ -211,8 +226,9 @@ class SensitivityPlannerExpert(ExpertBase):
         status = new.status
         if new.success and np.all(np.isfinite(new.x)) and new.violation < 1e-2:
             self.sol = new
-        else:
+        else:  # no feasible grasp there: keep the last one and hold the reference
             status = f"rejected:{new.status}"
+            self.k = max(0, self.k - 1)
         action, force_status = self._command(obs)
         dt = time.perf_counter() - t0
         self.step_times.append(dt)
@@ -229,7 +245,7 @@ class SensitivityPlannerExpert(ExpertBase):
 
     def _optimizer(self, n: int) -> ForceOptimizer:
         if n not in self._optimizers:
-            self._optimizers[n] = ForceOptimizer(n, len(self.tau_max), 8, "qp")
+            self._optimizers[n] = ForceOptimizer(n, len(self.tau_max), 8, self.force_method)
         return self._optimizers[n]
 
     def _command(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, str]:
@@ -244,8 +260,11 @@ class SensitivityPlannerExpert(ExpertBase):
         if self.synergy is not None:
             tau = det["tau"] + g_act
             ctrl = det["theta_cmd"] + g_act / self.kp
+        elif self.force_method == "plan":
+            tau = det["tau"] + g_act
+            ctrl = theta_plan + tau / self.kp
         else:
-            tau, status = self._force_torques(obs, q, parts["f"][:, 0], det)
+            tau, status = self._force_torques(obs, q, parts["f"], det)
             tau = tau + g_act
             ctrl = theta_plan + tau / self.kp  # seed 003, eq. 9.27
         if self.control == "torque":
@@ -255,9 +274,15 @@ class SensitivityPlannerExpert(ExpertBase):
         return u.ctrl_to_action(ctrl).clip(-1.0, 1.0), status
 
     def _force_torques(
-        self, obs: dict[str, np.ndarray], q: np.ndarray, fn_plan: np.ndarray, det: dict[str, np.ndarray]
+        self, obs: dict[str, np.ndarray], q: np.ndarray, f_plan: np.ndarray, det: dict[str, np.ndarray]
     ) -> tuple[np.ndarray, str]:
-        """Joint torques exerting the force QP's contact forces (seed 000), planned normal forces as floors."""
+        """Joint torques of the contact forces the force optimiser finds at the felt contacts.
+
+        ``qp``: seed 000's torque QP with the offset ``tau_u = -J^T f_plan``: the forces whose torques are
+        nearest the plan's (``min 1/2 |J^T (f - f_plan)|^2``) that carry the object's weight at the contacts
+        the pads feel, inside the friction pyramids (``mu_safety * mu``); ``lp``: seed 003's LP (least total
+        normal force, every planned normal force kept as a floor). Infeasible: the plan's own forces.
+        """
         tc = self.felt_contacts(obs, q)
         if tc.n >= 2 and 0 in tc.fingers.tolist():
             fingers, points, normals = tc.fingers, tc.points, tc.normals
@@ -274,15 +299,26 @@ class SensitivityPlannerExpert(ExpertBase):
         J = contact_hand_jacobian(jacp[fingers], frames, coupling=self.C)
         w = np.zeros(6)
         w[:3] = self.load_safety * self.obj.total_mass_kg * self.gravity_palm
-        f0 = np.zeros(3 * len(fingers))
-        f0[0::3] = fn_plan[fingers]
         lim = self.tau_max * (1.0 - self.torque_margin)
-        sol = self._optimizer(len(fingers)).solve(
-            G, J, w + G @ f0, self.mu_safety * self.obj.friction, lim, tau_offset=J.T @ f0
+        mu = self.mu_safety * self.obj.friction
+        # the planned forces (palm frame) expressed in the felt contacts' frames
+        plan_frames = np.stack(
+            [np.stack(self.nlp.surface.frame(u, i)) for i, u in enumerate(self.nlp.split(self.sol.x)["u"])]
         )
-        if sol.feasible:
-            return sol.tau, "qp"
-        return det["tau"], "plan_forces"
+        rot = self.nlp.object_rotation(self.sol.p)
+        world = np.einsum("nk,nkj->nj", f_plan, np.einsum("ij,nkj->nki", rot, plan_frames))
+        f_ref = np.einsum("nij,nj->ni", frames, world[fingers]).reshape(-1)
+        opt = self._optimizer(len(fingers))
+        if self.force_method == "qp":
+            sol = opt.solve(G, J, w, mu, 2.0 * lim, tau_offset=-J.T @ f_ref)
+        else:
+            f0 = np.zeros(3 * len(fingers))
+            f0[0::3] = np.maximum(f_ref[0::3], 0.0)
+            sol = opt.solve(G, J, w + G @ f0, mu, lim, tau_offset=J.T @ f0)
+        if not sol.feasible:
+            return det["tau"], "plan_forces"
+        f = sol.forces.reshape(-1) + (0.0 if self.force_method == "qp" else f0)
+        return np.clip(J.T @ f, -lim, lim), self.force_method
 
 
 def nlp_centre(nlp, sol) -> np.ndarray:

@@ -33,6 +33,11 @@ Reading of the appendix and the choices made where the OCR is unreadable:
 ---------------------------------------------------------------------------------
 See :mod:`dexgym.hands.tendon` for the mechanism and the choice of every parameter.
 
+``dlr_hit2_synergy`` -- the DLR/HIT II actuated by ``n_synergies`` principal components (seed 002)
+-------------------------------------------------------------------------------------------
+The same mechanism and 15 servos; the action is the synergy coordinates ``sigma`` and the servo
+references are ``qbar + P^T sigma`` (eq. 3.1), from the shipped fit. See :mod:`dexgym.hands.synergy`.
+
 ``four_finger`` -- four 3-DoF fingers (seed 000)
 ------------------------------------------------
 A thumb opposed to three fingers; each finger has a/a + two flexions and a rigid distal
@@ -190,11 +195,18 @@ def four_finger(pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
     )
 
 
-HANDS = {"dlr_hit2": dlr_hit2, "four_finger": four_finger, "tendon3": tendon3}
+def dlr_hit2_synergy(n_synergies: int = 4, pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
+    """The DLR/HIT II driven by ``n_synergies`` synergies (seed 002, eq. 3.1; :mod:`dexgym.hands.synergy`)."""
+    from dexgym.hands.synergy import synergy_hand  # imported here: synergy.py builds on this module's hands
+
+    return synergy_hand(dlr_hit2(pad), n_synergies)
+
+
+HANDS = {"dlr_hit2": dlr_hit2, "four_finger": four_finger, "tendon3": tendon3, "dlr_hit2_synergy": dlr_hit2_synergy}
 
 
 def make_hand(name: str, **kwargs) -> HandModel:
-    """Build a shipped hand by name (``dlr_hit2``, ``four_finger``, ``tendon3``)."""
+    """Build a shipped hand by name (``dlr_hit2``, ``four_finger``, ``tendon3``, ``dlr_hit2_synergy``)."""
     if name not in HANDS:
         raise ValueError(f"hand={name!r} is not a known hand; expected one of {sorted(HANDS)}")
     return HANDS[name](**kwargs)

@@ -44,6 +44,7 @@ class SensitivityPlanner:
         w_keep: weight of the contact-keeping term during the manipulation (0: the thesis's NLP).
         fallback_violation: a sensitivity step whose constraint violation exceeds this is replaced by a
             warm ipopt solve (counted in ``stats.fallbacks``); ``inf`` never falls back.
+        fallback_max_iter: the iteration cap of those fallback solves (an infeasible pose fails fast).
     """
 
     def __init__(
@@ -53,6 +54,7 @@ class SensitivityPlanner:
         corrector_iterations: int = 1,
         w_keep: float = 100.0,
         fallback_violation: float = np.inf,
+        fallback_max_iter: int = 60,
     ) -> None:
         if method not in METHODS:
             raise ValueError(f"method={method!r} is not a planning method; expected one of {list(METHODS)}")
@@ -62,6 +64,7 @@ class SensitivityPlanner:
         self.method = method
         self.w_keep = float(w_keep)
         self.fallback_violation = float(fallback_violation)
+        self.fallback_max_iter = int(fallback_max_iter)
         self.sensitivity = KKTSensitivity(nlp, corrector_iterations=corrector_iterations)
         self.stats = PlanStats()
 
@@ -112,7 +115,9 @@ class SensitivityPlanner:
             out = self.sensitivity.step(sol, a_new)
             if out.violation > self.fallback_violation or not np.all(np.isfinite(out.x)):
                 self.stats.fallbacks += 1
-                out = self.nlp.solve(self.nlp.with_pose(sol.p, a_new), out.x, out.lam_g, out.lam_x)
+                out = self.nlp.solve(
+                    self.nlp.with_pose(sol.p, a_new), sol.x, sol.lam_g, sol.lam_x, max_iter=self.fallback_max_iter
+                )
         self.stats.steps += 1
         self.stats.step_time_s.append(time.perf_counter() - t0)
         return out

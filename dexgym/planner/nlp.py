@@ -583,14 +583,15 @@ class GraspNLP:
         return out
 
     # ------------------------------------------------------------------ solving
-    def solver(self, warm: bool) -> Any:
-        """The ipopt ``nlpsol`` (cold or warm-start options), built once."""
-        if warm not in self._solvers:
+    def solver(self, warm: bool, max_iter: int = 400) -> Any:
+        """The ipopt ``nlpsol`` (cold or warm-start options, an iteration cap), built once per variant."""
+        key = (warm, int(max_iter))
+        if key not in self._solvers:
             ipopt = {
                 "print_level": 0,
                 "tol": 1e-8,
                 "acceptable_tol": 1e-6,
-                "max_iter": 400,
+                "max_iter": int(max_iter),
                 "mu_strategy": "adaptive",
                 "linear_solver": "mumps",
             }
@@ -606,8 +607,9 @@ class GraspNLP:
                 }
             ipopt |= self.options.ipopt
             opts = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
-            self._solvers[warm] = ca.nlpsol(f"grasp_{'warm' if warm else 'cold'}", "ipopt", self.nlp, opts)
-        return self._solvers[warm]
+            name = f"grasp_{'warm' if warm else 'cold'}_{int(max_iter)}"
+            self._solvers[key] = ca.nlpsol(name, "ipopt", self.nlp, opts)
+        return self._solvers[key]
 
     def solve(
         self,
@@ -615,10 +617,11 @@ class GraspNLP:
         x0: np.ndarray,
         lam_g0: np.ndarray | None = None,
         lam_x0: np.ndarray | None = None,
+        max_iter: int = 400,
     ) -> GraspSolution:
         """Solve the NLP at parameters ``p`` from ``x0`` with ipopt (warm-started when multipliers are given)."""
         warm = lam_g0 is not None
-        solver = self.solver(warm)
+        solver = self.solver(warm, max_iter)
         args = {"x0": x0, "p": p, "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg}
         if warm:
             args["lam_g0"] = lam_g0

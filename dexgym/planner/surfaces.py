@@ -19,9 +19,10 @@ object), so that the rows ``(n_in, t1, t2)`` are a right-handed contact frame, a
 :mod:`dexgym.grasp` (cylinder: ``t1`` along the axis, ``t2`` around it).
 
 The signed distances are *conservative* smooth under-estimates (never larger than the exact
-distance): ``|x| ~ sqrt(x^2 + eps^2) - eps`` and ``max(a, b) ~ (a + b)/2 + sqrt(((a - b)/2)^2 + eps^2) - eps``
-(both lie within ``eps`` below the exact value), so "distance >= clearance" holds exactly wherever the
-smooth version holds.
+distance): ``|x| ~ x^2 / sqrt(x^2 + eps^2)`` (below ``|x|`` by at most ``eps``, by ``eps^2 / (2|x|)`` away from 0),
+``max(a, b) = (a + b)/2 + |a - b|/2 ~`` the same with the smooth ``|.|``, and the radial distance of a cylinder
+likewise, so "distance >= clearance" holds exactly wherever the smooth version holds, and the smoothing only
+costs where two faces meet (edges, corners).
 """
 
 from __future__ import annotations
@@ -78,14 +79,13 @@ CA = _CasadiOps()
 
 
 def smooth_abs(x: Any, ops: Any = NP, eps: float = SMOOTH_M) -> Any:
-    """``sqrt(x^2 + eps^2) - eps``: smooth, within ``eps`` below ``|x|``."""
-    return ops.sqrt(x * x + eps * eps) - eps
+    """``x^2 / sqrt(x^2 + eps^2)``: smooth, never above ``|x|``, within ``eps`` of it (``eps^2 / 2|x|`` far from 0)."""
+    return x * x / ops.sqrt(x * x + eps * eps)
 
 
 def smooth_max(a: Any, b: Any, ops: Any = NP, eps: float = SMOOTH_M) -> Any:
-    """Smooth ``max(a, b)`` within ``eps`` below the exact value."""
-    d = 0.5 * (a - b)
-    return 0.5 * (a + b) + ops.sqrt(d * d + eps * eps) - eps
+    """Smooth ``max(a, b) = (a + b)/2 + |a - b|/2`` with :func:`smooth_abs`: never above the exact value."""
+    return 0.5 * (a + b) + smooth_abs(0.5 * (a - b), ops, eps)
 
 
 @dataclass(frozen=True)
@@ -155,8 +155,8 @@ class CylinderSurface(Surface):
         return ops.vec(0.0 * u[0], 0.0 * u[0], 1.0 + 0.0 * u[0])
 
     def signed_distance(self, p: Any, ops: Any = NP) -> Any:
-        eps = SMOOTH_M
-        radial = ops.sqrt(p[0] * p[0] + p[1] * p[1] + eps * eps) - eps - self.radius
+        rho2 = p[0] * p[0] + p[1] * p[1]
+        radial = rho2 / ops.sqrt(rho2 + SMOOTH_M**2) - self.radius  # <= the exact radial distance
         return smooth_max(radial, smooth_abs(p[2], ops) - self.half_height, ops)
 
     def project(self, p: np.ndarray, finger: int) -> np.ndarray:
@@ -193,8 +193,8 @@ class SphereSurface(Surface):
         return ops.vec(-ops.sin(u[0]), ops.cos(u[0]), 0.0 * u[1])
 
     def signed_distance(self, p: Any, ops: Any = NP) -> Any:
-        eps = SMOOTH_M
-        return ops.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + eps * eps) - eps - self.radius
+        r2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
+        return r2 / ops.sqrt(r2 + SMOOTH_M**2) - self.radius
 
     def project(self, p: np.ndarray, finger: int) -> np.ndarray:
         lo, hi = self.bounds(finger)

@@ -1,0 +1,260 @@
+"""The seed-002 grasp NLP and its sensitivities: planned grasps satisfy their constraints (checked with the numpy
+kinematics and dexgym.grasp, independently of the CasADi expressions), dx*/da matches finite differences of
+re-solved optima, and the predictor-corrector tracks the re-solved path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dexgym.grasp import grasp_matrix, joint_range_index, manipulability
+from dexgym.hands import make_hand
+from dexgym.kinematics import HandKinematics
+from dexgym.objects import ObjectSpec, make_object
+from dexgym.planner import GraspNLP, KKTSensitivity, NLPOptions, SynergyActuation
+from dexgym.planner.manipulation import SensitivityPlanner
+from dexgym.planner.pose import angles_of, rotation
+from dexgym.planner.surfaces import NP, make_surface
+
+#: the seed-002 cylinder's axis along the wrist y axis (object z -> palm y)
+ROT0 = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+A0 = np.array([-0.06, 0.0, 0.20, 0.0, 0.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return make_hand("dlr_hit2")
+
+
+@pytest.fixture(scope="module")
+def nlp(hand):
+    return GraspNLP(hand, make_object("cylinder"), options=NLPOptions(joint_margin_rad=np.deg2rad(0.5)))
+
+
+@pytest.fixture(scope="module")
+def grasp(nlp):
+    p = nlp.parameters(A0, ROT0)
+    sol = nlp.solve(p, nlp.initial_guess(nlp.nominal_posture(), p))
+    assert sol.success, sol.status
+    return sol
+
+
+# ---------------------------------------------------------------------- surfaces and poses
+@pytest.mark.parametrize("name", ["cylinder", "sphere", "box"])
+def test_surface_points_normals_and_distances(name):
+    obj = make_object(name)
+    rng = np.random.default_rng(0)
+    guesses = rng.normal(size=(5, 3)) * 0.1
+    surf = make_surface(obj, guesses)
+    for i in range(5):
+        lo, hi = surf.bounds(i)
+        for _ in range(20):
+            u = rng.uniform(np.maximum(lo, -3), np.minimum(hi, 3))
+            c = surf.point(u, i, NP)
+            n_in, t1, t2 = surf.frame(u, i, NP)
+            assert abs(obj.surface_distance(c)[0]) < 1e-12
+            frame = np.stack([n_in, t1, t2])
+            np.testing.assert_allclose(frame @ frame.T, np.eye(3), atol=1e-12)
+            assert np.linalg.det(frame) == pytest.approx(1.0)
+            # the outward normal: a step along it leaves the object by that much
+            assert obj.surface_distance(c - 1e-3 * n_in)[0] == pytest.approx(1e-3, abs=1e-9)
+            np.testing.assert_allclose(surf.point(surf.project(c - 2e-3 * n_in, i), i, NP), c, atol=1e-9)
+    # the smooth signed distance never exceeds the exact one (conservative)
+    pts = rng.normal(size=(500, 3)) * 0.06
+    smooth = np.array([surf.signed_distance(p, NP) for p in pts])
+    exact = obj.surface_distance(pts)
+    assert np.all(smooth <= exact + 1e-12)
+    # ... and close to it away from edges and corners (where a single face or the lateral surface is nearest)
+    size = np.asarray(obj.size_m)
+    if name == "cylinder":
+        single = np.abs(pts[:, 2]) < size[1] - 0.01
+    elif name == "box":
+        single = (np.abs(pts) > size).sum(axis=1) <= 1
+    else:
+        single = np.ones(len(pts), dtype=bool)
+    assert single.sum() > 50
+    assert np.all((exact - smooth)[single] <= 1.5e-3)  # the smoothing costs only near edges and corners
+    assert np.median((exact - smooth)[single]) < 1e-4
+
+
+def test_pose_parameter_round_trip():
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        ang = rng.uniform(-0.5, 0.5, 3)
+        np.testing.assert_allclose(angles_of(rotation(ang)), ang, atol=1e-12)
+
+
+# ---------------------------------------------------------------------- the grasp
+def test_first_grasp_satisfies_every_constraint(nlp, grasp, hand):
+    """Checked independently: numpy FK, ObjectSpec distances, dexgym.grasp's G and quality measures."""
+    x, p = grasp.x, grasp.p
+    assert grasp.violation < 1e-6
+    parts, det = nlp.split(x), nlp.details(x, p)
+    obj, kin, C = nlp.obj, HandKinematics(hand), hand.coupling_matrix()
+    q = C @ parts["theta"]
+    tips = kin.fingertip_positions(q)
+    rot, pos = nlp.object_rotation(p), A0[:3]
+    # eq. 4.12: every fingertip sphere touches the cylinder (centre one tip radius off the surface)
+    dist = obj.surface_distance((tips - pos) @ rot)
+    np.testing.assert_allclose(dist, [f.tip_radius_m for f in hand.fingers], atol=1e-7)
+    np.testing.assert_allclose(det["tips"], tips, atol=1e-9)
+    # eq. 4.1: the contact forces carry the object's weight (forces and moments about its centre)
+    normals = det["normals"]
+    frames = np.stack([np.stack(nlp.surface.frame(u, i, NP)) for i, u in enumerate(parts["u"])])
+    frames = np.einsum("ij,nkj->nki", rot, frames)  # object -> palm frame, rows stay rows
+    np.testing.assert_allclose(frames[:, 0], normals, atol=1e-9)
+    G = grasp_matrix(det["contacts"], frames, pos)
+    weight = np.zeros(6)
+    weight[:3] = obj.total_mass_kg * np.array(nlp.options.gravity_palm)
+    np.testing.assert_allclose(G @ parts["f"].reshape(-1), -weight, atol=1e-6)
+    # eq. 4.10: forces inside the (safety-scaled) friction cones; eq. 4.11: joint limits
+    f = parts["f"]
+    mu = nlp.options.mu_safety * obj.friction
+    assert np.all(np.hypot(f[:, 1], f[:, 2]) <= mu * f[:, 0] + 1e-6)
+    assert np.all(f[:, 0] >= nlp.options.min_normal_n - 1e-7)
+    lo, hi = hand.actuated_ranges.T
+    assert np.all(parts["theta"] >= lo - 1e-9) and np.all(parts["theta"] <= hi + 1e-9)
+    # eq. 4.14: no phalanx inside the object -- every link capsule's axis a link radius off the cylinder
+    for fr, finger in zip(kin.finger_frames(q), hand.fingers, strict=True):
+        origins = [m[:3, 3] for m in fr]
+        for a, b in zip(origins[1:-1], origins[2:], strict=True):
+            for s in np.linspace(0, 1, 11):
+                d = obj.surface_distance(((a + s * (b - a)) - pos) @ rot)[0]
+                assert d >= finger.link_radius_m - 1e-4
+    # eq. 4.13: abduction ordering of the fingers opposed to the thumb (lateral tip order along palm y)
+    assert np.all(np.diff(tips[1:, 1]) > 0)
+    # the objective's terms are eqs. 4.5-4.7
+    jacp, _ = kin.fingertip_jacobians(q)
+    j_hand = np.vstack([jacp[i] @ C for i in range(5)])  # 15 x 15, block diagonal over the fingers
+    terms = nlp.terms(x, p)
+    assert terms["inv_manipulability"] == pytest.approx(nlp.m_ref / manipulability(j_hand), rel=1e-6)
+    assert terms["joint_range"] == pytest.approx(joint_range_index(parts["theta"], lo, hi), rel=1e-9)
+    assert terms["force"] == pytest.approx(f[:, 0].sum(), rel=1e-12)
+
+
+def test_sphere_grasp(hand):
+    """The analytic sphere surface in the NLP (the shipped 3.5 cm sphere; the box surface is checked geometrically
+    above -- the DLR/HIT II's thumb does not reach a flat face opposite four fingertips)."""
+    obj = make_object("sphere")
+    kin = HandKinematics(hand)
+    a0 = np.array([-0.065, 0.0, 0.19, 0.0, 0.0, 0.0])
+    pinv = np.linalg.pinv(hand.coupling_matrix())
+    theta = pinv @ hand.open_pose + 0.1 * (pinv @ hand.close_pose - pinv @ hand.open_pose)
+    tips = kin.fingertip_positions(hand.coupling_matrix() @ theta)
+    surface = make_surface(obj, (tips - a0[:3]) @ ROT0)
+    nlp = GraspNLP(hand, obj, options=NLPOptions(joint_margin_rad=np.deg2rad(0.5)), surface=surface)
+    p = nlp.parameters(a0, ROT0)
+    sol = nlp.solve(p, nlp.initial_guess(theta, p))
+    assert sol.success, sol.status
+    assert sol.violation < 1e-6
+    tips = kin.fingertip_positions(hand.coupling_matrix() @ nlp.split(sol.x)["theta"])
+    np.testing.assert_allclose(obj.surface_distance((tips - a0[:3]) @ ROT0), 0.010, atol=1e-6)
+
+
+# ---------------------------------------------------------------------- sensitivities
+def test_sensitivity_matches_finite_differences(nlp, grasp):
+    """dx*/da (eqs. 4.18-4.24) against differences of ipopt optima at a +- h e_k.
+
+    Where the active set is the same on both sides (forward and backward differences agree) the central
+    difference must match; at a kink the sensitivity (of the current active set) must match one side.
+    """
+    sens = KKTSensitivity(nlp)
+    for w_keep in (0.0, 100.0):
+        p = nlp.parameters(A0, ROT0, c_ref=nlp.contact_points_object(grasp.x), w_keep=w_keep)
+        s0 = nlp.solve(p, grasp.x)
+        dxda, _, _ = sens.sensitivity(s0)
+        smooth = 0
+        for k in range(6):
+            h = 2e-5 if k < 3 else 2e-4
+            e = np.zeros(6)
+            e[k] = h
+            sp = nlp.solve(nlp.with_pose(p, A0 + e), s0.x, s0.lam_g, s0.lam_x)
+            sm = nlp.solve(nlp.with_pose(p, A0 - e), s0.x, s0.lam_g, s0.lam_x)
+            assert sp.success and sm.success
+            fwd, bwd = (sp.x - s0.x) / h, (s0.x - sm.x) / h
+            scale = max(1.0, np.abs(fwd).max(), np.abs(bwd).max())
+            err_c = np.abs(0.5 * (fwd + bwd) - dxda[:, k]).max() / scale
+            if np.abs(fwd - bwd).max() / scale < 0.02:
+                smooth += 1
+                assert err_c < 0.02, (w_keep, k, err_c)
+            else:
+                side = min(np.abs(fwd - dxda[:, k]).max(), np.abs(bwd - dxda[:, k]).max()) / scale
+                assert side < 0.05, (w_keep, k, side)
+        assert smooth >= 3  # the test must have compared real derivatives
+
+
+def test_predictor_corrector_tracks_the_resolved_path(nlp, grasp):
+    task = np.array([0.0, 0.0, -0.003, 0.0, 0.06, 0.0])
+    p = nlp.parameters(A0, ROT0, c_ref=nlp.contact_points_object(grasp.x), w_keep=100.0)
+    s0 = nlp.solve(p, grasp.x)
+    ratios, drift = {}, {}
+    for corr in (0, 1):
+        sens = KKTSensitivity(nlp, corrector_iterations=corr)
+        s, r, out = s0, s0, []
+        for k in range(1, 11):
+            a = A0 + task * k / 10
+            s = sens.step(s, a)
+            r = nlp.solve(nlp.with_pose(p, a), r.x, r.lam_g, r.lam_x)
+            out.append((s.objective / r.objective, s.violation, np.abs(s.x - r.x).max()))
+        ratios[corr] = np.array(out)
+        drift[corr] = ratios[corr][:, 2].max()
+    corrected = ratios[1]
+    assert np.all(np.abs(corrected[:, 0] - 1.0) < 1e-4)
+    assert corrected[:, 1].max() < 1e-5
+    assert drift[1] < 1e-3
+    assert drift[0] > 10 * drift[1]  # the corrector removes the predictor's linearisation drift
+
+
+def test_planner_methods_and_kept_contacts(nlp, grasp):
+    planner = SensitivityPlanner(nlp, w_keep=1e4)
+    s0 = planner.anchored(grasp)
+    c0 = nlp.contact_points_object(s0.x)
+    target = A0 + np.array([0.0, -0.002, 0.0, 0.0, 0.0, 0.0])
+    plan = planner.plan(s0, target, 8)
+    assert len(plan) == 9 and np.allclose(nlp.pose_of(plan[-1].p), target)
+    assert max(s.violation for s in plan) < 1e-5
+    # kept contacts: the material points move by well under a millimetre
+    assert np.linalg.norm(nlp.contact_points_object(plan[-1].x) - c0, axis=1).max() < 2e-4
+    resolve = SensitivityPlanner(nlp, method="resolve", w_keep=1e4).plan(s0, target, 8)
+    assert abs(resolve[-1].objective - plan[-1].objective) < 1e-4 * abs(resolve[-1].objective)
+
+
+def test_synergy_restricted_nlp(hand, grasp, nlp):
+    """With P = I the synergy NLP is the fully actuated one; its references always lie in qbar + span(P^T)."""
+    n_a = hand.n_actuators
+    full = SynergyActuation(np.zeros(n_a), np.eye(n_a), -np.full(n_a, 3.0), np.full(n_a, 3.0))
+    syn = GraspNLP(hand, nlp.obj, options=nlp.options, synergy=full)
+    p = syn.parameters(A0, ROT0)
+    x0 = syn.initial_guess(nlp.split(grasp.x)["theta"], p)
+    x0[: nlp.layout.nx] = grasp.x
+    x0[syn.layout.x["sigma"]] = nlp.details(grasp.x, grasp.p)["theta_cmd"]
+    s = syn.solve(p, x0)
+    assert s.success and s.objective == pytest.approx(grasp.objective, rel=1e-6)
+    # a 3-dimensional subspace through the grasp's own references: the solution's references stay in it
+    rng = np.random.default_rng(3)
+    basis = np.linalg.qr(rng.normal(size=(n_a, 3)))[0].T
+    ref = nlp.details(grasp.x, grasp.p)["theta_cmd"]
+    sub = SynergyActuation(ref, basis, -np.ones(3), np.ones(3))
+    syn3 = GraspNLP(hand, nlp.obj, options=nlp.options, synergy=sub)
+    p3 = syn3.parameters(A0, ROT0)
+    x3 = np.concatenate([grasp.x, np.zeros(3)])
+    s3 = syn3.solve(p3, x3)
+    assert s3.success and s3.violation < 1e-6
+    refs = syn3.details(s3.x, p3)["theta_cmd"]
+    sigma = syn3.split(s3.x)["sigma"]
+    np.testing.assert_allclose(refs, ref + basis.T @ sigma, atol=1e-7)
+
+
+def test_bad_arguments(hand, nlp):
+    with pytest.raises(ValueError, match="a must be the 6-vector"):
+        nlp.parameters(np.zeros(3), ROT0)
+    with pytest.raises(ValueError, match="w_keep"):
+        nlp.parameters(A0, ROT0, w_keep=-1.0)
+    with pytest.raises(ValueError, match="method='newton'.*sensitivity"):
+        SensitivityPlanner(nlp, method="newton")
+    with pytest.raises(ValueError, match="corrector_iterations"):
+        KKTSensitivity(nlp, corrector_iterations=-1)
+    with pytest.raises(ValueError, match="mu_safety"):
+        NLPOptions(mu_safety=1.5)
+    with pytest.raises(ValueError, match="guess_points_obj"):
+        make_surface(ObjectSpec("b", "box", (0.02, 0.02, 0.02), 0.1))
