@@ -31,6 +31,7 @@ native vector env and with SB3's ``SubprocVecEnv`` (SB3's process-per-env vector
 counterpart of ``AsyncVectorEnv``); both runs see identical environments and seeds, so they learn
 identically and differ only in wall-clock time. Reported: wall-clock time to the target success
 rate (``training.target_success_rate``), to a fixed mean evaluation return, and per 1000 steps.
+train.py runs with one torch thread (``OMP_NUM_THREADS=1``) in both runs.
 
 Usage::
 
@@ -422,7 +423,10 @@ def ppo(args: argparse.Namespace) -> dict[str, Any]:
             cmd += ["--set", o]
         print(" ".join(cmd), flush=True)
         t0 = time.time()
-        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        # One torch thread: the envs have the cores. With torch's default (2 here) on this shared 2-core
+        # machine, every policy forward waited on a descheduled OpenMP thread (measured 40 ms vs 0.24 ms).
+        env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env)
         if proc.returncode != 0:
             raise RuntimeError(f"train.py failed ({mode}):\n{proc.stderr[-3000:]}")
         metrics = json.loads((out / "metrics.json").read_text())
