@@ -205,6 +205,7 @@ class DexHandEnv(gym.Env):
 
         m = self.model
         self._gravity0 = m.opt.gravity.copy()
+        self._const_data: mujoco.MjData | None = None
         self._mass0 = m.body_mass.copy()
         self._inertia0 = m.body_inertia.copy()
         mujoco.mj_kinematics(m, self.data)
@@ -432,10 +433,18 @@ class DexHandEnv(gym.Env):
         return pos, quat
 
     def _set_object_mass(self, scale: float) -> None:
+        """Scale the object's mass and inertia, and refresh the model constants derived from them.
+
+        ``mj_setConst`` recomputes what the constraint solver derives from masses (e.g. the
+        bodies' inverse weights); it overwrites the data it is given, hence a scratch ``MjData``.
+        """
         m = self.model
         for b in self.scene.object_bodies:
             m.body_mass[b] = self._mass0[b] * scale
             m.body_inertia[b] = self._inertia0[b] * scale
+        if self._const_data is None:
+            self._const_data = mujoco.MjData(m)
+        mujoco.mj_setConst(m, self._const_data)
 
     def object_mass_kg(self) -> float:
         return float(self.model.body_mass[self.scene.object_bodies].sum())
