@@ -23,8 +23,10 @@ Every dexgym method runs the same episodes: seeds 0..N-1 and a closing-grasp wor
 finger ramps from the open to the closed pose over 25 steps, +-0.05 noise; contact-rich: the
 hand strikes and grasps the object, episodes end by a drop after ~15-20 steps or by the time
 limit), ``NEXT_STEP`` autoresets included. The native env is bit-identical to the single envs, so
-the methods simulate exactly the same trajectories. Each timing is the best of ``--repeats``
-(other processes share this 2-core machine; the load average is recorded).
+the methods simulate exactly the same trajectories (checked: their done flags must agree). The
+methods run in *lockstep* -- each vector step steps every method once, in turn, on the same
+actions -- so that the other processes sharing this 2-core machine load them alike; the load
+average is recorded. The ceiling replays the native run's inputs in the same loop.
 
 PPO (``--part ppo``): ``configs/sb3/ppo_grasp_native.yaml`` trained twice by ``train.py``, with the
 native vector env and with SB3's ``SubprocVecEnv`` (SB3's process-per-env vectoriser, the
@@ -94,7 +96,7 @@ class ClosingGrasp:
         self.rng = np.random.default_rng(seed)
         self.k = np.zeros(n)
 
-    def __call__(self) -> np.ndarray:
+    def __call__(self, infos: dict | None = None) -> np.ndarray:
         s = np.minimum(1.0, self.k / self.ramp)[:, None]
         a = self.open + s * (self.close - self.open) + self.noise * self.rng.standard_normal((self.n, self.open.size))
         return np.clip(a, -1.0, 1.0).astype(np.float32)
@@ -104,101 +106,117 @@ class ClosingGrasp:
 
 
 def vector_steps_for(n: int, env_steps: int) -> int:
-    return max(40, int(math.ceil(env_steps / n)))
+    return max(60, int(math.ceil(env_steps / n)))
 
 
 # --------------------------------------------------------------------------------------------- dexgym methods
-def run_dexgym(vec: gym.vector.VectorEnv, n: int, steps: int, record: list | None = None) -> float:
-    """Reset (untimed) and time ``steps`` vector steps of the workload; returns seconds.
+class _Recorder:
+    """Captures the native env's physics inputs (ids, state rows, model fields) before each ``Batch.step``."""
 
-    With ``record``, the native env's physics inputs are captured before every ``Batch.step`` (time
-    excluded) for the ceiling replay.
-    """
-    policy = ClosingGrasp(n)
-    vec.reset(seed=0)
-    excluded = 0.0
-    if record is not None:
+    def __init__(self, vec: gym.vector.VectorEnv) -> None:
         u = vec.unwrapped
-        batch, orig = u.batch, u.batch.step
-        fields = u._model_fields
+        self.batch, self.fields, self.orig = u.batch, u._model_fields, u.batch.step
+        self.last: tuple | None = None
+        self.batch.step = self._step
 
-        def recording_step(ids=None, nstep=1, stage=0):
-            nonlocal excluded
-            t0 = time.perf_counter()
-            record.append(
-                (None if ids is None else np.array(ids), batch.state.copy(), {k: v.copy() for k, v in fields.items()})
-            )
-            excluded += time.perf_counter() - t0
-            return orig(ids, nstep=nstep, stage=stage)
-
-        batch.step = recording_step
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        _, _, term, trunc, _ = vec.step(policy())
-        policy.update(term | trunc)
-    elapsed = time.perf_counter() - t0 - excluded
-    if record is not None:
-        vec.unwrapped.batch.step = orig
-    return elapsed
+    def _step(self, ids=None, nstep=1, stage=0):
+        self.last = (ids, self.batch.state.copy(), {k: v.copy() for k, v in self.fields.items()})
+        return self.orig(ids, nstep=nstep, stage=stage)
 
 
-def run_ceiling(model: mujoco.MjModel, n: int, nthread: int, frame_skip: int, record: list) -> float:
-    """Bare ``Batch.step`` on the recorded inputs; times the physics calls only."""
-    b = mujoco.batch.Batch(model, n, nthread)
-    fields = {k: b.expand(k) for k in record[0][2]}
-    for output in ("sensordata", "site_xmat"):  # the outputs the env reads: copied out after every call
-        b.bind(output)
-    total = 0.0
-    for ids, state, values in record:
-        b.state[:] = state
+class _Ceiling:
+    """Bare ``mujoco.batch`` of the model, stepped on the native env's recorded inputs (physics alone)."""
+
+    def __init__(self, model: mujoco.MjModel, n: int, nthread: int, frame_skip: int, fields: list[str]) -> None:
+        self.b = mujoco.batch.Batch(model, n, nthread)
+        self.fields = {k: self.b.expand(k) for k in fields}
+        for output in ("sensordata", "site_xmat"):  # the outputs the env reads: copied out after every call
+            self.b.bind(output)
+        self.frame_skip = frame_skip
+
+    def step(self, record: tuple) -> float:
+        ids, state, values = record
+        self.b.state[:] = state
         for k, v in values.items():
-            fields[k][:] = v
+            self.fields[k][:] = v
         t0 = time.perf_counter()
-        b.step(ids, nstep=frame_skip)
-        total += time.perf_counter() - t0
-    return total
+        self.b.step(ids, nstep=self.frame_skip)
+        return time.perf_counter() - t0
 
 
-def dexgym_rows(ns: list[int], env_steps: int, repeats: int, threads: list[int]) -> list[dict[str, Any]]:
+def lockstep(
+    env_id: str, n: int, steps: int, methods: dict[tuple[str, Any], Any], policy, ceilings: tuple[int, ...] = ()
+) -> dict[tuple[str, Any], float]:
+    """Step every method once per vector step, in turn, on the same actions; seconds per method.
+
+    Interleaving exposes every method to the same machine load. The methods simulate the same
+    trajectories (the native env is bit-identical): their done flags are checked to agree.
+    """
+    envs = {key: make() for key, make in methods.items()}
+    native_key = next((k for k in envs if k[0] == "native"), None)
+    rec = _Recorder(envs[native_key]) if ceilings and native_key is not None else None
+    infos = {}
+    for key, env in envs.items():
+        infos[key] = env.reset(seed=0)[1]
+    cei = {}
+    if rec is not None:
+        u = envs[native_key].unwrapped
+        cei = {("ceiling", t): _Ceiling(u.model, n, t, u.frame_skip, list(u._model_fields)) for t in ceilings}
+    seconds = dict.fromkeys([*envs, *cei], 0.0)
+    pc = time.perf_counter
+    for _ in range(steps):
+        a = policy(infos)
+        dones = {}
+        for key, env in envs.items():
+            t0 = pc()
+            _, _, term, trunc, infos[key] = env.step(a)
+            seconds[key] += pc() - t0
+            dones[key] = term | trunc
+        if rec is not None and rec.last is not None:
+            for key, c in cei.items():
+                seconds[key] += c.step(rec.last)
+            rec.last = None
+        ref = next(iter(dones.values()))
+        if any(not np.array_equal(d, ref) for d in dones.values()):
+            raise AssertionError(f"{env_id} N={n}: the methods' episodes diverged ({dones})")
+        policy.update(ref)
+    for env in envs.values():
+        env.close()
+    return seconds
+
+
+def _row(impl: str, env_id: str, n: int, threads: Any, steps: int, sec: float, frame_skip: int) -> dict[str, Any]:
+    return {
+        "impl": impl,
+        "env": env_id,
+        "N": n,
+        "threads": threads,
+        "vector_steps": steps,
+        "seconds": sec,
+        "env_steps_per_s": n * steps / sec,
+        "mj_steps_per_s": n * steps * frame_skip / sec,
+    }
+
+
+def dexgym_rows(ns: list[int], env_steps: int, threads: list[int]) -> list[dict[str, Any]]:
     rows: list[dict[str, Any]] = []
-    probe = gym.make(ENV_ID, **ENV_KWARGS).unwrapped
-    model, frame_skip = probe.model, probe.frame_skip
+    frame_skip = gym.make(ENV_ID, **ENV_KWARGS).unwrapped.frame_skip
     for n in ns:
         steps = vector_steps_for(n, env_steps)
-        best: dict[tuple[str, int], float] = {}
-        for _ in range(repeats):
-            for t in threads:
-                vec = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", nthread=t, **ENV_KWARGS)
-                record: list = []
-                sec = run_dexgym(vec, n, steps, record)
-                vec.close()
-                best[("native", t)] = min(best.get(("native", t), np.inf), sec)
-                sec = run_ceiling(model, n, t, frame_skip, record)
-                best[("ceiling", t)] = min(best.get(("ceiling", t), np.inf), sec)
-                del record
-            vec = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync", **ENV_KWARGS)
-            best[("sync", 1)] = min(best.get(("sync", 1), np.inf), run_dexgym(vec, n, steps))
-            vec.close()
-            if n <= 64:
-                vec = gym.make_vec(
-                    ENV_ID, num_envs=n, vectorization_mode="async", vector_kwargs={"context": MP_CONTEXT}, **ENV_KWARGS
-                )
-                best[("async", n)] = min(best.get(("async", n), np.inf), run_dexgym(vec, n, steps))
-                vec.close()
-        for (impl, t), sec in best.items():
-            rows.append(
-                {
-                    "impl": impl,
-                    "env": ENV_ID,
-                    "N": n,
-                    "threads": t if impl != "async" else f"{t} procs",
-                    "vector_steps": steps,
-                    "seconds": sec,
-                    "env_steps_per_s": n * steps / sec,
-                    "mj_steps_per_s": n * steps * frame_skip / sec,
-                }
+        methods: dict[tuple[str, Any], Any] = {}
+        for t in threads:
+            methods[("native", t)] = lambda t=t, n=n: gym.make_vec(
+                ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", nthread=t, **ENV_KWARGS
             )
-        print(f"  N={n}: " + ", ".join(f"{i}/{t} {n * steps / s:.0f}" for (i, t), s in best.items()), flush=True)
+        methods[("sync", 1)] = lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync", **ENV_KWARGS)
+        if n <= 64:
+            methods[("async", f"{n} procs")] = lambda n=n: gym.make_vec(
+                ENV_ID, num_envs=n, vectorization_mode="async", vector_kwargs={"context": MP_CONTEXT}, **ENV_KWARGS
+            )
+        sec = lockstep(ENV_ID, n, steps, methods, ClosingGrasp(n), tuple(threads))
+        for (impl, t), v in sec.items():
+            rows.append(_row(impl, ENV_ID, n, t, steps, v, frame_skip))
+        print(f"  N={n}: " + ", ".join(f"{i}/{t} {n * steps / v:.0f}" for (i, t), v in sec.items()), flush=True)
     return rows
 
 
@@ -206,52 +224,38 @@ def dexgym_rows(ns: list[int], env_steps: int, repeats: int, threads: list[int])
 HOLD_ID = "dexgym/HoldForce-v0"
 
 
-def run_hold(vec: gym.vector.VectorEnv, n: int, steps: int) -> float:
-    """HoldForce: hold each env's settled grasp (``info["settle_action"]``) with +-0.02 noise; seconds."""
-    rng = np.random.default_rng(0)
-    _, info = vec.reset(seed=0)
-    hold = np.zeros((n, vec.single_action_space.shape[0]))
-    t0 = time.perf_counter()
-    for _ in range(steps):
+class HoldSettled:
+    """HoldForce: hold each env's settled grasp (``info["settle_action"]`` of its reset) with +-0.02 noise."""
+
+    def __init__(self, n: int, n_act: int) -> None:
+        self.rng = np.random.default_rng(0)
+        self.hold = np.zeros((n, n_act))
+
+    def __call__(self, infos: dict) -> np.ndarray:
+        info = next(iter(infos.values()))  # the same for every method
         if "settle_action" in info:
             m = info["_settle_action"]
-            hold[m] = info["settle_action"][m]
-        a = np.clip(hold + 0.02 * rng.standard_normal(hold.shape), -1, 1).astype(np.float32)
-        _, _, _, _, info = vec.step(a)
-    return time.perf_counter() - t0
+            self.hold[m] = info["settle_action"][m]
+        return np.clip(self.hold + 0.02 * self.rng.standard_normal(self.hold.shape), -1, 1).astype(np.float32)
+
+    def update(self, done: np.ndarray) -> None:
+        pass
 
 
-def hold_rows(n: int, steps: int, repeats: int) -> list[dict[str, Any]]:
-    """HoldForce-v0 (settled-grasp resets, ~0.1-0.3 s each, dominate): native vs sync vs async."""
+def hold_rows(n: int, steps: int) -> list[dict[str, Any]]:
+    """HoldForce-v0 (settled-grasp resets, ~0.1-0.3 s each, dominate): native vs sync vs async, lockstep."""
     kw = {"obs_mode": "state+tactile", "flat_obs": True, "quality_info": False}
-    makers = {
+    methods = {
         ("native", 2): lambda: gym.make_vec(HOLD_ID, num_envs=n, vectorization_mode="vector_entry_point", **kw),
         ("sync", 1): lambda: gym.make_vec(HOLD_ID, num_envs=n, vectorization_mode="sync", **kw),
         ("async", f"{n} procs"): lambda: gym.make_vec(
             HOLD_ID, num_envs=n, vectorization_mode="async", vector_kwargs={"context": MP_CONTEXT}, **kw
         ),
     }
-    rows = []
-    for (impl, t), make in makers.items():
-        best = np.inf
-        for _ in range(repeats):
-            vec = make()
-            best = min(best, run_hold(vec, n, steps))
-            vec.close()
-        rows.append(
-            {
-                "impl": impl,
-                "env": HOLD_ID,
-                "N": n,
-                "threads": t,
-                "vector_steps": steps,
-                "seconds": best,
-                "env_steps_per_s": n * steps / best,
-                "mj_steps_per_s": n * steps * 20 / best,
-            }
-        )
-        print(f"  hold N={n} {impl}: {n * steps / best:.0f}", flush=True)
-    return rows
+    n_act = gym.make(HOLD_ID, **kw).action_space.shape[0]
+    sec = lockstep(HOLD_ID, n, steps, methods, HoldSettled(n, n_act))
+    print(f"  hold N={n}: " + ", ".join(f"{i}/{t} {n * steps / v:.0f}" for (i, t), v in sec.items()), flush=True)
+    return [_row(impl, HOLD_ID, n, t, steps, v, 20) for (impl, t), v in sec.items()]
 
 
 # --------------------------------------------------------------------------------------------- Gymnasium-Robotics
@@ -382,11 +386,11 @@ def throughput(args: argparse.Namespace) -> dict[str, Any]:
     load0 = os.getloadavg()
     t0 = time.time()
     print(f"dexgym {ENV_ID} {ENV_KWARGS}, closing-grasp workload", flush=True)
-    rows = dexgym_rows(args.n, args.env_steps, args.repeats, [1, 2])
+    rows = dexgym_rows(args.n, args.env_steps, [1, 2])
     peer, note = robotics_rows([n for n in args.n if n <= 64], args.env_steps, args.repeats)
     rows += peer
     if args.hold_n > 0:  # one HoldForce episode (125 steps) and its autoresets
-        rows += hold_rows(args.hold_n, 130, args.repeats)
+        rows += hold_rows(args.hold_n, 130)
     summary = summarise(rows)
     cols = ["impl", "env", "N", "threads", "env_steps_per_s", "mj_steps_per_s", "frac_of_ceiling", "vs_async"]
     cols.append("vs_sync")
@@ -480,8 +484,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--part", choices=["throughput", "ppo", "all"], default="throughput")
     parser.add_argument("--n", type=int, nargs="+", default=[1, 8, 64, 256], help="numbers of envs")
-    parser.add_argument("--env-steps", type=int, default=2048, help="env steps per measurement (>= 40 vector steps)")
-    parser.add_argument("--repeats", type=int, default=2, help="timings per method; the best is kept")
+    parser.add_argument("--env-steps", type=int, default=4096, help="env steps per measurement (>= 60 vector steps)")
+    parser.add_argument("--repeats", type=int, default=2, help="timings of the robotics rows; the best is kept")
     parser.add_argument("--hold-n", type=int, default=8, help="envs of the HoldForce rows (0: skip them)")
     parser.add_argument("--ppo-config", default="configs/sb3/ppo_grasp_native.yaml")
     parser.add_argument("--ppo-out", default="/tmp/vec_ppo_benchmark")
