@@ -4,7 +4,9 @@ Inputs: ``observation.state`` normalised per dimension with the dataset's own st
 (``meta/stats.json``, LeRobot's mean/std), and optionally ``observation.tactile`` flattened and
 divided by one scale (LeRobot's stats treat the last tactile axis as channels, so a single
 robust scale -- the 99th percentile of the training readings -- keeps the taxels comparable).
-Output: the normalised action in [-1, 1] (tanh head), trained with mean squared error.
+Output: the normalised action in [-1, 1] (tanh head), trained with mean squared error against the
+expert's own action (``action.expert``; with DART-collected data, ``--action-noise``, the states
+follow the noisy executed actions while the label stays the expert's).
 
 The checkpoint (``policy.pt``) holds the weights, the model config, the normalisation and the
 env id/kwargs together, so :func:`load_bc_policy` rebuilds a ready policy from the file alone.
@@ -42,6 +44,12 @@ class MlpPolicyNet(nn.Module):
         tactile_scale: float,
     ) -> None:
         super().__init__()
+        # With use_prev_action the last n_action entries of ``state`` are the previous action
+        # (already in [-1, 1]; its normalisation is the identity).
+        if cfg.use_prev_action:
+            state_mean = np.concatenate([state_mean, np.zeros(n_action)])
+            state_std = np.concatenate([state_std, np.ones(n_action)])
+            n_state += n_action
         self.n_state, self.n_tactile = n_state, n_tactile
         self.register_buffer("state_mean", torch.as_tensor(state_mean, dtype=torch.float32))
         self.register_buffer("state_std", torch.as_tensor(np.maximum(state_std, 1e-6), dtype=torch.float32))
@@ -73,6 +81,12 @@ def load_frames(root: str | Path, only_success: bool) -> dict[str, Any]:
     cols = {
         c: np.asarray(hf[c]) for c in ("observation.state", "action", "episode_index", "next.reward", "next.terminated")
     }
+    # The label to clone: the expert's own action. Datasets collected with --action-noise (DART)
+    # executed a perturbed action; ``action.expert`` holds the noise-free one (older datasets: ``action``).
+    if "action.expert" in hf.column_names:
+        cols["label"] = np.asarray(hf["action.expert"])
+    else:
+        cols["label"] = cols["action"]
     if "observation.tactile" in hf.column_names:
         cols["observation.tactile"] = np.asarray(hf["observation.tactile"], dtype=np.float32)
     keep_eps = np.array([e["index"] for e in meta["episodes"] if (e["success"] or not only_success)], dtype=np.int64)
@@ -82,6 +96,19 @@ def load_frames(root: str | Path, only_success: bool) -> dict[str, Any]:
     out["meta"] = meta
     out["episodes"] = keep_eps
     return out
+
+
+def previous_actions(action: np.ndarray, episode_index: np.ndarray) -> np.ndarray:
+    """Each frame's previous action within its episode (zeros on an episode's first frame).
+
+    Frames must be in recording order (episode by episode, time-ordered), as LeRobot stores them.
+    """
+    prev = np.zeros_like(action)
+    prev[1:] = action[:-1]
+    first = np.ones(len(action), dtype=bool)
+    first[1:] = episode_index[1:] != episode_index[:-1]
+    prev[first] = 0.0
+    return prev
 
 
 def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> dict[str, Any]:
@@ -101,7 +128,10 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
     ep_idx = data["episode_index"].ravel()
     val_mask = np.isin(ep_idx, list(val_eps))
     state = data["observation.state"].astype(np.float32)
-    action = data["action"].astype(np.float32)
+    action = data["label"].astype(np.float32)
+    n_state = state.shape[1]
+    if cfg.model.use_prev_action:
+        state = np.concatenate([state, previous_actions(action, ep_idx)], axis=1)
     use_tactile = cfg.model.use_tactile and "observation.tactile" in data
     tactile = data["observation.tactile"] if use_tactile else np.zeros((len(state), 0), np.float32)
     n_tactile = int(np.prod(tactile.shape[1:])) if use_tactile else 0
@@ -109,7 +139,7 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
     train_tac = tactile[~val_mask]
     tactile_scale = float(np.quantile(train_tac, 0.99)) if use_tactile and train_tac.size else 1.0
     net = MlpPolicyNet(
-        state.shape[1],
+        n_state,
         n_tactile,
         action.shape[1],
         cfg.model,
@@ -151,7 +181,7 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
         "format": "dexgym-bc-v1",
         "state_dict": net.state_dict(),
         "model": asdict(cfg.model),
-        "n_state": int(state.shape[1]),
+        "n_state": int(n_state),
         "n_tactile": n_tactile,
         "n_action": int(action.shape[1]),
         "tactile_scale": tactile_scale,
@@ -191,23 +221,33 @@ class BCPolicy:
         )
         self.net.load_state_dict(checkpoint["state_dict"])
         self.net.eval()
+        self.use_prev_action = cfg.use_prev_action
+        self.n_action = int(checkpoint["n_action"])
         self.state_keys = checkpoint["state_keys"]
         self.env_id = checkpoint["env_id"]
         self.env_kwargs = checkpoint["env_kwargs"]
         self.name = f"bc({checkpoint.get('expert', '?')})"
 
-    def _features(self, obs: dict[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor | None]:
-        state = np.concatenate([np.ravel(obs[k]) for k in self.state_keys]).astype(np.float32)[None]
+    def _features(
+        self, obs: dict[str, np.ndarray], prev_action: np.ndarray | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        parts = [np.ravel(obs[k]) for k in self.state_keys]
+        if self.use_prev_action:
+            parts.append(np.zeros(self.n_action) if prev_action is None else np.ravel(prev_action))
+        state = np.concatenate(parts).astype(np.float32)[None]
         tac = None
         if self.net.n_tactile:
             tac = torch.as_tensor(np.asarray(obs["tactile"], dtype=np.float32)[None])
         return torch.as_tensor(state), tac
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        """SB3's signature; with ``use_prev_action`` the returned ``state`` is the action (pass it back)."""
+        new_episode = state is None or (episode_start is not None and bool(np.ravel(episode_start)[0]))
+        prev = None if new_episode else state
         with torch.no_grad():
-            s, t = self._features(observation)
+            s, t = self._features(observation, prev)
             action = self.net(s, t)[0].numpy()
-        return action, state
+        return action, (action if self.use_prev_action else state)
 
 
 def load_bc_policy(path: str | Path) -> BCPolicy:

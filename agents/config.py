@@ -71,6 +71,7 @@ class BcModelConfig:
     activation: str = "relu"  # relu | tanh | elu
     use_tactile: bool = True  # feed observation.tactile (flattened) as well as observation.state
     dropout: float = 0.0  # dropout probability between hidden layers
+    use_prev_action: bool = False  # also feed the policy's previous action (zeros at an episode's start)
 
 
 @dataclass

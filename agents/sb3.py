@@ -144,7 +144,8 @@ def demonstration_arrays(dataset: str, env: gym.Env) -> dict[str, np.ndarray]:
     same_next = np.append(ep[1:] == ep[:-1], False)
     return {
         "obs": flat,
-        "action": data["action"].astype(np.float32),
+        "action": data["action"].astype(np.float32),  # executed: the transitions' action
+        "label": data["label"].astype(np.float32),  # the expert's own action: the actor's BC target
         "reward": data["next.reward"].astype(np.float32).ravel(),
         "terminated": data["next.terminated"].astype(bool).ravel(),
         "episode": ep,
@@ -158,7 +159,7 @@ def pretrain_actor(model: Any, demos: dict[str, np.ndarray], epochs: int, lr: fl
 
     policy = model.policy
     obs = torch.as_tensor(demos["obs"], device=model.device)
-    act = torch.as_tensor(demos["action"], device=model.device)
+    act = torch.as_tensor(demos["label"], device=model.device)
     if isinstance(model, PPO):
         params = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
         params += list(policy.features_extractor.parameters())

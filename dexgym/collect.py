@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 import dexgym  # noqa: F401 - registers the environments
 from dexgym.experts import expert_names, make_expert
@@ -57,10 +58,19 @@ def collect(
     max_attempts: int | None = None,
     progress: bool = True,
     num_envs: int = 1,
+    action_noise: float = 0.0,
+    action_noise_rho: float = 0.9,
 ) -> dict[str, Any]:
     """Run ``expert`` on ``env_id`` until the dataset at ``out`` holds ``episodes`` episodes.
 
     ``num_envs`` > 1 runs that many episodes at once in the native vector env (see the module docstring).
+
+    ``action_noise`` = sigma > 0 collects DART-style data (Laskey et al., 2017): the env executes
+    ``clip(expert + n_t, -1, 1)`` with AR(1) noise ``n_t = rho n_{t-1} + sqrt(1 - rho^2) sigma eps_t``
+    (``rho = action_noise_rho``, stationary standard deviation sigma, in normalised action units),
+    so the states drift off the expert's path the way a learned policy's do, while the dataset's
+    ``action.expert`` keeps the expert's own (noise-free) action there as the label to clone.
+    ``action`` is what was executed, so replay stays exact. The noise is seeded by the episode seed.
 
     Returns a summary: episodes saved, attempts, successes, dataset path.
     """
@@ -72,16 +82,21 @@ def collect(
         raise ValueError(f"env={env_id!r} is not registered; expected one of {sorted(dexgym.ENV_SPECS)}")
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs={num_envs!r} is invalid; expected an integer >= 1")
+    if not (np.isfinite(action_noise) and action_noise >= 0.0):
+        raise ValueError(f"action_noise={action_noise!r} is invalid; expected a finite standard deviation >= 0")
+    if not (0.0 <= action_noise_rho < 1.0):
+        raise ValueError(f"action_noise_rho={action_noise_rho!r} is invalid; expected 0 <= rho < 1")
+    noise = _ActionNoise(action_noise, action_noise_rho) if action_noise > 0 else None
     if num_envs > 1:
         args = (env_id, expert, episodes, out, env_kwargs, expert_config, seed, only_success, max_attempts, progress)
-        return _collect_vector(*args, num_envs)
+        return _collect_vector(*args, num_envs, noise)
     env = gym.make(env_id, **(env_kwargs or {}))
     policy = make_expert(expert, env, **(expert_config or {}))
     rec = RecordEpisodes(
         env,
         out,
         policy_name=expert,
-        policy_config=expert_config,
+        policy_config=_recorded_config(expert_config, noise),
         diagnostics=lambda: policy.diagnostics,
         only_success=only_success,
         base_seed=seed,
@@ -98,10 +113,16 @@ def collect(
     while rec.num_episodes < episodes and attempts < limit:
         obs, info = rec.reset()
         policy.reset(rec._seed)
+        if noise is not None:
+            noise.reset(env.action_space.shape, rec._seed)
         done = False
         while not done:
             action = policy.act(obs, info)
-            obs, _, terminated, truncated, info = rec.step(action)
+            if noise is None:
+                obs, _, terminated, truncated, info = rec.step(action)
+            else:
+                executed = noise.apply(np.asarray(action, dtype=np.float64))
+                obs, _, terminated, truncated, info = rec.step(executed, expert_action=action)
             done = terminated or truncated
         attempts += 1
         successes += bool(info.get("is_success", False))
@@ -122,6 +143,36 @@ def collect(
     }
 
 
+class _ActionNoise:
+    """AR(1) Gaussian action noise with stationary standard deviation ``sigma`` (DART collection)."""
+
+    def __init__(self, sigma: float, rho: float) -> None:
+        self.sigma, self.rho = float(sigma), float(rho)
+        self.state: np.ndarray | None = None
+        self.rng = np.random.default_rng(0)
+
+    def reset(self, shape: tuple[int, ...], seed: int) -> None:
+        # A stream of its own (seed + a fixed salt) so the env's and the expert's randomness are untouched.
+        self.rng = np.random.default_rng([int(seed), 0xDA27])
+        self.state = self.sigma * self.rng.standard_normal(shape)
+
+    def apply(self, action: np.ndarray) -> np.ndarray:
+        assert self.state is not None, "reset() first"
+        eps = self.rng.standard_normal(self.state.shape)
+        self.state = self.rho * self.state + np.sqrt(1.0 - self.rho**2) * self.sigma * eps
+        return np.clip(action + self.state, -1.0, 1.0).astype(np.float32)
+
+    def config(self) -> dict[str, float]:
+        return {"action_noise": self.sigma, "action_noise_rho": self.rho}
+
+
+def _recorded_config(expert_config: dict[str, Any] | None, noise: _ActionNoise | None) -> dict[str, Any] | None:
+    """The policy config stored with the dataset: the expert's, plus the collection noise if any."""
+    if noise is None:
+        return expert_config
+    return {**(expert_config or {}), **noise.config()}
+
+
 def _collect_vector(
     env_id: str,
     expert: str,
@@ -134,10 +185,9 @@ def _collect_vector(
     max_attempts: int | None,
     progress: bool,
     num_envs: int,
+    noise: _ActionNoise | None = None,
 ) -> dict[str, Any]:
     """:func:`collect` with ``num_envs`` simulations in one native vector env."""
-    import numpy as np
-
     from dexgym.envs import VECTOR_ENTRY_POINTS
     from dexgym.vector.experts import BatchedExpert
     from dexgym.vector.record import RecordVectorEpisodes
@@ -152,8 +202,15 @@ def _collect_vector(
     ).unwrapped
     policy = BatchedExpert(expert, env, num_envs, **(expert_config or {}))
     rec = RecordVectorEpisodes(
-        venv, env, out, policy_name=expert, policy_config=expert_config, only_success=only_success, base_seed=seed
+        venv,
+        env,
+        out,
+        policy_name=expert,
+        policy_config=_recorded_config(expert_config, noise),
+        only_success=only_success,
+        base_seed=seed,
     )
+    noises = [_ActionNoise(noise.sigma, noise.rho) for _ in range(num_envs)] if noise is not None else None
     start = rec.num_episodes
     todo = max(0, episodes - start)
     limit = max_attempts if max_attempts is not None else (5 * todo if only_success else todo)
@@ -181,6 +238,9 @@ def _collect_vector(
                 for i in np.flatnonzero(part):
                     rows[i] = venv._info_row(info, int(i))
                     policy.reset(int(i), rec.seeds[i])
+                    if noises is not None:  # unrecorded simulations (seed None) get a stream of their own
+                        seed_i = rec.seeds[i] if rec.seeds[i] is not None else 2**32 + int(i)
+                        noises[i].reset(env.action_space.shape, int(seed_i))
         started += int(rec_mask.sum())
         return obs
 
@@ -188,7 +248,11 @@ def _collect_vector(
     obs = begin(np.ones(num_envs, dtype=bool), rows)
     while rec.recording.any():
         actions = policy.act(obs, rows)
-        obs, _, _, _, info, finished = rec.step(actions, policy.diagnostics)
+        if noises is None:
+            obs, _, _, _, info, finished = rec.step(actions, policy.diagnostics)
+        else:
+            executed = np.stack([noises[i].apply(np.asarray(a, dtype=np.float64)) for i, a in enumerate(actions)])
+            obs, _, _, _, info, finished = rec.step(executed, policy.diagnostics, expert_actions=actions)
         rows = venv.info_rows(info)
         for _i, success, recorded in finished:
             if recorded:
@@ -230,6 +294,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--num-envs", type=int, default=1, help="episodes collected at once (native vector env, mujoco.batch)"
     )
+    parser.add_argument(
+        "--action-noise",
+        type=float,
+        default=0.0,
+        metavar="SIGMA",
+        help="DART collection: execute expert + AR(1) noise of this std (normalised units); label = expert action",
+    )
+    parser.add_argument("--action-noise-rho", type=float, default=0.9, help="AR(1) correlation of that noise")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     try:
@@ -247,6 +319,8 @@ def main(argv: list[str] | None = None) -> int:
             max_attempts=args.max_attempts,
             progress=not args.no_progress,
             num_envs=args.num_envs,
+            action_noise=args.action_noise,
+            action_noise_rho=args.action_noise_rho,
         )
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)

@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -52,6 +53,41 @@ def test_bc_from_config(tmp_path, demo_dataset):
     policy, kwargs = load_policy(out / "policy.pt", "dexgym/HoldForce-v0")
     res = evaluate(policy, "dexgym/HoldForce-v0", 1, **kwargs)
     assert res.n_episodes == 1
+
+
+def test_previous_actions_by_hand():
+    from agents.bc import previous_actions
+
+    a = np.arange(10, dtype=np.float32).reshape(5, 2)
+    ep = np.array([0, 0, 0, 1, 1])
+    expected = np.array([[0, 0], [0, 1], [2, 3], [0, 0], [6, 7]], dtype=np.float32)
+    np.testing.assert_array_equal(previous_actions(a, ep), expected)
+
+
+def test_bc_with_previous_action_feeds_back_its_own_action(tmp_path, demo_dataset):
+    from agents.bc import load_bc_policy, run_bc
+    from agents.config import load_config
+
+    cfg = yaml.safe_load((ROOT / "configs/bc/hold_force.yaml").read_text())
+    cfg["dataset"] = str(demo_dataset)
+    cfg["model"]["use_prev_action"] = True
+    cfg["training"].update(epochs=2, output_dir=str(tmp_path / "bc"), only_success=False)
+    cfg["eval"]["episodes"] = 1
+    path = tmp_path / "bc.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    run_bc(load_config(path), str(path), log=lambda *_: None)
+    policy = load_bc_policy(tmp_path / "bc" / "policy.pt")
+    assert policy.use_prev_action and policy.net.n_state == policy.net.state_mean.numel()
+    import gymnasium as gym
+
+    env = gym.make(policy.env_id, **policy.env_kwargs)
+    obs, _ = env.reset(seed=0)
+    a0, state = policy.predict(obs, None, np.ones(1, dtype=bool))
+    np.testing.assert_array_equal(state, a0)  # the state handed back is the action
+    a_fed, _ = policy.predict(obs, state, np.zeros(1, dtype=bool))
+    a_new, _ = policy.predict(obs, state, np.ones(1, dtype=bool))  # a new episode forgets it
+    np.testing.assert_array_equal(a_new, a0)
+    assert not np.array_equal(a_fed, a0)
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])

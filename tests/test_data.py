@@ -127,3 +127,53 @@ def test_evaluate_expert_by_name():
     assert res.success_ci95[0] <= res.success_rate <= res.success_ci95[1]
     assert 0 < res.mean_length <= 125
     assert np.isfinite(res.mean_abs_grip_error_n)
+
+
+def test_dart_noise_executes_perturbed_actions_and_keeps_expert_labels(tmp_path):
+    root = tmp_path / "dart"
+    kwargs = {"disturbances": [], "max_episode_steps": 60}
+    collect("dexgym/HoldForce-v0", "hold_settle", 1, root, seed=3, progress=False, env_kwargs=kwargs, action_noise=0.1)
+    ds = LeRobotDataset("dexgym/local", root=root, video_backend="pyav")
+    hf = ds.hf_dataset.with_format("numpy")
+    executed, label = np.asarray(hf["action"]), np.asarray(hf["action.expert"])
+    assert executed.shape == label.shape and len(executed) >= 20
+    gap = executed - np.clip(label, -1.0, 1.0)
+    inside = np.abs(executed) < 1.0  # where the clip did not bite, the gap is the AR(1) noise itself
+    assert 0.05 < gap[inside].std() < 0.2
+    assert np.abs(gap).max() <= 1.0 and not np.allclose(gap, 0.0)
+    # Consecutive noise samples are correlated (rho = 0.9), not white.
+    g = gap[:, 0]
+    assert np.corrcoef(g[:-1], g[1:])[0, 1] > 0.5
+    assert read_metadata(root)["policy_config"]["action_noise"] == 0.1
+    assert replay(root, 0).ok(atol=1e-5)  # the executed actions replay the episode exactly
+
+
+def test_noise_free_collection_labels_equal_actions(small_dataset):
+    from agents.bc import load_frames
+
+    data = load_frames(small_dataset, only_success=False)
+    np.testing.assert_array_equal(data["label"], data["action"])
+
+
+@pytest.mark.parametrize("kw", [{"action_noise": -0.1}, {"action_noise": float("nan")}, {"action_noise_rho": 1.0}])
+def test_bad_action_noise_is_refused(tmp_path, kw):
+    with pytest.raises(ValueError, match="action_noise"):
+        collect("dexgym/HoldForce-v0", "hold_settle", 1, tmp_path / "x", progress=False, **kw)
+
+
+def test_dart_noise_is_the_same_in_the_vector_collection(tmp_path):
+    kw = {"disturbances": [], "max_episode_steps": 30}
+    common = dict(seed=7, progress=False, env_kwargs=kw, action_noise=0.05)
+    collect("dexgym/HoldForce-v0", "hold_settle", 2, tmp_path / "one", **common)
+    collect("dexgym/HoldForce-v0", "hold_settle", 2, tmp_path / "many", num_envs=2, **common)
+
+    def by_seed(root):
+        hf = LeRobotDataset("dexgym/local", root=root, video_backend="pyav").hf_dataset.with_format("numpy")
+        seeds = np.asarray(hf["episode_seed"]).ravel()
+        both = np.concatenate([np.asarray(hf["action"]), np.asarray(hf["action.expert"])], axis=1)
+        return {int(s): both[seeds == s] for s in np.unique(seeds)}
+
+    a, b = by_seed(tmp_path / "one"), by_seed(tmp_path / "many")
+    assert sorted(a) == sorted(b) == [7, 8]
+    for s in a:
+        np.testing.assert_array_equal(a[s], b[s])

@@ -10,6 +10,8 @@ feature                     shape                           content
                                                             ``meta/info.json``)
 ``observation.tactile``     (n_fingers, rows, cols) float32 taxel normal forces (N)
 ``action``                  (n_actuators,) float32          the normalised action applied
+``action.expert``           (n_actuators,) float32          the policy's own action (differs from
+                                                            ``action`` when collection injects noise)
 ``next.reward``             (1,) float32                    reward of the step
 ``next.done``               (1,) bool                       episode ended (terminated or truncated)
 ``next.terminated``         (1,) bool                       terminated (e.g. dropped)
@@ -80,6 +82,11 @@ def lerobot_features(env: gym.Env) -> dict[str, dict[str, Any]]:
             "shape": tuple(env.action_space.shape),
             "names": [f"act.{a.joint}" for a in u.hand.actuators],
         },
+        "action.expert": {
+            "dtype": "float32",
+            "shape": tuple(env.action_space.shape),
+            "names": [f"act.{a.joint}" for a in u.hand.actuators],
+        },
         "next.reward": {"dtype": "float32", "shape": (1,), "names": None},
         "next.done": {"dtype": "bool", "shape": (1,), "names": None},
         "next.terminated": {"dtype": "bool", "shape": (1,), "names": None},
@@ -118,11 +125,13 @@ def make_frame(
     seed: int,
     diagnostics: dict[str, Any],
     task: str,
+    expert_action: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """One LeRobot frame: the observation before the step, the action, and what followed."""
     frame: dict[str, Any] = {
         "observation.state": flatten_state(env, obs),
         "action": np.asarray(action, dtype=np.float32),
+        "action.expert": np.asarray(action if expert_action is None else expert_action, dtype=np.float32),
         "next.reward": np.array([reward], dtype=np.float32),
         "next.done": np.array([terminated or truncated]),
         "next.terminated": np.array([terminated]),

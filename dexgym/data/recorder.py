@@ -175,7 +175,8 @@ class RecordEpisodes(gym.Wrapper):
         self._return = 0.0
         return obs, info
 
-    def step(self, action: Any):
+    def step(self, action: Any, expert_action: Any = None):
+        """Step and record. ``expert_action``: the policy's own action when ``action`` adds noise to it."""
         if self._state is None:
             raise RuntimeError("call reset() before step()")
         # What is recorded is exactly what the env receives: float32, so a replay is bit-identical.
@@ -195,6 +196,7 @@ class RecordEpisodes(gym.Wrapper):
                 self._seed,
                 diag,
                 self.task,
+                expert_action,
             )
         )
         self._return += float(reward)

@@ -117,13 +117,20 @@ class RecordVectorEpisodes:
         self._obs = obs
         return obs, info
 
-    def step(self, actions: np.ndarray, diagnostics: list[dict[str, Any]] | None = None):
+    def step(
+        self,
+        actions: np.ndarray,
+        diagnostics: list[dict[str, Any]] | None = None,
+        expert_actions: np.ndarray | None = None,
+    ):
         """Step every simulation; record the recorded ones; save each recorded episode that ends.
 
         Args:
             actions: (N, n_actuators) actions (recorded as the float32 the env receives).
             diagnostics: per simulation the policy's diagnostics for this action (``solve_time_s``,
                 ``status``), also passed to the env's ``info`` as ``expert_<key>``.
+            expert_actions: (N, n_actuators) the policy's own actions when ``actions`` add noise to
+                them (recorded as ``action.expert``); default: ``actions``.
 
         Returns:
             (observations, rewards, terminated, truncated, info, finished) where ``finished`` lists
@@ -154,6 +161,7 @@ class RecordVectorEpisodes:
                         int(self.seeds[i]),
                         diags[i] or {},
                         self.task,
+                        None if expert_actions is None else expert_actions[i],
                     )
                 )
                 self._returns[i] += float(reward[i])
