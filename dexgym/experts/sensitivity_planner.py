@@ -71,6 +71,9 @@ class SensitivityPlannerExpert(ExpertBase):
         torque_margin: fraction of the torque limits the force QP leaves in reserve.
         force_method: the contact forces commanded: ``qp`` (seed 000's torque QP) or ``lp`` (seed 003's normal-force
             LP) of :class:`dexgym.grasp.ForceOptimizer` at the felt contacts, or ``plan`` (the NLP's own forces).
+        max_rejections: after this many consecutive steps without a feasible grasp (the planner's ipopt fallback
+            fails too) the expert stops planning and holds its last grasp: the target is out of reach (a stop
+            criterion as seed 004's).
         synergy_planning: for a synergy hand, ``subspace`` plans with the NLP restricted to the synergy
             subspace (servo references ``qbar + P^T sigma``); ``project`` plans for the fully actuated hand and
             commands the nearest realisable references (least squares through the action transform).
@@ -94,6 +97,7 @@ class SensitivityPlannerExpert(ExpertBase):
         torque_margin: float = 0.1,
         synergy_planning: str = "subspace",
         force_method: str = "qp",
+        max_rejections: int = 5,
     ) -> None:
         super().__init__(env)
         from dexgym.hands.synergy import synergy_actuation
@@ -115,6 +119,7 @@ class SensitivityPlannerExpert(ExpertBase):
         if force_method not in ("qp", "lp", "plan"):
             raise ValueError(f"force_method={force_method!r} is not valid; expected one of ['lp', 'plan', 'qp']")
         self.force_method = force_method
+        self.max_rejections = int(max_rejections)
         self.synergy = synergy_actuation(self.hand) if synergy_planning == "subspace" else None
         options = NLPOptions(mu_safety=0.7, min_normal_n=0.5, joint_margin_rad=0.5 * DEG)
         self.nlp = GraspNLP(self.hand, self.obj, options=options, synergy=self.synergy)
@@ -148,6 +153,7 @@ class SensitivityPlannerExpert(ExpertBase):
         self.a_target = np.zeros(6)
         self.rot0 = np.eye(3)
         self.integral = np.zeros(6)
+        self.rejections = 0
         self.step_times: list[float] = []
         self.first_grasp_time_s = 0.0
 
@@ -222,13 +228,18 @@ class SensitivityPlannerExpert(ExpertBase):
             err = a_ref - self.pose_parameter(*measured)
             self.integral = np.clip(self.integral + self.integral_gain * err, -self.integral_limit, self.integral_limit)
         a_plan = a_ref + self.integral
-        new = self.planner.step(self.sol, a_plan)
-        status = new.status
-        if new.success and np.all(np.isfinite(new.x)) and new.violation < 1e-2:
-            self.sol = new
-        else:  # no feasible grasp there: keep the last one and hold the reference
-            status = f"rejected:{new.status}"
-            self.k = max(0, self.k - 1)
+        if self.rejections >= self.max_rejections:
+            status = "stopped"  # the target lies outside the hand's workspace from this grasp: hold the last grasp
+        else:
+            new = self.planner.step(self.sol, a_plan)
+            status = new.status
+            if new.success and np.all(np.isfinite(new.x)) and new.violation < 1e-2:
+                self.sol = new
+                self.rejections = 0
+            else:  # no feasible grasp there: keep the last one and hold the reference
+                status = f"rejected:{new.status}"
+                self.k = max(0, self.k - 1)
+                self.rejections += 1
         action, force_status = self._command(obs)
         dt = time.perf_counter() - t0
         self.step_times.append(dt)

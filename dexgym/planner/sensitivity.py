@@ -105,11 +105,22 @@ class KKTSensitivity:
         nlp: the grasp NLP.
         corrector_iterations: Newton iterations of the corrector after each prediction (0 = predictor only).
         max_events: active-set changes followed within one step.
+        hessian_refresh: the KKT matrix and the parameter derivatives (the expensive second-order part) are
+            re-evaluated every this many steps, or sooner when the active set changes; in between the last
+            ones are reused (a simplified-Newton predictor; the corrector always uses first-order data at the
+            new point). 1 (default) re-evaluates every step: the exact sensitivity.
     """
 
-    def __init__(self, nlp: GraspNLP, corrector_iterations: int = 1, max_events: int = 8) -> None:
+    def __init__(
+        self, nlp: GraspNLP, corrector_iterations: int = 1, max_events: int = 8, hessian_refresh: int = 1
+    ) -> None:
         if corrector_iterations < 0:
             raise ValueError(f"corrector_iterations={corrector_iterations!r} must be >= 0")
+        if not (isinstance(hessian_refresh, int | np.integer) and hessian_refresh >= 1):
+            raise ValueError(f"hessian_refresh={hessian_refresh!r} must be a positive integer")
+        self.hessian_refresh = int(hessian_refresh)
+        self._cache: tuple | None = None
+        self._last_x: np.ndarray | None = None
         self.nlp = nlp
         self.corrector_iterations = int(corrector_iterations)
         self.max_events = int(max_events)
@@ -120,14 +131,15 @@ class KKTSensitivity:
         grad_l = ca.gradient(lag, x)
         hess = ca.jacobian(grad_l, x)
         jg = ca.jacobian(g, x)
-        jg_a = ca.jacobian(g, p)[:, a_idx]
-        hxa = ca.jacobian(grad_l, p)[:, a_idx]
+        jg_a = ca.jacobian(g, p[a_idx])  # w.r.t. the pose only (SX: its entries are symbols)
+        hxa = ca.jacobian(grad_l, p[a_idx])
         grad_f = ca.gradient(z, x)
         # dense outputs evaluated on numpy buffers (an ordinary CasADi call costs more than the arithmetic)
         self._kkt = BufferedFunction(
             "kkt", [x, p, lam], [hess, jg, jg_a, hxa, grad_f, g], ("H", "Jg", "Jga", "Hxa", "grad_f", "g")
         )
         self._first_order = BufferedFunction("first_order", [x, p], [grad_f, g, jg], ("grad_f", "g", "Jg"))
+        self._g = BufferedFunction("g", [x, p], [g], ("g",))
         self.is_eq = nlp.lbg == nlp.ubg
         self.last_report: StepReport | None = None
 
@@ -177,6 +189,22 @@ class KKTSensitivity:
         except np.linalg.LinAlgError:  # dependent active constraints (LICQ fails): least squares
             return np.linalg.lstsq(k, rhs, rcond=None)[0]
 
+    def _reuse(self, sol: GraspSolution, active: ActiveSet, g: np.ndarray) -> dict[str, np.ndarray] | None:
+        """Second-order data of a recent step on the same path (``sol`` is the last step's output), when
+        ``hessian_refresh`` allows it and the active set is unchanged."""
+        if self._cache is None or self.hessian_refresh == 1 or not np.array_equal(sol.x, self._last_x):
+            return None
+        ev, cached_active, age = self._cache
+        same = (
+            np.array_equal(cached_active.rows, active.rows)
+            and np.array_equal(cached_active.side, active.side)
+            and np.array_equal(cached_active.bounds, active.bounds)
+        )
+        if not same or age + 1 >= self.hessian_refresh:
+            return None
+        self._cache = (ev, cached_active, age + 1)
+        return dict(ev, g=g)
+
     def _evaluate(self, x: np.ndarray, p: np.ndarray, lam_g: np.ndarray) -> dict[str, np.ndarray]:
         """H, Jg, Jga, Hxa, grad_f, g at a point (copies)."""
         return self._kkt(x, p, lam_g)
@@ -211,7 +239,10 @@ class KKTSensitivity:
         x, p = sol.x.copy(), sol.p.copy()
         a = nlp.pose_of(p)
         remaining = np.asarray(a_new, dtype=float) - a
-        ev = self._evaluate(x, p, lam_g)
+        ev = self._reuse(sol, active, g0)
+        if ev is None:
+            ev = self._evaluate(x, p, lam_g)
+            self._cache = (ev, active, 0)
         g = ev["g"]
         events = 0
         while True:
@@ -247,6 +278,7 @@ class KKTSensitivity:
         out_sol = nlp.point(x, p, lam_g, lam_x, status, g=g_new)
         out_sol.active = active
         out_sol.solve_time_s = t2 - t0
+        self._last_x = out_sol.x
         return out_sol
 
     def _first_event(
@@ -346,7 +378,7 @@ class KKTSensitivity:
             x_new = x + sol[:nx]
             n_rows = len(active.rows)
             lam_rows, lam_b = sol[nx : nx + n_rows], sol[nx + n_rows :]
-            g_new = np.asarray(nlp.f_g(x_new, p)).ravel()
+            g_new = self._g(x_new, p)["g"]
             inactive = ~self.is_eq
             inactive[active.rows] = False
             over, under = inactive & (g_new > nlp.ubg + ACTIVE_TOL), inactive & (g_new < nlp.lbg - ACTIVE_TOL)
