@@ -1,4 +1,4 @@
-"""The synergy-actuated DLR/HIT II: the PCA fit, the shipped synergy matrix and the action transform q = qbar + P^T sigma."""
+"""The synergy-actuated DLR/HIT II: the PCA fit, the shipped synergy matrix, the action q = qbar + P^T sigma."""
 
 from __future__ import annotations
 
@@ -50,7 +50,8 @@ def test_synergy_hand_is_the_same_mechanism(n_s):
     assert isinstance(hand, SynergyHandModel) and hand.n_synergies == n_s and hand.name == "dlr_hit2_synergy"
     assert hand.n_actuators == base.n_actuators and hand.joint_names == base.joint_names
     q = base.close_pose
-    np.testing.assert_array_equal(HandKinematics(hand).fingertip_positions(q), HandKinematics(base).fingertip_positions(q))
+    tips = HandKinematics(hand).fingertip_positions(q)
+    np.testing.assert_array_equal(tips, HandKinematics(base).fingertip_positions(q))
     act = synergy_actuation(hand)
     assert act.matrix.shape == (n_s, 15) and synergy_actuation(base) is None
 
