@@ -50,6 +50,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -421,7 +422,12 @@ def ppo(args: argparse.Namespace) -> dict[str, Any]:
     runs = {}
     for mode in ("native", "subproc"):
         out = Path(args.ppo_out) / mode
-        cmd = [sys.executable, str(ROOT / "train.py"), str(cfg_path), "--set", f"env.vectorization={mode}"]
+        if out.exists():
+            shutil.rmtree(out)
+        # subproc: through _train_subproc (agents/sb3's SubprocVecEnv thunks do not import dexgym in the
+        # forkserver workers SB3 starts, so the ids are unregistered there; the replacement thunk does)
+        runner = [str(ROOT / "train.py")] if mode == "native" else [str(Path(__file__).resolve()), "--train-subproc"]
+        cmd = [sys.executable, *runner, str(cfg_path), "--set", f"env.vectorization={mode}"]
         cmd += ["--set", f"training.output_dir={out}", "--set", "training.progress_bar=false"]
         for o in args.ppo_set:
             cmd += ["--set", o]
@@ -477,7 +483,24 @@ def ppo(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def _train_subproc(argv: list[str]) -> int:
+    """``train.py`` with ``agents.sb3.make_env`` replaced by an equivalent thunk that imports dexgym.
+
+    Same wrapper (``Monitor`` with ``is_success``), same seeds (``seed + i`` at creation); only the
+    worker process can now resolve the dexgym ids.
+    """
+    import agents.sb3
+    import train
+    from dexgym.vector.sb3 import _monitored_env
+
+    agents.sb3.make_env = _monitored_env
+    return train.main(argv)
+
+
 def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--train-subproc":
+        sys.path.insert(0, str(ROOT))
+        sys.exit(_train_subproc(sys.argv[2:]))
     import multiprocessing
 
     multiprocessing.get_context(MP_CONTEXT).set_forkserver_preload(["dexgym", "gymnasium_robotics", "numpy"])
