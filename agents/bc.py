@@ -71,8 +71,17 @@ class MlpPolicyNet(nn.Module):
         return self.net(x)
 
 
-def load_frames(root: str | Path, only_success: bool) -> dict[str, Any]:
-    """All frames of a dexgym dataset as numpy arrays (optionally successful episodes only)."""
+def load_frames(root: str | Path | list[str | Path], only_success: bool) -> dict[str, Any]:
+    """All frames of a dexgym dataset as numpy arrays (optionally successful episodes only).
+
+    ``root`` may list several datasets of the same env and state layout (e.g. clean and DART-collected
+    demonstrations): their frames are concatenated, episode indices offset so they stay distinct, and
+    the state statistics pooled over all of them.
+    """
+    if isinstance(root, list | tuple):
+        if not root:
+            raise ValueError("dataset list is empty; expected at least one dataset folder")
+        return _merge([load_frames(r, only_success) for r in root], [str(r) for r in root])
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     meta = read_metadata(root)
@@ -95,6 +104,35 @@ def load_frames(root: str | Path, only_success: bool) -> dict[str, Any]:
     out["stats"] = ds.meta.stats
     out["meta"] = meta
     out["episodes"] = keep_eps
+    return out
+
+
+def _merge(parts: list[dict[str, Any]], roots: list[str]) -> dict[str, Any]:
+    """Concatenate :func:`load_frames` results of several datasets of one env and state layout."""
+    first = parts[0]["meta"]
+    for part, root in zip(parts[1:], roots[1:], strict=True):
+        m = part["meta"]
+        for key in ("env_id", "state_keys", "state_names"):
+            if m.get(key) != first.get(key):
+                raise ValueError(
+                    f"dataset {root}: {key} = {m.get(key)!r} differs from {roots[0]}'s {first.get(key)!r}; "
+                    "datasets trained on together must share the env and its observation layout"
+                )
+    arrays = [k for k, v in parts[0].items() if isinstance(v, np.ndarray) and k != "episodes"]
+    common = [k for k in arrays if all(k in p for p in parts)]
+    out: dict[str, Any] = {}
+    offset = 0
+    episodes, chunks = [], {k: [] for k in common}
+    for part in parts:
+        for k in common:
+            chunks[k].append(part[k] + offset if k == "episode_index" else part[k])
+        episodes.append(part["episodes"] + offset)
+        offset += int(max(part["episode_index"].max(initial=-1), part["episodes"].max(initial=-1))) + 1
+    out = {k: np.concatenate(v) for k, v in chunks.items()}
+    state = out["observation.state"].astype(np.float64)
+    out["stats"] = {"observation.state": {"mean": state.mean(axis=0), "std": state.std(axis=0)}}
+    out["meta"] = first
+    out["episodes"] = np.concatenate(episodes)
     return out
 
 
@@ -188,7 +226,7 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
         "state_keys": meta["state_keys"],
         "env_id": meta["env_id"],
         "env_kwargs": {**meta["env_kwargs"], **cfg.env},
-        "dataset": str(cfg.dataset),
+        "dataset": cfg.dataset if isinstance(cfg.dataset, str) else [str(d) for d in cfg.dataset],
         "expert": meta["policy"],
     }
     torch.save(checkpoint, out / "policy.pt")

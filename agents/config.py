@@ -96,7 +96,7 @@ class BcEvalConfig:
 @dataclass
 class BcConfig:
     kind: str  # "bc"
-    dataset: str  # a dexgym LeRobot dataset folder
+    dataset: str | list[str]  # a dexgym LeRobot dataset folder, or several of one env (concatenated)
     model: BcModelConfig = field(default_factory=BcModelConfig)
     training: BcTrainingConfig = field(default_factory=BcTrainingConfig)
     eval: BcEvalConfig = field(default_factory=BcEvalConfig)
@@ -264,8 +264,12 @@ def validate_semantics(cfg: Any, source: str) -> None:
             raise ConfigError(f"{source}: key 'training.val_fraction' must be in [0, 1)")
         if cfg.training.epochs < 1 or cfg.training.batch_size < 1:
             raise ConfigError(f"{source}: keys 'training.epochs' and 'training.batch_size' must be positive")
-        if not Path(cfg.dataset).exists():
-            raise ConfigError(f"{source}: key 'dataset' = {cfg.dataset!r}: no such dataset folder")
+        folders = [cfg.dataset] if isinstance(cfg.dataset, str) else cfg.dataset
+        if not folders:
+            raise ConfigError(f"{source}: key 'dataset' is an empty list; expected one or more dataset folders")
+        for folder in folders:
+            if not Path(folder).exists():
+                raise ConfigError(f"{source}: key 'dataset' = {folder!r}: no such dataset folder")
 
 
 def config_to_dict(cfg: Any) -> dict[str, Any]:

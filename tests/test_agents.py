@@ -64,6 +64,17 @@ def test_previous_actions_by_hand():
     np.testing.assert_array_equal(previous_actions(a, ep), expected)
 
 
+def test_several_datasets_concatenate_with_distinct_episodes(demo_dataset):
+    from agents.bc import load_frames
+
+    one = load_frames(demo_dataset, only_success=False)
+    two = load_frames([demo_dataset, demo_dataset], only_success=False)
+    n = len(one["action"])
+    assert len(two["action"]) == 2 * n and len(two["episodes"]) == 2 * len(one["episodes"])
+    assert len(np.unique(two["episode_index"])) == 2 * len(np.unique(one["episode_index"]))
+    np.testing.assert_allclose(two["stats"]["observation.state"]["mean"], one["observation.state"].mean(0), rtol=1e-5)
+
+
 def test_bc_with_previous_action_feeds_back_its_own_action(tmp_path, demo_dataset):
     from agents.bc import load_bc_policy, run_bc
     from agents.config import load_config
