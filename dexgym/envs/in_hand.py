@@ -95,6 +95,14 @@ class InHandEnv(DexHandEnv):
     ``slip_distance_m``, ``n_tip_contacts``, ``thumb_contact``, ``settle_action`` (at reset),
     ``settle_attempts``.
 
+    **Workspace** (measured with the planner's NLP, see ``benchmarks/manipulation_table.py``): the seed-002
+    cylinder (6 cm across) spans about the largest opening of the DLR/HIT II's thumb and fingers. Every
+    five-fingertip grasp of it at the seed-002 centre has the four fingers' proximal flexion at its 5 deg limit
+    and the thumb's a/a near its -15 deg limit (no grasp exists with the flexions 3 deg inside their limits), so
+    with contacts that stick -- as they must to carry the object -- only a few of the commanded directions are
+    open (lowering it, -y; moving it along the fingers, +z). ``object=SLIM_CYLINDER,
+    start_offset_m=SLIM_START_OFFSET_M`` (r = 1.5 cm, 1 cm lower) is a set-up where the hand has room.
+
     Episode: ``episode_seconds`` = 4 s (100 steps at 25 Hz). Shared kwargs: see :class:`DexHandEnv`.
 
     Version history: v0 -- initial release.
@@ -105,6 +113,7 @@ class InHandEnv(DexHandEnv):
             above is accepted, whatever the task.
         translation_range_m: (low, high) magnitude of a commanded translation per axis (m).
         rotation_range_rad: (low, high) magnitude of a commanded rotation per axis (rad).
+        start_offset_m: offset (palm frame, m) of the object's start from the hand's grasp centre.
         **kwargs: :class:`DexHandEnv` kwargs (hand, object, obs_mode, control, ...).
     """
 

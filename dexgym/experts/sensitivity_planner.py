@@ -74,6 +74,8 @@ class SensitivityPlannerExpert(ExpertBase):
         max_rejections: after this many consecutive steps without a feasible grasp (the planner's ipopt fallback
             fails too) the expert stops planning and holds its last grasp: the target is out of reach (a stop
             criterion as seed 004's).
+        nlp_options: overrides of the planner's :class:`dexgym.planner.NLPOptions` (default friction cones at
+            0.7 mu, at least 0.5 N per contact, joint bounds 0.5 deg inside the limits: the env's settle grasp).
         synergy_planning: for a synergy hand, ``subspace`` plans with the NLP restricted to the synergy
             subspace (servo references ``qbar + P^T sigma``); ``project`` plans for the fully actuated hand and
             commands the nearest realisable references (least squares through the action transform).
@@ -98,6 +100,7 @@ class SensitivityPlannerExpert(ExpertBase):
         synergy_planning: str = "subspace",
         force_method: str = "qp",
         max_rejections: int = 5,
+        nlp_options: dict[str, Any] | None = None,
     ) -> None:
         super().__init__(env)
         from dexgym.hands.synergy import synergy_actuation
@@ -121,7 +124,9 @@ class SensitivityPlannerExpert(ExpertBase):
         self.force_method = force_method
         self.max_rejections = int(max_rejections)
         self.synergy = synergy_actuation(self.hand) if synergy_planning == "subspace" else None
-        options = NLPOptions(mu_safety=0.7, min_normal_n=0.5, joint_margin_rad=0.5 * DEG)
+        options = NLPOptions(
+            **{"mu_safety": 0.7, "min_normal_n": 0.5, "joint_margin_rad": 0.5 * DEG, **(nlp_options or {})}
+        )
         self.nlp = GraspNLP(self.hand, self.obj, options=options, synergy=self.synergy)
         self.planner = SensitivityPlanner(
             self.nlp, method=method, corrector_iterations=corrector_iterations, w_keep=w_keep, fallback_violation=1e-3
