@@ -214,6 +214,20 @@ def test_quality_info_keys_and_off_switch():
         assert key in info
     assert info["force_closure"] is True and info["epsilon"] > 0
     assert info["epsilon_error_bound"] >= 0
+    # epsilon is the Ferrari-Canny epsilon of the 4-edge primitive wrenches of the fingertip contacts
+    from dexgym.grasp.matrices import grasp_matrix
+    from dexgym.grasp.quality import grasp_epsilon
+    from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
+
+    u = env.unwrapped
+    slots = u.data.sensordata[u.scene.sensor_tip_contact].reshape(-1, TIP_CONTACT_WIDTH)
+    used = (slots[:, 0] > np.tile(np.arange(TIP_CONTACT_SLOTS), u.scene.n_fingers)) & (slots[:, 1] > 0)
+    s = slots[used]
+    frames = np.stack([s[:, 7:10], s[:, 10:13], np.cross(s[:, 7:10], s[:, 10:13])], axis=1)
+    g = grasp_matrix(s[:, 4:7], frames, u.data.xipos[u.scene.object_body])
+    exact = grasp_epsilon(g, u.obj.friction, 4, u.obj.bounding_radius_m)
+    assert exact - 1e-9 <= info["epsilon"] <= exact + info["epsilon_error_bound"] + 1e-9
+    assert grasp_epsilon(g, u.obj.friction, 8, u.obj.bounding_radius_m) >= exact  # 4 edges: a subset of the 8
     quiet = _unwrapped_check("dexgym/HoldForce-v0", disturbances=[], quality_info=False)
     _, info = quiet.reset(seed=0)
     _, _, _, _, info = quiet.step(info["settle_action"])

@@ -118,7 +118,7 @@ class DexHandEnv(gym.Env):
         mass_noise: relative half-width of the uniform object mass noise.
         slip_speed_threshold: tangential speed (m/s) above which a touching fingertip slips.
         quality_info: add grasp quality to every ``info`` (``force_closure``, ``epsilon``,
-            ``epsilon_error_bound``, ``friction_margin``; see :mod:`dexgym.envs.quality`; ~0.2 ms a step).
+            ``epsilon_error_bound``, ``friction_margin``; see :mod:`dexgym.envs.quality` for the cost).
         reward_weights: overrides of the task's reward weights (unknown keys are refused).
         render_mode: ``None`` or ``"rgb_array"``.
         width, height: rendered image size (pixels).

@@ -9,12 +9,21 @@ the seeds), about the object's centre of mass, with the object's friction coeffi
   the 8-sided pyramids); recomputed when the set of touching fingertips changes or a contact
   moves more than ``move_tol_m`` or turns more than ``turn_tol_rad`` since the last computation,
   else the last result is kept;
-* ``epsilon``: Ferrari-Canny epsilon of the primitive wrenches (moments divided by the object's
-  bounding radius), by :class:`~dexgym.grasp.monitor.EpsilonTracker` -- a cached hull with a rigorous
-  error bound ``epsilon_error_bound`` (the exact value lies in [epsilon - bound, epsilon]; the hull
-  is recomputed when the bound exceeds 0.02 or 30 % of epsilon).
+* ``epsilon``: Ferrari-Canny epsilon of the primitive wrenches of ``epsilon_edges``-sided pyramids
+  (default 4; moments divided by the object's bounding radius), by
+  :class:`~dexgym.grasp.monitor.EpsilonTracker` -- a cached hull with a rigorous error bound
+  ``epsilon_error_bound`` (the exact value lies in [epsilon - bound, epsilon]; the hull is
+  recomputed when the bound exceeds 0.02 or 30 % of epsilon). Where the force-closure test fails,
+  epsilon is 0 without a hull: the 4 edges are a subset of the test's 8 (same phase), so the origin
+  is then outside the 4-edge hull too.
 
-Cost: about 0.1-0.3 ms a step; ``quality_info=False`` turns it off.
+Why 4 edges for epsilon: the 6-D hull of 5 contacts x 8 edges has ~2000 facets and costs ~3 ms in
+qhull -- more than the 20 physics steps of an env step -- while 5 x 4 edges give ~380 facets at
+~0.5 ms, recomputed only when the cache's bound is exceeded. ``grasp_epsilon(G, mu, n_edges=8)``
+(:mod:`dexgym.grasp.quality`) gives the 8-edge value off-line.
+
+Cost (see ``benchmarks/env_throughput.py``, rows with quality on/off): tens of microseconds a step
+in a settled grasp, up to ~0.5 ms on steps whose contacts change; ``quality_info=False`` turns it off.
 """
 
 from __future__ import annotations
@@ -31,8 +40,13 @@ from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH, Scene
 class QualityInfo:
     """Per-step grasp quality of a scene (see the module docstring)."""
 
-    def __init__(self, scene: Scene, mu: float, torque_scale_m: float, n_edges: int = 8) -> None:
+    def __init__(
+        self, scene: Scene, mu: float, torque_scale_m: float, n_edges: int = 8, epsilon_edges: int = 4
+    ) -> None:
+        if n_edges % epsilon_edges:
+            raise ValueError(f"epsilon_edges={epsilon_edges} must divide n_edges={n_edges} (a subset of its edges)")
         self.scene, self.mu, self.length, self.n_edges = scene, float(mu), float(torque_scale_m), n_edges
+        self.epsilon_edges = int(epsilon_edges)
         self.move_tol_m, self.turn_tol_rad = 1e-3, np.deg2rad(2.0)
         self.tracker = EpsilonTracker(abs_tol=0.02, rel_tol=0.3)
         self.reset()
@@ -69,8 +83,8 @@ class QualityInfo:
         ):
             self._closure = bool(force_closure(g_mat, self.mu, self.n_edges).force_closure) if len(s) >= 2 else False
             self._key, self._points, self._normals = key, points.copy(), normals.copy()
-        if len(s) >= 2:
-            eps, bound = self.tracker(primitive_wrenches(g_mat, self.mu, self.n_edges, self.length), key)
+        if len(s) >= 2 and self._closure:
+            eps, bound = self.tracker(primitive_wrenches(g_mat, self.mu, self.epsilon_edges, self.length), key)
         else:
             eps, bound = 0.0, 0.0
         return {
