@@ -420,7 +420,7 @@ def ppo(args: argparse.Namespace) -> dict[str, Any]:
     cfg_path = ROOT / args.ppo_config
     cfg = yaml.safe_load(cfg_path.read_text())
     runs = {}
-    for mode in ("native", "subproc"):
+    for mode in args.ppo_order.split(","):
         out = Path(args.ppo_out) / mode
         if out.exists():
             shutil.rmtree(out)
@@ -443,6 +443,11 @@ def ppo(args: argparse.Namespace) -> dict[str, Any]:
         metrics["process_wall_s"] = time.time() - t0
         runs[mode] = metrics
         print(proc.stdout.strip().splitlines()[-1], flush=True)
+    return ppo_summary(args, cfg, runs)
+
+
+def ppo_summary(args: argparse.Namespace, cfg: dict[str, Any], runs: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The comparison table of two train.py runs (their metrics.json)."""
     evals = {m: r["evaluations"] for m, r in runs.items()}
     same = [(a["timesteps"], a["success_rate"], a["mean_return"]) for a in evals["native"]] == [
         (b["timesteps"], b["success_rate"], b["mean_return"]) for b in evals["subproc"]
@@ -452,8 +457,9 @@ def ppo(args: argparse.Namespace) -> dict[str, Any]:
         rets = [e["mean_return"] for e in evals["native"]]
         target_return = rets[0] + 0.5 * (max(rets) - rets[0]) if rets else float("nan")
     table = []
-    for mode, r in runs.items():
+    for mode, r in sorted(runs.items()):
         first = next((e for e in r["evaluations"] if e["mean_return"] >= target_return), None)
+        level = next((e for e in r["evaluations"] if e["success_rate"] >= args.success_level), None)
         table.append(
             {
                 "vectorization": mode,
@@ -461,16 +467,19 @@ def ppo(args: argparse.Namespace) -> dict[str, Any]:
                 "train_wall_time_s": r["train_wall_time_s"],
                 "s_per_1000_steps": 1000 * r["train_wall_time_s"] / r["timesteps"],
                 "time_to_target_success_s": r["time_to_target_s"],
+                f"time_to_success_{args.success_level:g}_s": level["wall_time_s"] if level else None,
                 "best_success_rate": max(e["success_rate"] for e in r["evaluations"]),
                 "time_to_mean_return_s": first["wall_time_s"] if first else None,
                 "steps_to_mean_return": first["timesteps"] if first else None,
             }
         )
     cols = ["vectorization", "timesteps", "train_wall_time_s", "s_per_1000_steps", "time_to_target_success_s"]
+    cols.append(f"time_to_success_{args.success_level:g}_s")
     cols += ["best_success_rate", "time_to_mean_return_s", "steps_to_mean_return"]
     print(format_table(table, cols))
     print(f"identical learning curves (timesteps, success, return per evaluation): {same}")
     return {
+        "success_level": args.success_level,
         "config": str(args.ppo_config),
         "overrides": args.ppo_set,
         "n_envs": cfg["env"]["n_envs"],
@@ -505,15 +514,17 @@ def main() -> None:
 
     multiprocessing.get_context(MP_CONTEXT).set_forkserver_preload(["dexgym", "gymnasium_robotics", "numpy"])
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--part", choices=["throughput", "ppo", "all"], default="throughput")
+    parser.add_argument("--part", choices=["throughput", "ppo", "ppo-summary", "all"], default="throughput")
     parser.add_argument("--n", type=int, nargs="+", default=[1, 8, 64, 256], help="numbers of envs")
     parser.add_argument("--env-steps", type=int, default=4096, help="env steps per measurement (>= 60 vector steps)")
     parser.add_argument("--repeats", type=int, default=2, help="timings of the robotics rows; the best is kept")
     parser.add_argument("--hold-n", type=int, default=8, help="envs of the HoldForce rows (0: skip them)")
     parser.add_argument("--ppo-config", default="configs/sb3/ppo_grasp_native.yaml")
     parser.add_argument("--ppo-out", default="/tmp/vec_ppo_benchmark")
+    parser.add_argument("--ppo-order", default="native,subproc", help="order of the two runs (the load may drift)")
     parser.add_argument("--ppo-set", action="append", default=[], metavar="KEY=VALUE", help="config override")
     parser.add_argument("--target-return", type=float, default=None, help="mean return for time-to-return")
+    parser.add_argument("--success-level", type=float, default=0.3, help="success rate for time-to-success")
     args = parser.parse_args()
     path = RESULTS_DIR / f"{RESULT}.json"
     payload = json.loads(path.read_text()) if path.exists() else {}
@@ -521,7 +532,15 @@ def main() -> None:
     if args.part in ("throughput", "all"):
         payload["throughput"] = throughput(args)
     if args.part in ("ppo", "all"):
-        payload["ppo"] = ppo(args)
+        key = "ppo" if args.ppo_order == "native,subproc" else "ppo_" + args.ppo_order.replace(",", "_")
+        payload[key] = {**ppo(args), "order": args.ppo_order}
+    if args.part == "ppo-summary":  # recompute the PPO table from the saved runs (no training)
+        import yaml
+
+        old = payload["ppo"]
+        cfg = yaml.safe_load((ROOT / old["config"]).read_text())
+        keep = {k: old[k] for k in ("overrides", "loadavg_after") if k in old}
+        payload["ppo"] = {**ppo_summary(args, cfg, old["runs"]), **keep}
     RESULTS_DIR.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(payload, indent=2, default=float))
     print(f"wrote {path}")
