@@ -15,6 +15,11 @@ successful episodes only (at most ``--max-attempts`` episodes are tried). Env kw
 episodes are the same (the same seeds, frames and actions) as a one-at-a-time collection -- unless
 ``--only-success``, where which seeds are tried last can differ -- and they land in the dataset in
 the order they finish. Ids without a native vector env refuse it.
+
+Data for behaviour cloning beyond clean demonstrations: ``--action-noise SIGMA`` (DART: the env
+executes the expert's action plus correlated noise, the dataset's ``action.expert`` keeps the
+expert's own action as the label) and ``--executor MODEL`` (DAgger: a trained policy acts and the
+expert, running alongside, labels its states). BC trains on ``action.expert``.
 """
 
 from __future__ import annotations
@@ -60,6 +65,7 @@ def collect(
     num_envs: int = 1,
     action_noise: float = 0.0,
     action_noise_rho: float = 0.9,
+    executor: str | Path | None = None,
 ) -> dict[str, Any]:
     """Run ``expert`` on ``env_id`` until the dataset at ``out`` holds ``episodes`` episodes.
 
@@ -71,6 +77,12 @@ def collect(
     so the states drift off the expert's path the way a learned policy's do, while the dataset's
     ``action.expert`` keeps the expert's own (noise-free) action there as the label to clone.
     ``action`` is what was executed, so replay stays exact. The noise is seeded by the episode seed.
+
+    ``executor`` (a BC checkpoint ``.pt`` or an SB3 model ``.zip``) collects DAgger data (Ross et
+    al., 2011): the trained policy acts, the expert runs alongside on the same observations and its
+    action is recorded as ``action.expert`` -- the expert's labels on the states the learner visits.
+    (The expert's own state -- closing progress, filters -- evolves on those observations, as when it
+    acts.) With ``action_noise`` the noise is added to the executor's action.
 
     Returns a summary: episodes saved, attempts, successes, dataset path.
     """
@@ -87,16 +99,25 @@ def collect(
     if not (0.0 <= action_noise_rho < 1.0):
         raise ValueError(f"action_noise_rho={action_noise_rho!r} is invalid; expected 0 <= rho < 1")
     noise = _ActionNoise(action_noise, action_noise_rho) if action_noise > 0 else None
+    if executor is not None and num_envs > 1:
+        raise ValueError(f"executor={str(executor)!r} needs num_envs=1 (got {num_envs}): DAgger runs one env")
     if num_envs > 1:
         args = (env_id, expert, episodes, out, env_kwargs, expert_config, seed, only_success, max_attempts, progress)
         return _collect_vector(*args, num_envs, noise)
     env = gym.make(env_id, **(env_kwargs or {}))
     policy = make_expert(expert, env, **(expert_config or {}))
+    learner = None
+    config = _recorded_config(expert_config, noise)
+    if executor is not None:
+        from agents.loading import load_policy
+
+        learner, _ = load_policy(executor, env_id)
+        config = {**(config or {}), "executor": str(executor)}
     rec = RecordEpisodes(
         env,
         out,
         policy_name=expert,
-        policy_config=_recorded_config(expert_config, noise),
+        policy_config=config,
         diagnostics=lambda: policy.diagnostics,
         only_success=only_success,
         base_seed=seed,
@@ -116,12 +137,20 @@ def collect(
         if noise is not None:
             noise.reset(env.action_space.shape, rec._seed)
         done = False
+        learner_state, episode_start = None, np.ones((1,), dtype=bool)
         while not done:
             action = policy.act(obs, info)
-            if noise is None:
+            executed = action
+            if learner is not None:
+                executed, learner_state = learner.predict(
+                    obs, state=learner_state, episode_start=episode_start, deterministic=True
+                )
+                episode_start = np.zeros((1,), dtype=bool)
+            if noise is not None:
+                executed = noise.apply(np.asarray(executed, dtype=np.float64))
+            if executed is action:
                 obs, _, terminated, truncated, info = rec.step(action)
             else:
-                executed = noise.apply(np.asarray(action, dtype=np.float64))
                 obs, _, terminated, truncated, info = rec.step(executed, expert_action=action)
             done = terminated or truncated
         attempts += 1
@@ -302,6 +331,12 @@ def main(argv: list[str] | None = None) -> int:
         help="DART collection: execute expert + AR(1) noise of this std (normalised units); label = expert action",
     )
     parser.add_argument("--action-noise-rho", type=float, default=0.9, help="AR(1) correlation of that noise")
+    parser.add_argument(
+        "--executor",
+        default=None,
+        metavar="MODEL",
+        help="DAgger collection: this BC (.pt) or SB3 (.zip) policy acts, the expert labels (action.expert)",
+    )
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     try:
@@ -321,6 +356,7 @@ def main(argv: list[str] | None = None) -> int:
             num_envs=args.num_envs,
             action_noise=args.action_noise,
             action_noise_rho=args.action_noise_rho,
+            executor=args.executor,
         )
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)

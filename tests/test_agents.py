@@ -185,3 +185,40 @@ def test_force_net_config_runs(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     metrics = json.loads((tmp_path / "fn" / "metrics.json").read_text())
     assert metrics["optimizer_solve_median_s"] > 0 and "speedup_single_numpy" in metrics
+
+
+def test_dagger_collection_executes_the_learner_and_records_expert_labels(tmp_path, demo_dataset):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from agents.bc import load_bc_policy, run_bc
+    from dexgym.data import read_metadata, replay
+
+    cfg = yaml.safe_load((ROOT / "configs/bc/hold_force.yaml").read_text())
+    cfg["dataset"] = str(demo_dataset)
+    cfg["model"]["use_prev_action"] = True
+    cfg["training"].update(epochs=1, output_dir=str(tmp_path / "bc"), only_success=False)
+    cfg["eval"]["episodes"] = 0
+    path = tmp_path / "bc.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    run_bc(load_config(path), str(path), log=lambda *_: None)
+    ckpt = tmp_path / "bc" / "policy.pt"
+    root = tmp_path / "dagger"
+    kw = {"disturbances": [], "max_episode_steps": 15}
+    collect("dexgym/HoldForce-v0", "hold_settle", 1, root, seed=4, progress=False, env_kwargs=kw, executor=ckpt)
+    hf = LeRobotDataset("dexgym/local", root=root, video_backend="pyav").hf_dataset.with_format("numpy")
+    executed, label = np.asarray(hf["action"]), np.asarray(hf["action.expert"])
+    # The learner's actions, fed back its own previous action, are what the env executed.
+    import gymnasium as gym
+
+    policy = load_bc_policy(ckpt)
+    env = gym.make("dexgym/HoldForce-v0", **kw)
+    obs, _ = env.reset(seed=4)
+    state, start = None, np.ones(1, dtype=bool)
+    for t in range(3):
+        a, state = policy.predict(obs, state, start)
+        start = np.zeros(1, dtype=bool)
+        np.testing.assert_allclose(executed[t], a, atol=1e-6)
+        obs, *_ = env.step(a)
+    assert not np.allclose(executed, label)  # the labels are the expert's, not the learner's
+    assert read_metadata(root)["policy_config"]["executor"] == str(ckpt)
+    assert replay(root, 0).ok(atol=1e-5)
