@@ -82,7 +82,9 @@ def main() -> None:
     parser.add_argument("--control", default="position")
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     args = parser.parse_args()
-    jobs = [(e, h, o, args.episodes, args.seed, args.control) for e in args.envs for h in args.hands for o in args.objects]
+    jobs = [
+        (e, h, o, args.episodes, args.seed, args.control) for e in args.envs for h in args.hands for o in args.objects
+    ]
     with ProcessPoolExecutor(args.workers) as pool:
         rows = list(pool.map(run_row, *zip(*jobs, strict=True)))
     cols = ["env", "hand", "object", "episodes", "success", "ci95_lo", "ci95_hi", "dropped", "grip_n", "slip_steps"]
