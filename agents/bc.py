@@ -207,7 +207,7 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
             opt.zero_grad()
             loss.backward()
             opt.step()
-            total += float(loss) * len(b)
+            total += loss.item() * len(b)
         net.eval()
         with torch.no_grad():
             val = float(nn.functional.mse_loss(net(s_va, t_va), a_va)) if len(s_va) else float("nan")

@@ -60,8 +60,9 @@ def plot_curves(runs: dict[str, dict], out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(TASKS), figsize=(6 * len(TASKS), 4), squeeze=False)
-    for ax, task in zip(axes[0], TASKS, strict=True):
+    tasks = [t for t in TASKS if any(n.startswith(t + "_") for n in runs)] or list(TASKS)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(6 * len(tasks), 4), squeeze=False)
+    for ax, task in zip(axes[0], tasks, strict=True):
         for name, m in runs.items():
             if not name.startswith(task):
                 continue
@@ -101,6 +102,14 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a few-minute smoke run of the same pipeline")
     parser.add_argument("--episodes", type=int, default=200, help="expert episodes per task")
     parser.add_argument("--rl-steps", type=int, default=None, help="override every RL run's budget")
+    parser.add_argument("--tasks", nargs="+", choices=list(TASKS), default=list(TASKS), help="tasks to run")
+    parser.add_argument("--algos", nargs="+", choices=["ppo", "sac"], default=["ppo", "sac"], help="RL algorithms")
+    parser.add_argument(
+        "--ppo-config",
+        choices=["native", "standard"],
+        default="native",
+        help="PPO config: configs/sb3/ppo_<task>_native.yaml (16 envs in one mujoco.batch) or ppo_<task>.yaml (2 envs)",
+    )
     args = parser.parse_args()
     out = RESULTS_DIR / "learning"
     out.mkdir(parents=True, exist_ok=True)
@@ -113,7 +122,8 @@ def main() -> None:
     runs: dict[str, dict] = {}
     timings: dict[str, float] = {}
 
-    for task, (env_id, expert) in TASKS.items():
+    for task in args.tasks:
+        env_id, expert = TASKS[task]
         ds = data_dir / f"{expert}{'_quick' if args.quick else ''}"
         timings[f"collect_{task}"] = sh(
             ["-m", "dexgym.collect", "--env", env_id, "--expert", expert, "--episodes", str(n_demo), "--out", str(ds),
@@ -132,7 +142,7 @@ def main() -> None:
             {"task": task, "policy": "bc", "success": bc["success_rate"], "ci95": bc["success_ci95"],
              "return": bc["mean_return"], "vs_expert": ratio}
         )  # fmt: skip
-        for algo in ("ppo", "sac"):
+        for algo in args.algos:
             for warm in (False, True):
                 name = f"{task}_{algo}{'_demos' if warm else ''}"
                 run_out = runs_dir / name
@@ -146,11 +156,13 @@ def main() -> None:
                 if warm:
                     mode = "bc_actor" if algo == "ppo" else "replay_buffer"
                     sets += ["--set", f"warm_start.dataset={ds}", "--set", f"warm_start.mode={mode}"]
-                timings[name] = sh(["train.py", f"configs/sb3/{algo}_{task}.yaml", *sets], out / f"{name}.log")
+                suffix = "_native" if algo == "ppo" and args.ppo_config == "native" else ""
+                config = f"configs/sb3/{algo}_{task}{suffix}.yaml"
+                timings[name] = sh(["train.py", config, *sets], out / f"{name}.log")
                 m = json.loads((run_out / "metrics.json").read_text())
                 runs[name] = m
                 final = m["final"]
-                table.append({"task": task, "policy": f"{algo}{' + demos' if warm else ''}",
+                table.append({"task": task, "policy": f"{algo}{' + demos' if warm else ''}", "config": config,
                               "success": final["success_rate"], "ci95": final["success_ci95"],
                               "return": final["mean_return"], "steps": m["timesteps"],
                               "train_min": m["train_wall_time_s"] / 60})  # fmt: skip
