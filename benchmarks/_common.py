@@ -41,6 +41,8 @@ def format_table(rows: list[dict[str, Any]], columns: list[str], floatfmt: str =
     def cell(v: Any) -> str:
         if isinstance(v, float):
             return floatfmt.format(v)
+        if isinstance(v, list | tuple) and v and all(isinstance(x, float) for x in v):
+            return "[" + ", ".join(floatfmt.format(x) for x in v) + "]"
         return str(v)
 
     lines = ["| " + " | ".join(columns) + " |", "|" + "|".join("---" for _ in columns) + "|"]

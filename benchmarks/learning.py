@@ -5,17 +5,26 @@ Runs the three user journeys end to end, each as its one command:
 1. collect expert demonstrations (``python -m dexgym.collect``) for Grasp-v0 and HoldForce-v0;
 2. behaviour cloning from them (``python train.py configs/bc/<task>.yaml``), evaluated with the
    common evaluator; target: >= 90 % of the expert's success rate;
-3. PPO and SAC from the shipped configs (``python train.py configs/sb3/...``) for a fixed budget,
+3. PPO (the native 16-env configs by default) and SAC from the shipped configs
+   (``python train.py configs/sb3/...``) for a fixed budget,
    with and without demonstrations (PPO: a BC-pretrained actor; SAC: demonstrations in its
    replay buffer), with learning curves;
 
 plus the seed-000 force network (``python train.py configs/force_net/seed000.yaml``).
 Writes ``benchmarks/results/learning.json`` and PNG plots under ``benchmarks/results/learning/``.
 
-Expensive (not in CI): about 1.5 h on 2 cores with the defaults; ``--quick`` runs a
-few-minute smoke version of the same pipeline.
+Behaviour cloning is run twice: plain BC on the expert's 200 episodes (the issue's measure), and
+the recipe that works for these closed-loop tasks -- DART (``collect --action-noise``: the env runs
+the expert's action plus AR(1) noise, the dataset keeps the expert's own action as the label) with
+the previous action as an input, then DAgger rounds (``collect --executor``: the last clone acts,
+the expert labels what it would have done).
+
+Expensive (not in CI): ~1 h per task on 2 cores with the defaults; each task's results are merged
+into the JSON as soon as it finishes, so tasks can be run separately. ``--quick`` runs a
+few-minute smoke version of the same pipeline (written to ``learning_quick.json``).
 
     python benchmarks/learning.py
+    python benchmarks/learning.py --tasks hold_force
     python benchmarks/learning.py --quick
 """
 
@@ -73,7 +82,8 @@ def plot_curves(runs: dict[str, dict], out: Path) -> None:
         ax.set_xlabel("environment steps")
         ax.set_ylabel("success rate (common evaluator)")
         ax.set_ylim(-0.02, 1.02)
-        ax.legend(fontsize=8)
+        if ax.lines:
+            ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "learning_curves.png", dpi=110)
     plt.close(fig)
@@ -97,51 +107,88 @@ def plot_bars(rows: list[dict], out: Path) -> None:
     plt.close(fig)
 
 
+def bc_row(task: str, policy: str, metrics_path: Path, expert_success: float, **extra) -> dict:
+    bc = json.loads(metrics_path.read_text())["evaluation"]
+    ratio = bc["success_rate"] / max(expert_success, 1e-9)
+    row = {"task": task, "policy": policy, "success": bc["success_rate"], "ci95": bc["success_ci95"]}
+    return {**row, "return": bc["mean_return"], "vs_expert": ratio, **extra}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="a few-minute smoke run of the same pipeline")
     parser.add_argument("--episodes", type=int, default=200, help="expert episodes per task")
     parser.add_argument("--rl-steps", type=int, default=None, help="override every RL run's budget")
     parser.add_argument("--tasks", nargs="+", choices=list(TASKS), default=list(TASKS), help="tasks to run")
-    parser.add_argument("--algos", nargs="+", choices=["ppo", "sac"], default=["ppo", "sac"], help="RL algorithms")
+    parser.add_argument("--algos", nargs="*", choices=["ppo", "sac"], default=["ppo", "sac"], help="RL algorithms")
     parser.add_argument(
         "--ppo-config",
         choices=["native", "standard"],
         default="native",
         help="PPO config: configs/sb3/ppo_<task>_native.yaml (16 envs in one mujoco.batch) or ppo_<task>.yaml (2 envs)",
     )
+    parser.add_argument("--dart-sigma", type=float, default=0.02, help="DART action-noise std (normalised units)")
+    parser.add_argument("--dagger-rounds", type=int, default=3, help="DAgger rounds after the DART clone (0: none)")
+    parser.add_argument("--dagger-episodes", type=int, default=100, help="episodes per DAgger round")
+    parser.add_argument("--no-dart", action="store_true", help="plain BC only (no DART/DAgger recipe)")
     args = parser.parse_args()
     out = RESULTS_DIR / "learning"
     out.mkdir(parents=True, exist_ok=True)
     runs_dir = ROOT / "runs" / "learning"
     data_dir = ROOT / "datasets"
+    tag = "_quick" if args.quick else ""
     n_demo = 6 if args.quick else args.episodes
     n_eval = 5 if args.quick else 50
     rl_steps = args.rl_steps or (2048 if args.quick else None)
-    table: list[dict] = []
-    runs: dict[str, dict] = {}
-    timings: dict[str, float] = {}
+    result_path = RESULTS_DIR / f"learning{tag}.json"
+    previous = json.loads(result_path.read_text()) if result_path.exists() else {}
+    per_task: dict[str, dict] = previous.get("tasks", {})  # earlier runs of other tasks are kept
 
     for task in args.tasks:
         env_id, expert = TASKS[task]
-        ds = data_dir / f"{expert}{'_quick' if args.quick else ''}"
-        timings[f"collect_{task}"] = sh(
-            ["-m", "dexgym.collect", "--env", env_id, "--expert", expert, "--episodes", str(n_demo), "--out", str(ds),
-             "--no-progress"], out / f"collect_{task}.log",
-        )  # fmt: skip
+        table: list[dict] = []
+        runs: dict[str, dict] = {}
+        timings: dict[str, float] = {}
+        collect = ["-m", "dexgym.collect", "--env", env_id, "--expert", expert, "--no-progress"]
+        ds = data_dir / f"{expert}{tag}"
+        timings["collect"] = sh([*collect, "--episodes", str(n_demo), "--out", str(ds)], out / f"collect_{task}.log")
         ex = evaluate_expert(env_id, expert, n_eval)
         table.append({"task": task, "policy": expert, **ex})
+        epochs = ["--set", "training.epochs=3"] if args.quick else []
+        # 1. plain BC on the expert's own episodes
         bc_out = runs_dir / f"bc_{task}"
         sets = ["--set", f"dataset={ds}", "--set", f"training.output_dir={bc_out}", "--set", f"eval.episodes={n_eval}"]
-        if args.quick:
-            sets += ["--set", "training.epochs=3"]
-        timings[f"bc_{task}"] = sh(["train.py", f"configs/bc/{task}.yaml", *sets], out / f"bc_{task}.log")
-        bc = json.loads((bc_out / "metrics.json").read_text())["evaluation"]
-        ratio = bc["success_rate"] / max(ex["success"], 1e-9)
-        table.append(
-            {"task": task, "policy": "bc", "success": bc["success_rate"], "ci95": bc["success_ci95"],
-             "return": bc["mean_return"], "vs_expert": ratio}
-        )  # fmt: skip
+        timings["bc"] = sh(["train.py", f"configs/bc/{task}.yaml", *sets, *epochs], out / f"bc_{task}.log")
+        table.append(bc_row(task, "bc", bc_out / "metrics.json", ex["success"], episodes=n_demo))
+        # 2. DART (the env executes expert + AR(1) noise, the label stays the expert's) + previous action
+        #    as input, then DAgger rounds (the last clone acts, the expert labels)
+        if not args.no_dart:
+            dart = data_dir / f"{expert}_dart{tag}"
+            timings["collect_dart"] = sh(
+                [*collect, "--episodes", str(n_demo), "--seed", "5000", "--action-noise", str(args.dart_sigma),
+                 "--out", str(dart)], out / f"collect_{task}_dart.log",
+            )  # fmt: skip
+            sets_ = [ds, dart]
+            prev = None
+            for r in range(args.dagger_rounds + 1):
+                if r > 0:
+                    agg = data_dir / f"{expert}_dagger{r}{tag}"
+                    timings[f"collect_dagger{r}"] = sh(
+                        [*collect, "--episodes", str(6 if args.quick else args.dagger_episodes),
+                         "--seed", str(9000 + 1000 * r), "--executor", str(prev / "policy.pt"), "--out", str(agg)],
+                        out / f"collect_{task}_dagger{r}.log",
+                    )  # fmt: skip
+                    sets_.append(agg)
+                name = f"bc_{task}_dart" + (f"_dagger{r}" if r else "")
+                bc_out = runs_dir / name
+                sets = ["--set", f"dataset=[{', '.join(str(x) for x in sets_)}]", "--set", "model.use_prev_action=true",
+                        "--set", "training.only_success=false", "--set", f"training.output_dir={bc_out}",
+                        "--set", f"eval.episodes={n_eval}"]  # fmt: skip
+                timings[name] = sh(["train.py", f"configs/bc/{task}.yaml", *sets, *epochs], out / f"{name}.log")
+                label = "bc, DART" + (f" + DAgger x{r}" if r else "")
+                n_eps = 2 * n_demo + r * (6 if args.quick else args.dagger_episodes)
+                table.append(bc_row(task, label, bc_out / "metrics.json", ex["success"], episodes=n_eps))
+                prev = bc_out
         for algo in args.algos:
             for warm in (False, True):
                 name = f"{task}_{algo}{'_demos' if warm else ''}"
@@ -160,28 +207,33 @@ def main() -> None:
                 config = f"configs/sb3/{algo}_{task}{suffix}.yaml"
                 timings[name] = sh(["train.py", config, *sets], out / f"{name}.log")
                 m = json.loads((run_out / "metrics.json").read_text())
-                runs[name] = m
+                runs[name] = {"evaluations": m.get("evaluations", []), "timesteps": m["timesteps"]}
                 final = m["final"]
                 table.append({"task": task, "policy": f"{algo}{' + demos' if warm else ''}", "config": config,
                               "success": final["success_rate"], "ci95": final["success_ci95"],
                               "return": final["mean_return"], "steps": m["timesteps"],
                               "train_min": m["train_wall_time_s"] / 60})  # fmt: skip
+        per_task[task] = {"table": table, "runs": runs, "timings_s": timings}
+        write_json(f"learning{tag}", {**previous, "tasks": per_task, "quick": args.quick})  # after every task
     fn_out = runs_dir / "force_net"
     fn_sets = ["--set", f"output_dir={fn_out}"] + (
         ["--set", "episodes=4", "--set", "max_iter=200"] if args.quick else []
     )
-    timings["force_net"] = sh(["train.py", "configs/force_net/seed000.yaml", *fn_sets], out / "force_net.log")
-    force_net = json.loads((fn_out / "metrics.json").read_text())
+    t_fn = sh(["train.py", "configs/force_net/seed000.yaml", *fn_sets], out / "force_net.log")
+    force_net = {**json.loads((fn_out / "metrics.json").read_text()), "wall_s": t_fn}
+    table = [row for t in TASKS if t in per_task for row in per_task[t]["table"]]
+    runs = {name: m for t in TASKS if t in per_task for name, m in per_task[t]["runs"].items()}
     plot_curves(runs, out)
     plot_bars(table, out)
-    print(format_table(table, ["task", "policy", "success", "ci95", "return", "vs_expert", "steps", "train_min"]))
+    cols = ["task", "policy", "episodes", "success", "ci95", "return", "vs_expert", "steps", "train_min"]
+    print(format_table(table, cols))
     print(
         f"seed-000 network: force error {100 * force_net['test_rel_force_error_mean']:.1f} % (mean), "
         f"{force_net['speedup_single_numpy']:.0f}x faster per pattern (numpy), "
         f"{force_net['speedup_batched']:.0f}x batched"
     )
-    payload = {"table": table, "force_net": force_net, "timings_s": timings, "quick": args.quick}
-    print(f"wrote {write_json('learning', payload)}")
+    payload = {"tasks": per_task, "table": table, "force_net": force_net, "quick": args.quick}
+    print(f"wrote {write_json(f'learning{tag}', payload)}")
 
 
 if __name__ == "__main__":
