@@ -141,8 +141,13 @@ def main() -> None:
     n_eval = 5 if args.quick else 50
     rl_steps = args.rl_steps or (2048 if args.quick else None)
     result_path = RESULTS_DIR / f"learning{tag}.json"
-    previous = json.loads(result_path.read_text()) if result_path.exists() else {}
-    per_task: dict[str, dict] = previous.get("tasks", {})  # earlier runs of other tasks are kept
+
+    def save(**fields) -> tuple[Path, dict]:
+        """Merge into the results file as it is now (other tasks may be run by another process)."""
+        current = json.loads(result_path.read_text()) if result_path.exists() else {}
+        current.pop("machine", None)
+        tasks = {**current.get("tasks", {}), **fields.pop("tasks", {})}
+        return write_json(f"learning{tag}", {**current, **fields, "tasks": tasks}), tasks
 
     for task in args.tasks:
         env_id, expert = TASKS[task]
@@ -213,14 +218,14 @@ def main() -> None:
                               "success": final["success_rate"], "ci95": final["success_ci95"],
                               "return": final["mean_return"], "steps": m["timesteps"],
                               "train_min": m["train_wall_time_s"] / 60})  # fmt: skip
-        per_task[task] = {"table": table, "runs": runs, "timings_s": timings}
-        write_json(f"learning{tag}", {**previous, "tasks": per_task, "quick": args.quick})  # after every task
+        save(tasks={task: {"table": table, "runs": runs, "timings_s": timings}}, quick=args.quick)  # after every task
     fn_out = runs_dir / "force_net"
     fn_sets = ["--set", f"output_dir={fn_out}"] + (
         ["--set", "episodes=4", "--set", "max_iter=200"] if args.quick else []
     )
     t_fn = sh(["train.py", "configs/force_net/seed000.yaml", *fn_sets], out / "force_net.log")
     force_net = {**json.loads((fn_out / "metrics.json").read_text()), "wall_s": t_fn}
+    _, per_task = save()
     table = [row for t in TASKS if t in per_task for row in per_task[t]["table"]]
     runs = {name: m for t in TASKS if t in per_task for name, m in per_task[t]["runs"].items()}
     plot_curves(runs, out)
@@ -232,8 +237,8 @@ def main() -> None:
         f"{force_net['speedup_single_numpy']:.0f}x faster per pattern (numpy), "
         f"{force_net['speedup_batched']:.0f}x batched"
     )
-    payload = {"tasks": per_task, "table": table, "force_net": force_net, "quick": args.quick}
-    print(f"wrote {write_json(f'learning{tag}', payload)}")
+    path, _ = save(table=table, force_net=force_net, quick=args.quick)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":
