@@ -44,6 +44,7 @@ except ImportError:  # pragma: no cover
 
 ROOT = Path(__file__).resolve().parents[1]
 TASKS = {"grasp": ("dexgym/Grasp-v0", "grasp_qp"), "hold_force": ("dexgym/HoldForce-v0", "hold_qp")}
+POLICY_ORDER = ("grasp_qp", "hold_qp", "bc", "bc, DART", "ppo", "sac")
 
 
 def sh(args: list[str], log: Path) -> float:
@@ -131,7 +132,9 @@ def main() -> None:
     parser.add_argument("--dagger-rounds", type=int, default=3, help="DAgger rounds after the DART clone (0: none)")
     parser.add_argument("--dagger-episodes", type=int, default=100, help="episodes per DAgger round")
     parser.add_argument("--no-dart", action="store_true", help="plain BC only (no DART/DAgger recipe)")
+    parser.add_argument("--skip-bc", action="store_true", help="no cloning (e.g. to run the RL part on its own)")
     args = parser.parse_args()
+    args.no_dart = args.no_dart or args.skip_bc
     out = RESULTS_DIR / "learning"
     out.mkdir(parents=True, exist_ok=True)
     runs_dir = ROOT / "runs" / "learning"
@@ -146,7 +149,18 @@ def main() -> None:
         """Merge into the results file as it is now (other tasks may be run by another process)."""
         current = json.loads(result_path.read_text()) if result_path.exists() else {}
         current.pop("machine", None)
-        tasks = {**current.get("tasks", {}), **fields.pop("tasks", {})}
+        tasks = current.get("tasks", {})
+        for task, new in fields.pop("tasks", {}).items():  # rows replace the rows of the same policy
+            old = tasks.get(task, {"table": [], "runs": {}, "timings_s": {}})
+            names = {r["policy"] for r in new["table"]}
+            merged = [r for r in old["table"] if r["policy"] not in names] + new["table"]
+            order = {name: i for i, name in enumerate(POLICY_ORDER)}
+            merged.sort(key=lambda r: order.get(r["policy"].split(" + DAgger")[0].split(" + demos")[0], 99))
+            tasks[task] = {
+                "table": merged,
+                "runs": {**old["runs"], **new["runs"]},
+                "timings_s": {**old["timings_s"], **new["timings_s"]},
+            }
         return write_json(f"learning{tag}", {**current, **fields, "tasks": tasks}), tasks
 
     for task in args.tasks:
@@ -163,8 +177,9 @@ def main() -> None:
         # 1. plain BC on the expert's own episodes
         bc_out = runs_dir / f"bc_{task}"
         sets = ["--set", f"dataset={ds}", "--set", f"training.output_dir={bc_out}", "--set", f"eval.episodes={n_eval}"]
-        timings["bc"] = sh(["train.py", f"configs/bc/{task}.yaml", *sets, *epochs], out / f"bc_{task}.log")
-        table.append(bc_row(task, "bc", bc_out / "metrics.json", ex["success"], episodes=n_demo))
+        if not args.skip_bc:
+            timings["bc"] = sh(["train.py", f"configs/bc/{task}.yaml", *sets, *epochs], out / f"bc_{task}.log")
+            table.append(bc_row(task, "bc", bc_out / "metrics.json", ex["success"], episodes=n_demo))
         # 2. DART (the env executes expert + AR(1) noise, the label stays the expert's) + previous action
         #    as input, then DAgger rounds (the last clone acts, the expert labels)
         if not args.no_dart:
