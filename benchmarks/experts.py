@@ -6,7 +6,7 @@ Wilson interval, mean grip force (N), slip steps per episode, the expert's media
 
 Usage::
 
-    python benchmarks/experts.py                 # 200 episodes per row, both hands (~25 min on 2 cores)
+    python benchmarks/experts.py                 # 200 episodes per row, both hands (~30 min on one worker)
     python benchmarks/experts.py --episodes 20   # a quick look
     python benchmarks/experts.py --hands dlr_hit2 --objects cylinder box
 """

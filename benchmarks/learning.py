@@ -168,11 +168,16 @@ def main() -> None:
         table: list[dict] = []
         runs: dict[str, dict] = {}
         timings: dict[str, float] = {}
+
+        def commit() -> None:  # after every row: a killed run keeps what it finished
+            save(tasks={task: {"table": table, "runs": runs, "timings_s": timings}}, quick=args.quick)  # noqa: B023
+
         collect = ["-m", "dexgym.collect", "--env", env_id, "--expert", expert, "--no-progress"]
         ds = data_dir / f"{expert}{tag}"
         timings["collect"] = sh([*collect, "--episodes", str(n_demo), "--out", str(ds)], out / f"collect_{task}.log")
         ex = evaluate_expert(env_id, expert, n_eval)
         table.append({"task": task, "policy": expert, **ex})
+        commit()
         epochs = ["--set", "training.epochs=3"] if args.quick else []
         # 1. plain BC on the expert's own episodes
         bc_out = runs_dir / f"bc_{task}"
@@ -180,6 +185,7 @@ def main() -> None:
         if not args.skip_bc:
             timings["bc"] = sh(["train.py", f"configs/bc/{task}.yaml", *sets, *epochs], out / f"bc_{task}.log")
             table.append(bc_row(task, "bc", bc_out / "metrics.json", ex["success"], episodes=n_demo))
+            commit()
         # 2. DART (the env executes expert + AR(1) noise, the label stays the expert's) + previous action
         #    as input, then DAgger rounds (the last clone acts, the expert labels)
         if not args.no_dart:
@@ -208,6 +214,7 @@ def main() -> None:
                 label = "bc, DART" + (f" + DAgger x{r}" if r else "")
                 n_eps = 2 * n_demo + r * (6 if args.quick else args.dagger_episodes)
                 table.append(bc_row(task, label, bc_out / "metrics.json", ex["success"], episodes=n_eps))
+                commit()
                 prev = bc_out
         for algo in args.algos:
             for warm in (False, True):
@@ -233,7 +240,7 @@ def main() -> None:
                               "success": final["success_rate"], "ci95": final["success_ci95"],
                               "return": final["mean_return"], "steps": m["timesteps"],
                               "train_min": m["train_wall_time_s"] / 60})  # fmt: skip
-        save(tasks={task: {"table": table, "runs": runs, "timings_s": timings}}, quick=args.quick)  # after every task
+                commit()
     fn_out = runs_dir / "force_net"
     fn_sets = ["--set", f"output_dir={fn_out}"] + (
         ["--set", "episodes=4", "--set", "max_iter=200"] if args.quick else []
