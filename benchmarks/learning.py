@@ -99,7 +99,10 @@ def plot_bars(rows: list[dict], out: Path) -> None:
     fig, ax = plt.subplots(figsize=(9, 4))
     labels = [f"{r['task']}\n{r['policy']}" for r in rows]
     vals = [r["success"] for r in rows]
-    errs = [[r["success"] - r["ci95"][0] for r in rows], [r["ci95"][1] - r["success"] for r in rows]]
+    errs = [
+        [max(0.0, r["success"] - r["ci95"][0]) for r in rows],
+        [max(0.0, r["ci95"][1] - r["success"]) for r in rows],
+    ]
     ax.bar(range(len(rows)), vals, yerr=errs, capsize=3)
     ax.set_xticks(range(len(rows)), labels, fontsize=7)
     ax.set_ylabel("success rate (95 % Wilson interval)")
