@@ -342,6 +342,22 @@ class TactileSensor:
         self._u_table, self._v_table = tables
         self._inv_s = 1.0 / s
 
+    def read_contacts(
+        self, slots: list[float], tip_xmat: list[list[float]], stride: int, width: int, centroids: bool = True
+    ) -> tuple[TactileFrame, np.ndarray | None]:
+        """One step's reading from the contact-sensor slots: the taxel frame and, with the shear
+        channel (``tangential``), the (n_fingers, 3) tangential forces (else None).
+
+        ``tip_xmat`` empty means no fingertip touches: the frame is then the all-zero reading (it
+        still passes through the sensor model: noise, latency). Args as :meth:`read_slots`.
+        """
+        if tip_xmat:
+            frame = self.read_slots(slots, tip_xmat, stride, width, centroids=centroids)
+        else:
+            frame = self.read(np.zeros(self.shape), summarise=False)
+        tangential = self.read_tangential(slots, tip_xmat, stride, width) if self.tangential else None
+        return frame, tangential
+
     def read_slots(
         self, slots: list[float], tip_xmat: list[list[float]], stride: int, width: int, centroids: bool = True
     ) -> TactileFrame:

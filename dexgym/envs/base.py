@@ -558,14 +558,11 @@ class DexHandEnv(gym.Env):
         # rows: fingertip normal force, tangential force, other-link force (N), slip speed (m/s)
         self._force_table = np.array([fn_tip, ft, link, slip])
         tip_xmat = d.site_xmat[sc.tip_site].tolist() if any_contact else []
-        if any_contact:
-            self._tactile_frame = self.tactile.read_slots(
-                slots, tip_xmat, stride, width, centroids=self._observe_tactile
-            )
-        else:
-            self._tactile_frame = self.tactile.read(np.zeros(self.tactile.shape), summarise=False)
-        if self.tactile.tangential:
-            self._tangential = self.tactile.read_tangential(slots, tip_xmat, stride, width)
+        self._tactile_frame, tangential = self.tactile.read_contacts(
+            slots, tip_xmat, stride, width, centroids=self._observe_tactile
+        )
+        if tangential is not None:
+            self._tangential = tangential
 
     def _point_velocity(self, bodies: np.ndarray, points: np.ndarray) -> np.ndarray:
         """World linear velocity of points rigidly attached to bodies (from MuJoCo's cvel)."""

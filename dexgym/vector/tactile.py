@@ -157,15 +157,11 @@ class BatchTactile:
                 continue
             if states is not None:
                 states[j].load(sensor)
-            flat = slots[j].ravel().tolist()
             xmat = tip_xmat[j].tolist() if any_contact[j] else []
-            if any_contact[j]:
-                frame = sensor.read_slots(flat, xmat, stride, width, centroids=centroids)
-            else:
-                frame = sensor.read(np.zeros(self.shape), summarise=False)
+            frame, tangential_j = sensor.read_contacts(slots[j].ravel().tolist(), xmat, stride, width, centroids)
             out.set_row(j, frame)
             if tangential is not None:
-                tangential[j] = sensor.read_tangential(flat, xmat, stride, width)
+                tangential[j] = tangential_j
             if states is not None:
                 states[j].save(sensor)
         return out, tangential
