@@ -75,19 +75,25 @@ def test_several_datasets_concatenate_with_distinct_episodes(demo_dataset):
     np.testing.assert_allclose(two["stats"]["observation.state"]["mean"], one["observation.state"].mean(0), rtol=1e-5)
 
 
-def test_bc_with_previous_action_feeds_back_its_own_action(tmp_path, demo_dataset):
-    from agents.bc import load_bc_policy, run_bc
-    from agents.config import load_config
+def _train_prev_action_bc(tmp_path: Path, dataset: Path, epochs: int, eval_episodes: int) -> Path:
+    """A small HoldForce BC run with ``use_prev_action``; returns its checkpoint."""
+    from agents.bc import run_bc
 
     cfg = yaml.safe_load((ROOT / "configs/bc/hold_force.yaml").read_text())
-    cfg["dataset"] = str(demo_dataset)
+    cfg["dataset"] = str(dataset)
     cfg["model"]["use_prev_action"] = True
-    cfg["training"].update(epochs=2, output_dir=str(tmp_path / "bc"), only_success=False)
-    cfg["eval"]["episodes"] = 1
+    cfg["training"].update(epochs=epochs, output_dir=str(tmp_path / "bc"), only_success=False)
+    cfg["eval"]["episodes"] = eval_episodes
     path = tmp_path / "bc.yaml"
     path.write_text(yaml.safe_dump(cfg))
     run_bc(load_config(path), str(path), log=lambda *_: None)
-    policy = load_bc_policy(tmp_path / "bc" / "policy.pt")
+    return tmp_path / "bc" / "policy.pt"
+
+
+def test_bc_with_previous_action_feeds_back_its_own_action(tmp_path, demo_dataset):
+    from agents.bc import load_bc_policy
+
+    policy = load_bc_policy(_train_prev_action_bc(tmp_path, demo_dataset, epochs=2, eval_episodes=1))
     assert policy.use_prev_action and policy.net.n_state == policy.net.state_mean.numel()
     import gymnasium as gym
 
@@ -190,18 +196,10 @@ def test_force_net_config_runs(tmp_path):
 def test_dagger_collection_executes_the_learner_and_records_expert_labels(tmp_path, demo_dataset):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from agents.bc import load_bc_policy, run_bc
+    from agents.bc import load_bc_policy
     from dexgym.data import read_metadata, replay
 
-    cfg = yaml.safe_load((ROOT / "configs/bc/hold_force.yaml").read_text())
-    cfg["dataset"] = str(demo_dataset)
-    cfg["model"]["use_prev_action"] = True
-    cfg["training"].update(epochs=1, output_dir=str(tmp_path / "bc"), only_success=False)
-    cfg["eval"]["episodes"] = 0
-    path = tmp_path / "bc.yaml"
-    path.write_text(yaml.safe_dump(cfg))
-    run_bc(load_config(path), str(path), log=lambda *_: None)
-    ckpt = tmp_path / "bc" / "policy.pt"
+    ckpt = _train_prev_action_bc(tmp_path, demo_dataset, epochs=1, eval_episodes=0)
     root = tmp_path / "dagger"
     kw = {"disturbances": [], "max_episode_steps": 15}
     collect("dexgym/HoldForce-v0", "hold_settle", 1, root, seed=4, progress=False, env_kwargs=kw, executor=ckpt)
