@@ -30,6 +30,11 @@ class EnvConfig:
     kwargs: dict[str, Any] = field(default_factory=dict)  # gym.make kwargs (hand, object, obs_mode, ...)
     n_envs: int = 1  # parallel environments for SB3
     vectorization: str = "auto"  # auto | native | dummy | subproc: how SB3 steps several envs
+    eval_kwargs: dict[str, Any] = field(default_factory=dict)  # kwargs overrides for evaluation (e.g. start_cache: 0)
+
+    def evaluation_kwargs(self) -> dict[str, Any]:
+        """The kwargs of the evaluation env: ``kwargs`` updated by ``eval_kwargs`` (rl-zoo's eval_env_kwargs)."""
+        return {**self.kwargs, **self.eval_kwargs}
 
 
 @dataclass

@@ -93,7 +93,8 @@ class CommonEvalCallback(BaseCallback):
 
     def _evaluate(self) -> dict[str, Any]:
         t = self.cfg.training
-        res = evaluate(self.model, self.cfg.env.id, t.eval_episodes, seed=t.eval_seed, **self.cfg.env.kwargs)
+        kwargs = self.cfg.env.evaluation_kwargs()
+        res = evaluate(self.model, self.cfg.env.id, t.eval_episodes, seed=t.eval_seed, **kwargs)
         row = {
             "timesteps": int(self.num_timesteps),
             "wall_time_s": time.time() - self.t_start,
@@ -262,11 +263,12 @@ def train_sb3(cfg: Sb3Config, config_path: str = "", log=print) -> dict[str, Any
 
 
 def load_sb3_policy(path: str | Path) -> tuple[Any, dict[str, Any]]:
-    """An SB3 model and the env kwargs it was trained with (from the run's config.yaml)."""
+    """An SB3 model and the env kwargs to evaluate it with (its run's config.yaml: kwargs + eval_kwargs)."""
     path = Path(path)
     cfg_path = path.parent / "config.yaml"
     if not cfg_path.exists():
         raise ValueError(f"{path}: no config.yaml beside the model (was it trained by train.py?)")
     cfg = yaml.safe_load(cfg_path.read_text())
     cls = ALGORITHMS[cfg["algo"]]
-    return cls.load(path, device="cpu"), dict(cfg["env"]["kwargs"])
+    env = cfg["env"]
+    return cls.load(path, device="cpu"), {**env.get("kwargs", {}), **(env.get("eval_kwargs") or {})}

@@ -5,7 +5,9 @@ algo: ppo
 description: PPO, HoldForce-v0, 16 envs in the native vector env (mujoco.batch); flat state+tactile observations
 env:
   id: dexgym/HoldForce-v0
-  kwargs: {flat_obs: true, obs_mode: state+tactile, quality_info: false}
+  # 512 settled starts reused (a settle costs ~150 ms of CPU); evaluation settles at every reset
+  kwargs: {flat_obs: true, obs_mode: state+tactile, quality_info: false, start_cache: 512}
+  eval_kwargs: {start_cache: 0}
   n_envs: 16
   vectorization: native
 training:

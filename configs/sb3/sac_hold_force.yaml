@@ -3,7 +3,9 @@ kind: sb3
 algo: sac
 env:
   id: dexgym/HoldForce-v0
-  kwargs: {flat_obs: true, obs_mode: state+tactile, quality_info: false}
+  # 512 settled starts reused (a settle costs ~150 ms of CPU); evaluation settles at every reset
+  kwargs: {flat_obs: true, obs_mode: state+tactile, quality_info: false, start_cache: 512}
+  eval_kwargs: {start_cache: 0}
   n_envs: 1
 training:
   total_timesteps: 30000

@@ -452,6 +452,23 @@ class DexHandEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         m, d = self.model, self.data
+        self._step_count = 0
+        self._clipped_total = 0
+        self._dropped = False
+        self._start_episode(options)
+        if self._quality is not None:
+            self._quality.reset()
+        mujoco.mj_forward(m, d)
+        self._ref_object_pos = self.object_pos.copy()
+        self._ref_object_list = self._ref_object_pos.tolist()
+        self._update_contacts()
+        self._after_reset()
+        return self._observation(), self._info(reward_terms={}, clipped=0)
+
+    def _start_episode(self, options: dict | None) -> None:
+        """The episode's initial state, drawn from ``np_random``: mass, object pose, open hand, tactile
+        sensor, then the task's own part (:meth:`_reset_task`)."""
+        m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         m.opt.gravity[:] = self._gravity0
         self._set_object_mass(1.0 + self.np_random.uniform(-1.0, 1.0) * self.mass_noise)
@@ -465,18 +482,7 @@ class DexHandEnv(gym.Env):
         d.qpos[self.scene.joint_qpos] = q_open
         self._set_ctrl_for_pose(q_open)
         self.tactile.reset(self.np_random)
-        self._step_count = 0
-        self._clipped_total = 0
-        self._dropped = False
         self._reset_task(options)
-        if self._quality is not None:
-            self._quality.reset()
-        mujoco.mj_forward(m, d)
-        self._ref_object_pos = self.object_pos.copy()
-        self._ref_object_list = self._ref_object_pos.tolist()
-        self._update_contacts()
-        self._after_reset()
-        return self._observation(), self._info(reward_terms={}, clipped=0)
 
     def _after_reset(self) -> None:
         """Hook: after the initial state is final (e.g. to set reference positions)."""

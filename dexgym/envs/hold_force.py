@@ -10,6 +10,7 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import seeding
 
 from dexgym.envs.base import DexHandEnv
 
@@ -101,6 +102,20 @@ class DrawnDisturbances:
         return f
 
 
+#: what a cached start restores: the whole integration state (qpos incl. the bottle's liquid, qvel,
+#: act, ctrl, mocap, warm starts, time)
+_START_STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+@dataclass(frozen=True)
+class SettledStart:
+    """One settled grasp of the start cache."""
+
+    state: np.ndarray  # mj_getState(mjSTATE_INTEGRATION) after the settle
+    mass_scale: float  # the object's mass relative to its nominal mass (the drawn mass noise)
+    settle_action: np.ndarray  # the settle expert's last action
+
+
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     axis = axis / np.linalg.norm(axis)
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
@@ -115,7 +130,13 @@ class HoldForceEnv(DexHandEnv):
     with an in-cone squeeze) for 1 s; the support then drops away and the grasp holds alone for
     0.2 s. ``info["settle_action"]`` (at reset) is the action the settle ended with. Should a
     drawn pose not settle (the object moves over 1 cm or fewer than two fingertips hold it), another is
-    drawn (up to ``settle_attempts``). Then, for ``episode_seconds`` = 5 s, a disturbance
+    drawn (up to ``settle_attempts``). The settle simulates 1.3 s (~150 ms of CPU a reset); for
+    reinforcement learning, ``start_cache=K`` reuses K settled starts instead: a reset draws an
+    index i in [0, K) from its generator and restores start i -- the exact state an uncached
+    ``reset(seed=i)`` settles to (mass noise, pose, liquid, servo set-points), computed the first
+    time it is drawn and kept by the env -- then draws its own disturbances and tactile sensor
+    state (dead taxels) as usual. Episodes stay deterministic under the seed; K = 0 (default)
+    settles at every reset. Then, for ``episode_seconds`` = 5 s, a disturbance
     schedule acts (drawn per episode, ``disturbances=``):
 
     * ``mass``: the object's mass grows by x1.1-1.4 over 0.5 s from a time in [1, 2.5] s;
@@ -169,11 +190,20 @@ class HoldForceEnv(DexHandEnv):
         self,
         grip_target_n: float = 5.0,
         disturbances: Sequence[str] | Mapping[str, Mapping[str, Any]] = DEFAULT_ENABLED,
+        start_cache: int = 0,
         **kwargs: Any,
     ) -> None:
         if not (np.isfinite(grip_target_n) and grip_target_n > 0):
             raise ValueError(f"grip_target_n={grip_target_n!r} must be a positive force in N")
+        if isinstance(start_cache, bool) or not isinstance(start_cache, int | np.integer) or start_cache < 0:
+            raise ValueError(
+                f"start_cache={start_cache!r} must be a non-negative integer "
+                "(the number of settled start states to reuse; 0 settles at every reset)"
+            )
         self.grip_target_n = float(grip_target_n)
+        self.start_cache = int(start_cache)
+        #: settled start states by index (filled on first use; see the class docstring)
+        self._start_states: dict[int, SettledStart] = {}
         self.disturbance_config = self._parse_disturbances(disturbances)
         super().__init__(**kwargs)
         self._drawn = DrawnDisturbances()
@@ -274,9 +304,41 @@ class HoldForceEnv(DexHandEnv):
     #: settle attempts before giving up (each redraws the object's pose)
     settle_attempts: ClassVar[int] = 8
 
+    def _start_episode(self, options: dict | None) -> None:
+        if not self.start_cache:
+            super()._start_episode(options)
+            return
+        # seed 000-style reuse of settled grasps: the episode draws which start, then its own schedule.
+        index = int(self.np_random.integers(self.start_cache))
+        start = self._start_states.get(index)
+        if start is None:
+            start = self._start_states[index] = self._settle_start(index, options)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        m.opt.gravity[:] = self._gravity0
+        self._set_object_mass(start.mass_scale)
+        mujoco.mj_setState(m, d, start.state, _START_STATE_SPEC)
+        d.xfrc_applied[:] = 0.0
+        self._settle_action = start.settle_action.copy()
+        self.tactile.reset(self.np_random)
+        self._start_schedule()
+
+    def _settle_start(self, index: int, options: dict | None) -> SettledStart:
+        """Start state ``index`` of the cache: the settled grasp an uncached ``reset(seed=index)`` reaches."""
+        rng, rng_seed = self._np_random, self._np_random_seed
+        self._np_random, self._np_random_seed = seeding.np_random(index)
+        try:
+            super()._start_episode(options)
+        finally:
+            self._np_random, self._np_random_seed = rng, rng_seed
+        m, d, sc = self.model, self.data, self.scene
+        state = np.empty(mujoco.mj_stateSize(m, _START_STATE_SPEC))
+        mujoco.mj_getState(m, d, state, _START_STATE_SPEC)
+        scale = float(m.body_mass[sc.object_body] / self._mass0[sc.object_body])
+        return SettledStart(state=state, mass_scale=scale, settle_action=self._settle_action.copy())
+
     def _reset_task(self, options: dict | None) -> None:
         m, d, sc = self.model, self.data, self.scene
-        self._mass_scale0 = float(m.body_mass[sc.object_body] / self._mass0[sc.object_body])
         for attempt in range(self.settle_attempts):
             if attempt:  # the grasp did not hold the last pose: draw another (deterministic under the seed)
                 mujoco.mj_resetData(m, d)
@@ -290,7 +352,13 @@ class HoldForceEnv(DexHandEnv):
             moved = float(np.linalg.norm(d.qpos[sc.object_qpos[:3]] - start))
             if moved < 0.01 and self._fn_tip_now().sum() >= 2:
                 break
-        d.time = 0.0
+        self._start_schedule()
+
+    def _start_schedule(self) -> None:
+        """Clock to 0 and this episode's disturbances drawn (after the settle, or a cached start)."""
+        m, sc = self.model, self.scene
+        self.data.time = 0.0
+        self._mass_scale0 = float(m.body_mass[sc.object_body] / self._mass0[sc.object_body])
         self._drawn = self._draw()
         self._mass_factor = 1.0
         self._gravity_varies = "carry" in self.disturbance_config or "turn" in self.disturbance_config
