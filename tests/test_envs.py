@@ -239,3 +239,25 @@ def test_every_object_builds_and_steps(obj):
     env = _unwrapped_check("dexgym/Grasp-v0", object=obj)
     env.reset(seed=0)
     env.step(np.zeros(env.action_space.shape))
+
+
+def test_per_object_grasp_offsets_move_only_that_object():
+    import dataclasses
+
+    from dexgym.hands import make_hand
+
+    base = make_hand("four_finger")
+    moved = dataclasses.replace(base, grasp_object_offsets_m={"box": (0.0, -0.01, 0.0)})
+    assert moved.object_offset_m("box") == (0.0, -0.01, 0.0)
+    assert moved.object_offset_m("sphere") == tuple(base.grasp_object_offset_m)
+    kw = {"object_pos_noise_m": (0.0, 0.0, 0.0), "object_yaw_noise_rad": 0.0}
+    for obj, shift in (("box", 0.01), ("sphere", 0.0)):
+        a = _unwrapped_check("dexgym/Grasp-v0", hand=base, object=obj, **kw).unwrapped
+        b = _unwrapped_check("dexgym/Grasp-v0", hand=moved, object=obj, **kw).unwrapped
+        a.reset(seed=0)
+        b.reset(seed=0)
+        z = a.scene.object_qpos[2]
+        # palm y is world z for the default mount: the box starts 1 cm lower, the sphere where it was
+        assert a.data.qpos[z] - b.data.qpos[z] == pytest.approx(shift, abs=1e-9)
+    with pytest.raises(ValueError, match="grasp_object_offsets_m"):
+        dataclasses.replace(base, grasp_object_offsets_m={"box": (0.0, 1.0)})

@@ -80,7 +80,7 @@ class GraspEnv(DexHandEnv):
         self._hold_start_s = self.release_s + self.support_drop_s
 
     def _object_offset_m(self) -> np.ndarray:
-        return self._palm_rot @ np.asarray(self.hand.grasp_object_offset_m)
+        return self._palm_rot @ np.asarray(self.hand.object_offset_m(self.obj.name))
 
     def _after_reset(self) -> None:
         self._window.clear()

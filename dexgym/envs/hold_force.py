@@ -240,7 +240,7 @@ class HoldForceEnv(DexHandEnv):
         return out
 
     def _object_offset_m(self) -> np.ndarray:
-        return self._palm_rot @ np.asarray(self.hand.grasp_object_offset_m)
+        return self._palm_rot @ np.asarray(self.hand.object_offset_m(self.obj.name))
 
     def _uses_support(self) -> bool:
         return True  # only during the settle; then parked far below

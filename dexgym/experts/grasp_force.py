@@ -35,6 +35,7 @@ from dexgym.experts.base import ExpertBase, register_expert
 from dexgym.experts.perception import HandDynamics, tactile_contacts
 from dexgym.grasp import ForceOptimizer, contact_frames, contact_hand_jacobian, grasp_matrix
 from dexgym.grasp.closure import squeeze_force
+from dexgym.grasp.grip_margin import GripMarginOptimizer
 from dexgym.kinematics import HandKinematics
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -108,6 +109,7 @@ class TactileForceController(ExpertBase):
         self.mass_nominal = float(u.obj.total_mass_kg)
         self.obj = u.obj
         self._optimizers: dict[int, ForceOptimizer] = {}
+        self._margin_optimizers: dict[int, GripMarginOptimizer] = {}
         self.reset()
 
     # ------------------------------------------------------------------ helpers
@@ -208,6 +210,13 @@ class TactileForceController(ExpertBase):
                 w[:3] *= max(1.0, along / norm)
         opt = self.optimizer(tc.n)
         lim = self.tau_max * (1.0 - self.torque_margin)
+        if grip_target_n is not None and self.distribution == "margin":
+            f = self._margin_forces(G, J, w, lim, g_act, grip_target_n, tc.n, diag)
+            if f is not None:
+                tau = J.T @ f + g_act
+                diag["mean_normal_force_n"] = float(f[0::3].mean())
+                self.last_feasible = (tuple(tc.fingers.tolist()), tau)
+                return tau, diag
         # A minimum normal force on every touching fingertip (so none goes slack and drifts), by
         # the shift f = f' + f0 with f0 = f_min along each normal: f' >= 0 in its cone puts f in the
         # cone too (the cone is convex and contains f0), G f' = -(w + G f0), tau_u += J^T f0.
@@ -250,13 +259,74 @@ class TactileForceController(ExpertBase):
         diag["mean_normal_force_n"] = float(f[0::3].mean())
         if not sol.feasible:
             # Least-infeasible forces are no command: keep the last feasible torques if there are
-            # any for these fingers, else hold the fingers where they touch (tau None).
-            if self.last_feasible is not None and self.last_feasible[0] == tuple(tc.fingers.tolist()):
+            # any for these fingers, else hold the fingers where they touch (tau None). With
+            # ``hold_last_feasible`` the last feasible torques are kept whatever fingers they were
+            # for: a finger flickering in and out of contact must not make the grasp let go.
+            if self.last_feasible is not None and (
+                self.hold_last_feasible or self.last_feasible[0] == tuple(tc.fingers.tolist())
+            ):
                 return self.last_feasible[1], diag
             return None, diag
         self.last_feasible = (tuple(tc.fingers.tolist()), tau)
         # fingers without contact keep closing (their rows of tau are only gravity compensation)
         return tau, diag
+
+    #: how the grip target is met: ``margin`` (the forces farthest inside the cones at the grip,
+    #: :mod:`dexgym.grasp.grip_margin`) or ``squeeze`` (the optimiser's forces plus an in-cone squeeze)
+    distribution = "squeeze"
+    #: friction margin (N, distance of every contact force from its pyramid's faces) the ``margin``
+    #: distribution keeps: below it at the target grip, the grip rises to the least that keeps it ...
+    margin_required_n = 0.05
+    #: ... but by at most this much (N) above the target (then: the most margin at that grip)
+    grip_overshoot_n = 0.8
+
+    def _margin_forces(
+        self,
+        G: np.ndarray,
+        J: np.ndarray,
+        w: np.ndarray,
+        lim: np.ndarray,
+        g_act: np.ndarray,
+        grip_n: float,
+        n_c: int,
+        diag: dict[str, Any],
+    ) -> np.ndarray | None:
+        """Stacked contact forces (3 n_c,) for the grip target by :class:`GripMarginOptimizer`, or None.
+
+        The most margin at the target grip; if that is under ``margin_required_n``, the least grip
+        that keeps it, if it is at most ``grip_overshoot_n`` above the target; else the most margin
+        at that ceiling, or at the target, as long as it is inside the cones; else None (the
+        caller's cascade takes over).
+        """
+        opt = self._margin_optimizers.get(n_c)
+        if opt is None:
+            opt = self._margin_optimizers[n_c] = GripMarginOptimizer(n_c, len(self.tau_max), self.n_edges)
+        mu, f_min = self.mu_nominal, self.min_normal_n
+        t0 = time.perf_counter()
+        at_grip = opt.solve(G, J, w, mu, lim, g_act, grip_n=grip_n, f_min=f_min)
+        chosen, stage = at_grip, "margin_at_grip"
+        if not (at_grip.feasible and at_grip.margin_n >= self.margin_required_n):
+            least = opt.solve(G, J, w, mu, lim, g_act, margin_n=self.margin_required_n, f_min=f_min)
+            ceiling = grip_n + self.grip_overshoot_n
+            capped = None
+            if not (least.feasible and least.grip_n <= ceiling):
+                capped = opt.solve(G, J, w, mu, lim, g_act, grip_n=ceiling, f_min=f_min)
+            if least.feasible and least.grip_n <= ceiling:
+                chosen, stage = least, "least_grip_for_margin"
+            elif capped is not None and capped.feasible and capped.margin_n >= 0.0:
+                chosen, stage = capped, "margin_at_grip_ceiling"
+            elif not (at_grip.feasible and at_grip.margin_n >= 0.0):
+                diag["margin_status"] = at_grip.status
+                return None
+        diag.update(
+            solve_time_s=time.perf_counter() - t0,
+            status="ok",
+            method="margin",
+            stage=stage,
+            friction_margin_plan_n=chosen.margin_n,
+            grip_plan_n=chosen.grip_n,
+        )
+        return chosen.forces.reshape(-1)
 
     def _points_per_finger(self, tc) -> np.ndarray:
         pts = np.zeros((self.n_fingers, 3))
@@ -264,6 +334,8 @@ class TactileForceController(ExpertBase):
         return pts
 
     track_load = False
+    #: on an infeasible solve, keep the last feasible torques even if they were for other contacts
+    hold_last_feasible = False
     #: close the thumb (finger 0) before the others
     thumb_first = True
     #: contacts (thumb included) before forces are optimised
@@ -363,6 +435,7 @@ class HoldQPExpert(TactileForceController):
     """
 
     track_load = True
+    hold_last_feasible = True
     grip_integral_gain = 0.3
 
     def __init__(
@@ -372,11 +445,24 @@ class HoldQPExpert(TactileForceController):
         load_safety: float = 1.0,
         min_normal_n: float = 0.1,
         regulate_grip: bool = True,
+        distribution: str = "squeeze",
+        margin_required_n: float = 0.05,
+        grip_overshoot_n: float = 0.8,
         **kwargs: Any,
     ) -> None:
         # The squeeze up to the target grip is the margin here: the load-bearing solution itself
         # takes no more than the load needs, or it alone would push the grip past the target.
         # regulate_grip=False: only the optimiser's forces (e.g. the seed-003 LP's least normal forces).
+        # distribution="margin": the grip-margin problems instead (dexgym.grasp.grip_margin); measured
+        # no better than the squeeze on the failing HoldForce rows (see README), so not the default.
+        if distribution not in ("squeeze", "margin"):
+            raise ValueError(f"distribution={distribution!r} is not valid; expected 'squeeze' or 'margin'")
+        if not (margin_required_n >= 0 and grip_overshoot_n >= 0):
+            raise ValueError(
+                f"margin_required_n={margin_required_n!r} and grip_overshoot_n={grip_overshoot_n!r} must be >= 0 (N)"
+            )
+        self.distribution = distribution
+        self.margin_required_n, self.grip_overshoot_n = float(margin_required_n), float(grip_overshoot_n)
         super().__init__(env, mu_safety=mu_safety, load_safety=load_safety, min_normal_n=min_normal_n, **kwargs)
         self.regulate_grip = bool(regulate_grip)
 

@@ -139,6 +139,9 @@ def dlr_hit2(pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
         # objects opposite the fingers (force-closure margin 0.018-0.027 vs 0.004-0.024 at first
         # contact over +-4 mm of position noise; the LP's least grip 2.3-2.8 N vs 2.4-8 N).
         grasp_object_offset_m=(0.005, 0.0, -0.005),
+        # The cylinder 1 cm lower in the hand and 5 mm farther from the palm: HoldForce-v0 hold_qp
+        # 59/60 vs 55/60 episodes (seeds 1020-1079); the bottle stays (53/60 there vs 56/60).
+        grasp_object_offsets_m={"cylinder": (0.0, -0.01, -0.005)},
         mount_rot=mount_rot,
         open_pose_rad=open_pose,
         close_pose_rad=close_pose,
@@ -188,6 +191,11 @@ def four_finger(pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
         palm_mass_kg=0.5,
         grasp_centre_m=(-0.06, 0.0, 0.20),
         grasp_object_offset_m=(0.005, 0.0, -0.005),
+        # Measured (hold_qp / grasp_qp, seeds 1020-1079): the cylinder 2 cm lower and 1 cm farther
+        # from the palm holds 55/60 (vs 77.5 % at the shared offset; the fingertips then meet it
+        # around its centre of mass height), Grasp 60/60; the bottle 1 cm lower and 5 mm farther:
+        # HoldForce 45/60 (vs 71 %), Grasp 57/60 (vs 87.5 %). Sphere and box keep the shared offset.
+        grasp_object_offsets_m={"cylinder": (-0.005, -0.02, -0.005), "bottle": (0.0, -0.01, -0.005)},
         mount_rot=((0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
         open_pose_rad=open_pose,
         close_pose_rad=close_pose,

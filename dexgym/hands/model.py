@@ -277,6 +277,8 @@ class HandModel:
         grasp_object_offset_m: where the Grasp and HoldForce tasks put the object's nominal centre
             relative to ``grasp_centre_m`` (palm frame, m): the spot where this hand's thumb best
             opposes its fingers (chosen by measuring force-closure margins at first contact).
+        grasp_object_offsets_m: per-object overrides of ``grasp_object_offset_m`` (object name ->
+            palm-frame offset, m), where one object is held better elsewhere (measured: see the library).
         mount_rot: default mounting rotation world <- palm (3x3, rows), used by the
             environments: a palm-frame vector v points along ``mount_rot @ v`` in the world.
         open_pose_rad: preshape joint angles by global joint name (others: range midpoint
@@ -295,6 +297,7 @@ class HandModel:
     link_density_kg_m3: float = 1500.0
     grasp_centre_m: tuple[float, float, float] = (0.0, 0.0, 0.1)
     grasp_object_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    grasp_object_offsets_m: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     mount_rot: tuple[tuple[float, float, float], ...] = ((1.0, 0, 0), (0, 1.0, 0), (0, 0, 1.0))
     open_pose_rad: dict[str, float] = field(default_factory=dict)
     close_pose_rad: dict[str, float] = field(default_factory=dict)
@@ -332,6 +335,13 @@ class HandModel:
             for key in pose:
                 if key not in known:
                     raise ValueError(f"hand {self.name!r}: pose names unknown joint {key!r}")
+        for key, off in self.grasp_object_offsets_m.items():
+            if np.shape(off) != (3,) or not np.all(np.isfinite(off)):
+                raise ValueError(f"hand {self.name!r}: grasp_object_offsets_m[{key!r}] = {off!r} is not a 3-vector (m)")
+
+    def object_offset_m(self, object_name: str) -> tuple[float, float, float]:
+        """Where the Grasp/HoldForce tasks put ``object_name``'s centre relative to ``grasp_centre_m`` (palm, m)."""
+        return tuple(self.grasp_object_offsets_m.get(object_name, self.grasp_object_offset_m))
 
     # -- joint bookkeeping --------------------------------------------------------------
     @property
