@@ -136,6 +136,12 @@ def main() -> None:
     parser.add_argument("--dagger-episodes", type=int, default=100, help="episodes per DAgger round")
     parser.add_argument("--no-dart", action="store_true", help="plain BC only (no DART/DAgger recipe)")
     parser.add_argument("--skip-bc", action="store_true", help="no cloning (e.g. to run the RL part on its own)")
+    parser.add_argument(
+        "--rl-warm-start",
+        choices=["both", "without", "with"],
+        default="both",
+        help="RL runs without demonstrations, with them (BC actor / replay buffer), or both",
+    )
     args = parser.parse_args()
     args.no_dart = args.no_dart or args.skip_bc
     out = RESULTS_DIR / "learning"
@@ -220,7 +226,7 @@ def main() -> None:
                 commit()
                 prev = bc_out
         for algo in args.algos:
-            for warm in (False, True):
+            for warm in {"both": (False, True), "without": (False,), "with": (True,)}[args.rl_warm_start]:
                 name = f"{task}_{algo}{'_demos' if warm else ''}"
                 run_out = runs_dir / name
                 sets = ["--set", f"training.output_dir={run_out}", "--set", "training.progress_bar=false",

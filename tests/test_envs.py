@@ -13,22 +13,28 @@ import dexgym
 from dexgym.envs import ENV_SPECS
 
 ENV_IDS = sorted(ENV_SPECS)
+#: every registered id with its default hand, plus the hands that change the spaces of Grasp/HoldForce
+#: (``tendon3``: one screw actuator, a tangential tactile channel)
+VARIANTS = [pytest.param(env_id, {}, id=env_id) for env_id in ENV_IDS] + [
+    pytest.param(env_id, {"hand": "tendon3"}, id=f"{env_id}-tendon3")
+    for env_id in ("dexgym/Grasp-v0", "dexgym/HoldForce-v0")
+]
 
 
 def _unwrapped_check(env_id: str, **kwargs) -> gym.Env:
     return gym.make(env_id, disable_env_checker=True, **kwargs)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_gymnasium_check_env(env_id):
-    env = gym.make(env_id)
+@pytest.mark.parametrize(("env_id", "variant"), VARIANTS)
+def test_gymnasium_check_env(env_id, variant):
+    env = gym.make(env_id, **variant)
     check_env(env.unwrapped, skip_render_check=True)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_sb3_check_env(env_id):
+@pytest.mark.parametrize(("env_id", "variant"), VARIANTS)
+def test_sb3_check_env(env_id, variant):
     sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
-    env = gym.make(env_id, flat_obs=True)
+    env = gym.make(env_id, flat_obs=True, **variant)
     sb3_checker.check_env(env.unwrapped, warn=False)
 
 
@@ -49,21 +55,21 @@ def _flatten(obs) -> np.ndarray:
     return np.concatenate([np.ravel(obs[k]) for k in sorted(obs)]) if isinstance(obs, dict) else obs
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_same_seed_same_trajectory(env_id):
-    o1, r1 = _rollout(_unwrapped_check(env_id), seed=7, n=30)
-    o2, r2 = _rollout(_unwrapped_check(env_id), seed=7, n=30)
+@pytest.mark.parametrize(("env_id", "variant"), VARIANTS)
+def test_same_seed_same_trajectory(env_id, variant):
+    o1, r1 = _rollout(_unwrapped_check(env_id, **variant), seed=7, n=30)
+    o2, r2 = _rollout(_unwrapped_check(env_id, **variant), seed=7, n=30)
     assert len(o1) == len(o2)
     for a, b in zip(o1, o2, strict=True):
         np.testing.assert_array_equal(_flatten(a), _flatten(b))
     assert r1 == r2
-    o3, _ = _rollout(_unwrapped_check(env_id), seed=8, n=1)
+    o3, _ = _rollout(_unwrapped_check(env_id, **variant), seed=8, n=1)
     assert not np.array_equal(_flatten(o1[0]), _flatten(o3[0]))
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_pickle_round_trip(env_id):
-    env = _unwrapped_check(env_id)
+@pytest.mark.parametrize(("env_id", "variant"), VARIANTS)
+def test_pickle_round_trip(env_id, variant):
+    env = _unwrapped_check(env_id, **variant)
     env.reset(seed=2)
     env.action_space.seed(2)
     for _ in range(3):
@@ -76,10 +82,10 @@ def test_pickle_round_trip(env_id):
     assert a[1] == b[1]
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize(("env_id", "variant"), VARIANTS)
 @pytest.mark.parametrize("kwargs", [{}, {"control": "torque", "obs_mode": "tactile"}])
-def test_random_rollout_no_nan_and_reward_terms(env_id, kwargs):
-    env = _unwrapped_check(env_id, **kwargs)
+def test_random_rollout_no_nan_and_reward_terms(env_id, variant, kwargs):
+    env = _unwrapped_check(env_id, **variant, **kwargs)
     obs, info = env.reset(seed=0)
     env.action_space.seed(0)
     steps = 0
@@ -99,9 +105,9 @@ def test_random_rollout_no_nan_and_reward_terms(env_id, kwargs):
     assert steps == 500
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_make_vec(env_id):
-    envs = gym.make_vec(env_id, num_envs=2)
+@pytest.mark.parametrize(("env_id", "variant"), VARIANTS)
+def test_make_vec(env_id, variant):
+    envs = gym.make_vec(env_id, num_envs=2, **variant)
     obs, _ = envs.reset(seed=0)
     for _ in range(3):
         obs, rew, term, trunc, _ = envs.step(envs.action_space.sample())
@@ -109,10 +115,10 @@ def test_make_vec(env_id):
     envs.close()
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_flat_obs_matches_dict(env_id):
-    e_dict = _unwrapped_check(env_id)
-    e_flat = _unwrapped_check(env_id, flat_obs=True)
+@pytest.mark.parametrize(("env_id", "variant"), VARIANTS)
+def test_flat_obs_matches_dict(env_id, variant):
+    e_dict = _unwrapped_check(env_id, **variant)
+    e_flat = _unwrapped_check(env_id, flat_obs=True, **variant)
     od, _ = e_dict.reset(seed=4)
     of, _ = e_flat.reset(seed=4)
     space = e_dict.unwrapped.dict_observation_space

@@ -1,13 +1,14 @@
-"""Grasp-v0 and HoldForce-v0 with ``hand="tendon3"``: the test_envs.py checks, the 1-D action, the shear channel."""
+"""Grasp-v0 and HoldForce-v0 with ``hand="tendon3"``: the 1-D action and the shear channel.
+
+The checks every env gets (check_env, determinism, pickling, rollouts, make_vec) run for ``tendon3``
+as variants of tests/test_envs.py.
+"""
 
 from __future__ import annotations
-
-import pickle
 
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 import dexgym  # noqa: F401 - registers the environments
 from dexgym.tactile import TactileOptions
@@ -18,23 +19,6 @@ TENDON = {"hand": "tendon3"}
 
 def _make(env_id: str, **kwargs) -> gym.Env:
     return gym.make(env_id, disable_env_checker=True, **{**TENDON, **kwargs})
-
-
-def _flatten(obs) -> np.ndarray:
-    return np.concatenate([np.ravel(obs[k]) for k in sorted(obs)]) if isinstance(obs, dict) else obs
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_gymnasium_check_env(env_id):
-    env = gym.make(env_id, **TENDON)
-    check_env(env.unwrapped, skip_render_check=True)
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_sb3_check_env(env_id):
-    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
-    env = gym.make(env_id, flat_obs=True, **TENDON)
-    sb3_checker.check_env(env.unwrapped, warn=False)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -49,77 +33,6 @@ def test_spaces_one_actuator_and_tangential_channel(env_id):
     assert obs["tactile_tangential"].shape == (3, 3)
     state_only = _make(env_id, obs_mode="state")
     assert "tactile_tangential" not in state_only.unwrapped.dict_observation_space.spaces
-
-
-def _rollout(env: gym.Env, seed: int, n: int) -> tuple[list, list]:
-    obs, _ = env.reset(seed=seed)
-    env.action_space.seed(seed)
-    observations, rewards = [obs], []
-    for _ in range(n):
-        obs, reward, term, trunc, _ = env.step(env.action_space.sample())
-        observations.append(obs)
-        rewards.append(reward)
-        if term or trunc:
-            break
-    return observations, rewards
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_same_seed_same_trajectory(env_id):
-    o1, r1 = _rollout(_make(env_id), seed=7, n=30)
-    o2, r2 = _rollout(_make(env_id), seed=7, n=30)
-    assert len(o1) == len(o2)
-    for a, b in zip(o1, o2, strict=True):
-        np.testing.assert_array_equal(_flatten(a), _flatten(b))
-    assert r1 == r2
-    o3, _ = _rollout(_make(env_id), seed=8, n=1)
-    assert not np.array_equal(_flatten(o1[0]), _flatten(o3[0]))
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_pickle_round_trip(env_id):
-    env = _make(env_id)
-    env.reset(seed=2)
-    env.action_space.seed(2)
-    for _ in range(3):
-        env.step(env.action_space.sample())
-    clone = pickle.loads(pickle.dumps(env))
-    action = env.action_space.sample()
-    a, b = env.step(action), clone.step(action)
-    np.testing.assert_array_equal(_flatten(a[0]), _flatten(b[0]))
-    assert a[1] == b[1]
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-@pytest.mark.parametrize("kwargs", [{}, {"control": "torque", "obs_mode": "tactile"}])
-def test_random_rollout_no_nan_and_reward_terms(env_id, kwargs):
-    env = _make(env_id, **kwargs)
-    obs, info = env.reset(seed=0)
-    env.action_space.seed(0)
-    for step in range(300):
-        obs, reward, term, trunc, info = env.step(env.action_space.sample())
-        assert np.all(np.isfinite(_flatten(obs))), f"NaN/inf in observation at step {step}"
-        assert env.observation_space.contains(obs)
-        terms = {k: v for k, v in info.items() if k.startswith("reward_")}
-        assert terms and reward == sum(terms.values())
-        for key in ("is_success", "contact_normal_force", "contact_tangential_force", "slip", "grip_force"):
-            assert key in info
-        if term or trunc:
-            obs, info = env.reset()
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_make_vec_and_flat_obs(env_id):
-    envs = gym.make_vec(env_id, num_envs=2, **TENDON)
-    envs.reset(seed=0)
-    for _ in range(3):
-        _, rew, *_ = envs.step(envs.action_space.sample())
-    assert rew.shape == (2,)
-    envs.close()
-    e_dict, e_flat = _make(env_id), _make(env_id, flat_obs=True)
-    od, _ = e_dict.reset(seed=4)
-    of, _ = e_flat.reset(seed=4)
-    np.testing.assert_array_equal(gym.spaces.flatten(e_dict.unwrapped.dict_observation_space, od), of)
 
 
 def test_torque_action_maps_onto_the_pull_only_range():

@@ -33,9 +33,8 @@ import numpy as np
 
 from dexgym.experts.base import ExpertBase, register_expert
 from dexgym.experts.perception import HandDynamics, tactile_contacts
-from dexgym.grasp import ForceOptimizer, contact_frames, contact_hand_jacobian, grasp_matrix
+from dexgym.grasp import ForceOptimizer, GripMarginOptimizer, contact_frames, contact_hand_jacobian, grasp_matrix
 from dexgym.grasp.closure import squeeze_force
-from dexgym.grasp.grip_margin import GripMarginOptimizer
 from dexgym.kinematics import HandKinematics
 
 GRAVITY = np.array([0.0, 0.0, -9.81])

@@ -15,7 +15,8 @@ contact frames), :mod:`~dexgym.grasp.jacobians` (point Jacobians from MuJoCo and
 :mod:`~dexgym.grasp.friction` (pyramids, exact cones, margins), :mod:`~dexgym.grasp.closure` (force
 closure), :mod:`~dexgym.grasp.quality` (epsilon, Q distance, manipulability, joint range,
 transmission/compatibility), :mod:`~dexgym.grasp.state` (from a ContactSet),
-:mod:`~dexgym.grasp.monitor` (per-step quality), :mod:`~dexgym.grasp.force_optimizer` (QP/LP/SOCP).
+:mod:`~dexgym.grasp.monitor` (per-step quality), :mod:`~dexgym.grasp.force_optimizer` (QP/LP/SOCP),
+:mod:`~dexgym.grasp.grip_margin` (most friction margin at a grip, least grip for a margin).
 """
 
 from dexgym.grasp.closure import ForceClosureResult, force_closure, internal_forces_controllable
@@ -30,6 +31,7 @@ from dexgym.grasp.friction import (
     pyramid_edges,
     pyramid_halfspaces,
 )
+from dexgym.grasp.grip_margin import GripMarginOptimizer, MarginSolution
 from dexgym.grasp.jacobians import kinematic_point_jacobians, link_of_body, mujoco_point_jacobians
 from dexgym.grasp.matrices import (
     complete_grasp_matrix,
@@ -66,6 +68,8 @@ __all__ = [
     "ForceSolution",
     "GraspQualityMonitor",
     "GraspState",
+    "GripMarginOptimizer",
+    "MarginSolution",
     "block_pyramid_halfspaces",
     "check_frames",
     "compatibility_index",
