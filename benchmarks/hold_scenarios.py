@@ -176,7 +176,8 @@ def main() -> None:
         print(format_table(rows, ["seed", "pose", "sum_fn_n", "lp_optimum_n", "ratio", "liquid_com_shift_mm"]))
         ratios = np.array([r["ratio"] for r in rows], dtype=float)
         within = float(np.mean(np.abs(ratios - 1.0) <= 0.10))
-        print(f"poses within 10 % of the LP optimum: {within:.2f}; dropped runs {sum(r['dropped'] for r in rows[::5])}")
+        dropped = sorted({r["seed"] for r in rows if r["dropped"]})
+        print(f"poses within 10 % of the LP optimum: {within:.2f}; dropped runs {len(dropped)} (seeds {dropped})")
         payload["seed003"] = {"rows": rows, "share_within_10pct": within}
     if "seed000" in args.which:
         rows = seed000(args.seeds, out_dir)

@@ -21,7 +21,8 @@ simulation's own random generator (so seeding is exactly that of a single env: `
 seeds, ``reset()`` continues the stream), then its whole integration state
 (``mjSTATE_INTEGRATION``) and per-episode model fields are copied into the simulation's batch row.
 Resets are therefore serial Python (about 0.4 ms for Grasp-v0; HoldForce-v0's settled-grasp reset
-simulates ~0.55 s and costs ~10-20 ms), while steps are vectorised.
+simulates 1.3 s and costs 55-65 ms, 0.3-0.4 ms with ``start_cache``: benchmarks/reset_cost.py), while steps
+are vectorised.
 
 Autoreset (``autoreset_mode=``, Gymnasium's documented modes; ``metadata["autoreset_mode"]``):
 
