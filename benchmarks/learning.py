@@ -25,6 +25,8 @@ few-minute smoke version of the same pipeline (written to ``learning_quick.json`
 
     python benchmarks/learning.py
     python benchmarks/learning.py --tasks hold_force
+    python benchmarks/learning.py --dart-only --algos --dagger-rounds 0   # the DART clone on 200 episodes alone
+    python benchmarks/learning.py --tasks hold_force --skip-bc --algos ppo --rl-warm-start without --rl-steps 983040
     python benchmarks/learning.py --quick
 """
 
@@ -44,7 +46,7 @@ except ImportError:  # pragma: no cover
 
 ROOT = Path(__file__).resolve().parents[1]
 TASKS = {"grasp": ("dexgym/Grasp-v0", "grasp_qp"), "hold_force": ("dexgym/HoldForce-v0", "hold_qp")}
-POLICY_ORDER = ("grasp_qp", "hold_qp", "bc", "bc, DART", "ppo", "sac")
+POLICY_ORDER = ("grasp_qp", "hold_qp", "bc", "bc, DART only", "bc, DART", "ppo", "sac")
 
 
 def sh(args: list[str], log: Path) -> float:
@@ -137,6 +139,11 @@ def main() -> None:
     parser.add_argument("--no-dart", action="store_true", help="plain BC only (no DART/DAgger recipe)")
     parser.add_argument("--skip-bc", action="store_true", help="no cloning (e.g. to run the RL part on its own)")
     parser.add_argument(
+        "--dart-only",
+        action="store_true",
+        help="the DART clone learns from the DART episodes alone (--episodes of them, no clean ones); no plain BC",
+    )
+    parser.add_argument(
         "--rl-warm-start",
         choices=["both", "without", "with"],
         default="both",
@@ -191,7 +198,7 @@ def main() -> None:
         # 1. plain BC on the expert's own episodes
         bc_out = runs_dir / f"bc_{task}"
         sets = ["--set", f"dataset={ds}", "--set", f"training.output_dir={bc_out}", "--set", f"eval.episodes={n_eval}"]
-        if not args.skip_bc:
+        if not (args.skip_bc or args.dart_only):
             timings["bc"] = sh(["train.py", f"configs/bc/{task}.yaml", *sets, *epochs], out / f"bc_{task}.log")
             table.append(bc_row(task, "bc", bc_out / "metrics.json", ex["success"], episodes=n_demo))
             commit()
@@ -203,7 +210,8 @@ def main() -> None:
                 [*collect, "--episodes", str(n_demo), "--seed", "5000", "--action-noise", str(args.dart_sigma),
                  "--out", str(dart)], out / f"collect_{task}_dart.log",
             )  # fmt: skip
-            sets_ = [ds, dart]
+            sets_ = [dart] if args.dart_only else [ds, dart]
+            only = "only" if args.dart_only else ""
             prev = None
             for r in range(args.dagger_rounds + 1):
                 if r > 0:
@@ -214,14 +222,14 @@ def main() -> None:
                         out / f"collect_{task}_dagger{r}.log",
                     )  # fmt: skip
                     sets_.append(agg)
-                name = f"bc_{task}_dart" + (f"_dagger{r}" if r else "")
+                name = f"bc_{task}_dart{only}" + (f"_dagger{r}" if r else "")
                 bc_out = runs_dir / name
                 sets = ["--set", f"dataset=[{', '.join(str(x) for x in sets_)}]", "--set", "model.use_prev_action=true",
                         "--set", "training.only_success=false", "--set", f"training.output_dir={bc_out}",
                         "--set", f"eval.episodes={n_eval}"]  # fmt: skip
                 timings[name] = sh(["train.py", f"configs/bc/{task}.yaml", *sets, *epochs], out / f"{name}.log")
-                label = "bc, DART" + (f" + DAgger x{r}" if r else "")
-                n_eps = 2 * n_demo + r * (6 if args.quick else args.dagger_episodes)
+                label = ("bc, DART only" if only else "bc, DART") + (f" + DAgger x{r}" if r else "")
+                n_eps = (1 if only else 2) * n_demo + r * (6 if args.quick else args.dagger_episodes)
                 table.append(bc_row(task, label, bc_out / "metrics.json", ex["success"], episodes=n_eps))
                 commit()
                 prev = bc_out
