@@ -145,6 +145,22 @@ class BufferedConic:
             return False, time.perf_counter() - t0
         return True, time.perf_counter() - t0
 
+    def solve_certified(self, feas_tol: float) -> tuple[bool, str, float, float]:
+        """:meth:`solve`, then :meth:`verify` on an optimal exit.
+
+        Returns:
+            ``(certified, status, violation, wall time in s)``: certified when the plugin exits optimal,
+            ``x`` and ``A x`` are finite and every constraint holds within ``feas_tol * (1 + |x|_inf)``;
+            ``status`` is ``"optimal"`` then, else why not (the plugin's status, or the violation).
+        """
+        success, elapsed = self.solve()
+        if not success:
+            return False, self.status(), np.inf, elapsed
+        viol, x_max, nan_probe = self.verify()
+        if nan_probe == 0.0 and viol <= feas_tol * (1.0 + x_max):
+            return True, "optimal", float(viol), elapsed
+        return False, f"optimal exit, but constraint violation {viol:.3g} above feas_tol", float(viol), elapsed
+
     def verify(self) -> np.ndarray:
         """Evaluate the primal check on the last result; fills ``self.z`` and returns ``self.check``."""
         self._check_evaluate()

@@ -344,16 +344,11 @@ class ForceOptimizer:
             np.matmul(p.j, p.j.T, out=qp.h)
             np.matmul(p.j, p.tau_offset, out=qp.g)
         qp.x.fill(np.nan)
-        success, t_solve = qp.solve()
-        raw: dict[str, str] = {}
-        if success:
-            viol, x_max, nan_probe = qp.verify()
-            if nan_probe == 0.0 and viol <= self.feas_tol * (1.0 + x_max):
-                tau = qp.z[self._row_tau] + p.tau_offset
-                return self._result(p, qp.x, tau, qp.z[:6] + p.w, "optimal", True, False, "daqp", t_solve, None, viol)
-            raw["daqp"] = f"optimal exit, but constraint violation {viol:.3g} above feas_tol"
-        else:
-            raw["daqp"] = qp.status()
+        certified, status, viol, t_solve = qp.solve_certified(self.feas_tol)
+        if certified:
+            tau = qp.z[self._row_tau] + p.tau_offset
+            return self._result(p, qp.x, tau, qp.z[:6] + p.w, "optimal", True, False, "daqp", t_solve, None, viol)
+        raw = {"daqp": status}
         self._validate(*args)  # raises ValueError on non-finite inputs
         # Fall back on the interior-point solver for the same problem (and its relaxation if infeasible).
         sol = self._solve_clarabel(p)

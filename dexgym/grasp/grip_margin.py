@@ -29,7 +29,6 @@ to the next. Both are solved by DAQP through one buffered CasADi conic per conta
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -165,16 +164,7 @@ class GripMarginOptimizer:
             qp.g[self._normal] = 1.0
             qp.lbx[self._t] = float(margin_n)
         qp.x.fill(np.nan)
-        t0 = time.perf_counter()
-        ok, _ = qp.solve()
-        elapsed = time.perf_counter() - t0
-        status = "optimal"
-        if ok:
-            viol, x_max, probe = qp.verify()
-            if not (probe == 0.0 and viol <= self.feas_tol * (1.0 + x_max)):
-                ok, status = False, f"constraint violation {viol:.3g}"
-        else:
-            status = qp.status()
+        ok, status, _, elapsed = qp.solve_certified(self.feas_tol)
         f = qp.x[:nf].reshape(n, 3).copy() if ok else np.full((n, 3), np.nan)
         margin = float(np.min(-(faces * f[:, None, :]).sum(axis=2))) if ok else -np.inf
         grip = 0.5 * float(f[:, 0].sum()) if ok else np.nan
