@@ -271,13 +271,9 @@ class TactileForceController(ExpertBase):
         return tau, diag
 
     #: how the grip target is met: ``margin`` (the forces farthest inside the cones at the grip,
-    #: :mod:`dexgym.grasp.grip_margin`) or ``squeeze`` (the optimiser's forces plus an in-cone squeeze)
+    #: :mod:`dexgym.grasp.grip_margin`; set by ``hold_qp``'s constructor with its margin and
+    #: overshoot) or ``squeeze`` (the optimiser's forces plus an in-cone squeeze)
     distribution = "squeeze"
-    #: friction margin (N, distance of every contact force from its pyramid's faces) the ``margin``
-    #: distribution keeps: below it at the target grip, the grip rises to the least that keeps it ...
-    margin_required_n = 0.05
-    #: ... but by at most this much (N) above the target (then: the most margin at that grip)
-    grip_overshoot_n = 0.8
 
     def _margin_forces(
         self,
@@ -307,16 +303,15 @@ class TactileForceController(ExpertBase):
         if not (at_grip.feasible and at_grip.margin_n >= self.margin_required_n):
             least = opt.solve(G, J, w, mu, lim, g_act, margin_n=self.margin_required_n, f_min=f_min)
             ceiling = grip_n + self.grip_overshoot_n
-            capped = None
-            if not (least.feasible and least.grip_n <= ceiling):
-                capped = opt.solve(G, J, w, mu, lim, g_act, grip_n=ceiling, f_min=f_min)
             if least.feasible and least.grip_n <= ceiling:
                 chosen, stage = least, "least_grip_for_margin"
-            elif capped is not None and capped.feasible and capped.margin_n >= 0.0:
-                chosen, stage = capped, "margin_at_grip_ceiling"
-            elif not (at_grip.feasible and at_grip.margin_n >= 0.0):
-                diag["margin_status"] = at_grip.status
-                return None
+            else:
+                capped = opt.solve(G, J, w, mu, lim, g_act, grip_n=ceiling, f_min=f_min)
+                if capped.feasible and capped.margin_n >= 0.0:
+                    chosen, stage = capped, "margin_at_grip_ceiling"
+                elif not (at_grip.feasible and at_grip.margin_n >= 0.0):
+                    diag["margin_status"] = at_grip.status
+                    return None
         diag.update(
             solve_time_s=time.perf_counter() - t0,
             status="ok",
@@ -431,6 +426,15 @@ class HoldQPExpert(TactileForceController):
     the grasp is measured to carry (from the motor torques); the internal force along N(G) then
     sets the grip (half the summed fingertip normal forces) to the task's target (``obs["goal"]``),
     with an integral correction on the grip the pads measure.
+
+    Args (beyond :class:`TactileForceController`'s):
+        regulate_grip: squeeze up to the grip target (False: the optimiser's forces only).
+        distribution: ``squeeze`` (default) or ``margin`` (:mod:`dexgym.grasp.grip_margin`).
+        margin_required_n: friction margin (N, distance of every contact force from its pyramid's
+            faces) the ``margin`` distribution keeps: below it at the target grip, the grip rises to
+            the least that keeps it ...
+        grip_overshoot_n: ... but by at most this much (N) above the target (then: the most margin
+            at that grip).
     """
 
     track_load = True
