@@ -32,7 +32,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 import dexgym  # noqa: F401 - registers the environments
-from agents.config import ConfigError, Sb3Config, config_to_dict
+from agents.config import ConfigError, Sb3Config, config_to_dict, load_config
 from dexgym.evaluation import evaluate
 
 ALGORITHMS = {"ppo": PPO, "sac": SAC, "td3": TD3}
@@ -268,7 +268,7 @@ def load_sb3_policy(path: str | Path) -> tuple[Any, dict[str, Any]]:
     cfg_path = path.parent / "config.yaml"
     if not cfg_path.exists():
         raise ValueError(f"{path}: no config.yaml beside the model (was it trained by train.py?)")
-    cfg = yaml.safe_load(cfg_path.read_text())
-    cls = ALGORITHMS[cfg["algo"]]
-    env = cfg["env"]
-    return cls.load(path, device="cpu"), {**env.get("kwargs", {}), **(env.get("eval_kwargs") or {})}
+    cfg = load_config(cfg_path)
+    if not isinstance(cfg, Sb3Config):
+        raise ValueError(f"{cfg_path}: kind {cfg.kind!r} is not an SB3 run's config")
+    return ALGORITHMS[cfg.algo].load(path, device="cpu"), cfg.env.evaluation_kwargs()
