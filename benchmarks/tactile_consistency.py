@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
 import dexgym  # noqa: F401 - registers the environments
@@ -33,20 +32,14 @@ def pad_errors(obj: str, seeds: int) -> tuple[list[float], list[int]]:
     env = gym.make("dexgym/HoldForce-v0", object=obj, disturbances=())
     u = env.unwrapped
     errors, lit = [], []
-    force = np.zeros(6)
     for seed in range(seeds):
         obs, info = env.reset(seed=seed)
         hold = info["settle_action"]
         for _ in range(5):
             obs, *_ = env.step(hold)
-        m, d = u.model, u.data
-        per_finger = np.zeros(u.scene.n_fingers)
-        for i in range(d.ncon):
-            geoms = d.contact.geom[i]
-            for k, tip in enumerate(u.scene.tip_geom):
-                if tip in geoms and u.scene.object_geom in geoms:
-                    mujoco.mj_contactForce(m, d, i, force)
-                    per_finger[k] += force[0]
+        cs = u.contacts  # the solver's forces (mj_contactForce), not the pads' path
+        tips = cs.is_tip
+        per_finger = np.bincount(cs.finger[tips], weights=cs.force[tips, 0], minlength=u.scene.n_fingers)
         loaded = per_finger > 0.3
         rel = np.abs(obs["tactile_total"][loaded] - per_finger[loaded]) / per_finger[loaded]
         errors += rel.tolist()

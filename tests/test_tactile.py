@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 import pytest
 
@@ -61,15 +60,9 @@ def test_taxel_sum_matches_mj_contact_force(settled_hold):
     """In a static grasp each fingertip's taxels sum to its solver normal force within 5 %."""
     env, obs, _ = settled_hold
     u = env.unwrapped
-    m, d = u.model, u.data
-    force = np.zeros(6)
-    per_finger = np.zeros(u.scene.n_fingers)
-    for i in range(d.ncon):
-        g = d.contact.geom[i]
-        for k, tg in enumerate(u.scene.tip_geom):
-            if tg in g and u.scene.object_geom in g:
-                mujoco.mj_contactForce(m, d, i, force)
-                per_finger[k] += force[0]
+    cs = u.contacts  # the solver's forces (mj_contactForce), not the pads' path
+    tips = cs.is_tip
+    per_finger = np.bincount(cs.finger[tips], weights=cs.force[tips, 0], minlength=u.scene.n_fingers)
     touching = per_finger > 0.3
     assert touching.sum() >= 3
     rel = np.abs(obs["tactile_total"][touching] - per_finger[touching]) / per_finger[touching]
