@@ -9,11 +9,16 @@ Usage::
     python benchmarks/experts.py                 # 200 episodes per row, both hands (~30 min on one worker)
     python benchmarks/experts.py --episodes 20   # a quick look
     python benchmarks/experts.py --hands dlr_hit2 --objects cylinder box
+    python benchmarks/experts.py --envs dexgym/HoldForce-v0 --merge   # rerun some rows, keep the others
+
+``--merge`` keeps the rows of the existing ``results/experts.json`` that this run does not redo
+(same env, hand, object and control); every row carries the date it was measured.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -21,9 +26,9 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 try:
-    from benchmarks._common import format_table, write_json
+    from benchmarks._common import RESULTS_DIR, format_table, write_json
 except ImportError:  # pragma: no cover - run as a script
-    from _common import format_table, write_json
+    from _common import RESULTS_DIR, format_table, write_json
 
 EXPERT_OF = {"dexgym/Grasp-v0": "grasp_qp", "dexgym/HoldForce-v0": "hold_qp"}
 
@@ -69,7 +74,23 @@ def run_row(env_id: str, hand: str, obj: str, episodes: int, seed: int, control:
         "slip_steps": float(np.mean(slips)),
         "solve_us_median": 1e6 * float(np.median(solve)) if solve else float("nan"),
         "wall_s": time.time() - t0,
+        "measured": time.strftime("%Y-%m-%d %H:%M"),
     }
+
+
+def merged_with_previous(rows: list[dict]) -> list[dict]:
+    """``rows`` plus the rows of the previous results file that they do not redo (in the previous order)."""
+    path = RESULTS_DIR / "experts.json"
+    if not path.exists():
+        return rows
+    previous = json.loads(path.read_text())
+    key = lambda r: (r["env"], r["hand"], r["object"], r["control"])  # noqa: E731
+    new = {key(r): r for r in rows}
+    out = []
+    for r in previous.get("rows", []):
+        r.setdefault("measured", previous.get("machine", {}).get("date", "")[:16])
+        out.append(new.pop(key(r), r))
+    return out + list(new.values())
 
 
 def main() -> None:
@@ -81,14 +102,17 @@ def main() -> None:
     parser.add_argument("--envs", nargs="+", default=list(EXPERT_OF))
     parser.add_argument("--control", default="position")
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--merge", action="store_true", help="keep the previous results' rows this run does not redo")
     args = parser.parse_args()
     jobs = [
         (e, h, o, args.episodes, args.seed, args.control) for e in args.envs for h in args.hands for o in args.objects
     ]
     with ProcessPoolExecutor(args.workers) as pool:
         rows = list(pool.map(run_row, *zip(*jobs, strict=True)))
+    if args.merge:
+        rows = merged_with_previous(rows)
     cols = ["env", "hand", "object", "episodes", "success", "ci95_lo", "ci95_hi", "dropped", "grip_n", "slip_steps"]
-    cols.append("solve_us_median")
+    cols += ["solve_us_median", "measured"]
     print(format_table(rows, cols))
     print(f"wrote {write_json('experts', {'rows': rows, 'args': vars(args)})}")
 

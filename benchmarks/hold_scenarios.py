@@ -1,13 +1,17 @@
 """Two HoldForce-v0 scenarios from the seeds, run with the ``hold_qp`` expert.
 
 ``seed003`` -- the liquid-filled bottle (seed 003, section 9.5): the hand lays the bottle's axis
-horizontal (a 90 deg tilt over 0.5 s, palm up), then turns it about its axis through four poses
-(0, 20, 40, 60 deg, 0.8 s each) and then continuously back (-20 deg/s); the liquid's centre of
-mass moves inside the bottle as it turns. The expert solves the seed-003 LP (least summed normal
-force) every step, without a grip target. Reported per pose: the summed normal force the grasp
-applies, the LP optimum for the same instant computed from the simulator's true contacts and the
-true (liquid-shifted) centre of mass, their ratio (target within 10 %), and slip. The turn range
-stops at 60 deg because beyond it gravity pulls the bottle out along the fingers.
+horizontal (a 90 deg tilt over 0.5 s that puts the fingers under the bottle and the thumb above it),
+then turns it about its axis through four poses (0, 20, 40, 60 deg, 0.8 s each) and then
+continuously back (-20 deg/s); the liquid's centre of mass moves inside the bottle as it turns. The
+expert solves the seed-003 LP (least summed normal force, with a 10 % friction margin) every step
+from its tactile contacts, without a grip target, once with the LP's forces alone and once with
+``hold_qp``'s object impedance added (``SEED003_EXPERTS``). Reported per pose (late in its dwell):
+the summed fingertip normal force the grasp applies, what the expert planned, the LP optimum for
+the same instant computed from the simulator's true fingertip contacts and the true
+(liquid-shifted) centre of mass, applied / optimum (target within 10 %), applied / planned (the
+force tracking of the position servos) and the object's displacement. The turn range stops at
+60 deg because beyond it gravity pulls the bottle out along the fingers.
 
 ``seed000`` -- the object carried along a 3-D sinusoid for 5 s with no rotation (seed 000, section V)
 by the four-finger hand: each finger's three contact-force components over time (its Fig. 4)
@@ -64,45 +68,89 @@ def lp_optimum(env: gym.Env) -> float:
     return float(sol.forces[:, 0].sum()) if sol.feasible else float("nan")
 
 
+#: the expert configurations the seed-003 scenario runs: the LP's forces alone (a 10 % friction
+#: margin, mu_safety 0.9; no grip target, no squeeze), and the same with hold_qp's object impedance
+SEED003_EXPERTS = {
+    "lp": {"impedance": False},
+    "lp+impedance": {"impedance": True},
+}
+
+
 def seed003(seeds: int) -> list[dict]:
     rows = []
-    env = gym.make("dexgym/HoldForce-v0", object="bottle", disturbances=SEED003)
+    env = gym.make("dexgym/HoldForce-v0", object="bottle", disturbances=SEED003, quality_info=False)
     u = env.unwrapped
-    dwell = SEED003["turn"]["dwell_s"]
-    tilt_s = SEED003["turn"]["tilt_s"]
-    poses = [tilt_s + (k + 1) * dwell - u.dt for k in range(4)] + [u.episode_seconds - u.dt]
-    for seed in range(seeds):
-        expert = make_expert("hold_qp", env, method="lp", regulate_grip=False, extra_grip_n=0.0, min_normal_n=0.05)
-        expert.hold_stiffness_n_per_m = expert.hold_damping_ns_per_m = 0.0  # no object impedance: pure LP forces
-        obs, info = env.reset(seed=seed)
-        expert.reset(seed)
-        done, k, slips, max_disp = False, 0, 0, 0.0
-        while not done:
-            obs, _, term, trunc, info = env.step(expert.act(obs, info))
-            done = term or trunc
-            slips += int(np.any(info["slip"]))
-            max_disp = max(max_disp, info["object_displacement"])
-            if k < len(poses) and u.time_s >= poses[k] - 1e-9:
-                applied = float(info["contact_normal_force"].sum())
-                optimum = lp_optimum(env)
-                label = f"{np.rad2deg(info['turn_angle']):.0f} deg" if k < 4 else "continuous end"
-                rows.append(
-                    {
-                        "seed": seed,
-                        "pose": label,
-                        "sum_fn_n": applied,
-                        "lp_optimum_n": optimum,
-                        "ratio": applied / optimum if optimum > 0 else float("nan"),
-                        "liquid_com_shift_mm": 1000 * float(np.linalg.norm(
-                            u.data.subtree_com[u.scene.object_body] - u.data.xpos[u.scene.object_body]
-                        )),
-                    }
-                )  # fmt: skip
-                k += 1
-        for r in rows:
-            if r["seed"] == seed:
-                r.update(dropped=bool(info["dropped"]), slip_steps=slips, max_displacement_mm=1000 * max_disp)
+    turn = SEED003["turn"]
+    dwell, tilt_s = turn["dwell_s"], turn["tilt_s"]
+    # sampled late in each pose's dwell (the liquid has settled), and at the end of the continuous turn
+    poses = [tilt_s + (k + 0.9) * dwell for k in range(len(turn["angles_deg"]))] + [u.episode_seconds - 2 * u.dt]
+    for config, options in SEED003_EXPERTS.items():
+        for seed in range(seeds):
+            obs, info = env.reset(seed=seed)
+            expert = make_expert(
+                "hold_qp", env, method="lp", regulate_grip=False, extra_grip_n=0.0, min_normal_n=0.05, mu_safety=0.9
+            )
+            if not options["impedance"]:
+                expert.hold_stiffness_n_per_m = expert.hold_damping_ns_per_m = 0.0  # pure LP forces
+            expert.reset(seed)
+            done, k, slips, seed_rows = False, 0, 0, []
+            while not done:
+                obs, _, term, trunc, info = env.step(expert.act(obs, info))
+                done = term or trunc
+                slips += int(np.any(info["slip"]))
+                if k < len(poses) and u.time_s >= poses[k] - 1e-9:
+                    d = expert.diagnostics
+                    applied = float(info["contact_normal_force"].sum())
+                    planned = float(d.get("mean_normal_force_n", np.nan)) * int(d.get("n_contacts", 0))
+                    optimum = lp_optimum(env)
+                    label = f"{np.rad2deg(info['turn_angle']):.0f} deg" if k < len(poses) - 1 else "turn end"
+                    seed_rows.append(
+                        {
+                            "expert": config,
+                            "seed": seed,
+                            "pose": label,
+                            "sum_fn_n": applied,
+                            "planned_n": planned if planned > 0 else float("nan"),
+                            "lp_optimum_n": optimum,
+                            "ratio": applied / optimum if optimum > 0 else float("nan"),
+                            "tracking": applied / planned if planned > 0 else float("nan"),
+                            "displacement_mm": 1000 * float(info["object_displacement"]),
+                        }
+                    )
+                    k += 1
+            for r in seed_rows:
+                r.update(
+                    dropped=bool(info["dropped"]), slip_steps=slips, max_displacement_mm=1000 * info["max_displacement"]
+                )
+            rows += seed_rows
+            if info["dropped"]:  # the poses it never reached count as missed
+                rows += [{"expert": config, "seed": seed, "pose": "(dropped)", "ratio": float("nan"), "dropped": True}]
     return rows
+
+
+def seed003_summary(rows: list[dict]) -> list[dict]:
+    """Per expert configuration: poses within 10 % of the LP optimum, force tracking, drops, slide."""
+    out = []
+    for config in SEED003_EXPERTS:
+        mine = [r for r in rows if r["expert"] == config]
+        sampled = [r for r in mine if r["pose"] != "(dropped)"]
+        seeds = sorted({r["seed"] for r in mine})
+        n_poses = len(SEED003["turn"]["angles_deg"]) + 1
+        ratios = np.array([r["ratio"] for r in sampled], dtype=float)
+        tracking = np.array([r["tracking"] for r in sampled], dtype=float)
+        within = int(np.sum(np.abs(ratios - 1.0) <= 0.10))
+        out.append(
+            {
+                "expert": config,
+                "runs": len(seeds),
+                "dropped": len({r["seed"] for r in mine if r.get("dropped")}),
+                "poses_within_10pct": f"{within}/{n_poses * len(seeds)}",
+                "median_ratio": float(np.nanmedian(ratios)) if np.isfinite(ratios).any() else float("nan"),
+                "median_tracking": float(np.nanmedian(tracking)) if np.isfinite(tracking).any() else float("nan"),
+                "max_displacement_mm": max((r.get("max_displacement_mm", 0.0) for r in sampled), default=float("nan")),
+            }
+        )
+    return out
 
 
 def seed000(seeds: int, out_dir: Path) -> list[dict]:
@@ -173,12 +221,21 @@ def main() -> None:
     payload = {}
     if "seed003" in args.which:
         rows = seed003(args.seeds)
-        print(format_table(rows, ["seed", "pose", "sum_fn_n", "lp_optimum_n", "ratio", "liquid_com_shift_mm"]))
-        ratios = np.array([r["ratio"] for r in rows], dtype=float)
-        within = float(np.mean(np.abs(ratios - 1.0) <= 0.10))
-        dropped = sorted({r["seed"] for r in rows if r["dropped"]})
-        print(f"poses within 10 % of the LP optimum: {within:.2f}; dropped runs {len(dropped)} (seeds {dropped})")
-        payload["seed003"] = {"rows": rows, "share_within_10pct": within}
+        cols = [
+            "expert",
+            "seed",
+            "pose",
+            "sum_fn_n",
+            "planned_n",
+            "lp_optimum_n",
+            "ratio",
+            "tracking",
+            "displacement_mm",
+        ]
+        print(format_table([r for r in rows if r["pose"] != "(dropped)"], cols))
+        summary = seed003_summary(rows)
+        print(format_table(summary, list(summary[0])))
+        payload["seed003"] = {"rows": rows, "summary": summary}
     if "seed000" in args.which:
         rows = seed000(args.seeds, out_dir)
         print(format_table(rows, ["seed", "success", "dropped", "forces_inside_cones", "max_displacement_mm"]))

@@ -124,6 +124,14 @@ def test_hold_force_disturbed_bit_identical(control, scalar_below, monkeypatch):
     assert dones >= 2
 
 
+def test_hold_force_tilt_then_turn_bit_identical():
+    # the seed-003 schedule compressed into a few steps: a tilt ramp, then turn poses; the vector
+    # env must turn gravity through the tilt as the single env does (it once skipped the tilt)
+    turn = {"tilt_deg": -90.0, "tilt_s": 0.05, "tilt_axis_palm": (0.0, 0.0, 1.0), "axis_palm": (0.0, 1.0, 0.0)}
+    turn |= {"angles_deg": (0.0, 20.0), "dwell_s": 0.04, "rate_deg_s": -20.0}
+    _compare("dexgym/HoldForce-v0", 2, 8, seed=2, quality_info=False, disturbances={"turn": turn})
+
+
 def test_grasp_full_episode_held_by_the_expert_bit_identical(pads):
     # support drop, the hold window, success at the end, then the autoreset
     from dexgym.vector.experts import BatchedExpert

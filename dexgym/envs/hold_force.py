@@ -64,7 +64,7 @@ class DrawnDisturbances:
         ramp = 1.0 if self.tilt_s <= 0 else min(1.0, t / self.tilt_s)
         tilt = _rotation(self.tilt_axis_world, ramp * self.tilt_rad)
         axis = tilt @ self.turn_axis_world
-        return _rotation(axis, self.turn_angle(max(0.0, t - self.tilt_s))) @ tilt
+        return _rotation(axis, self.turn_angle_at(t)) @ tilt
 
     turn_angles_rad: tuple[float, ...] = ()
     turn_dwell_s: float = 1.0
@@ -87,12 +87,17 @@ class DrawnDisturbances:
         return self.carry_amp_m * (np.sin(w * t + self.carry_phase) - np.sin(self.carry_phase))
 
     def turn_angle(self, t: float) -> float:
+        """The turn's angle (rad) at ``t`` s after the tilt has ended (see :meth:`turn_angle_at`)."""
         if self.turn_axis_world is None or not self.turn_angles_rad:
             return 0.0
         k = int(t // self.turn_dwell_s)
         if k < len(self.turn_angles_rad):
             return self.turn_angles_rad[k]
         return self.turn_angles_rad[-1] + self.turn_rate_rad_s * (t - len(self.turn_angles_rad) * self.turn_dwell_s)
+
+    def turn_angle_at(self, t: float) -> float:
+        """The turn's angle (rad) at episode time ``t`` (0 during the tilt)."""
+        return self.turn_angle(max(0.0, t - self.tilt_s))
 
     def force(self, t: float) -> np.ndarray:
         f = np.zeros(3)
@@ -489,7 +494,7 @@ class HoldForceEnv(DexHandEnv):
             "mass_factor": self._mass_factor,
             "external_force": dr.force(t) if dr.pulses else np.zeros(3),
             "carry_offset": dr.carry_offset(t),
-            "turn_angle": dr.turn_angle(t),
+            "turn_angle": dr.turn_angle_at(t),
             "max_displacement": self._max_displacement,
         }
         if self._step_count == 0:

@@ -17,10 +17,12 @@ Both close on the object until the fingertip pads feel it, then, every control s
    mode (seed 003, eq. 9.27 with f_ext = -f: the servo's steady torque K (theta - q) is tau).
 
 What they read that a real robot would not have: nothing beyond the hand's own model (link
-masses for g(q)), its joint angles and velocities, the tactile pads, its own commands, and the
-object's *nominal* mass, friction coefficient and shape (for the centre-of-mass estimate). Where the
-observation includes the object pose (``obs_mode`` with ``state``) the centre of mass is taken from
-it; with ``obs_mode="tactile"`` it is estimated from the contacts and the nominal shape.
+masses for g(q)), its joint angles and velocities, the tactile pads, its own commands, gravity in
+the hand's frame with the carrying acceleration (what the arm knows of its own pose and motion;
+HoldForce-v0's ``carry`` and ``turn`` change it), and the object's *nominal* mass, friction
+coefficient and shape (for the centre-of-mass estimate). Where the observation includes the
+object pose (``obs_mode`` with ``state``) the centre of mass is taken from it; with
+``obs_mode="tactile"`` it is estimated from the contacts and the nominal shape.
 """
 
 from __future__ import annotations
@@ -36,8 +38,6 @@ from dexgym.experts.perception import HandDynamics, tactile_contacts
 from dexgym.grasp import ForceOptimizer, GripMarginOptimizer, contact_frames, contact_hand_jacobian, grasp_matrix
 from dexgym.grasp.closure import squeeze_force
 from dexgym.kinematics import HandKinematics
-
-GRAVITY = np.array([0.0, 0.0, -9.81])
 
 
 class TactileForceController(ExpertBase):
@@ -140,6 +140,15 @@ class TactileForceController(ExpertBase):
         )
         return np.mean(points + depth * normals, axis=0)
 
+    def gravity_now(self) -> np.ndarray:
+        """Gravity in the hand's frame now (m/s^2), less the carrying acceleration where the hand moves.
+
+        In HoldForce-v0's ``carry`` and ``turn`` the hand moves and the env realises it by setting
+        ``model.opt.gravity`` (g - a in the hand's frame); a real hand's arm knows its orientation and
+        its commanded acceleration, so the expert reads it each step.
+        """
+        return np.array(self.unwrapped.model.opt.gravity, dtype=float)
+
     def actuated_state(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         q = np.asarray(obs["joint_pos"], dtype=float)
         qd = np.asarray(obs["joint_vel"], dtype=float)
@@ -190,6 +199,7 @@ class TactileForceController(ExpertBase):
         G = grasp_matrix(tc.points, frames, centre)
         jacp, _ = self.kin.fingertip_jacobians(q, self.palm_pose, self._points_per_finger(tc))
         J = contact_hand_jacobian(jacp[tc.fingers], frames, coupling=self.C)
+        self.dyn.set_gravity(self.gravity_now())
         g_act = self.C.T @ self.dyn.gravity_torques(q)
         w = wrench.copy()
         # The load the grasp actually carries, from the motor torques (joint torque sensing).
@@ -406,7 +416,7 @@ class GraspQPExpert(TactileForceController):
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
         self.closing_step(obs)
         w = np.zeros(6)
-        w[:3] = self.load_safety * self.mass_nominal * self.unwrapped.model.opt.gravity
+        w[:3] = self.load_safety * self.mass_nominal * self.gravity_now()
         tau, diag = self.solve_forces(obs, w, grip_target_n=None)
         self.diagnostics = diag
         action = self.blended_action(obs, tau)
@@ -503,7 +513,7 @@ class HoldQPExpert(TactileForceController):
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
         self.closing_step(obs)
         w = np.zeros(6)
-        w[:3] = self.load_safety * self.mass_nominal * GRAVITY
+        w[:3] = self.load_safety * self.mass_nominal * self.gravity_now()
         # w is the wrench the object suffers; adding the drift makes the contacts push it back.
         w[:3] += self._restoring_force(obs)
         target = float(np.asarray(obs["goal"]).ravel()[0]) if ("goal" in obs and self.regulate_grip) else None

@@ -13,7 +13,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from dexgym.envs.grasp import GraspEnv
-from dexgym.envs.hold_force import HoldForceEnv, _rotation
+from dexgym.envs.hold_force import HoldForceEnv
 from dexgym.vector._exact import py_square, py_sum, row_dots
 from dexgym.vector.env import DexHandVectorEnv
 
@@ -244,7 +244,7 @@ class HoldForceVectorEnv(DexHandVectorEnv):
                 g = np.empty((self.num_envs, 3))
                 for i, dr in enumerate(self._drawn):
                     ti = float(t[i])
-                    g[i] = _rotation(dr.turn_axis_world, dr.turn_angle(ti)).T @ g0 if dr is not None else g0
+                    g[i] = dr.rotation(ti).T @ g0 if dr is not None else g0  # the tilt, then the turn
             else:
                 g = g0
             om = self._carry_omega()
@@ -300,7 +300,9 @@ class HoldForceVectorEnv(DexHandVectorEnv):
         has = (self._n_pulses > 0)[:, None]
         turn = np.zeros(n)
         if self._turn:
-            turn = np.array([dr.turn_angle(float(t[i])) if dr is not None else 0.0 for i, dr in enumerate(self._drawn)])
+            turn = np.array(
+                [dr.turn_angle_at(float(t[i])) if dr is not None else 0.0 for i, dr in enumerate(self._drawn)]
+            )
         return {
             "grip_target": np.full(n, self._target),
             "grip_error": self._grip - self._target,
