@@ -119,6 +119,9 @@ class TactileForceController(ExpertBase):
         self.last_ctrl: np.ndarray | None = None
         self.load_estimate: np.ndarray | None = None
         self.last_feasible: tuple[tuple[int, ...], np.ndarray] | None = None
+        self.theta_ref: np.ndarray | None = None  # the hold's reference angles (servo_reference)
+        self.free_setpoints: np.ndarray | None = None  # set-points of fingers without touch (hold)
+        self.squeeze_torques: np.ndarray | None = None  # actuated torques per newton of grip
 
     def optimizer(self, n_contacts: int) -> ForceOptimizer:
         if n_contacts not in self._optimizers:
@@ -193,6 +196,11 @@ class TactileForceController(ExpertBase):
         diag: dict[str, Any] = {"n_contacts": tc.n, "solve_time_s": 0.0, "status": "none"}
         thumb_in = 0 in tc.fingers.tolist()
         if tc.n < self.min_contacts or not thumb_in:
+            if self.hold_last_feasible and self.last_feasible is not None:
+                # A contact flickering off must not make a hold fall back to closing (which
+                # changes every finger's command at once); the last feasible torques stay.
+                diag["status"] = "held"
+                return self.last_feasible[1], diag
             return None, diag
         frames = contact_frames(tc.normals)
         centre = self.object_centre(obs, tc.points, tc.normals)
@@ -254,12 +262,14 @@ class TactileForceController(ExpertBase):
         # normal forces). Grasp: a fixed extra grip as a margin against slip; hold: up to the target.
         grip = 0.5 * float(f[0::3].sum())
         extra = self.extra_grip_n if grip_target_n is None else max(0.0, grip_target_n - grip)
-        if extra > 0:
+        if extra > 0 or (grip_target_n is not None and self.stiffness_share > 0):
             unit = squeeze_force(G, self.mu_nominal, self.n_edges)
             if unit is None:  # no internal force inside the cones: the normal squeeze projected on N(G)
                 unit = self.grip_internal_force(G, tc.n)
                 unit = unit / max(0.5 * float(unit[0::3].sum()), 1e-9)
             tau_e = J.T @ unit
+            self.squeeze_torques = tau_e  # actuated torques (N m) per newton of grip
+        if extra > 0:
             tau0 = J.T @ f + g_act
             with np.errstate(divide="ignore", invalid="ignore"):
                 room = np.where(tau_e > 0, (lim - tau0) / tau_e, np.where(tau_e < 0, (-lim - tau0) / tau_e, np.inf))
@@ -378,6 +388,29 @@ class TactileForceController(ExpertBase):
             out[k] = np.clip((theta[sel] - self.theta_open[sel]) @ dk / max(dk @ dk, 1e-12), 0.0, 1.0)
         return out
 
+    #: share s of the servos' stiffness kept about the hold's reference angles (position control)
+    stiffness_share = 0.0
+    #: fingers that do not touch keep closing (False: they keep the set-points they had when the
+    #: solved hold began)
+    close_free_fingers = True
+
+    def servo_reference(self, theta: np.ndarray) -> np.ndarray:
+        """The angles the set-points theta_ref + tau / K are taken about (seed 003, eq. 9.27).
+
+        Eq. 9.27 computes the motor set-points for the link angles q at contact detection; the
+        servo stiffness K then holds the fingers about q while they exert tau. Taken about the
+        current angles every step (``stiffness_share = 0``) the servos exert tau wherever the
+        fingers are -- pure force control, under which the plan's errors (contact locations,
+        phalanx contacts the pads do not see) make the object creep and turn until the grasp is
+        lost. With ``stiffness_share = s`` they are taken about theta + s (theta_ref - theta), the
+        reference theta_ref latched at the first solved step (and moved by the grip regulation).
+        """
+        if self.stiffness_share <= 0:
+            return theta
+        if self.theta_ref is None:
+            self.theta_ref = theta.copy()
+        return theta + self.stiffness_share * (self.theta_ref - theta)
+
     def blended_action(self, obs: dict[str, np.ndarray], tau: np.ndarray | None) -> np.ndarray:
         """Solved torques on touching fingers; closing motion on the others."""
         _, theta, theta_dot = self.actuated_state(obs)
@@ -386,9 +419,14 @@ class TactileForceController(ExpertBase):
             if tau is None:
                 ctrl = target
             else:
-                ctrl = theta + tau / self.kp
                 free = ~self.touched[self.act_finger]
-                ctrl[free] = target[free]
+                ctrl = self.servo_reference(theta) + tau / self.kp
+                if self.close_free_fingers:
+                    ctrl[free] = target[free]
+                else:
+                    if self.free_setpoints is None:
+                        self.free_setpoints = (self.last_ctrl if self.last_ctrl is not None else target).copy()
+                    ctrl[free] = self.free_setpoints[free]
             self.last_ctrl = ctrl
             return self.unwrapped.ctrl_to_action(ctrl).clip(-1.0, 1.0)
         # torque mode: a PD towards the closing target for free fingers, the solved torques otherwise
@@ -450,6 +488,8 @@ class HoldQPExpert(TactileForceController):
     track_load = True
     hold_last_feasible = True
     grip_integral_gain = 0.3
+    stiffness_share = 0.5
+    close_free_fingers = False
 
     def __init__(
         self,
@@ -510,6 +550,14 @@ class HoldQPExpert(TactileForceController):
         self.last_centre = centre
         return self.hold_stiffness_n_per_m * (centre - self.hold_reference) + self.hold_damping_ns_per_m * velocity
 
+    def _regulates_by_reference(self) -> bool:
+        return (
+            self.control == "position"
+            and self.stiffness_share > 0
+            and self.theta_ref is not None
+            and self.squeeze_torques is not None
+        )
+
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
         self.closing_step(obs)
         w = np.zeros(6)
@@ -523,7 +571,14 @@ class HoldQPExpert(TactileForceController):
             # from the plan, and the pads miss the share of a contact that falls off them.
             if self.grip_estimate is not None:
                 error = target - self.grip_estimate
-                self.grip_correction = float(np.clip(self.grip_correction + self.grip_integral_gain * error, -2.0, 4.0))
+                if self._regulates_by_reference():
+                    # The reference moves along the squeeze: the servo stiffness's own share of
+                    # the grip is then regulated too (a correction of the target could not
+                    # lower it below the load-bearing forces' grip).
+                    self.theta_ref += self.grip_integral_gain * error * self.squeeze_torques / self.kp
+                else:
+                    step = self.grip_integral_gain * error
+                    self.grip_correction = float(np.clip(self.grip_correction + step, -2.0, 4.0))
             target += self.grip_correction
         tau, diag = self.solve_forces(obs, w, grip_target_n=target)
         self.diagnostics = diag
