@@ -5,8 +5,9 @@ horizontal (a 90 deg tilt over 0.5 s that puts the fingers under the bottle and 
 then turns it about its axis through four poses (0, 20, 40, 60 deg, 0.8 s each) and then
 continuously back (-20 deg/s); the liquid's centre of mass moves inside the bottle as it turns. The
 expert solves the seed-003 LP (least summed normal force, with a 10 % friction margin) every step
-from its tactile contacts, without a grip target, once with the LP's forces alone and once with
-``hold_qp``'s object impedance added (``SEED003_EXPERTS``). Reported per pose (late in its dwell):
+from its tactile contacts, without a grip target: with the LP's forces alone, with ``hold_qp``'s
+servo stiffness about its reference, and with that and its object impedance (``SEED003_EXPERTS``).
+Reported per pose (late in its dwell):
 the summed fingertip normal force the grasp applies, what the expert planned, the LP optimum for
 the same instant computed from the simulator's true fingertip contacts and the true
 (liquid-shifted) centre of mass, applied / optimum (target within 10 %), applied / planned (the
@@ -19,8 +20,8 @@ saved as a plot, and whether every fingertip force stayed inside its friction co
 
 Usage::
 
-    python benchmarks/hold_scenarios.py            # both, 5 seeds each (~1 min)
-    python benchmarks/hold_scenarios.py seed003 --seeds 10
+    python benchmarks/hold_scenarios.py            # both, 10 seeds each (~30 s)
+    python benchmarks/hold_scenarios.py seed003 --seeds 20
 """
 
 from __future__ import annotations
@@ -68,11 +69,14 @@ def lp_optimum(env: gym.Env) -> float:
     return float(sol.forces[:, 0].sum()) if sol.feasible else float("nan")
 
 
-#: the expert configurations the seed-003 scenario runs: the LP's forces alone (a 10 % friction
-#: margin, mu_safety 0.9; no grip target, no squeeze), and the same with hold_qp's object impedance
+#: the expert configurations the seed-003 scenario runs, all solving the LP (a 10 % friction
+#: margin, mu_safety 0.9; no grip target, no squeeze): its forces alone (set-points about the
+#: current angles), with hold_qp's servo stiffness about the hold's reference, and with that
+#: and hold_qp's object impedance (hold_qp's own extras)
 SEED003_EXPERTS = {
-    "lp": {"impedance": False},
-    "lp+impedance": {"impedance": True},
+    "lp": {"impedance": False, "stiffness_share": 0.0},
+    "lp+stiffness": {"impedance": False, "stiffness_share": 0.5},
+    "lp+stiffness+impedance": {"impedance": True, "stiffness_share": 0.5},
 }
 
 
@@ -91,7 +95,8 @@ def seed003(seeds: int) -> list[dict]:
                 "hold_qp", env, method="lp", regulate_grip=False, extra_grip_n=0.0, min_normal_n=0.05, mu_safety=0.9
             )
             if not options["impedance"]:
-                expert.hold_stiffness_n_per_m = expert.hold_damping_ns_per_m = 0.0  # pure LP forces
+                expert.hold_stiffness_n_per_m = expert.hold_damping_ns_per_m = 0.0
+            expert.stiffness_share = options["stiffness_share"]
             expert.reset(seed)
             done, k, slips, seed_rows = False, 0, 0, []
             while not done:
@@ -211,7 +216,7 @@ def seed000(seeds: int, out_dir: Path) -> list[dict]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("which", nargs="*", help="seed003 and/or seed000 (default both)")
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=int, default=10)
     args = parser.parse_args()
     args.which = args.which or ["seed003", "seed000"]
     bad = set(args.which) - {"seed003", "seed000"}

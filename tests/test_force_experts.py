@@ -56,3 +56,55 @@ def test_hold_qp_keeps_the_cylinder_through_a_90_degree_tilt():
             done = term or trunc
         assert info["is_success"], (seed, info["max_displacement"])
         assert info["max_displacement"] < 0.005, (seed, info["max_displacement"])
+
+
+def _hold_episode(env, seed: int, **attributes):
+    expert = make_expert("hold_qp", env)
+    for name, value in attributes.items():
+        setattr(expert, name, value)
+    obs, info = env.reset(seed=seed)
+    expert.reset(seed)
+    done = False
+    while not done:
+        obs, _, term, trunc, info = env.step(expert.act(obs, info))
+        done = term or trunc
+    return expert, info
+
+
+def test_hold_qp_set_points_about_a_held_reference_stop_the_creep():
+    # An undisturbed bottle, from a start where the fingertips touch it low: with the set-points
+    # taken about the current angles (pure force control) and free fingers closing on, the
+    # object creeps 10-13 mm in 5 s (seeds 1021, 1030); about the held reference, under 6 mm.
+    env = gym.make("dexgym/HoldForce-v0", object="bottle", disturbances=(), quality_info=False)
+    _, pure = _hold_episode(env, 1021, stiffness_share=0.0, close_free_fingers=True)
+    expert, held = _hold_episode(env, 1021)
+    assert expert.stiffness_share == 0.5 and not expert.close_free_fingers  # the shipped hold
+    assert held["is_success"] and held["max_displacement"] < 0.006
+    assert pure["max_displacement"] > 2 * held["max_displacement"]
+
+
+def test_hold_qp_commands_about_its_reference_and_free_fingers_keep_their_set_points():
+    env = gym.make("dexgym/HoldForce-v0", disturbances=(), quality_info=False)
+    expert = make_expert("hold_qp", env)
+    obs, info = env.reset(seed=3)
+    expert.reset(3)
+    first = None
+    for _ in range(30):
+        action = expert.act(obs, info)
+        if expert.theta_ref is not None and first is None:
+            first = expert.theta_ref.copy()
+        obs, _, _, _, info = env.step(action)
+    assert first is not None
+    # the reference moved only along the squeeze (grip regulation), by a small amount
+    assert np.abs(expert.theta_ref - first).max() < 0.05
+    expert.act(obs, info)
+    ctrl = expert.last_ctrl  # actuator set-points (rad) before the action's normalisation
+    free = ~expert.touched[expert.act_finger]
+    if free.any():
+        np.testing.assert_allclose(ctrl[free], expert.free_setpoints[free], atol=1e-12)
+    assert expert.diagnostics["status"] == "ok"
+    theta = expert._c_pinv @ np.asarray(obs["joint_pos"])
+    touched = ~free
+    about = theta + 0.5 * (expert.theta_ref - theta)  # theta + s (theta_ref - theta)
+    tau = expert.last_feasible[1]  # this step's solved torques
+    np.testing.assert_allclose(ctrl[touched], (about + tau / expert.kp)[touched], atol=1e-12)

@@ -15,6 +15,9 @@ Both close on the object until the fingertip pads feel it, then, every control s
    unchanged) that brings the mean fingertip normal force to the target grip;
 5. command it: torques tau in torque mode, or motor set-points theta = q + K^-1 tau in position
    mode (seed 003, eq. 9.27 with f_ext = -f: the servo's steady torque K (theta - q) is tau).
+   ``grasp_qp`` takes q as the current angles every step; ``hold_qp`` takes it about the angles
+   where its hold began, keeping half the servos' stiffness (see
+   :meth:`TactileForceController.servo_reference`): pure force control lets the object creep.
 
 What they read that a real robot would not have: nothing beyond the hand's own model (link
 masses for g(q)), its joint angles and velocities, the tactile pads, its own commands, gravity in
@@ -473,7 +476,15 @@ class HoldQPExpert(TactileForceController):
     The load is the larger (per axis) of the nominal weight times ``load_safety`` and the wrench
     the grasp is measured to carry (from the motor torques); the internal force along N(G) then
     sets the grip (half the summed fingertip normal forces) to the task's target (``obs["goal"]``),
-    with an integral correction on the grip the pads measure.
+    with an integral correction on the grip sensed through the joint torques.
+
+    In position control the set-points are taken about a held reference (``stiffness_share`` = 0.5
+    of the servo stiffness kept about the angles of the first solved step; seed 003's eq. 9.27 is
+    evaluated at contact detection), the grip integral moves that reference along the squeeze,
+    fingers without touch keep their set-points (``close_free_fingers`` False) and a step with too
+    few touching fingers keeps the last feasible torques. Measured on HoldForce-v0 (README): each of
+    these took drops away -- the pure-force version (0, closing free fingers) let an undisturbed
+    bottle creep 10-13 mm from low-contact starts, and dropped it under the pulses.
 
     Args (beyond :class:`TactileForceController`'s):
         regulate_grip: squeeze up to the grip target (False: the optimiser's forces only).
