@@ -482,9 +482,10 @@ class HoldQPExpert(TactileForceController):
     of the servo stiffness kept about the angles of the first solved step; seed 003's eq. 9.27 is
     evaluated at contact detection), the grip integral moves that reference along the squeeze,
     fingers without touch keep their set-points (``close_free_fingers`` False) and a step with too
-    few touching fingers keeps the last feasible torques. Measured on HoldForce-v0 (README): each of
-    these took drops away -- the pure-force version (0, closing free fingers) let an undisturbed
-    bottle creep 10-13 mm from low-contact starts, and dropped it under the pulses.
+    few touching fingers keeps the last feasible torques. Measured on HoldForce-v0 (README): together
+    they took most drops away (the stiffness only with the free fingers held) -- the pure-force
+    version (0, closing free fingers) let an undisturbed bottle creep 10-13 mm from low-contact
+    starts, and dropped it under the pulses.
 
     Args (beyond :class:`TactileForceController`'s):
         regulate_grip: squeeze up to the grip target (False: the optimiser's forces only).
