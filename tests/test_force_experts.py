@@ -73,21 +73,22 @@ def _hold_episode(env, seed: int, **attributes):
 
 def test_hold_qp_set_points_about_a_held_reference_stop_the_creep():
     # An undisturbed bottle, from a start where the fingertips touch it low: with the set-points
-    # taken about the current angles (pure force control) and free fingers closing on, the
-    # object creeps 10-13 mm in 5 s (seeds 1021, 1030); about the held reference, under 6 mm.
+    # taken about the current angles (pure force control) and free fingers closing at the grasp's
+    # speed, the object creeps 10-13 mm in 5 s (seeds 1021, 1030); about the held reference, less.
     env = gym.make("dexgym/HoldForce-v0", object="bottle", disturbances=(), quality_info=False)
-    _, pure = _hold_episode(env, 1021, stiffness_share=0.0, close_free_fingers=True)
+    _, pure = _hold_episode(env, 1021, stiffness_share=0.0, close_speed=0.02)
     expert, held = _hold_episode(env, 1021)
-    assert expert.stiffness_share == 0.5 and not expert.close_free_fingers  # the shipped hold
+    assert expert.stiffness_share == 0.5 and expert.close_free_fingers and expert.close_speed == 0.002
     assert held["is_success"] and held["max_displacement"] < 0.006
     assert pure["max_displacement"] > 2 * held["max_displacement"]
 
 
-def test_hold_qp_commands_about_its_reference_and_free_fingers_keep_their_set_points():
-    env = gym.make("dexgym/HoldForce-v0", disturbances=(), quality_info=False)
+def test_hold_qp_commands_about_its_reference_and_free_fingers_close_with_theirs_following():
+    # four_finger's cylinder from a start where the little finger does not touch
+    env = gym.make("dexgym/HoldForce-v0", hand="four_finger", disturbances=(), quality_info=False)
     expert = make_expert("hold_qp", env)
-    obs, info = env.reset(seed=3)
-    expert.reset(3)
+    obs, info = env.reset(seed=1067)
+    expert.reset(1067)
     first = None
     for _ in range(30):
         action = expert.act(obs, info)
@@ -100,10 +101,11 @@ def test_hold_qp_commands_about_its_reference_and_free_fingers_keep_their_set_po
     expert.act(obs, info)
     ctrl = expert.last_ctrl  # actuator set-points (rad) before the action's normalisation
     free = ~expert.touched[expert.act_finger]
-    if free.any():
-        np.testing.assert_allclose(ctrl[free], expert.free_setpoints[free], atol=1e-12)
-    assert expert.diagnostics["status"] == "ok"
     theta = expert._c_pinv @ np.asarray(obs["joint_pos"])
+    assert free.any()  # closing on, the reference where the finger is (held there when it touches)
+    np.testing.assert_allclose(ctrl[free], expert.closing_targets()[free], atol=1e-12)
+    np.testing.assert_allclose(expert.theta_ref[free], theta[free], atol=1e-12)
+    assert expert.diagnostics["status"] == "ok"
     touched = ~free
     about = theta + 0.5 * (expert.theta_ref - theta)  # theta + s (theta_ref - theta)
     tau = expert.last_feasible[1]  # this step's solved torques

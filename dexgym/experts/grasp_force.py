@@ -394,7 +394,8 @@ class TactileForceController(ExpertBase):
     #: share s of the servos' stiffness kept about the hold's reference angles (position control)
     stiffness_share = 0.0
     #: fingers that do not touch keep closing (False: they keep the set-points they had when the
-    #: solved hold began)
+    #: solved hold began); with a held reference, a free finger's reference follows it, so the
+    #: stiffness holds it where it touches again
     close_free_fingers = True
 
     def servo_reference(self, theta: np.ndarray) -> np.ndarray:
@@ -423,6 +424,8 @@ class TactileForceController(ExpertBase):
                 ctrl = target
             else:
                 free = ~self.touched[self.act_finger]
+                if self.close_free_fingers and self.theta_ref is not None:
+                    self.theta_ref[free] = theta[free]  # re-latched where the finger touches again
                 ctrl = self.servo_reference(theta) + tau / self.kp
                 if self.close_free_fingers:
                     ctrl[free] = target[free]
@@ -480,12 +483,14 @@ class HoldQPExpert(TactileForceController):
 
     In position control the set-points are taken about a held reference (``stiffness_share`` = 0.5
     of the servo stiffness kept about the angles of the first solved step; seed 003's eq. 9.27 is
-    evaluated at contact detection), the grip integral moves that reference along the squeeze,
-    fingers without touch keep their set-points (``close_free_fingers`` False) and a step with too
-    few touching fingers keeps the last feasible torques. Measured on HoldForce-v0 (README): together
-    they took most drops away (the stiffness only with the free fingers held) -- the pure-force
-    version (0, closing free fingers) let an undisturbed bottle creep 10-13 mm from low-contact
-    starts, and dropped it under the pulses.
+    evaluated at contact detection), the grip integral moves that reference along the squeeze, a
+    finger without touch closes on slowly (``close_speed`` 0.002 of its path a step, a tenth of
+    ``grasp_qp``'s; its reference follows it and is held where it touches again) and a step with
+    too few touching fingers keeps the last feasible torques. Measured on HoldForce-v0 (README):
+    together they took most drops away -- the pure-force version (``stiffness_share`` 0, free
+    fingers closing at the grasp's speed) let an undisturbed bottle creep 10-13 mm from low-contact
+    starts, and dropped it under the pulses; free fingers closing at the grasp's speed against a
+    held reference struck the object (dlr_hit2 bottle 66/80).
 
     Args (beyond :class:`TactileForceController`'s):
         regulate_grip: squeeze up to the grip target (False: the optimiser's forces only).
@@ -495,13 +500,14 @@ class HoldQPExpert(TactileForceController):
             the least that keeps it ...
         grip_overshoot_n: ... but by at most this much (N) above the target (then: the most margin
             at that grip).
+        close_speed: closing-path progress per step of a finger without touch (in a hold: one
+            that lost it).
     """
 
     track_load = True
     hold_last_feasible = True
     grip_integral_gain = 0.3
     stiffness_share = 0.5
-    close_free_fingers = False
 
     def __init__(
         self,
@@ -513,6 +519,7 @@ class HoldQPExpert(TactileForceController):
         distribution: str = "squeeze",
         margin_required_n: float = 0.05,
         grip_overshoot_n: float = 0.8,
+        close_speed: float = 0.002,
         **kwargs: Any,
     ) -> None:
         # The squeeze up to the target grip is the margin here: the load-bearing solution itself
@@ -528,7 +535,14 @@ class HoldQPExpert(TactileForceController):
             )
         self.distribution = distribution
         self.margin_required_n, self.grip_overshoot_n = float(margin_required_n), float(grip_overshoot_n)
-        super().__init__(env, mu_safety=mu_safety, load_safety=load_safety, min_normal_n=min_normal_n, **kwargs)
+        super().__init__(
+            env,
+            mu_safety=mu_safety,
+            load_safety=load_safety,
+            min_normal_n=min_normal_n,
+            close_speed=close_speed,
+            **kwargs,
+        )
         self.regulate_grip = bool(regulate_grip)
 
     #: object-position impedance (seed 002, eq. 4.2's K_p dp): N per m of drift, N s per m of velocity
