@@ -70,9 +70,11 @@ def lp_optimum(env: gym.Env) -> float:
 
 
 #: the expert configurations the seed-003 scenario runs, all solving the LP (a 10 % friction
-#: margin, mu_safety 0.9; no grip target, no squeeze): its forces alone (set-points about the
-#: current angles), with hold_qp's servo stiffness about the hold's reference, and with that
-#: and hold_qp's object impedance (hold_qp's own extras)
+#: margin, mu_safety 0.9; no grip target, no squeeze) with the fingers that do not touch kept at
+#: their set-points (``close_free_fingers`` False: in this turn, fingers closing on dropped the
+#: bottle on 4 of 10 seeds with the stiffness): its forces alone (set-points about the current
+#: angles), with hold_qp's servo stiffness about the hold's reference, and with that and
+#: hold_qp's object impedance
 SEED003_EXPERTS = {
     "lp": {"impedance": False, "stiffness_share": 0.0},
     "lp+stiffness": {"impedance": False, "stiffness_share": 0.5},
@@ -97,6 +99,7 @@ def seed003(seeds: int) -> list[dict]:
             if not options["impedance"]:
                 expert.hold_stiffness_n_per_m = expert.hold_damping_ns_per_m = 0.0
             expert.stiffness_share = options["stiffness_share"]
+            expert.close_free_fingers = False
             expert.reset(seed)
             done, k, slips, seed_rows = False, 0, 0, []
             while not done:
