@@ -54,6 +54,10 @@ SEED003 = {
 }
 
 
+#: the LP of each contact count, built once (a CasADi Function per problem structure)
+_LP_OPTIMIZERS: dict[tuple[int, int], ForceOptimizer] = {}
+
+
 def lp_optimum(env: gym.Env) -> float:
     """Least summed fingertip normal force (N) holding the object now (seed 003 LP, true contacts)."""
     u = env.unwrapped
@@ -63,9 +67,10 @@ def lp_optimum(env: gym.Env) -> float:
         return float("nan")
     w = np.zeros(6)
     w[:3] = u.object_mass_kg() * u.model.opt.gravity
-    sol = ForceOptimizer(st.n_contacts, u.hand.n_actuators, 8, "lp").solve(
-        st.G, hand_jacobian(sc, d, st), w, u.obj.friction, sc.torque_limits
-    )
+    key = (st.n_contacts, u.hand.n_actuators)
+    if key not in _LP_OPTIMIZERS:
+        _LP_OPTIMIZERS[key] = ForceOptimizer(*key, 8, "lp")
+    sol = _LP_OPTIMIZERS[key].solve(st.G, hand_jacobian(sc, d, st), w, u.obj.friction, sc.torque_limits)
     return float(sol.forces[:, 0].sum()) if sol.feasible else float("nan")
 
 
@@ -221,6 +226,8 @@ def main() -> None:
     parser.add_argument("which", nargs="*", help="seed003 and/or seed000 (default both)")
     parser.add_argument("--seeds", type=int, default=10)
     args = parser.parse_args()
+    if args.seeds < 1:
+        parser.error(f"--seeds {args.seeds} must be at least 1")
     args.which = args.which or ["seed003", "seed000"]
     bad = set(args.which) - {"seed003", "seed000"}
     if bad:

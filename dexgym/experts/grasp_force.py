@@ -193,6 +193,7 @@ class TactileForceController(ExpertBase):
     ) -> tuple[np.ndarray | None, dict[str, Any]]:
         """Actuated torques holding the object (None if the contacts cannot), with diagnostics."""
         q, theta, theta_dot = self.actuated_state(obs)
+        self.dyn.set_gravity(self.gravity_now())  # g(q) of this step, here and in blended_action
         tc = tactile_contacts(
             self.kin, q, self.palm_pose, obs["tactile_centroid"], obs["tactile_total"], self.threshold
         )
@@ -210,7 +211,6 @@ class TactileForceController(ExpertBase):
         G = grasp_matrix(tc.points, frames, centre)
         jacp, _ = self.kin.fingertip_jacobians(q, self.palm_pose, self._points_per_finger(tc))
         J = contact_hand_jacobian(jacp[tc.fingers], frames, coupling=self.C)
-        self.dyn.set_gravity(self.gravity_now())
         g_act = self.C.T @ self.dyn.gravity_torques(q)
         w = wrench.copy()
         # The load the grasp actually carries, from the motor torques (joint torque sensing).
@@ -265,7 +265,7 @@ class TactileForceController(ExpertBase):
         # normal forces). Grasp: a fixed extra grip as a margin against slip; hold: up to the target.
         grip = 0.5 * float(f[0::3].sum())
         extra = self.extra_grip_n if grip_target_n is None else max(0.0, grip_target_n - grip)
-        if extra > 0 or (grip_target_n is not None and self.stiffness_share > 0):
+        if extra > 0 or (grip_target_n is not None and self.holds_reference):
             unit = squeeze_force(G, self.mu_nominal, self.n_edges)
             if unit is None:  # no internal force inside the cones: the normal squeeze projected on N(G)
                 unit = self.grip_internal_force(G, tc.n)
@@ -398,6 +398,11 @@ class TactileForceController(ExpertBase):
     #: stiffness holds it where it touches again
     close_free_fingers = True
 
+    @property
+    def holds_reference(self) -> bool:
+        """Whether set-points are taken about a held reference (position control, stiffness kept)."""
+        return self.control == "position" and self.stiffness_share > 0
+
     def servo_reference(self, theta: np.ndarray) -> np.ndarray:
         """The angles the set-points theta_ref + tau / K are taken about (seed 003, eq. 9.27).
 
@@ -409,7 +414,7 @@ class TactileForceController(ExpertBase):
         lost. With ``stiffness_share = s`` they are taken about theta + s (theta_ref - theta), the
         reference theta_ref latched at the first solved step (and moved by the grip regulation).
         """
-        if self.stiffness_share <= 0:
+        if not self.holds_reference:
             return theta
         if self.theta_ref is None:
             self.theta_ref = theta.copy()
@@ -577,12 +582,7 @@ class HoldQPExpert(TactileForceController):
         return self.hold_stiffness_n_per_m * (centre - self.hold_reference) + self.hold_damping_ns_per_m * velocity
 
     def _regulates_by_reference(self) -> bool:
-        return (
-            self.control == "position"
-            and self.stiffness_share > 0
-            and self.theta_ref is not None
-            and self.squeeze_torques is not None
-        )
+        return self.holds_reference and self.theta_ref is not None and self.squeeze_torques is not None
 
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
         self.closing_step(obs)
