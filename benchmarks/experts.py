@@ -104,6 +104,9 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     parser.add_argument("--merge", action="store_true", help="keep the previous results' rows this run does not redo")
     args = parser.parse_args()
+    for name in ("episodes", "workers"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name} {getattr(args, name)} must be at least 1")
     jobs = [
         (e, h, o, args.episodes, args.seed, args.control) for e in args.envs for h in args.hands for o in args.objects
     ]
