@@ -19,6 +19,13 @@ from dexgym.objects import ObjectNames, ObjectSpec, add_object
 from dexgym.transforms import mat_to_quat
 
 TIMESTEP_S = 0.002
+#: Iterations of MuJoCo's no-slip pass (after the main solver) for a scene built with ``noslip=True``.
+#: Without it the soft friction lets a held object creep at a speed proportional to the tangential
+#: force however deep inside the friction cone it is (2.8 mm/s per newton with these solver options,
+#: ``benchmarks/friction_creep.py``), so contacts carrying different loads creep at different speeds
+#: and turn the object in the grasp; with it the object slips only when a cone is exceeded (as in
+#: the SDH2 scene, ``dexgym/sdh2/scene.py``).
+NOSLIP_ITERATIONS = 5
 SUPPORT_HALF_SIZE_M = (0.04, 0.04, 0.01)
 
 
@@ -30,6 +37,7 @@ def build_scene(
     palm_rot: np.ndarray | None = None,
     timestep_s: float = TIMESTEP_S,
     support: bool = True,
+    noslip: bool = False,
 ) -> tuple[mujoco.MjSpec, HandNames, ObjectNames]:
     """Assemble the scene: the hand mounted so that its grasp centre is at ``object_pos_m``.
 
@@ -41,6 +49,7 @@ def build_scene(
         palm_rot: world <- palm rotation (default ``hand.mount_rot``).
         timestep_s: physics time step.
         support: add a mocap pedestal under the object (removed by the Grasp task).
+        noslip: run MuJoCo's no-slip pass (:data:`NOSLIP_ITERATIONS`): static friction without creep.
     """
     spec = mujoco.MjSpec()
     spec.modelname = f"{hand.name}_{obj.name}"
@@ -52,6 +61,7 @@ def build_scene(
     opt.impratio = 10.0
     opt.iterations = 50
     opt.ls_iterations = 20
+    opt.noslip_iterations = NOSLIP_ITERATIONS if noslip else 0
     spec.visual.global_.offwidth = 640
     spec.visual.global_.offheight = 480
 
@@ -196,9 +206,10 @@ class Scene:
         palm_rot: np.ndarray | None = None,
         timestep_s: float = TIMESTEP_S,
         support: bool = True,
+        noslip: bool = False,
     ) -> None:
         self.hand, self.obj, self.control = hand, obj, control
-        self._build_args = (hand, obj, control, object_pos_m, palm_rot, timestep_s, support)
+        self._build_args = (hand, obj, control, object_pos_m, palm_rot, timestep_s, support, noslip)
         spec, self.hand_names, self.object_names = build_scene(*self._build_args)
         self._spec: mujoco.MjSpec | None = spec
         self.model = spec.compile()

@@ -84,11 +84,11 @@ def test_hold_qp_set_points_about_a_held_reference_stop_the_creep():
 
 
 def test_hold_qp_commands_about_its_reference_and_free_fingers_close_with_theirs_following():
-    # four_finger's cylinder from a start where the little finger does not touch
+    # four_finger's cylinder from a start where the middle finger loses touch
     env = gym.make("dexgym/HoldForce-v0", hand="four_finger", disturbances=(), quality_info=False)
     expert = make_expert("hold_qp", env)
-    obs, info = env.reset(seed=1067)
-    expert.reset(1067)
+    obs, info = env.reset(seed=1021)
+    expert.reset(1021)
     first = None
     for _ in range(30):
         action = expert.act(obs, info)

@@ -129,6 +129,9 @@ class DexHandEnv(gym.Env):
     episode_seconds: ClassVar[float] = 3.0
     #: task reward weights
     default_reward_weights: ClassVar[dict[str, float]] = {}
+    #: MuJoCo's no-slip pass on the scene (static friction without soft-contact creep; see
+    #: :data:`dexgym.scene.NOSLIP_ITERATIONS`): on for the holding task, where "no slip" is the task
+    noslip: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -197,7 +200,9 @@ class DexHandEnv(gym.Env):
                 )
             self.reward_weights.update({k: float(v) for k, v in reward_weights.items()})
 
-        self.scene = Scene(self.hand, self.obj, control, DEFAULT_OBJECT_CENTRE_M, support=self._uses_support())
+        self.scene = Scene(
+            self.hand, self.obj, control, DEFAULT_OBJECT_CENTRE_M, support=self._uses_support(), noslip=self.noslip
+        )
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.tactile_options = TactileOptions.from_kwargs(tactile)

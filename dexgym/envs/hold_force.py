@@ -173,9 +173,16 @@ class HoldForceEnv(DexHandEnv):
     Extra info: ``grip_target``, ``grip_error``, ``mass_factor``, ``external_force`` (world, N),
     ``carry_offset`` (world, m), ``turn_angle`` (rad), ``settle_action`` (at reset).
 
-    Version history: v0 -- initial release.
+    Physics: the scene runs MuJoCo's no-slip pass (``noslip``; :data:`dexgym.scene.NOSLIP_ITERATIONS`),
+    so a grasp inside its friction cones holds still and ``slip`` means a cone was exceeded: MuJoCo's
+    soft friction alone lets a held object creep at 2.8 mm/s per newton of tangential force
+    (``benchmarks/friction_creep.py``), which turned the object in marginal grasps until it dropped.
+
+    Version history: v0 -- initial release (the no-slip pass was added before any release, on
+    2026-12-14; HoldForce figures measured before that date are not comparable).
     """
 
+    noslip: ClassVar[bool] = True
     episode_seconds: ClassVar[float] = 5.0
     default_reward_weights: ClassVar[dict[str, float]] = {
         "grip": 1.0,

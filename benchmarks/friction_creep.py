@@ -1,0 +1,103 @@
+"""How fast does a held object creep under MuJoCo's soft friction, and does the no-slip pass stop it?
+
+A cylinder (0.15 kg, mu = 0.3, condim 3) is squeezed between two sphere pads (radius 1 cm) with a
+normal force ``N`` per pad, and loaded tangentially by gravity, scaled so that each pad carries
+``f_t = r mu N`` (``r``: the friction usage, ``|f_t| / (mu f_n)``, below 1 everywhere: real static
+friction would hold the object still). The solver options are dexgym's scene's (implicitfast,
+elliptic cones, impratio 10, 50 iterations); the pads are pressed by force motors. After 0.5 s of
+squeezing without load, the object's mean sliding speed over the next 2 s is reported, with
+``noslip_iterations`` 0 and that of :data:`dexgym.scene.NOSLIP_ITERATIONS`, and the creep per newton
+of tangential force.
+
+Usage::
+
+    python benchmarks/friction_creep.py            # table + benchmarks/results/friction_creep.json
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import mujoco
+
+from dexgym.scene import NOSLIP_ITERATIONS
+
+try:
+    from benchmarks._common import write_json
+except ImportError:  # run as a script from benchmarks/
+    from _common import write_json
+
+MU = 0.3
+MASS_KG = 0.15
+TIMESTEP_S = 0.002
+
+
+def creep_speed_mm_s(normal_n: float, usage: float, noslip_iterations: int) -> float:
+    """Mean sliding speed (mm/s) of the held cylinder over 2 s (see the module docstring)."""
+    spec = mujoco.MjSpec()
+    opt = spec.option
+    opt.timestep = TIMESTEP_S
+    opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    opt.impratio = 10.0
+    opt.iterations = 50
+    opt.ls_iterations = 20
+    opt.noslip_iterations = noslip_iterations
+    world = spec.worldbody
+    body = world.add_body(name="object", pos=[0.0, 0.0, 0.3])
+    body.add_freejoint()
+    friction = [MU, 0.005, 0.0001]
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.03, 0.05, 0], mass=MASS_KG, friction=friction, condim=3)
+    for side in (-1, 1):
+        pad = world.add_body(name=f"pad{side}", pos=[side * 0.045, 0.0, 0.3])
+        pad.add_joint(name=f"slide{side}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[-side, 0.0, 0.0], damping=0.5)
+        pad.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.01, 0, 0], mass=0.02, friction=friction, condim=3)
+        act = spec.add_actuator(name=f"press{side}", target=f"slide{side}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.gainprm[0] = 1.0
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    data.ctrl[:] = normal_n
+    model.opt.gravity[:] = 0.0
+    for _ in range(int(0.5 / TIMESTEP_S)):
+        mujoco.mj_step(model, data)
+    # per pad f_t = m g / 2 = usage * mu * N
+    model.opt.gravity[:] = [0.0, 0.0, -2.0 * usage * MU * normal_n / MASS_KG]
+    z0 = float(data.qpos[2])
+    steps = int(2.0 / TIMESTEP_S)
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+    return (z0 - float(data.qpos[2])) / (steps * TIMESTEP_S) * 1000.0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--normal", type=float, nargs="+", default=[2.0, 5.0], help="normal force per pad (N)")
+    parser.add_argument("--usage", type=float, nargs="+", default=[0.3, 0.5, 0.7, 0.9], help="|f_t| / (mu f_n)")
+    args = parser.parse_args()
+    for name, values in (("--normal", args.normal), ("--usage", args.usage)):
+        bad = [v for v in values if not v > 0]
+        if bad:
+            raise SystemExit(f"{name} {bad} must be positive")
+    rows = []
+    for noslip in (0, NOSLIP_ITERATIONS):
+        for normal in args.normal:
+            speeds = [creep_speed_mm_s(normal, r, noslip) for r in args.usage]
+            per_newton = [v / (r * MU * normal) for v, r in zip(speeds, args.usage, strict=True)]
+            rows.append(
+                {"noslip_iterations": noslip, "normal_n": normal, "creep_mm_s": speeds, "creep_mm_s_per_n": per_newton}
+            )
+    head = " | ".join(f"r = {r:g}" for r in args.usage)
+    print(f"| noslip_iterations | f_n (N) | creep (mm/s) at {head} | creep per newton of f_t (mm/s/N) |")
+    print("|---|---|" + "---|" * len(args.usage) + "---|")
+    for row in rows:
+        cells = " | ".join(f"{v:.3f}" for v in row["creep_mm_s"])
+        spread = f"{min(row['creep_mm_s_per_n']):.2f}-{max(row['creep_mm_s_per_n']):.2f}"
+        print(f"| {row['noslip_iterations']} | {row['normal_n']:g} | {cells} | {spread} |")
+    write_json(
+        "friction_creep",
+        {"usage": args.usage, "mu": MU, "timestep_s": TIMESTEP_S, "rows": rows},
+    )
+
+
+if __name__ == "__main__":
+    main()
