@@ -72,10 +72,12 @@ def _hold_episode(env, seed: int, **attributes):
 
 
 def test_hold_qp_set_points_about_a_held_reference_stop_the_creep():
-    # An undisturbed bottle, from a start where the fingertips touch it low: with the set-points
-    # taken about the current angles (pure force control) and free fingers closing at the grasp's
-    # speed, the object creeps 10-13 mm in 5 s (seeds 1021, 1030); about the held reference, less.
-    env = gym.make("dexgym/HoldForce-v0", object="bottle", disturbances=(), quality_info=False)
+    # An undisturbed bottle, from a start where the fingertips touch it low, under MuJoCo's soft
+    # friction (noslip=False; the env's default no-slip pass removes most of this creep): with the
+    # set-points taken about the current angles (pure force control) and free fingers closing at
+    # the grasp's speed, the object creeps 10-13 mm in 5 s (seeds 1021, 1030); about the held
+    # reference, less.
+    env = gym.make("dexgym/HoldForce-v0", object="bottle", disturbances=(), quality_info=False, noslip=False)
     _, pure = _hold_episode(env, 1021, stiffness_share=0.0, close_speed=0.02)
     expert, held = _hold_episode(env, 1021)
     assert expert.stiffness_share == 0.5 and expert.close_free_fingers and expert.close_speed == 0.002

@@ -119,6 +119,9 @@ class DexHandEnv(gym.Env):
         slip_speed_threshold: tangential speed (m/s) above which a touching fingertip slips.
         quality_info: add grasp quality to every ``info`` (``force_closure``, ``epsilon``,
             ``epsilon_error_bound``, ``friction_margin``; see :mod:`dexgym.envs.quality` for the cost).
+        noslip: run MuJoCo's no-slip pass (static friction without the soft contacts' creep, see
+            :data:`dexgym.scene.NOSLIP_ITERATIONS`); ``None``: the task's default (on for HoldForce,
+            off for the others).
         reward_weights: overrides of the task's reward weights (unknown keys are refused).
         render_mode: ``None`` or ``"rgb_array"``.
         width, height: rendered image size (pixels).
@@ -129,9 +132,9 @@ class DexHandEnv(gym.Env):
     episode_seconds: ClassVar[float] = 3.0
     #: task reward weights
     default_reward_weights: ClassVar[dict[str, float]] = {}
-    #: MuJoCo's no-slip pass on the scene (static friction without soft-contact creep; see
-    #: :data:`dexgym.scene.NOSLIP_ITERATIONS`): on for the holding task, where "no slip" is the task
-    noslip: ClassVar[bool] = False
+    #: the task's default for the ``noslip`` argument (MuJoCo's no-slip pass; see
+    #: :data:`dexgym.scene.NOSLIP_ITERATIONS`): on for HoldForce, whose task is to hold without slip
+    default_noslip: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -148,6 +151,7 @@ class DexHandEnv(gym.Env):
         mass_noise: float = 0.1,
         slip_speed_threshold: float = 0.01,
         quality_info: bool = True,
+        noslip: bool | None = None,
         reward_weights: Mapping[str, float] | None = None,
         render_mode: str | None = None,
         width: int = 480,
@@ -200,6 +204,9 @@ class DexHandEnv(gym.Env):
                 )
             self.reward_weights.update({k: float(v) for k, v in reward_weights.items()})
 
+        if noslip is not None and not isinstance(noslip, bool | np.bool_):
+            raise ValueError(f"noslip={noslip!r} must be True, False or None (the task's default)")
+        self.noslip = self.default_noslip if noslip is None else bool(noslip)
         self.scene = Scene(
             self.hand, self.obj, control, DEFAULT_OBJECT_CENTRE_M, support=self._uses_support(), noslip=self.noslip
         )

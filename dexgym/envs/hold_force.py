@@ -182,7 +182,7 @@ class HoldForceEnv(DexHandEnv):
     2026-12-14; HoldForce figures measured before that date are not comparable).
     """
 
-    noslip: ClassVar[bool] = True
+    default_noslip: ClassVar[bool] = True
     episode_seconds: ClassVar[float] = 5.0
     default_reward_weights: ClassVar[dict[str, float]] = {
         "grip": 1.0,

@@ -491,11 +491,13 @@ class HoldQPExpert(TactileForceController):
     evaluated at contact detection), the grip integral moves that reference along the squeeze, a
     finger without touch closes on slowly (``close_speed`` 0.002 of its path a step, a tenth of
     ``grasp_qp``'s; its reference follows it and is held where it touches again) and a step with
-    too few touching fingers keeps the last feasible torques. Measured on HoldForce-v0 (README):
-    together they took most drops away -- the pure-force version (``stiffness_share`` 0, free
-    fingers closing at the grasp's speed) let an undisturbed bottle creep 10-13 mm from low-contact
-    starts, and dropped it under the pulses; free fingers closing at the grasp's speed against a
-    held reference struck the object (dlr_hit2 bottle 66/80).
+    too few touching fingers keeps the last feasible torques. Measured on HoldForce-v0 under MuJoCo's
+    soft friction (``noslip=False``; README): together they took most drops away -- the pure-force
+    version (``stiffness_share`` 0, free fingers closing at the grasp's speed) let an undisturbed
+    bottle creep 10-13 mm from low-contact starts, and dropped it under the pulses; free fingers
+    closing at the grasp's speed against a held reference struck the object (dlr_hit2 bottle 66/80).
+    HoldForce-v0 now runs the no-slip pass, which removes most of that creep; the held reference
+    still halves the displacement of those starts there (0.4 vs 0.8-0.9 mm).
 
     Args (beyond :class:`TactileForceController`'s):
         regulate_grip: squeeze up to the grip target (False: the optimiser's forces only).
