@@ -7,7 +7,8 @@ friction would hold the object still). The solver options are dexgym's scene's (
 elliptic cones, impratio 10, 50 iterations); the pads are pressed by force motors. After 0.5 s of
 squeezing without load, the object's mean sliding speed over the next 2 s is reported, with
 ``noslip_iterations`` 0 and that of :data:`dexgym.scene.NOSLIP_ITERATIONS`, and the creep per newton
-of tangential force.
+of tangential force. Second table: what the pass costs, a bare ``mj_step`` from the same settled
+HoldForce-v0 grasp with and without it (interleaved repeats, medians).
 
 Usage::
 
@@ -17,9 +18,13 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import time
 
+import gymnasium as gym
 import mujoco
+import numpy as np
 
+import dexgym  # noqa: F401  (registers the envs)
 from dexgym.scene import NOSLIP_ITERATIONS
 
 try:
@@ -69,6 +74,28 @@ def creep_speed_mm_s(normal_n: float, usage: float, noslip_iterations: int) -> f
     return (z0 - float(data.qpos[2])) / (steps * TIMESTEP_S) * 1000.0
 
 
+def step_cost_us(hand: str, repeats: int = 7, steps: int = 1000) -> dict:
+    """Median bare ``mj_step`` time (us) from a settled HoldForce-v0 grasp, without and with the pass."""
+    envs = {
+        ns: gym.make("dexgym/HoldForce-v0", hand=hand, quality_info=False, noslip=ns).unwrapped for ns in (False, True)
+    }
+    times: dict[bool, list[float]] = {False: [], True: []}
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    for u in envs.values():
+        u.reset(seed=0)
+    for _ in range(repeats):
+        for ns, u in envs.items():
+            state = np.empty(mujoco.mj_stateSize(u.model, spec))
+            mujoco.mj_getState(u.model, u.data, state, spec)
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                mujoco.mj_step(u.model, u.data)
+            times[ns].append((time.perf_counter() - t0) / steps * 1e6)
+            mujoco.mj_setState(u.model, u.data, state, spec)
+    soft, noslip = float(np.median(times[False])), float(np.median(times[True]))
+    return {"hand": hand, "mj_step_us_soft": soft, "mj_step_us_noslip": noslip, "ratio": noslip / soft}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--normal", type=float, nargs="+", default=[2.0, 5.0], help="normal force per pad (N)")
@@ -90,12 +117,18 @@ def main() -> None:
     print(f"| noslip_iterations | f_n (N) | creep (mm/s) at {head} | creep per newton of f_t (mm/s/N) |")
     print("|---|---|" + "---|" * len(args.usage) + "---|")
     for row in rows:
-        cells = " | ".join(f"{v:.3f}" for v in row["creep_mm_s"])
-        spread = f"{min(row['creep_mm_s_per_n']):.2f}-{max(row['creep_mm_s_per_n']):.2f}"
+        cells = " | ".join(f"{abs(v):.3f}" for v in row["creep_mm_s"])
+        lo, hi = (abs(v) for v in (min(row["creep_mm_s_per_n"]), max(row["creep_mm_s_per_n"])))
+        spread = f"{lo:.2f}" if abs(hi - lo) < 5e-3 else f"{lo:.2f} to {hi:.2f}"
         print(f"| {row['noslip_iterations']} | {row['normal_n']:g} | {cells} | {spread} |")
+    costs = [step_cost_us(hand) for hand in ("dlr_hit2", "four_finger")]
+    print("\n| hand (settled HoldForce-v0 grasp) | mj_step without the pass (us) | with it (us) | ratio |")
+    print("|---|---|---|---|")
+    for c in costs:
+        print(f"| {c['hand']} | {c['mj_step_us_soft']:.1f} | {c['mj_step_us_noslip']:.1f} | {c['ratio']:.2f} |")
     write_json(
         "friction_creep",
-        {"usage": args.usage, "mu": MU, "timestep_s": TIMESTEP_S, "rows": rows},
+        {"usage": args.usage, "mu": MU, "timestep_s": TIMESTEP_S, "rows": rows, "step_cost": costs},
     )
 
 

@@ -135,7 +135,7 @@ class HoldForceEnv(DexHandEnv):
     with an in-cone squeeze) for 1 s; the support then drops away and the grasp holds alone for
     0.2 s. ``info["settle_action"]`` (at reset) is the action the settle ended with. Should a
     drawn pose not settle (the object moves over 1 cm or fewer than two fingertips hold it), another is
-    drawn (up to ``settle_attempts``). The settle simulates 1.3 s (55-65 ms of CPU a reset here); for
+    drawn (up to ``settle_attempts``). The settle simulates 1.3 s (60-70 ms of CPU a reset here); for
     reinforcement learning, ``start_cache=K`` reuses K settled starts instead: a reset draws an
     index i in [0, K) from its generator and restores start i -- the exact state an uncached
     ``reset(seed=i)`` settles to (mass noise, pose, liquid, servo set-points), computed the first

@@ -21,7 +21,7 @@ simulation's own random generator (so seeding is exactly that of a single env: `
 seeds, ``reset()`` continues the stream), then its whole integration state
 (``mjSTATE_INTEGRATION``) and per-episode model fields are copied into the simulation's batch row.
 Resets are therefore serial Python (about 0.4 ms for Grasp-v0; HoldForce-v0's settled-grasp reset
-simulates 1.3 s and costs 55-65 ms, 0.3-0.4 ms with ``start_cache``: benchmarks/reset_cost.py), while steps
+simulates 1.3 s and costs 60-70 ms, 0.2-0.3 ms with ``start_cache``: benchmarks/reset_cost.py), while steps
 are vectorised.
 
 Autoreset (``autoreset_mode=``, Gymnasium's documented modes; ``metadata["autoreset_mode"]``):
