@@ -267,3 +267,34 @@ def test_per_object_grasp_offsets_move_only_that_object():
         assert a.data.qpos[z] - b.data.qpos[z] == pytest.approx(shift, abs=1e-9)
     with pytest.raises(ValueError, match="grasp_object_offsets_m"):
         dataclasses.replace(base, grasp_object_offsets_m={"box": (0.0, 1.0)})
+
+
+def test_per_object_preshape_offsets_turn_only_that_objects_preshape():
+    import dataclasses
+
+    from dexgym.hands import make_hand
+
+    base = make_hand("four_finger")
+    offsets = {"index_aa": -0.1, "ring_aa": 0.05}
+    hand = dataclasses.replace(base, grasp_preshape_offsets_rad={"box": offsets})
+    names = base.joint_names
+    boxed = hand.for_object("box")
+    for joint, angle in offsets.items():
+        i = names.index(joint)
+        assert boxed.open_pose[i] == pytest.approx(base.open_pose[i] + angle)
+        assert boxed.close_pose[i] == pytest.approx(base.close_pose[i] + angle)
+    others = [i for i, n in enumerate(names) if n not in offsets]
+    np.testing.assert_array_equal(boxed.open_pose[others], base.open_pose[others])
+    np.testing.assert_array_equal(boxed.for_object("box").close_pose, boxed.close_pose)  # applied once
+    assert hand.for_object("sphere") is hand
+    # the grasping tasks preshape for their object; the in-hand tasks keep the hand's own poses
+    box = gym.make("dexgym/HoldForce-v0", hand=hand, object="box").unwrapped
+    np.testing.assert_array_equal(box.hand.open_pose, boxed.open_pose)
+    sphere = gym.make("dexgym/Grasp-v0", hand=hand, object="sphere").unwrapped
+    np.testing.assert_array_equal(sphere.hand.open_pose, base.open_pose)
+    inhand = gym.make("dexgym/Translate-v0", hand=hand, object="box").unwrapped
+    np.testing.assert_array_equal(inhand.hand.open_pose, base.open_pose)
+    with pytest.raises(ValueError, match="unknown joint 'index_ab'"):
+        dataclasses.replace(base, grasp_preshape_offsets_rad={"box": {"index_ab": 0.1}})
+    with pytest.raises(ValueError, match="not finite"):
+        dataclasses.replace(base, grasp_preshape_offsets_rad={"box": {"index_aa": float("nan")}})

@@ -135,6 +135,8 @@ class DexHandEnv(gym.Env):
     #: the task's default for the ``noslip`` argument (MuJoCo's no-slip pass; see
     #: :data:`dexgym.scene.NOSLIP_ITERATIONS`): on for HoldForce, whose task is to hold without slip
     default_noslip: ClassVar[bool] = False
+    #: whether the hand's per-object preshape offsets apply (the Grasp and HoldForce tasks)
+    object_preshape: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -181,8 +183,9 @@ class DexHandEnv(gym.Env):
         if mass_noise >= 1:
             raise ValueError(f"mass_noise={mass_noise!r} must be below 1 (a relative half-width)")
 
-        self.hand: HandModel = hand
         self.obj: ObjectSpec = make_object(object, friction=float(friction))
+        # the grasping tasks preshape the hand for the object (HandModel.grasp_preshape_offsets_rad)
+        self.hand: HandModel = hand.for_object(self.obj.name) if self.object_preshape else hand
         self.obs_mode = obs_mode
         self.control = control
         self.frame_skip = int(frame_skip)

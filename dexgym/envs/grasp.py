@@ -52,6 +52,7 @@ class GraspEnv(DexHandEnv):
     """
 
     episode_seconds: ClassVar[float] = 3.0
+    object_preshape: ClassVar[bool] = True
     default_reward_weights: ClassVar[dict[str, float]] = {
         "reach": 1.0,
         "contact": 0.5,

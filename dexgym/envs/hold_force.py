@@ -183,6 +183,7 @@ class HoldForceEnv(DexHandEnv):
     """
 
     default_noslip: ClassVar[bool] = True
+    object_preshape: ClassVar[bool] = True
     episode_seconds: ClassVar[float] = 5.0
     default_reward_weights: ClassVar[dict[str, float]] = {
         "grip": 1.0,

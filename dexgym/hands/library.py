@@ -142,6 +142,9 @@ def dlr_hit2(pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
         # The cylinder 1 cm lower in the hand and 5 mm farther from the palm: HoldForce-v0 hold_qp
         # 59/60 vs 55/60 episodes (seeds 1020-1079); the bottle stays (53/60 there vs 56/60).
         grasp_object_offsets_m={"cylinder": (0.0, -0.01, -0.005)},
+        # The box with the fingers 8 deg further over on their abduction joints (as four_finger's, where it
+        # matters more): HoldForce-v0 hold_qp 40/40 vs 39/40 (seeds 2000-2039, with the no-slip pass).
+        grasp_preshape_offsets_rad={"box": {f"{n}_aa": -8 * DEG for n in names[1:]}},
         mount_rot=mount_rot,
         open_pose_rad=open_pose,
         close_pose_rad=close_pose,
@@ -196,6 +199,12 @@ def four_finger(pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
         # around its centre of mass height), Grasp 60/60; the bottle 1 cm lower and 5 mm farther:
         # HoldForce 45/60 (vs 71 %), Grasp 57/60 (vs 87.5 %). Sphere and box keep the shared offset.
         grasp_object_offsets_m={"cylinder": (-0.005, -0.02, -0.005), "bottle": (0.0, -0.01, -0.005)},
+        # Measured (HoldForce-v0 with its no-slip pass, hold_qp): the settle turns the box to about -20 deg
+        # yaw, where the fingers' contacts sit along the faces from the thumb's and the normal forces
+        # make a couple the friction must carry; the fingers 8 deg further over on their abduction
+        # joints hold 40/40 (seeds 1050-1089 and 2000-2039; 32/40 and 38/40 without; +8 deg: 22/40).
+        # The same offset drops the sphere (0/40), so it is the box's alone.
+        grasp_preshape_offsets_rad={"box": {f"{n}_aa": -8 * DEG for n in names[1:]}},
         mount_rot=((0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
         open_pose_rad=open_pose,
         close_pose_rad=close_pose,

@@ -26,7 +26,7 @@ Conventions
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -279,6 +279,10 @@ class HandModel:
             opposes its fingers (chosen by measuring force-closure margins at first contact).
         grasp_object_offsets_m: per-object overrides of ``grasp_object_offset_m`` (object name ->
             palm-frame offset, m), where one object is held better elsewhere (measured: see the library).
+        grasp_preshape_offsets_rad: per-object changes of the preshape for the Grasp and HoldForce
+            tasks (object name -> {joint name: angle (rad) added to both the open and the closing
+            pose}), where one object is grasped better with the fingers placed otherwise (measured:
+            see the library); :meth:`for_object` applies them.
         mount_rot: default mounting rotation world <- palm (3x3, rows), used by the
             environments: a palm-frame vector v points along ``mount_rot @ v`` in the world.
         open_pose_rad: preshape joint angles by global joint name (others: range midpoint
@@ -298,6 +302,7 @@ class HandModel:
     grasp_centre_m: tuple[float, float, float] = (0.0, 0.0, 0.1)
     grasp_object_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     grasp_object_offsets_m: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    grasp_preshape_offsets_rad: dict[str, dict[str, float]] = field(default_factory=dict)
     mount_rot: tuple[tuple[float, float, float], ...] = ((1.0, 0, 0), (0, 1.0, 0), (0, 0, 1.0))
     open_pose_rad: dict[str, float] = field(default_factory=dict)
     close_pose_rad: dict[str, float] = field(default_factory=dict)
@@ -338,6 +343,38 @@ class HandModel:
         for key, off in self.grasp_object_offsets_m.items():
             if np.shape(off) != (3,) or not np.all(np.isfinite(off)):
                 raise ValueError(f"hand {self.name!r}: grasp_object_offsets_m[{key!r}] = {off!r} is not a 3-vector (m)")
+        for key, offsets in self.grasp_preshape_offsets_rad.items():
+            for joint, angle in offsets.items():
+                if joint not in known:
+                    raise ValueError(
+                        f"hand {self.name!r}: grasp_preshape_offsets_rad[{key!r}] names unknown joint {joint!r}"
+                    )
+                if self.joint(joint).coupled_to is not None:
+                    raise ValueError(
+                        f"hand {self.name!r}: grasp_preshape_offsets_rad[{key!r}] moves coupled joint {joint!r}"
+                    )
+                if not np.isfinite(angle):
+                    raise ValueError(
+                        f"hand {self.name!r}: grasp_preshape_offsets_rad[{key!r}][{joint!r}] = {angle!r} is not finite"
+                    )
+
+    def for_object(self, object_name: str) -> HandModel:
+        """This hand with ``object_name``'s preshape offsets built into its open and closing poses.
+
+        The copy carries no further offsets (applying it twice changes nothing); a hand without
+        offsets for the object is returned as it is.
+        """
+        offsets = self.grasp_preshape_offsets_rad.get(object_name)
+        if not offsets:
+            return self
+        index = {n: i for i, n in enumerate(self.joint_names)}
+        open_q, close_q = self.open_pose, self.close_pose
+        open_pose = dict(self.open_pose_rad)
+        close_pose = dict(self.close_pose_rad)
+        for joint, angle in offsets.items():
+            open_pose[joint] = float(open_q[index[joint]] + angle)
+            close_pose[joint] = float(close_q[index[joint]] + angle)
+        return replace(self, open_pose_rad=open_pose, close_pose_rad=close_pose, grasp_preshape_offsets_rad={})
 
     def object_offset_m(self, object_name: str) -> tuple[float, float, float]:
         """Where the Grasp/HoldForce tasks put ``object_name``'s centre relative to ``grasp_centre_m`` (palm, m)."""
