@@ -23,8 +23,9 @@ class GraspEnv(DexHandEnv):
     the hand alone must hold the object. Control at 25 Hz (frame_skip 20 x 2 ms); an
     episode lasts ``episode_seconds`` = 3 s (75 steps).
 
-    Initial state: hand at its open pose (servo targets there in position mode, zero torque
-    in torque mode); the object at the grasp centre plus uniform noise: +-4 mm in world x/y
+    Initial state: hand at its open pose for the object (``HandModel.for_object``: the hand's
+    per-object preshape offsets, e.g. the box's finger abduction; servo targets there in position
+    mode, zero torque in torque mode); the object at the grasp centre plus uniform noise: +-4 mm in world x/y
     (``object_pos_noise_m``), +-15 deg yaw (``object_yaw_noise_rad``), mass +-10 %
     (``mass_noise``).
 

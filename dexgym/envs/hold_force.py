@@ -131,7 +131,8 @@ class HoldForceEnv(DexHandEnv):
     """Hold a grasped object without slip, at a target grip force, while the load changes.
 
     The episode starts from a *settled grasp*: the object stands on a support and the
-    ``grasp_qp`` expert closes on it (tactile closing, thumb first, then the seed-000 force QP
+    ``grasp_qp`` expert closes on it from the hand's preshape for the object (``HandModel.for_object``)
+    (tactile closing, thumb first, then the seed-000 force QP
     with an in-cone squeeze) for 1 s; the support then drops away and the grasp holds alone for
     0.2 s. ``info["settle_action"]`` (at reset) is the action the settle ended with. Should a
     drawn pose not settle (the object moves over 1 cm or fewer than two fingertips hold it), another is
