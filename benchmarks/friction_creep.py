@@ -3,12 +3,13 @@
 A cylinder (0.15 kg, mu = 0.3, condim 3) is squeezed between two sphere pads (radius 1 cm) with a
 normal force ``N`` per pad, and loaded tangentially by gravity, scaled so that each pad carries
 ``f_t = r mu N`` (``r``: the friction usage, ``|f_t| / (mu f_n)``, below 1 everywhere: real static
-friction would hold the object still). The solver options are dexgym's scene's (implicitfast,
-elliptic cones, impratio 10, 50 iterations); the pads are pressed by force motors. After 0.5 s of
-squeezing without load, the object's mean sliding speed over the next 2 s is reported, with
-``noslip_iterations`` 0 and that of :data:`dexgym.scene.NOSLIP_ITERATIONS`, and the creep per newton
-of tangential force. Second table: what the pass costs, a bare ``mj_step`` from the same settled
-HoldForce-v0 grasp with and without it (interleaved repeats, medians).
+friction would hold the object still). The solver options are dexgym's scene's
+(:func:`dexgym.scene.set_solver_options`: implicitfast, elliptic cones, impratio 10); the pads are
+pressed by force motors. After 0.5 s of squeezing without load, the object's mean sliding speed over
+the next 2 s is reported, with ``noslip_iterations`` 0 and that of
+:data:`dexgym.scene.NOSLIP_ITERATIONS`, and the creep per newton of tangential force. Second table:
+what the pass costs, a bare ``mj_step`` from the same settled HoldForce-v0 grasp with and without it
+(interleaved repeats, medians).
 
 Usage::
 
@@ -25,7 +26,7 @@ import mujoco
 import numpy as np
 
 import dexgym  # noqa: F401  (registers the envs)
-from dexgym.scene import NOSLIP_ITERATIONS
+from dexgym.scene import NOSLIP_ITERATIONS, TIMESTEP_S, set_solver_options
 
 try:
     from benchmarks._common import write_json
@@ -34,20 +35,12 @@ except ImportError:  # run as a script from benchmarks/
 
 MU = 0.3
 MASS_KG = 0.15
-TIMESTEP_S = 0.002
 
 
-def creep_speed_mm_s(normal_n: float, usage: float, noslip_iterations: int) -> float:
+def creep_speed_mm_s(normal_n: float, usage: float, noslip: bool) -> float:
     """Mean sliding speed (mm/s) of the held cylinder over 2 s (see the module docstring)."""
     spec = mujoco.MjSpec()
-    opt = spec.option
-    opt.timestep = TIMESTEP_S
-    opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    opt.impratio = 10.0
-    opt.iterations = 50
-    opt.ls_iterations = 20
-    opt.noslip_iterations = noslip_iterations
+    set_solver_options(spec.option, TIMESTEP_S, noslip)
     world = spec.worldbody
     body = world.add_body(name="object", pos=[0.0, 0.0, 0.3])
     body.add_freejoint()
@@ -106,12 +99,18 @@ def main() -> None:
         if bad:
             raise SystemExit(f"{name} {bad} must be positive")
     rows = []
-    for noslip in (0, NOSLIP_ITERATIONS):
+    for noslip in (False, True):
         for normal in args.normal:
             speeds = [creep_speed_mm_s(normal, r, noslip) for r in args.usage]
             per_newton = [v / (r * MU * normal) for v, r in zip(speeds, args.usage, strict=True)]
+            iterations = NOSLIP_ITERATIONS if noslip else 0
             rows.append(
-                {"noslip_iterations": noslip, "normal_n": normal, "creep_mm_s": speeds, "creep_mm_s_per_n": per_newton}
+                {
+                    "noslip_iterations": iterations,
+                    "normal_n": normal,
+                    "creep_mm_s": speeds,
+                    "creep_mm_s_per_n": per_newton,
+                }
             )
     head = " | ".join(f"r = {r:g}" for r in args.usage)
     print(f"| noslip_iterations | f_n (N) | creep (mm/s) at {head} | creep per newton of f_t (mm/s/N) |")

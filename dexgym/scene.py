@@ -29,6 +29,17 @@ NOSLIP_ITERATIONS = 5
 SUPPORT_HALF_SIZE_M = (0.04, 0.04, 0.01)
 
 
+def set_solver_options(opt: mujoco.MjOption, timestep_s: float = TIMESTEP_S, noslip: bool = False) -> None:
+    """The scene's physics options on ``opt`` (a spec's or a model's): implicitfast, elliptic cones, impratio 10."""
+    opt.timestep = timestep_s
+    opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    opt.impratio = 10.0
+    opt.iterations = 50
+    opt.ls_iterations = 20
+    opt.noslip_iterations = NOSLIP_ITERATIONS if noslip else 0
+
+
 def build_scene(
     hand: HandModel,
     obj: ObjectSpec,
@@ -54,14 +65,7 @@ def build_scene(
     spec = mujoco.MjSpec()
     spec.modelname = f"{hand.name}_{obj.name}"
     spec.compiler.degree = False  # every angle in dexgym is in radians
-    opt = spec.option
-    opt.timestep = timestep_s
-    opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    opt.impratio = 10.0
-    opt.iterations = 50
-    opt.ls_iterations = 20
-    opt.noslip_iterations = NOSLIP_ITERATIONS if noslip else 0
+    set_solver_options(spec.option, timestep_s, noslip)
     spec.visual.global_.offwidth = 640
     spec.visual.global_.offheight = 480
 
