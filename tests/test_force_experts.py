@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+from conftest import run_episode
 
 import dexgym  # noqa: F401 - registers the environments
 from dexgym.experts import make_expert
@@ -62,13 +63,7 @@ def _hold_episode(env, seed: int, **attributes):
     expert = make_expert("hold_qp", env)
     for name, value in attributes.items():
         setattr(expert, name, value)
-    obs, info = env.reset(seed=seed)
-    expert.reset(seed)
-    done = False
-    while not done:
-        obs, _, term, trunc, info = env.step(expert.act(obs, info))
-        done = term or trunc
-    return expert, info
+    return expert, run_episode(env, expert, seed)
 
 
 def test_hold_qp_set_points_about_a_held_reference_stop_the_creep():

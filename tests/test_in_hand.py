@@ -5,6 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import run_episode
 
 import dexgym  # noqa: F401 - registers the environments
 from dexgym.envs.in_hand import (
@@ -97,13 +98,7 @@ def test_synergy_hand_settles_with_its_own_action_space():
 
 
 def _run(env, expert, seed, command):
-    obs, info = env.reset(seed=seed, options={"command": command})
-    expert.reset(seed)
-    done = False
-    while not done:
-        obs, _, term, trunc, info = env.step(expert.act(obs, info))
-        done = term or trunc
-    return info
+    return run_episode(env, expert, seed, options={"command": command})
 
 
 def test_planner_expert_moves_the_slim_cylinder():

@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import run_episode
 
 import dexgym  # noqa: F401  (registers the envs)
 from dexgym.experts import make_expert
@@ -23,14 +24,7 @@ def _undisturbed_hold(seed: int, noslip: bool | None) -> dict:
     env = gym.make(
         "dexgym/HoldForce-v0", hand="four_finger", object="bottle", disturbances=(), quality_info=False, noslip=noslip
     )
-    expert = make_expert("hold_qp", env)
-    obs, info = env.reset(seed=seed)
-    expert.reset(seed)
-    done = False
-    while not done:
-        obs, _, term, trunc, info = env.step(expert.act(obs, info))
-        done = term or trunc
-    return info
+    return run_episode(env, make_expert("hold_qp", env), seed)
 
 
 def test_soft_friction_creep_drops_a_marginal_grasp_the_noslip_pass_holds():
