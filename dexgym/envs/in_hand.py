@@ -24,7 +24,7 @@ AXES = "xyz"
 #: A slimmer cylinder (r = 1.5 cm, the seed-002 cylinder's height and density) that the DLR/HIT II can move
 #: in hand, and the start offset (palm frame) where its grasp keeps every joint clear of its limits.
 SLIM_CYLINDER = ObjectSpec("slim_cylinder", "cylinder", (0.015, 0.065), 0.0375)
-SLIM_START_OFFSET_M = (0.0, 0.0, -0.01)
+SLIM_START_OFFSET_M = (0.0, 0.0, 0.0)
 
 #: task -> families; a family names the commanded axes: "x" translate along x, "rx" rotate about x,
 #: "xy" translate along x and y, "rxrz" rotate about x and z, "z+rx" translate along z and rotate about x.
@@ -135,6 +135,14 @@ class InHandEnv(DexHandEnv):
     lost_contact_steps: ClassVar[int] = 5
     settle_s: ClassVar[float] = 0.25
     settle_attempts: ClassVar[int] = 4
+    #: the in-hand tasks run MuJoCo's no-slip pass: contacts stick inside their cones, as the planner plans them
+    default_noslip: ClassVar[bool] = True
+    #: the pose noise defaults of the in-hand tasks (smaller than the grasping tasks': the start is a measured
+    #: placement, see :meth:`dexgym.hands.HandModel.in_hand_start`)
+    default_pose_noise: ClassVar[dict[str, Any]] = {
+        "object_pos_noise_m": (0.002, 0.002, 0.002),
+        "object_yaw_noise_rad": 3.0 * DEG,
+    }
 
     def __init__(
         self,
@@ -175,9 +183,11 @@ class InHandEnv(DexHandEnv):
         self.families = fams
         self.translation_range_m = tuple(float(v) for v in translation_range_m)
         self.rotation_range_rad = tuple(float(v) for v in rotation_range_rad)
+        for key, value in self.default_pose_noise.items():
+            kwargs.setdefault(key, value)
         super().__init__(**kwargs)
-        self._planner_nlp = None
-        self._nominal = None
+        self._starts = None
+        self._start_status = ""
         self._command = np.zeros(6)
         self._family = fams[0]
         self._start_pos = np.zeros(3)
@@ -209,16 +219,13 @@ class InHandEnv(DexHandEnv):
         return np.concatenate([self._command, self._target_pos, mat_to_quat(self._target_rot)])
 
     # ------------------------------------------------------------------ the settled grasp
-    def grasp_nlp(self):
-        """The seed-002 grasp NLP the reset settles with (built on first use)."""
-        if self._planner_nlp is None:
-            from dexgym.hands.synergy import synergy_actuation
-            from dexgym.planner import GraspNLP, NLPOptions
+    def starts(self):
+        """The start grasps of this hand and object (:class:`dexgym.starts.in_hand.InHandStarts`, built on first use)."""
+        if self._starts is None:
+            from dexgym.starts.in_hand import InHandStarts
 
-            # Margins for a grasp that holds in simulation: friction cones at 0.7 mu, >= 0.5 N per contact.
-            options = NLPOptions(mu_safety=0.7, min_normal_n=0.5, joint_margin_rad=0.5 * DEG)
-            self._planner_nlp = GraspNLP(self.hand, self.obj, options=options, synergy=synergy_actuation(self.hand))
-        return self._planner_nlp
+            self._starts = InHandStarts(self.hand, self.obj)
+        return self._starts
 
     def _object_pose_palm(self) -> tuple[np.ndarray, np.ndarray]:
         """Object centre (m) and orientation in the palm frame."""
@@ -227,46 +234,46 @@ class InHandEnv(DexHandEnv):
         rot_w = quat_to_mat(d.qpos[sc.object_qpos[3:]])
         return self._palm_rot_t @ (pos_w - self._palm_pos), self._palm_rot_t @ rot_w
 
-    def _nominal_solution(self):
-        """The NLP's grasp at the nominal pose, from a fixed posture: the start of every reset's solve."""
-        if self._nominal is None:
-            nlp = self.grasp_nlp()
-            pos = self._palm_rot_t @ (self.scene.object_centre_m - self._palm_pos) + self.start_offset_m
-            rot0 = self._palm_rot_t  # the object's nominal world orientation is the identity
-            p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot0, mass_kg=self.obj.total_mass_kg)
-            sol = nlp.solve(p, nlp.initial_guess(nlp.nominal_posture(), p))
-            self._nominal = sol
-        return self._nominal
+    def _draw_object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The hand's in-hand placement (:meth:`HandModel.in_hand_start`) plus ``start_offset_m`` and the pose noise
+        (world position noise, a turn about the world's vertical), in world coordinates."""
+        rng = self.np_random
+        pos_palm, rot_palm = self.starts().reference_pose(self._palm_rot_t)
+        pos = self._palm_pos + self._palm_rot @ (pos_palm + self.start_offset_m)
+        pos = pos + rng.uniform(-1.0, 1.0, 3) * self.object_pos_noise_m
+        yaw = rng.uniform(-1.0, 1.0) * self.object_yaw_noise_rad
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        turn = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+        return pos, mat_to_quat(turn @ self._palm_rot @ rot_palm)
 
     def _settle_once(self) -> bool:
-        """Place the NLP's grasp for the current object pose, command its forces, settle; True if it holds."""
+        """Place the start grasp for the current object pose and command, command its forces, settle; True if it
+        holds."""
         m, d, sc = self.model, self.data, self.scene
-        d.qpos[sc.object_qpos[:3]] += self._palm_rot @ self.start_offset_m
-        nlp = self.grasp_nlp()
-        nominal = self._nominal_solution()
         pos, rot = self._object_pose_palm()
-        p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, mass_kg=self.object_mass_kg())
-        sol = nlp.solve(p, nominal.x, max_iter=100)  # from the nominal grasp: ~10 iterations, ~10 ms
-        if not sol.success or sol.violation > 1e-5:
+        start = self.starts().grasp(pos, rot, self._command, mass_kg=self.object_mass_kg())
+        self._start_status = start.status
+        if start.status == "reference_failed":
             return False
-        theta = nlp.split(sol.x)["theta"]
-        details = nlp.details(sol.x, p)
-        q = sc.coupling @ theta
-        d.qpos[sc.joint_qpos] = q
+        pos_s, rot_s = start.solution.p[:3], self.starts().rolling_nlp.object_rotation(start.solution.p)
+        d.qpos[sc.object_qpos[:3]] = self._palm_pos + self._palm_rot @ pos_s
+        d.qpos[sc.object_qpos[3:]] = mat_to_quat(self._palm_rot @ rot_s)
+        d.qpos[sc.joint_qpos] = sc.coupling @ start.theta
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
         if self.control == "position":
-            ctrl = details["theta_cmd"]
+            ctrl = start.theta_cmd
         else:
-            ctrl = details["tau"] + sc.coupling.T @ d.qfrc_bias[sc.joint_dof]
+            ctrl = start.tau + sc.coupling.T @ d.qfrc_bias[sc.joint_dof]
         # realisable controls only (a synergy hand's action space): through the action and back
         self._settle_action = np.clip(self.ctrl_to_action(ctrl), -1.0, 1.0)
         d.ctrl[:] = self.action_to_ctrl(self._settle_action)
-        start = d.qpos[sc.object_qpos[:3]].copy()
+        placed = d.qpos[sc.object_qpos[:3]].copy()
         mujoco.mj_step(m, d, nstep=int(round(self.settle_s / m.opt.timestep)))
-        moved = float(np.linalg.norm(d.qpos[sc.object_qpos[:3]] - start))
+        moved = float(np.linalg.norm(d.qpos[sc.object_qpos[:3]] - placed))
         touching = self._touching_now()
-        return moved < 0.005 and bool(touching[0]) and int(touching[1:].sum()) >= 2
+        holding = touching[self.starts().fingers]
+        return moved < 0.005 and bool(touching[0]) and int(holding.sum()) >= min(3, holding.size)
 
     def _touching_now(self) -> np.ndarray:
         sc = self.scene
@@ -275,6 +282,7 @@ class InHandEnv(DexHandEnv):
 
     def _reset_task(self, options: dict | None) -> None:
         m, d, sc = self.model, self.data, self.scene
+        self._draw_command(options)  # first: the start grasp is centred on the commanded motion
         for attempt in range(self.settle_attempts):
             if attempt:  # draw another pose (deterministic under the seed)
                 mujoco.mj_resetData(m, d)
@@ -286,7 +294,10 @@ class InHandEnv(DexHandEnv):
                 break
         d.time = 0.0
         self._start_pos, self._start_rot = self._object_pose_palm()
-        self._draw_command(options)
+        from dexgym.planner.pose import rotation
+
+        self._target_pos = self._start_pos + self._command[:3]
+        self._target_rot = rotation(self._command[3:]) @ self._start_rot
 
     def _draw_command(self, options: dict | None) -> None:
         rng = self.np_random
@@ -307,10 +318,6 @@ class InHandEnv(DexHandEnv):
                 cmd[3 + k] = rng.choice((-1.0, 1.0)) * rng.uniform(*self.rotation_range_rad)
             self._family = fam
         self._command = cmd
-        from dexgym.planner.pose import rotation
-
-        self._target_pos = self._start_pos + cmd[:3]
-        self._target_rot = rotation(cmd[3:]) @ self._start_rot
 
     def _after_reset(self) -> None:
         self._slip_distance = 0.0
@@ -374,12 +381,12 @@ class InHandEnv(DexHandEnv):
         if self._step_count == 0:
             info["settle_action"] = self._settle_action.astype(np.float32).copy()
             info["settle_attempts"] = self._settle_tries
+            info["start_status"] = self._start_status
         return info
 
     def __getstate__(self) -> dict:
         state = super().__getstate__()
-        state["_planner_nlp"] = None  # CasADi solvers do not pickle; rebuilt on demand
-        state["_nominal"] = None
+        state["_starts"] = None  # CasADi solvers do not pickle; rebuilt on demand
         return state
 
 

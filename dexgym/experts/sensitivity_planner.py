@@ -1,29 +1,38 @@
-"""``sensitivity_planner``: seed 002's manipulation planner driving the in-hand tasks.
+"""``sensitivity_planner``: seed 002's manipulation planner driving the in-hand tasks, with rolling contacts.
 
 For ``dexgym/Translate-v0``, ``dexgym/Rotate-v0`` and ``dexgym/TranslateRotate-v0``:
 
 1. **First grasp** (at the first step of an episode): the grasp NLP of seed 002 (eqs. 4.8-4.14,
-   :class:`dexgym.planner.GraspNLP`) is solved with ipopt at the object's current pose, starting from
-   the hand's current joint angles, with the contacts kept where the fingertips feel the object
-   (tactile centroids on the fingertip spheres, seed 003 eq. 9.19) -- the optimum of the grasp the hand
-   actually holds.
+   :class:`dexgym.planner.GraspNLP`) over the fingers that hold the object (``HandModel.in_hand_start``), with the
+   contact model the simulation has: fingertips that roll on the object without slipping
+   (:mod:`dexgym.planner.contacts`). It is solved with ipopt at the object's current pose from the hand's current
+   joint angles, the held contacts being where the fingertips feel the object (the tactile centroids on the
+   fingertip spheres, seed 003 eq. 9.19; a fingertip that feels nothing: its nearest surface point).
 2. **Plan**: the object's reference pose moves on a straight line (in the pose parameter ``a``,
    :mod:`dexgym.planner.pose`) from the start to the commanded target at ``speed_m_s`` / ``speed_rad_s``;
-   every control step the next grasp is predicted by the parametric sensitivity ``dx*/da`` of the NLP
-   from the KKT system (eqs. 4.18-4.24) plus one corrector iteration
-   (:class:`dexgym.planner.SensitivityPlanner`); ``method="resolve"`` re-solves with ipopt instead.
-3. **Feedback**: where the observation has the object pose (``obs_mode`` with ``state``), an integral
-   term on the pose error shifts the planned pose (``a_plan = a_ref + K_i sum (a_ref - a_measured)``), so
-   the object converges to the target despite the grasp's compliance; with ``obs_mode="tactile"`` the
-   plan runs open loop.
-4. **Execution** -- joint control plus the force optimiser: each finger's servo set-point is the planned
-   joint angle plus the torque that exerts the contact forces, ``theta_cmd = theta_plan + (J^T f + g(q)) / kp``
-   (seed 003, eq. 9.27), with ``f`` from :class:`dexgym.grasp.ForceOptimizer` (the seed-000 QP: object
-   weight, friction pyramids, torque limits) at the contacts the pads feel, every planned normal force
-   kept as a floor (the min-normal-force shift of the force experts). In torque mode the same torques
-   are applied with a PD on the planned joint angles. A synergy hand's set-points are the planner's
-   ``qbar + P^T sigma`` (the NLP restricted to the synergy subspace already balances the forces through
-   the servos' compliance).
+   every control step the next grasp is predicted by the parametric sensitivity ``dx*/da`` of the NLP from the
+   KKT system (eqs. 4.18-4.24) plus one corrector iteration (:class:`dexgym.planner.SensitivityPlanner`), the held
+   contacts advancing with the rolling; ``method="resolve"`` re-solves with ipopt instead. A pose the hand cannot
+   reach by rolling is **infeasible**: the step is retried shorter (``retries`` halvings); if no shorter step is
+   feasible either the reference waits, ``info["expert_status"]`` says ``infeasible``, and after
+   ``max_rejections`` such steps in a row the expert holds its last grasp (``stopped``).
+3. **Feedback**: where the observation has the object pose (``obs_mode`` with ``state``), an integral term on
+   the pose error shifts the planned pose (``a_plan = a_ref + K_i sum (a_ref - a_measured)``), so the object
+   converges to the target despite the servos' compliance. The integral is bounded (``integral_limit_*``); when
+   a bound holds it, ``info["expert_integral_saturated"]`` says so. With ``obs_mode="tactile"`` the plan runs
+   open loop.
+4. **Execution** -- the planned joint angles plus the torques of the contact forces, through the servo set-points
+   ``theta_cmd = theta_plan + (J^T f + g(q)) / kp`` (seed 003, eq. 9.27). ``f``: the plan's own forces
+   (``force_method="plan"``, default: they balance the object's weight at the planned contacts inside the
+   friction cones), or seed 000's torque QP / seed 003's LP (:class:`dexgym.grasp.ForceOptimizer`) at the
+   contacts the pads feel. In torque mode the same torques are applied with a PD on the planned joint angles.
+   A synergy hand's set-points are the planner's ``qbar + P^T sigma`` (the NLP restricted to the synergy
+   subspace balances the forces through the servos' compliance). Fingers that do not hold the object are kept
+   at their parked pose.
+
+Diagnostics (``info["expert_<key>"]``): ``status`` (``planned``/``corrected``/``resolved``, ``infeasible``,
+``stopped``), ``solve_time_s``, ``plan_violation``, ``plan_objective``, ``plan_progress`` (0..1),
+``integral_saturated``, ``force_status``.
 
 What it reads that a real robot would not have: with ``state`` observations the object pose (a vision
 system's job); otherwise nothing beyond its kinematics, joint angles, pads, and the object's nominal
@@ -47,12 +56,14 @@ from dexgym.transforms import quat_to_mat
 
 IN_HAND_IDS = ("dexgym/Translate-v0", "dexgym/Rotate-v0", "dexgym/TranslateRotate-v0")
 DEG = np.pi / 180.0
+#: a planned grasp counts as feasible below this constraint violation (constraint units: m, N, N^2)
+FEASIBLE_VIOLATION = 1e-4
 
 
 @register_expert(
     "sensitivity_planner",
     IN_HAND_IDS,
-    "seed-002 grasp NLP + KKT-sensitivity predictor-corrector along the commanded motion; servo set-points + force QP",
+    "seed-002 grasp NLP with rolling contacts + KKT-sensitivity predictor-corrector along the command; servo set-points",
 )
 class SensitivityPlannerExpert(ExpertBase):
     """The seed-002 sensitivity planner as an expert (see the module docstring).
@@ -61,24 +72,19 @@ class SensitivityPlannerExpert(ExpertBase):
         env: an in-hand environment.
         method: ``sensitivity`` or ``resolve`` (warm ipopt every step).
         corrector_iterations: corrector iterations per sensitivity step.
-        w_keep: contact-keeping weight of the manipulation NLP.
         speed_m_s / speed_rad_s: speed of the reference pose.
         integral_gain: per-step gain of the pose-error integral (0 disables the feedback).
         integral_limit_m / integral_limit_rad: bounds of the integral's correction.
         leash_m / leash_rad: the reference waits while the object lags it by more than this (per axis).
-        mu_safety: friction coefficient factor of the force QP.
-        load_safety: the object's nominal weight is multiplied by this in the force QP.
-        torque_margin: fraction of the torque limits the force QP leaves in reserve.
-        force_method: the contact forces commanded: ``qp`` (seed 000's torque QP) or ``lp`` (seed 003's normal-force
-            LP) of :class:`dexgym.grasp.ForceOptimizer` at the felt contacts, or ``plan`` (the NLP's own forces).
-        max_rejections: after this many consecutive steps without a feasible grasp (the planner's ipopt fallback
-            fails too) the expert stops planning and holds its last grasp: the target is out of reach (a stop
-            criterion as seed 004's).
-        nlp_options: overrides of the planner's :class:`dexgym.planner.NLPOptions` (default friction cones at
-            0.7 mu, at least 0.5 N per contact, joint bounds 0.5 deg inside the limits: the env's settle grasp).
-        synergy_planning: for a synergy hand, ``subspace`` plans with the NLP restricted to the synergy
-            subspace (servo references ``qbar + P^T sigma``); ``project`` plans for the fully actuated hand and
-            commands the nearest realisable references (least squares through the action transform).
+        retries: halvings of an infeasible step before the reference waits.
+        max_rejections: consecutive steps without a feasible grasp after which the expert stops planning.
+        force_method: ``plan`` (the NLP's forces), ``qp`` (seed 000) or ``lp`` (seed 003) at the felt contacts.
+        mu_safety / load_safety / torque_margin: the force optimiser's friction factor, weight factor and torque
+            reserve (``qp`` / ``lp`` only).
+        synergy_planning: for a synergy hand, ``subspace`` plans with the NLP restricted to the synergy subspace;
+            ``project`` plans for the fully actuated hand and commands the nearest realisable references.
+        nlp_options: overrides of the planner's :class:`dexgym.planner.NLPOptions`
+            (default :func:`dexgym.starts.in_hand.in_hand_nlp_options`).
     """
 
     def __init__(
@@ -86,26 +92,32 @@ class SensitivityPlannerExpert(ExpertBase):
         env: gym.Env,
         method: str = "sensitivity",
         corrector_iterations: int = 1,
-        w_keep: float = 100.0,
         speed_m_s: float = 0.004,
         speed_rad_s: float = 8.0 * DEG,
         integral_gain: float = 0.15,
-        integral_limit_m: float = 0.002,
-        integral_limit_rad: float = 3.0 * DEG,
+        integral_limit_m: float = 0.003,
+        integral_limit_rad: float = 4.0 * DEG,
         leash_m: float = 0.0015,
         leash_rad: float = 1.5 * DEG,
+        retries: int = 2,
+        max_rejections: int = 8,
+        force_method: str = "plan",
         mu_safety: float = 0.7,
         load_safety: float = 1.2,
         torque_margin: float = 0.1,
         synergy_planning: str = "subspace",
-        force_method: str = "qp",
-        max_rejections: int = 5,
         nlp_options: dict[str, Any] | None = None,
     ) -> None:
         super().__init__(env)
-        from dexgym.hands.synergy import synergy_actuation
-        from dexgym.planner import GraspNLP, NLPOptions
+        from dexgym.planner import GraspNLP
         from dexgym.planner.manipulation import SensitivityPlanner
+        from dexgym.starts.in_hand import (
+            holding_actuators,
+            holding_fingers,
+            holding_synergy,
+            in_hand_nlp_options,
+            parked_actuated_angles,
+        )
 
         u = self.unwrapped
         for name, value in (("speed_m_s", speed_m_s), ("speed_rad_s", speed_rad_s)):
@@ -113,27 +125,47 @@ class SensitivityPlannerExpert(ExpertBase):
                 raise ValueError(f"{name}={value!r} must be a positive speed")
         if not (np.isfinite(integral_gain) and integral_gain >= 0):
             raise ValueError(f"integral_gain={integral_gain!r} must be non-negative")
-        self.hand, self.obj = u.hand, u.obj
         if synergy_planning not in ("subspace", "project"):
             raise ValueError(
                 f"synergy_planning={synergy_planning!r} is not valid; expected one of ['project', 'subspace']"
             )
-        self.synergy_planning = synergy_planning
         if force_method not in ("qp", "lp", "plan"):
             raise ValueError(f"force_method={force_method!r} is not valid; expected one of ['lp', 'plan', 'qp']")
+        for name, value in (("retries", retries), ("max_rejections", max_rejections)):
+            if not (isinstance(value, int | np.integer) and value >= 0):
+                raise ValueError(f"{name}={value!r} must be a non-negative integer")
+        self.hand, self.obj = u.hand, u.obj
+        self.synergy_planning = synergy_planning
         self.force_method = force_method
-        self.max_rejections = int(max_rejections)
-        self.synergy = synergy_actuation(self.hand) if synergy_planning == "subspace" else None
-        options = NLPOptions(
-            **{"mu_safety": 0.7, "min_normal_n": 0.5, "joint_margin_rad": 0.5 * DEG, **(nlp_options or {})}
+        self.retries, self.max_rejections = int(retries), int(max_rejections)
+        # the fingers that hold the object, as a hand of their own (the planner's hand)
+        holding = holding_fingers(self.hand, self.obj)
+        self.fingers = np.array([self.hand.finger_names.index(n) for n in holding])
+        self.sub_hand = self.hand.sub_hand(holding)
+        self.actuators = holding_actuators(self.hand, self.obj)
+        slices = self.hand.finger_joint_slices()
+        self.joints = np.concatenate([np.arange(slices[f].start, slices[f].stop) for f in self.fingers])
+        self.synergy = holding_synergy(self.hand, self.obj) if synergy_planning == "subspace" else None
+        self.nlp = GraspNLP(
+            self.sub_hand,
+            self.obj,
+            options=in_hand_nlp_options(**(nlp_options or {})),
+            synergy=self.synergy,
+            contact_model="rolling",
         )
-        self.nlp = GraspNLP(self.hand, self.obj, options=options, synergy=self.synergy)
         self.planner = SensitivityPlanner(
-            self.nlp, method=method, corrector_iterations=corrector_iterations, w_keep=w_keep, fallback_violation=1e-3
+            self.nlp,
+            method=method,
+            corrector_iterations=corrector_iterations,
+            fallback_violation=FEASIBLE_VIOLATION,
+            fallback_max_iter=30,
         )
         self.kin = HandKinematics(self.hand)
+        self.sub_kin = HandKinematics(self.sub_hand)
         self.C = u.scene.coupling
         self._c_pinv = np.linalg.pinv(self.C)
+        self.C_sub = self.sub_hand.coupling_matrix()
+        self.parked_theta = parked_actuated_angles(self.hand, self.obj)
         self.dyn = HandDynamics(self.hand, u.palm_pose.copy(), u.model.opt.gravity.copy())
         self.palm_rot = u.palm_pose[:3, :3].copy()
         self.kp = np.array([a.kp_nm_per_rad for a in self.hand.actuators])
@@ -159,6 +191,7 @@ class SensitivityPlannerExpert(ExpertBase):
         self.rot0 = np.eye(3)
         self.integral = np.zeros(6)
         self.rejections = 0
+        self.infeasible_steps = 0
         self.step_times: list[float] = []
         self.first_grasp_time_s = 0.0
 
@@ -174,38 +207,49 @@ class SensitivityPlannerExpert(ExpertBase):
 
         return np.concatenate([pos, angles_of(rot @ self.rot0.T)])
 
-    def felt_contacts(self, obs: dict[str, np.ndarray], q: np.ndarray):
-        """Tactile contacts in the palm frame (seed 003: joint angles + pad centroids)."""
-        return tactile_contacts(self.kin, q, np.eye(4), obs["tactile_centroid"], obs["tactile_total"], 0.05)
+    def held_contacts(self, obs: dict[str, np.ndarray], q: np.ndarray, pos: np.ndarray, rot: np.ndarray):
+        """``(c_ref, d_ref)`` of the holding fingers: where the pads feel the object (the tactile centroid, on the
+        fingertip sphere), else the fingertip's point nearest the object, and the object's surface point there."""
+        surf = self.nlp.surface
+        poses = self.kin.fingertip_poses(q)[self.fingers]
+        totals = np.asarray(obs["tactile_total"], dtype=float)[self.fingers] if "tactile_total" in obs else None
+        centroids = np.asarray(obs["tactile_centroid"], dtype=float)[self.fingers] if totals is not None else None
+        c_ref, d_ref = np.zeros((len(self.fingers), 3)), np.zeros((len(self.fingers), 3))
+        for i, pose in enumerate(poses):
+            tip, tip_rot = pose[:3, 3], pose[:3, :3]
+            u = surf.project(rot.T @ (tip - pos), i)
+            c_ref[i] = surf.point(u, i)
+            r = float(self.sub_hand.fingers[i].tip_radius_m)
+            felt = totals is not None and totals[i] > 0.05 and np.linalg.norm(centroids[i]) > 0.5 * r
+            if felt:
+                d_ref[i] = centroids[i] * (r / np.linalg.norm(centroids[i]))
+            else:  # the fingertip point facing the object's surface point
+                toward = pos + rot @ c_ref[i] - tip
+                d_ref[i] = r * tip_rot.T @ (toward / max(np.linalg.norm(toward), 1e-12))
+            c_world = tip + tip_rot @ d_ref[i]
+            c_ref[i] = surf.point(surf.project(rot.T @ (c_world - pos), i), i)
+        return c_ref, d_ref
 
     # ------------------------------------------------------------------ planning
     def _start(self, obs: dict[str, np.ndarray]) -> None:
-        nlp = self.nlp
+        from dexgym.planner.pose import rotation
+
         q = np.asarray(obs["joint_pos"], dtype=float)
-        theta = self._c_pinv @ q
         goal = np.asarray(obs["goal"], dtype=float)
         measured = self.measured_pose(obs)
         if measured is not None:
             pos, rot = measured
         else:  # tactile only: the start pose follows from the command and the target
-            from dexgym.planner.pose import rotation
-
             rot = rotation(goal[3:6]).T @ quat_to_mat(goal[9:13])
             pos = goal[6:9] - goal[0:3]
         self.rot0 = rot
         self.a0 = np.concatenate([pos, np.zeros(3)])
-        # held contacts: where the pads feel them, else the fingertip projected on the surface
-        tips = self.kin.fingertip_positions(q)
-        surf = nlp.surface
-        contacts = np.array([surf.point(surf.project(rot.T @ (t - pos), i), i) for i, t in enumerate(tips)])
-        tc = self.felt_contacts(obs, q)
-        for f, c in zip(tc.fingers, tc.points, strict=True):
-            contacts[f] = nlp.surface.point(nlp.surface.project(rot.T @ (c - pos), f), f)
+        theta = (self._c_pinv @ q)[self.actuators]
         t0 = time.perf_counter()
-        self.sol = self.planner.first_grasp(self.a0, rot, theta, contacts_obj=contacts, mass_kg=self.obj.total_mass_kg)
+        held = self.held_contacts(obs, q, pos, rot)
+        self.sol = self.planner.first_grasp(self.a0, rot, theta, held=held, mass_kg=self.obj.total_mass_kg)
         self.first_grasp_time_s = time.perf_counter() - t0
-        target_rot = quat_to_mat(goal[9:13])
-        self.a_target = self.pose_parameter(goal[6:9], target_rot)
+        self.a_target = self.pose_parameter(goal[6:9], quat_to_mat(goal[9:13]))
         delta = self.a_target - self.a0
         duration = max(np.linalg.norm(delta[:3]) / self.speed_m_s, np.linalg.norm(delta[3:]) / self.speed_rad_s)
         self.n_move = max(1, int(math.ceil(duration / self.dt)))
@@ -213,6 +257,17 @@ class SensitivityPlannerExpert(ExpertBase):
     def reference(self) -> np.ndarray:
         s = min(1.0, self.k / self.n_move)
         return self.a0 + s * (self.a_target - self.a0)
+
+    def _plan_step(self, a_plan: np.ndarray) -> str:
+        """Step the plan towards ``a_plan``, halving the step while it is infeasible; the status."""
+        a_last = self.nlp.pose_of(self.sol.p)
+        for attempt in range(self.retries + 1):
+            a = a_last + (a_plan - a_last) * 0.5**attempt
+            new = self.planner.step(self.sol, a)
+            if new.success and new.violation < FEASIBLE_VIOLATION and np.all(np.isfinite(new.x)):
+                self.sol = new
+                return "resolved" if self.planner.method == "resolve" else new.status
+        return "infeasible"
 
     # ------------------------------------------------------------------ acting
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
@@ -222,29 +277,27 @@ class SensitivityPlannerExpert(ExpertBase):
         if self.sol is None:
             self._start(obs)
         measured = self.measured_pose(obs)
-        lag = 0.0
         if measured is not None:
-            err = self.reference() - self.pose_parameter(*measured)
-            lag = float(np.max(np.abs(err) / self.leash))
-        if lag < 1.0:  # the reference advances while the object keeps up with it (a leash)
+            lag = float(np.max(np.abs(self.reference() - self.pose_parameter(*measured)) / self.leash))
+        else:
+            lag = 0.0
+        if lag < 1.0 and self.rejections == 0:  # the reference advances while the object keeps up with it
             self.k += 1
         a_ref = self.reference()
+        saturated = False
         if measured is not None and self.integral_gain > 0:
-            err = a_ref - self.pose_parameter(*measured)
-            self.integral = np.clip(self.integral + self.integral_gain * err, -self.integral_limit, self.integral_limit)
-        a_plan = a_ref + self.integral
+            raw = self.integral + self.integral_gain * (a_ref - self.pose_parameter(*measured))
+            self.integral = np.clip(raw, -self.integral_limit, self.integral_limit)
+            saturated = bool(np.any(np.abs(raw) > self.integral_limit))
         if self.rejections >= self.max_rejections:
-            status = "stopped"  # the target lies outside the hand's workspace from this grasp: hold the last grasp
+            status = "stopped"  # the target lies outside what the hand reaches by rolling: hold the last grasp
         else:
-            new = self.planner.step(self.sol, a_plan)
-            status = new.status
-            if new.success and np.all(np.isfinite(new.x)) and new.violation < 1e-2:
-                self.sol = new
-                self.rejections = 0
-            else:  # no feasible grasp there: keep the last one and hold the reference
-                status = f"rejected:{new.status}"
-                self.k = max(0, self.k - 1)
+            status = self._plan_step(a_ref + self.integral)
+            if status == "infeasible":
                 self.rejections += 1
+                self.infeasible_steps += 1
+            else:
+                self.rejections = 0
         action, force_status = self._command(obs)
         dt = time.perf_counter() - t0
         self.step_times.append(dt)
@@ -255,33 +308,37 @@ class SensitivityPlannerExpert(ExpertBase):
             "plan_violation": float(self.sol.violation),
             "plan_objective": float(self.sol.objective),
             "plan_progress": min(1.0, self.k / self.n_move),
+            "integral_saturated": saturated,
         }
         self.unwrapped.set_policy_diagnostics(self.diagnostics)
         return action
 
     def _optimizer(self, n: int) -> ForceOptimizer:
         if n not in self._optimizers:
-            self._optimizers[n] = ForceOptimizer(n, len(self.tau_max), 8, self.force_method)
+            self._optimizers[n] = ForceOptimizer(n, len(self.actuators), 8, self.force_method)
         return self._optimizers[n]
 
     def _command(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, str]:
         """The action realising the current planned grasp (see the module docstring, step 4)."""
         nlp, u = self.nlp, self.unwrapped
-        parts = nlp.split(self.sol.x)
         det = nlp.details(self.sol.x, self.sol.p)
-        theta_plan = parts["theta"]
+        theta_plan = self.parked_theta.copy()
+        theta_plan[self.actuators] = nlp.split(self.sol.x)["theta"]
         q = np.asarray(obs["joint_pos"], dtype=float)
         g_act = self.C.T @ self.dyn.gravity_torques(q)
+        tau = g_act.copy()
         status = "plan"
         if self.synergy is not None:
-            tau = det["tau"] + g_act
-            ctrl = det["theta_cmd"] + g_act / self.kp
-        elif self.force_method == "plan":
-            tau = det["tau"] + g_act
-            ctrl = theta_plan + tau / self.kp
+            ctrl = self.parked_theta.copy()
+            ctrl[self.actuators] = det["theta_cmd"]
+            tau[self.actuators] += det["tau"]
+            ctrl = ctrl + g_act / self.kp
         else:
-            tau, status = self._force_torques(obs, q, parts["f"], det)
-            tau = tau + g_act
+            if self.force_method == "plan":
+                tau[self.actuators] += det["tau"]
+            else:
+                tau_c, status = self._force_torques(obs, q, det)
+                tau[self.actuators] += tau_c
             ctrl = theta_plan + tau / self.kp  # seed 003, eq. 9.27
         if self.control == "torque":
             theta = self._c_pinv @ q
@@ -290,53 +347,56 @@ class SensitivityPlannerExpert(ExpertBase):
         return u.ctrl_to_action(ctrl).clip(-1.0, 1.0), status
 
     def _force_torques(
-        self, obs: dict[str, np.ndarray], q: np.ndarray, f_plan: np.ndarray, det: dict[str, np.ndarray]
+        self, obs: dict[str, np.ndarray], q: np.ndarray, det: dict[str, np.ndarray]
     ) -> tuple[np.ndarray, str]:
-        """Joint torques of the contact forces the force optimiser finds at the felt contacts.
+        """Holding fingers' joint torques of the contact forces the force optimiser finds at the felt contacts.
 
-        ``qp``: seed 000's torque QP with the offset ``tau_u = -J^T f_plan``: the forces whose torques are
-        nearest the plan's (``min 1/2 |J^T (f - f_plan)|^2``) that carry the object's weight at the contacts
-        the pads feel, inside the friction pyramids (``mu_safety * mu``); ``lp``: seed 003's LP (least total
-        normal force, every planned normal force kept as a floor). Infeasible: the plan's own forces.
+        ``qp``: seed 000's torque QP with the offset ``tau_u = -J^T f_plan``: the forces whose torques are nearest
+        the plan's that carry the object's weight inside the friction pyramids (``mu_safety * mu``); ``lp``: seed
+        003's LP (least total normal force, every planned normal force kept as a floor). Infeasible, or too few
+        felt contacts: the plan's own forces.
         """
-        tc = self.felt_contacts(obs, q)
-        if tc.n >= 2 and 0 in tc.fingers.tolist():
-            fingers, points, normals = tc.fingers, tc.points, tc.normals
-        else:  # too few felt contacts: the planned ones
-            fingers = np.arange(self.nlp.n_f)
-            points, normals = det["contacts"], det["normals"]
+        tc = tactile_contacts(self.kin, q, np.eye(4), obs["tactile_centroid"], obs["tactile_total"], 0.05)
+        mine = np.isin(tc.fingers, self.fingers)
+        if mine.sum() < 2 or 0 not in tc.fingers.tolist():
+            return det["tau"], "plan_forces"
+        fingers = tc.fingers[mine]
+        local = np.searchsorted(self.fingers, fingers)
+        points, normals = tc.points[mine], tc.normals[mine]
         frames = contact_frames(normals)
         measured = self.measured_pose(obs)
-        centre = measured[0] if measured is not None else nlp_centre(self.nlp, self.sol)
+        centre = measured[0] if measured is not None else self.nlp.pose_of(self.sol.p)[:3]
         G = grasp_matrix(points, frames, centre)
-        pts = np.zeros((self.nlp.n_f, 3))
-        pts[fingers] = points
-        jacp, _ = self.kin.fingertip_jacobians(q, None, pts)
-        J = contact_hand_jacobian(jacp[fingers], frames, coupling=self.C)
+        pts = np.zeros((len(self.fingers), 3))
+        pts[local] = points
+        q_sub = q[self.joints]
+        jacp, _ = self.sub_kin.fingertip_jacobians(q_sub, None, pts)
+        J = contact_hand_jacobian(jacp[local], frames, coupling=self.C_sub)
         w = np.zeros(6)
         w[:3] = self.load_safety * self.obj.total_mass_kg * self.gravity_palm
-        lim = self.tau_max * (1.0 - self.torque_margin)
+        lim = self.tau_max[self.actuators] * (1.0 - self.torque_margin)
         mu = self.mu_safety * self.obj.friction
         # the planned forces (palm frame) expressed in the felt contacts' frames
-        plan_frames = np.stack(
-            [np.stack(self.nlp.surface.frame(u, i)) for i, u in enumerate(self.nlp.split(self.sol.x)["u"])]
-        )
-        rot = self.nlp.object_rotation(self.sol.p)
-        world = np.einsum("nk,nkj->nj", f_plan, np.einsum("ij,nkj->nki", rot, plan_frames))
-        f_ref = np.einsum("nij,nj->ni", frames, world[fingers]).reshape(-1)
+        f_plan = self.nlp.split(self.sol.x)["f"]
+        world = np.einsum("nk,nkj->nj", f_plan, np.stack([det["normals"], *self._tangents(det)], axis=1))
+        f_ref = np.einsum("nij,nj->ni", frames, world[local]).reshape(-1)
         opt = self._optimizer(len(fingers))
         if self.force_method == "qp":
             sol = opt.solve(G, J, w, mu, 2.0 * lim, tau_offset=-J.T @ f_ref)
+            f0 = 0.0
         else:
             f0 = np.zeros(3 * len(fingers))
             f0[0::3] = np.maximum(f_ref[0::3], 0.0)
             sol = opt.solve(G, J, w + G @ f0, mu, lim, tau_offset=J.T @ f0)
         if not sol.feasible:
             return det["tau"], "plan_forces"
-        f = sol.forces.reshape(-1) + (0.0 if self.force_method == "qp" else f0)
+        f = sol.forces.reshape(-1) + f0
         return np.clip(J.T @ f, -lim, lim), self.force_method
 
-
-def nlp_centre(nlp, sol) -> np.ndarray:
-    """Object centre of a planned grasp (palm frame)."""
-    return nlp.pose_of(sol.p)[:3]
+    def _tangents(self, det: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """The planned contacts' tangents (palm frame), as the NLP's contact frames have them."""
+        rot = det["rot"]
+        u = self.nlp.split(self.sol.x)["u"]
+        t1 = np.stack([rot @ self.nlp.surface.tangent1(u[i], i) for i in range(len(u))])
+        t2 = np.cross(det["normals"], t1)
+        return t1, t2

@@ -2,7 +2,7 @@
 
 from dexgym.hands.builder import CONTROL_MODES, HandNames, add_hand, build_hand_spec
 from dexgym.hands.library import HANDS, make_hand
-from dexgym.hands.model import ActuatorSpec, BoxGeom, DHRow, FingerSpec, HandModel, JointSpec, PadSpec
+from dexgym.hands.model import ActuatorSpec, BoxGeom, DHRow, FingerSpec, HandModel, InHandStart, JointSpec, PadSpec
 
 __all__ = [
     "CONTROL_MODES",
@@ -12,6 +12,7 @@ __all__ = [
     "DHRow",
     "FingerSpec",
     "HandModel",
+    "InHandStart",
     "HandNames",
     "JointSpec",
     "PadSpec",

@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dexgym.hands.model import ActuatorSpec, BoxGeom, DHRow, FingerSpec, HandModel, JointSpec, PadSpec
+from dexgym.hands.model import ActuatorSpec, BoxGeom, DHRow, FingerSpec, HandModel, InHandStart, JointSpec, PadSpec
 from dexgym.hands.tendon import tendon3
 from dexgym.transforms import orthonormalize, rot_z
 
@@ -145,6 +145,27 @@ def dlr_hit2(pad: PadSpec | None = DEFAULT_PAD) -> HandModel:
         # The box with the fingers 8 deg further over on their abduction joints (as four_finger's, where it
         # matters more): HoldForce-v0 hold_qp 40/40 vs 39/40 (seeds 2000-2039, with the no-slip pass).
         grasp_preshape_offsets_rad={"box": {f"{n}_aa": -8 * DEG for n in names[1:]}},
+        # Where the in-hand tasks hold each object (benchmarks/in_hand_workspace.py: the pose whose five-finger
+        # grasp keeps the smallest joint margin largest). Upright at the grasp centre the seed-002 cylinder's
+        # every grasp has the proximal flexions at their 5 deg limit; tilted about the wrist x axis it keeps every
+        # joint >= 6 deg inside its limits.
+        in_hand_starts={
+            "cylinder": InHandStart(
+                object_offset_m=(-0.0077, -0.0143, 0.0103),
+                object_angles_rad=(-0.8797, 0.0336, -0.0372),
+                joint_margin_rad=0.1010,
+            ),
+            "slim_cylinder": InHandStart(
+                object_offset_m=(-0.0024, -0.0241, -0.0101),
+                object_angles_rad=(-1.4395, -1.5708, -1.4415),
+                joint_margin_rad=0.1289,
+            ),
+            "bottle": InHandStart(
+                object_offset_m=(-0.0044, -0.0228, -0.0001),
+                object_angles_rad=(1.5708, -1.0280, 1.5708),
+                joint_margin_rad=0.1088,
+            ),
+        },
         mount_rot=mount_rot,
         open_pose_rad=open_pose,
         close_pose_rad=close_pose,

@@ -263,6 +263,38 @@ class BoxGeom:
 
 
 @dataclass(frozen=True)
+class InHandStart:
+    """Where a hand holds an object for in-hand manipulation (the in-hand tasks' reference grasp).
+
+    The reference grasp is the seed-002 grasp NLP's optimum with every kinematic inequality a margin inside its
+    bound (:meth:`dexgym.planner.NLPOptions.with_margins`) at this object pose: the grasp of the pose with the
+    most room to move (found by ``benchmarks/in_hand_workspace.py``, which maximises the smallest joint margin).
+
+    Attributes:
+        fingers: the fingers that hold the object (the others are parked); all the hand's if empty.
+        object_offset_m: the object centre relative to the hand's ``grasp_centre_m`` (palm frame, m).
+        object_angles_rad: the object's rotation from its nominal orientation, as the planner's pose angles
+            (about the palm x, y, z axes, :mod:`dexgym.planner.pose`), rad.
+        parked_pose_rad: joint angles of the parked fingers (global joint name -> rad; others: open pose).
+        joint_margin_rad: the reference grasp's least joint margin (its joints this far inside their limits).
+    """
+
+    fingers: tuple[str, ...] = ()
+    object_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    object_angles_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    parked_pose_rad: dict[str, float] = field(default_factory=dict)
+    joint_margin_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        for key in ("object_offset_m", "object_angles_rad"):
+            value = getattr(self, key)
+            if np.shape(value) != (3,) or not np.all(np.isfinite(value)):
+                raise ValueError(f"InHandStart.{key}={value!r} must be 3 finite numbers")
+        if not (np.isfinite(self.joint_margin_rad) and self.joint_margin_rad >= 0):
+            raise ValueError(f"InHandStart.joint_margin_rad={self.joint_margin_rad!r} must be a non-negative angle")
+
+
+@dataclass(frozen=True)
 class HandModel:
     """A complete hand description.
 
@@ -291,6 +323,8 @@ class HandModel:
             settle-grasp routine and experts as a closing direction.
         description: one line for docs.
         tendons: the tendons of a tendon-driven hand (pulled by actuators with ``tendons``).
+        in_hand_starts: where the in-hand tasks hold each object (object name -> :class:`InHandStart`;
+            :meth:`in_hand_start`): measured, see the library.
     """
 
     name: str
@@ -308,6 +342,7 @@ class HandModel:
     close_pose_rad: dict[str, float] = field(default_factory=dict)
     description: str = ""
     tendons: tuple[TendonSpec, ...] = ()
+    in_hand_starts: dict[str, InHandStart] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         names = self.joint_names
@@ -357,6 +392,20 @@ class HandModel:
                     raise ValueError(
                         f"hand {self.name!r}: grasp_preshape_offsets_rad[{key!r}][{joint!r}] = {angle!r} is not finite"
                     )
+        fingers = set(self.finger_names)
+        for key, start in self.in_hand_starts.items():
+            if not set(start.fingers) <= fingers or len(set(start.fingers)) != len(start.fingers):
+                raise ValueError(
+                    f"hand {self.name!r}: in_hand_starts[{key!r}].fingers={start.fingers!r} must name distinct fingers "
+                    f"of {self.finger_names}"
+                )
+            unknown = [j for j in start.parked_pose_rad if j not in known]
+            if unknown:
+                raise ValueError(f"hand {self.name!r}: in_hand_starts[{key!r}] parks unknown joint(s) {unknown}")
+
+    def in_hand_start(self, object_name: str) -> InHandStart:
+        """Where the in-hand tasks hold ``object_name`` (every finger at the grasp centre if not measured)."""
+        return self.in_hand_starts.get(object_name, InHandStart())
 
     def for_object(self, object_name: str) -> HandModel:
         """This hand with ``object_name``'s preshape offsets built into its open and closing poses.
@@ -375,6 +424,27 @@ class HandModel:
             open_pose[joint] = float(open_q[index[joint]] + angle)
             close_pose[joint] = float(close_q[index[joint]] + angle)
         return replace(self, open_pose_rad=open_pose, close_pose_rad=close_pose, grasp_preshape_offsets_rad={})
+
+    def sub_hand(self, finger_names: tuple[str, ...] | list[str]) -> HandModel:
+        """This hand restricted to some of its fingers (in this hand's order), with their actuators and poses: the
+        model a planner reasons about when only those fingers hold the object. Tendon hands have none."""
+        unknown = [n for n in finger_names if n not in self.finger_names]
+        if unknown or not finger_names:
+            raise ValueError(f"finger_names={list(finger_names)!r} must name some of {self.finger_names}")
+        if self.tendons:
+            raise ValueError(f"hand {self.name!r} is tendon-driven: its fingers share motors and cannot be split")
+        fingers = tuple(f for f in self.fingers if f.name in finger_names)
+        joints = {f.joint_name(j) for f in fingers for j in f.joints}
+        return replace(
+            self,
+            name=f"{self.name}[{','.join(f.name for f in fingers)}]",
+            fingers=fingers,
+            actuators=tuple(a for a in self.actuators if a.joint in joints),
+            open_pose_rad={k: v for k, v in self.open_pose_rad.items() if k in joints},
+            close_pose_rad={k: v for k, v in self.close_pose_rad.items() if k in joints},
+            grasp_preshape_offsets_rad={},
+            in_hand_starts={},
+        )
 
     def object_offset_m(self, object_name: str) -> tuple[float, float, float]:
         """Where the Grasp/HoldForce tasks put ``object_name``'s centre relative to ``grasp_centre_m`` (palm, m)."""

@@ -5,11 +5,15 @@ from the last by the parametric sensitivity, ``x_{k+1} = x_k + (dx*/da) da`` (eq
 optional corrector (:class:`~dexgym.planner.sensitivity.KKTSensitivity`). ``method="resolve"`` re-solves
 every grasp with a warm-started ipopt instead: the reference the sensitivity path is compared with.
 
-**Kept contacts.** The NLP's contact points are free decision variables; along a manipulation they are
-anchored to the material points of the first grasp by the ``w_keep`` term (see :mod:`dexgym.planner.nlp`):
-with forces inside the friction cones the contacts stick, so a plan whose contacts slid over the object
-would not move it -- for the seed-002 cylinder, a translation along or a rotation about its axis would leave
-the hand still and the object with it. ``w_keep = 0`` gives the thesis's NLP exactly.
+**Contacts.** With the thesis's NLP (``contact_model="free"``) the contact points are free on the surface at
+every pose: the plan is a sequence of optimal grasps, and its contacts slide over the object -- which
+contacts inside their friction cones do not do, so the simulated hand cannot execute such a plan (a
+translation along or a rotation about the cylinder's axis leaves the object where it is). With
+``contact_model="rolling"`` (:mod:`dexgym.planner.contacts`) every step keeps the held contacts rolling
+without slipping: after each step the held contacts advance to the new grasp's own contacts
+(:meth:`~dexgym.planner.GraspNLP.with_held_contacts`), so the plan integrates the rolling kinematics and
+every grasp of it is one the hand reaches from the last without sliding. A pose it cannot reach that way is
+*infeasible* (:attr:`SensitivityPlanner.step`'s result fails), never a sliding plan.
 """
 
 from __future__ import annotations
@@ -38,10 +42,9 @@ class SensitivityPlanner:
     """Plan grasps along an object motion with the sensitivity of the grasp NLP.
 
     Args:
-        nlp: the grasp NLP.
+        nlp: the grasp NLP (its ``contact_model`` decides whether the contacts roll or are free).
         method: ``sensitivity`` (predictor-corrector steps) or ``resolve`` (warm-started ipopt every step).
         corrector_iterations: corrector iterations per sensitivity step (0: the thesis's pure predictor).
-        w_keep: weight of the contact-keeping term during the manipulation (0: the thesis's NLP).
         fallback_violation: a sensitivity step whose constraint violation exceeds this is replaced by a
             warm ipopt solve (counted in ``stats.fallbacks``); ``inf`` never falls back.
         fallback_max_iter: the iteration cap of those fallback solves (an infeasible pose fails fast).
@@ -52,17 +55,14 @@ class SensitivityPlanner:
         nlp: GraspNLP,
         method: str = "sensitivity",
         corrector_iterations: int = 1,
-        w_keep: float = 100.0,
         fallback_violation: float = np.inf,
         fallback_max_iter: int = 60,
     ) -> None:
         if method not in METHODS:
             raise ValueError(f"method={method!r} is not a planning method; expected one of {list(METHODS)}")
-        if not (np.isfinite(w_keep) and w_keep >= 0):
-            raise ValueError(f"w_keep={w_keep!r} must be a non-negative weight")
         self.nlp = nlp
         self.method = method
-        self.w_keep = float(w_keep)
+        self.rolling = nlp.contact_model == "rolling"
         self.fallback_violation = float(fallback_violation)
         self.fallback_max_iter = int(fallback_max_iter)
         self.sensitivity = KKTSensitivity(nlp, corrector_iterations=corrector_iterations)
@@ -73,41 +73,52 @@ class SensitivityPlanner:
         a0: np.ndarray,
         rot0: np.ndarray,
         theta_guess: np.ndarray,
-        contacts_obj: np.ndarray | None = None,
+        held: tuple[np.ndarray, np.ndarray] | None = None,
         mass_kg: float | None = None,
         mu: float | None = None,
     ) -> GraspSolution:
         """The first grasp at pose ``a0`` (ipopt from the posture ``theta_guess``).
 
-        With ``contacts_obj`` ((n_f, 3) object-frame points: the contacts the hand holds the object by),
-        the grasp is the optimum with its contacts kept there (``w_keep``), the start of a manipulation;
-        without, the thesis's free grasp.
+        ``held``: ``(c_ref, d_ref)``, the contacts the hand holds the object by ((n_f, 3) object-frame points and
+        the same points in the fingertip frames); a rolling NLP needs them (its grasp is then the optimum reached
+        from them without slipping), the free NLP ignores them.
         """
         nlp = self.nlp
-        keep = contacts_obj is not None
-        p = nlp.parameters(a0, rot0, c_ref=contacts_obj, w_keep=self.w_keep if keep else 0.0, mass_kg=mass_kg, mu=mu)
+        c_ref, d_ref = held if held is not None else (None, None)
+        p = nlp.parameters(a0, rot0, c_ref=c_ref, d_ref=d_ref, mass_kg=mass_kg, mu=mu)
         x0 = nlp.initial_guess(theta_guess, p)
-        if keep:  # start on the held contacts
+        if c_ref is not None:  # start on the held contacts
             x0[nlp.layout.x["u"]] = np.concatenate(
-                [nlp.surface.project(c, i) for i, c in enumerate(np.asarray(contacts_obj, dtype=float))]
+                [nlp.surface.project(c, i) for i, c in enumerate(np.asarray(c_ref, dtype=float))]
             )
-        return nlp.solve(p, x0)
+        return self.hold_own_contacts(nlp.solve(p, x0))
 
-    def anchored(self, sol: GraspSolution) -> GraspSolution:
-        """``sol`` re-solved with its own contacts kept (the start of a manipulation from a free grasp)."""
+    def anchored(self, sol: GraspSolution, source: GraspNLP | None = None) -> GraspSolution:
+        """``sol`` as the start of a manipulation: re-solved from its own contacts (for a rolling NLP), its held
+        contacts set to them. ``source``: the NLP ``sol`` solves, if not this one (e.g. the free NLP of the same
+        hand and object, whose optimum is the thesis's grasp)."""
         nlp = self.nlp
-        p = nlp.parameters(
-            nlp.pose_of(sol.p),
-            np.asarray(sol.p[nlp.layout.p["rot0"]]).reshape(3, 3),
-            c_ref=nlp.contact_points_object(sol.x),
-            w_keep=self.w_keep,
-            mass_kg=float(sol.p[nlp.layout.p["mass"]][0]),
-            mu=float(sol.p[nlp.layout.p["mu"]][0]),
-        )
-        return nlp.solve(p, sol.x, sol.lam_g, sol.lam_x)
+        source = source or nlp
+        p = nlp.with_held_contacts(sol.p, *nlp.held_contacts(sol.x, sol.p))
+        lam_g = nlp.constraint_multipliers(sol.lam_g, source)
+        return self.hold_own_contacts(nlp.solve(p, sol.x, lam_g, sol.lam_x))
+
+    def hold_own_contacts(self, sol: GraspSolution) -> GraspSolution:
+        """A rolling plan's grasp with its held contacts advanced to its own contacts (the next step's start).
+
+        The rolling rows are exactly zero there, every other constraint unchanged: the point stays feasible and
+        keeps its multipliers (the next corrector absorbs the O(step) change of the rows' Jacobian).
+        """
+        if not self.rolling or not np.all(np.isfinite(sol.x)):
+            return sol
+        nlp = self.nlp
+        sol.p = nlp.with_held_contacts(sol.p, *nlp.held_contacts(sol.x, sol.p))
+        sol.g = np.asarray(nlp.f_g(sol.x, sol.p)).ravel()
+        sol.violation = nlp.violation(sol.x, sol.p)
+        return sol
 
     def step(self, sol: GraspSolution, a_new: np.ndarray) -> GraspSolution:
-        """The next grasp, at pose ``a_new``."""
+        """The next grasp, at pose ``a_new`` (its ``success`` and ``violation`` say whether it is feasible)."""
         t0 = time.perf_counter()
         if self.method == "resolve":
             out = self.nlp.solve(self.nlp.with_pose(sol.p, a_new), sol.x, sol.lam_g, sol.lam_x)
@@ -118,6 +129,7 @@ class SensitivityPlanner:
                 out = self.nlp.solve(
                     self.nlp.with_pose(sol.p, a_new), sol.x, sol.lam_g, sol.lam_x, max_iter=self.fallback_max_iter
                 )
+        out = self.hold_own_contacts(out)
         self.stats.steps += 1
         self.stats.step_time_s.append(time.perf_counter() - t0)
         return out

@@ -10,22 +10,34 @@ Decision variables ``x`` (per finger i = 1..n_f, in this order):
 * ``sigma`` (n_s, synergy hands only): the synergy coordinates of the servo set-points.
 
 Parameters ``p``: the object pose ``a`` (6, :mod:`dexgym.planner.pose`), the reference orientation
-``R0`` (9), the *kept contacts* ``c_ref`` (3 n_f, object frame), their weight ``w_keep``, the object's
-mass and friction coefficient. The sensitivities are taken with respect to ``a``.
+``R0`` (9), the *held contacts* -- ``c_ref`` (3 n_f, the contact points on the object, object frame) and
+``d_ref`` (3 n_f, the same points on the fingertips, fingertip frames) of the grasp a manipulation steps
+from -- and the object's mass and friction coefficient. The sensitivities are taken with respect to ``a``.
 
 Objective (eq. 4.8)::
 
-    z = w1 F(f) + w2 / M(q) + w3 Q(q) + w_keep sum_i |c_i - c_ref,i|^2 / (1 cm)^2 + w_reg |f|^2
+    z = w1 F(f) + w2 / M(q) + w3 Q(q) + w_reg |f|^2
 
 with ``F = sum f_n`` (eq. 4.5), ``M = sqrt(det(J J^T))`` (eq. 4.6, J the fingertip Jacobian in the
 actuated coordinates; block diagonal over fingers, so ``M = prod_i sqrt(det(J_i J_i^T))``, divided by its
 value ``M_ref`` at the mid-range posture so that the term is O(1)) and ``Q`` the joint-range index
-(eq. 4.7). ``w_keep`` is 0 for the grasp of the thesis; for a manipulation it anchors the contacts
-to the material points of the first grasp: a plan whose contacts slid over the object with forces inside
-the friction cones would be physically inconsistent (sticking contacts do not slide), and the
-object would not follow such a plan along its symmetry directions (see docs in
-:mod:`dexgym.planner.manipulation`). ``w_reg`` (default 0.02 / N^2) makes the optimum unique in the
-internal forces, which ``F`` alone (linear) leaves on a face of the cone constraints.
+(eq. 4.7). ``w_reg`` (default 0.02 / N^2) makes the optimum unique in the internal forces, which ``F``
+alone (linear) leaves on a face of the cone constraints.
+
+**Contact model** (``contact_model``). ``"free"`` is the thesis's NLP: the contact points are free on the
+surface, the grasp of a pose is the optimum over every grasp of it. ``"rolling"`` is what the simulated
+contacts do (MuJoCo's condim-3 point contacts with the no-slip pass: static friction, no rolling or
+torsional resistance): a fingertip rolls on the object without slipping. Between the held grasp (``p``'s
+``c_ref``, ``d_ref``) and the grasp at the new pose, the two material points that touched move alike in the
+contact's tangent plane::
+
+    rolling_i:  t_k . [ T_tip,i(q) d_ref,i - (p_obj(a) + R(a) c_ref,i) ] = 0,   k = 1, 2
+
+(``t_k`` the new contact's tangents; :func:`dexgym.planner.contacts.rolling_residual`): the first-order
+no-slip condition of a rolling contact, so the contact point travels on both surfaces by the rolling
+kinematics and never slides. With it the fingers' joints follow from the object's pose (3 equations per
+3-DoF finger); a pose the hand cannot reach by rolling is infeasible, not a plan that slides. A manipulation advances ``c_ref``, ``d_ref`` to each new grasp's own
+contacts (:meth:`GraspNLP.with_held_contacts`), which keeps every step feasible by construction.
 
 Constraints (``g``; equalities have lbg = ubg):
 
@@ -49,6 +61,7 @@ Constraints (``g``; equalities have lbg = ubg):
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -59,13 +72,12 @@ import numpy as np
 from dexgym.hands.model import HandModel
 from dexgym.kinematics import CasadiOps, HandKinematics, point_jacobian
 from dexgym.objects import ObjectSpec
+from dexgym.planner.contacts import CONTACT_MODELS, rolling_residual
 from dexgym.planner.pose import rotation, rotation_casadi
 from dexgym.planner.surfaces import CA, NP, Surface, make_surface
 
 DEG = np.pi / 180.0
 GRAVITY_PALM_DEFAULT = (0.0, -9.81, 0.0)
-#: unit of the contact-keeping term (m)
-KEEP_UNIT_M = 0.01
 #: moment scale of the equilibrium rows (m)
 MOMENT_SCALE_M = 0.05
 
@@ -104,6 +116,7 @@ class NLPOptions:
         link_clearance_m: clearance of the sampled link points beyond the link radius.
         tip_gap_m: least gap between neighbouring fingertip spheres.
         pad_cone_rad: largest angle between a contact and its pad centre.
+        ordering_margin_rad: least splay difference of neighbouring fingers (eq. 4.13 with a margin).
         torque_fraction: fraction of the motor torque limits the planned forces may use.
         gravity_palm: gravity in the palm frame (m/s^2).
         ipopt: extra ipopt options.
@@ -116,9 +129,23 @@ class NLPOptions:
     link_clearance_m: float = 0.001
     tip_gap_m: float = 0.002
     pad_cone_rad: float = 45.0 * DEG
+    ordering_margin_rad: float = 0.0
     torque_fraction: float = 0.8
     gravity_palm: tuple[float, float, float] = GRAVITY_PALM_DEFAULT
     ipopt: dict[str, Any] = field(default_factory=dict)
+
+    def with_margins(self, joint_rad: float, ordering_rad: float, pad_cone_rad: float, gap_m: float) -> NLPOptions:
+        """These options with every kinematic inequality tightened: joint bounds ``joint_rad`` inside the limits,
+        the ordering by ``ordering_rad``, the pad cone to ``pad_cone_rad``, fingertip gaps and link clearances
+        ``gap_m`` wider. A grasp of them can move in every direction before any of the loose ones binds."""
+        return dataclasses.replace(
+            self,
+            joint_margin_rad=joint_rad,
+            ordering_margin_rad=ordering_rad,
+            pad_cone_rad=pad_cone_rad,
+            tip_gap_m=self.tip_gap_m + gap_m,
+            link_clearance_m=self.link_clearance_m + gap_m,
+        )
 
     def __post_init__(self) -> None:
         if not 0 < self.mu_safety <= 1:
@@ -187,7 +214,7 @@ class GraspSolution:
         x, p: decision variables and parameters.
         lam_g, lam_x: multipliers (CasADi's sign convention: ``grad f + J_g^T lam_g + lam_x = 0``).
         objective: ``z``; terms: the objective's terms (``force``, ``inv_manipulability``,
-            ``joint_range``, ``keep``, ``reg``, and ``thesis`` = w1 F + w2/M + w3 Q, eq. 4.8 proper).
+            ``joint_range``, ``reg``, and ``thesis`` = w1 F + w2/M + w3 Q, eq. 4.8 proper).
         violation: the largest constraint/bound violation (constraint units).
         status: ipopt's return status, or ``predicted``/``corrected`` for sensitivity steps.
         iterations: ipopt iterations (0 for sensitivity steps); solve_time_s: wall time (s).
@@ -225,6 +252,7 @@ class GraspNLP:
         synergy: restrict the servo set-points to a synergy subspace (the soft-synergy planner variant).
         surface: the object's analytic surface (default :func:`make_surface`; a box needs one built
             with fingertip guesses, which pick the faces).
+        contact_model: ``free`` (the thesis's NLP) or ``rolling`` (see the module docstring).
     """
 
     def __init__(
@@ -235,7 +263,11 @@ class GraspNLP:
         options: NLPOptions | None = None,
         synergy: SynergyActuation | None = None,
         surface: Surface | None = None,
+        contact_model: str = "free",
     ) -> None:
+        if contact_model not in CONTACT_MODELS:
+            raise ValueError(f"contact_model={contact_model!r} is not valid; expected one of {list(CONTACT_MODELS)}")
+        self.contact_model = contact_model
         self.hand, self.obj = hand, obj
         self.weights = weights or PlannerWeights()
         self.options = options or NLPOptions()
@@ -259,7 +291,9 @@ class GraspNLP:
             sizes_x.append(("sigma", self.n_s))
         self.layout = Layout(self.n_f, self.n_a, self.n_s)
         self.layout.x = _blocks(sizes_x)
-        self.layout.p = _blocks([("a", 6), ("rot0", 9), ("c_ref", 3 * self.n_f), ("w_keep", 1), ("mass", 1), ("mu", 1)])
+        self.layout.p = _blocks(
+            [("a", 6), ("rot0", 9), ("c_ref", 3 * self.n_f), ("d_ref", 3 * self.n_f), ("mass", 1), ("mu", 1)]
+        )
         self.m_ref = self._manipulability_reference()
         t0 = time.perf_counter()
         self._build()
@@ -307,7 +341,8 @@ class GraspNLP:
         a = p[lay.p["a"]]
         rot0 = ca.reshape(p[lay.p["rot0"]], 3, 3).T  # row-major in p
         c_ref = ca.reshape(p[lay.p["c_ref"]], 3, n_f)
-        w_keep, mass, mu = p[lay.p["w_keep"]], p[lay.p["mass"]], p[lay.p["mu"]]
+        d_ref = ca.reshape(p[lay.p["d_ref"]], 3, n_f)
+        mass, mu = p[lay.p["mass"]], p[lay.p["mu"]]
         rot = ca.mtimes(rotation_casadi(a[3:6]), rot0)  # seed 002: R(a)
         pos = a[0:3]
         q = ca.mtimes(ca.DM(self.C), theta)
@@ -318,15 +353,25 @@ class GraspNLP:
 
         groups: dict[str, list[tuple[Any, float, float]]] = {
             k: []
-            for k in ("surface", "equilibrium", "friction", "ordering", "tip_gap", "links", "pad", "torque", "servo")
+            for k in (
+                "surface",
+                "rolling",
+                "equilibrium",
+                "friction",
+                "ordering",
+                "tip_gap",
+                "links",
+                "pad",
+                "torque",
+                "servo",
+            )
         }
         force_sum = ca.SX(0)
-        keep = ca.SX(0)
         log_m = ca.SX(0)
         tau = ca.SX.zeros(n_a)
         f_total = ca.SX.zeros(3)
         moment = ca.SX.zeros(3)
-        tips, contacts_palm, normals_palm = [], [], []
+        tips, contacts_palm, normals_palm, tip_contacts = [], [], [], []
         for i, finger in enumerate(self.hand.fingers):
             fr = frames[i]
             ui = u[:, i]
@@ -339,6 +384,11 @@ class GraspNLP:
             # seed 002, eq. 4.12: the fingertip sphere touches the object surface at c_i
             for k in range(3):
                 groups["surface"].append((tip[k] - (c[k] - r_tip * n_in[k]), 0.0, 0.0))
+            tip_rot = fr[-1][:3, :3]
+            if self.contact_model == "rolling":  # the held material points move alike (no slip)
+                for row in rolling_residual(tip, tip_rot, d_ref[:, i], pos, rot, c_ref[:, i], (t1, t2), ca.dot):
+                    groups["rolling"].append((row, 0.0, 0.0))
+            tip_contacts.append(r_tip * ca.mtimes(tip_rot.T, n_in))  # the contact on the fingertip, its frame
             fi = f[:, i]
             force_i = fi[0] * n_in + fi[1] * t1 + fi[2] * t2  # on the object, palm frame
             f_total += force_i
@@ -347,7 +397,6 @@ class GraspNLP:
             mu_s = opt.mu_safety * mu
             groups["friction"].append((fi[1] ** 2 + fi[2] ** 2 - (mu_s * fi[0]) ** 2, -ca.inf, 0.0))
             force_sum += fi[0]  # seed 002, eq. 4.5
-            keep += ca.sumsqr(c_obj - c_ref[:, i]) / KEEP_UNIT_M**2
             # joint torques that exert force_i at the contact point (a point of the distal link)
             contact_pt = tip + r_tip * n_in
             jp, _ = point_jacobian(fr, contact_pt, ops)
@@ -387,7 +436,7 @@ class GraspNLP:
             si, sj = self._aa_sign(i, ci), self._aa_sign(j, cj)
             psi_i = splay[i] + si * theta[ci]
             psi_j = splay[j] + sj * theta[cj]
-            groups["ordering"].append((psi_i - psi_j, -ca.inf, 0.0))
+            groups["ordering"].append((psi_i - psi_j, -ca.inf, -opt.ordering_margin_rad))
             gap = float(self.tip_radius[i] + self.tip_radius[j]) + opt.tip_gap_m
             groups["tip_gap"].append((ca.sumsqr(tips[i] - tips[j]) - gap**2, 0.0, ca.inf))
         lim = opt.torque_fraction * self.tau_max
@@ -410,7 +459,7 @@ class GraspNLP:
         inv_m = ca.exp(np.log(self.m_ref) - log_m)  # M_ref / M(q), eq. 4.6 (a product: summed as logs)
         reg = ca.sumsqr(x[lay.x["f"]])
         thesis = w.force * force_sum + w.manipulability * inv_m + w.joint_range * q_index  # eq. 4.8
-        z = thesis + w_keep * keep + w.force_reg * reg
+        z = thesis + w.force_reg * reg
 
         names, rows, lbg, ubg = [], [], [], []
         start = 0
@@ -432,17 +481,25 @@ class GraspNLP:
         self.f_terms = ca.Function(
             "terms",
             [x, p],
-            [z, thesis, force_sum, inv_m, q_index, keep, reg],
+            [z, thesis, force_sum, inv_m, q_index, reg],
             ["x", "p"],
-            ["z", "thesis", "force", "inv_manipulability", "joint_range", "keep", "reg"],
+            ["z", "thesis", "force", "inv_manipulability", "joint_range", "reg"],
         )
         self.f_g = ca.Function("g", [x, p], [g])
         self.f_details = ca.Function(
             "details",
             [x, p],
-            [ca.horzcat(*tips), ca.horzcat(*contacts_palm), ca.horzcat(*normals_palm), tau, theta_cmd, rot],
+            [
+                ca.horzcat(*tips),
+                ca.horzcat(*contacts_palm),
+                ca.horzcat(*normals_palm),
+                ca.horzcat(*tip_contacts),
+                tau,
+                theta_cmd,
+                rot,
+            ],
             ["x", "p"],
-            ["tips", "contacts", "normals", "tau", "theta_cmd", "rot"],
+            ["tips", "contacts", "normals", "tip_contacts", "tau", "theta_cmd", "rot"],
         )
 
     def _link_points(self, frames: list[Any], finger: Any) -> list[Any]:
@@ -489,11 +546,11 @@ class GraspNLP:
         a: np.ndarray,
         rot0: np.ndarray,
         c_ref: np.ndarray | None = None,
-        w_keep: float = 0.0,
+        d_ref: np.ndarray | None = None,
         mass_kg: float | None = None,
         mu: float | None = None,
     ) -> np.ndarray:
-        """The parameter vector ``p`` (see the module docstring)."""
+        """The parameter vector ``p`` (see the module docstring); ``c_ref`` / ``d_ref`` (n_f, 3): the held contacts."""
         lay = self.layout
         p = np.zeros(lay.np_)
         a = np.asarray(a, dtype=float)
@@ -501,11 +558,14 @@ class GraspNLP:
             raise ValueError(f"a must be the 6-vector object pose (x, y, z, alpha, beta, gamma), got shape {a.shape}")
         p[lay.p["a"]] = a
         p[lay.p["rot0"]] = np.asarray(rot0, dtype=float).reshape(9)
-        if c_ref is not None:
-            p[lay.p["c_ref"]] = np.asarray(c_ref, dtype=float).reshape(self.n_f * 3)
-        if not (np.isfinite(w_keep) and w_keep >= 0):
-            raise ValueError(f"w_keep={w_keep!r} must be a non-negative weight")
-        p[lay.p["w_keep"]] = w_keep
+        for key, ref in (("c_ref", c_ref), ("d_ref", d_ref)):
+            if ref is not None:
+                ref = np.asarray(ref, dtype=float)
+                if ref.shape != (self.n_f, 3) or not np.all(np.isfinite(ref)):
+                    raise ValueError(f"{key} must be {self.n_f} finite contact points (n_f, 3) in m, got {ref.shape}")
+                p[lay.p[key]] = ref.reshape(self.n_f * 3)
+        if self.contact_model == "rolling" and (c_ref is None or d_ref is None):
+            raise ValueError("a rolling-contact NLP needs the held contacts c_ref and d_ref")
         p[lay.p["mass"]] = self.obj.total_mass_kg if mass_kg is None else mass_kg
         p[lay.p["mu"]] = self.obj.friction if mu is None else mu
         return p
@@ -514,6 +574,27 @@ class GraspNLP:
         """``p`` with the pose ``a`` replaced."""
         out = np.array(p, dtype=float)
         out[self.layout.p["a"]] = a
+        return out
+
+    def held_contacts(self, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The contacts of the grasp ``x`` as held contacts: ``(c_ref`` object frame, ``d_ref`` fingertip frames)."""
+        return self.contact_points_object(x), self.details(x, p)["tip_contacts"]
+
+    def constraint_multipliers(self, lam_g: np.ndarray, source: GraspNLP) -> np.ndarray:
+        """``lam_g`` of a solution of ``source`` (the same hand and object, maybe another contact model) laid out
+        for this NLP's constraints: group by group, zero for the groups ``source`` lacks (e.g. ``rolling``)."""
+        out = np.zeros(len(self.lbg))
+        for name, rows in self.layout.g.items():
+            src = source.layout.g.get(name)
+            if src is not None and src.stop - src.start == rows.stop - rows.start:
+                out[rows] = np.asarray(lam_g)[src]
+        return out
+
+    def with_held_contacts(self, p: np.ndarray, c_ref: np.ndarray, d_ref: np.ndarray) -> np.ndarray:
+        """``p`` with the held contacts replaced."""
+        out = np.array(p, dtype=float)
+        out[self.layout.p["c_ref"]] = np.asarray(c_ref, dtype=float).reshape(-1)
+        out[self.layout.p["d_ref"]] = np.asarray(d_ref, dtype=float).reshape(-1)
         return out
 
     def pose_of(self, p: np.ndarray) -> np.ndarray:
@@ -564,10 +645,11 @@ class GraspNLP:
         return {k: float(viol[s].max(initial=0.0)) for k, s in self.layout.g.items()}
 
     def details(self, x: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
-        """Palm-frame fingertip centres, contact points and normals (n_f, 3), joint torques and servo set-points."""
+        """Palm-frame fingertip centres, contact points and normals (n_f, 3), the contact points on the fingertips
+        (``tip_contacts``, fingertip frames), joint torques and servo set-points."""
         out = self.f_details(x=x, p=p)
         d = {k: np.asarray(v) for k, v in out.items()}
-        for k in ("tips", "contacts", "normals"):
+        for k in ("tips", "contacts", "normals", "tip_contacts"):
             d[k] = d[k].T.copy()
         d["tau"] = d["tau"].ravel()
         d["theta_cmd"] = d["theta_cmd"].ravel()

@@ -27,7 +27,7 @@ costs where two faces meet (edges, corners).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -115,6 +115,10 @@ class Surface:
         """Surface coordinates of the surface point nearest to an object-frame point (numpy)."""
         raise NotImplementedError
 
+    def with_margin(self, margin_m: float) -> Surface:
+        """This surface with the contacts kept ``margin_m`` farther from its edges (caps, poles, face edges)."""
+        raise NotImplementedError
+
     def frame(self, u: Any, finger: int, ops: Any = NP) -> tuple[Any, Any, Any]:
         """``(n_in, t1, t2)``: the right-handed contact frame (normal into the object first)."""
         n_in = -self.normal(u, finger, ops)
@@ -139,6 +143,9 @@ class CylinderSurface(Surface):
     @property
     def half_height(self) -> float:
         return float(self.spec.size_m[1])
+
+    def with_margin(self, margin_m: float) -> CylinderSurface:
+        return replace(self, edge_margin_m=self.edge_margin_m + margin_m)
 
     def bounds(self, finger: int) -> tuple[np.ndarray, np.ndarray]:
         zmax = self.half_height - self.edge_margin_m
@@ -177,6 +184,9 @@ class SphereSurface(Surface):
     @property
     def radius(self) -> float:
         return float(self.spec.size_m[0])
+
+    def with_margin(self, margin_m: float) -> SphereSurface:
+        return replace(self, max_elevation_rad=max(0.0, self.max_elevation_rad - margin_m / self.radius))
 
     def bounds(self, finger: int) -> tuple[np.ndarray, np.ndarray]:
         e = self.max_elevation_rad
@@ -222,6 +232,9 @@ class BoxSurface(Surface):
         axis, sign = _BOX_FACES[self.faces[finger]]
         a, b = (k for k in range(3) if k != axis)
         return axis, sign, a, b
+
+    def with_margin(self, margin_m: float) -> BoxSurface:
+        return replace(self, edge_margin_m=self.edge_margin_m + margin_m)
 
     def bounds(self, finger: int) -> tuple[np.ndarray, np.ndarray]:
         _, _, a, b = self._axes(finger)

@@ -1,0 +1,202 @@
+"""The in-hand tasks' start grasp: the hand's most dexterous grasp of the object, rolled back by half the command.
+
+1. **Reference grasp.** The object at the hand's in-hand placement (:class:`dexgym.hands.InHandStart`: measured by
+   ``benchmarks/in_hand_workspace.py`` as the pose whose grasp keeps the smallest joint margin largest) plus the
+   episode's pose noise; the grasp is the seed-002 NLP's optimum (eqs. 4.8-4.14) with every kinematic inequality
+   a margin inside its bound (:data:`REFERENCE_MARGINS`; joints at least half the placement's margin inside their
+   limits) and the joint-range index (eq. 4.7) weighted up (:data:`REFERENCE_WEIGHTS`), so that the joints sit
+   near the middle of their ranges.
+2. **Start grasp.** The commanded motion is centred on it: from the reference grasp the object is rolled
+   (contacts rolling without slipping, :mod:`dexgym.planner.contacts`) *back* by half the command, and that grasp
+   is where the episode starts. Rolling forward by the command then passes through the reference grasp and ends
+   half a command beyond it, so each joint needs half the room on either side of its most central posture. Rolling
+   contacts are reversible (the same path backwards retraces the same grasps), so the forward plan exists whenever
+   the backward one did.
+
+Only the fingers of the placement hold the object; the others are parked at ``InHandStart.parked_pose_rad`` (or
+their open pose). The planner reasons about the holding fingers as a hand of their own
+(:meth:`dexgym.hands.HandModel.sub_hand`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dexgym.hands.model import HandModel
+from dexgym.objects import ObjectSpec
+from dexgym.planner import GraspNLP, GraspSolution, NLPOptions, PlannerWeights, SynergyActuation
+from dexgym.planner.manipulation import SensitivityPlanner
+from dexgym.planner.pose import angles_of, rotation
+from dexgym.planner.surfaces import make_surface
+
+DEG = np.pi / 180.0
+#: kinematic margins of the reference grasp beyond the joint margin: (ordering rad, pad cone rad, gap m) --
+#: the arguments of :meth:`dexgym.planner.NLPOptions.with_margins` after the joint margin
+REFERENCE_MARGINS = (0.5 * DEG, 30.0 * DEG, 0.003)
+#: ... and the contacts' margin from the surface's edges (:meth:`dexgym.planner.surfaces.Surface.with_margin`), m
+REFERENCE_EDGE_MARGIN_M = 0.006
+#: objective weights of the reference grasp: the joint-range index (eq. 4.7) weighted up
+REFERENCE_WEIGHTS = PlannerWeights(joint_range=10.0)
+#: the reference grasp keeps at least this fraction of the placement's joint margin (the rest absorbs pose noise)
+REFERENCE_MARGIN_FRACTION = 0.5
+#: rolling steps per metre / radian of the rolled-back half command (at least 4)
+ROLL_STEPS_PER_M, ROLL_STEPS_PER_RAD = 3000.0, 180.0
+
+
+def holding_fingers(hand: HandModel, obj: ObjectSpec) -> tuple[str, ...]:
+    """The fingers that hold ``obj`` in the in-hand tasks (``hand.in_hand_start``), in the hand's order."""
+    names = hand.in_hand_start(obj.name).fingers or tuple(hand.finger_names)
+    return tuple(n for n in hand.finger_names if n in names)
+
+
+def holding_actuators(hand: HandModel, obj: ObjectSpec) -> np.ndarray:
+    """Indices of the actuators of the holding fingers (the sub-hand's, in its order)."""
+    joints = {a.joint for a in hand.sub_hand(holding_fingers(hand, obj)).actuators}
+    return np.array([k for k, a in enumerate(hand.actuators) if a.joint in joints])
+
+
+def parked_actuated_angles(hand: HandModel, obj: ObjectSpec) -> np.ndarray:
+    """Actuated angles (rad) of the whole hand with the fingers that do not hold ``obj`` at their parked pose
+    (``InHandStart.parked_pose_rad``, else the open pose); the holding fingers' entries are the open pose's."""
+    q = hand.open_pose.copy()
+    names = hand.joint_names
+    for joint, angle in hand.in_hand_start(obj.name).parked_pose_rad.items():
+        q[names.index(joint)] = angle
+    return np.linalg.pinv(hand.coupling_matrix()) @ q
+
+
+def holding_synergy(hand: HandModel, obj: ObjectSpec) -> SynergyActuation | None:
+    """A synergy hand's subspace restricted to the holding fingers' actuators (None for a fully actuated hand):
+    their set-points are ``(qbar + P^T sigma)`` on those actuators (the parked fingers follow the same sigma)."""
+    from dexgym.hands.synergy import synergy_actuation
+
+    syn = synergy_actuation(hand)
+    if syn is None:
+        return None
+    cols = holding_actuators(hand, obj)
+    return SynergyActuation(syn.mean[cols], syn.matrix[:, cols], syn.sigma_low, syn.sigma_high)
+
+
+def in_hand_nlp_options(**overrides) -> NLPOptions:
+    """The in-hand grasp NLP's settings: cones at 0.7 mu, at least 0.5 N per contact, joints 0.5 deg inside."""
+    return NLPOptions(**{"mu_safety": 0.7, "min_normal_n": 0.5, "joint_margin_rad": 0.5 * DEG, **overrides})
+
+
+@dataclass
+class StartGrasp:
+    """A start grasp of the holding fingers (:class:`InHandStarts`).
+
+    Attributes:
+        solution: the grasp of the rolling NLP (the sub-hand's decision vector, parameters with its held contacts).
+        theta: (n_a,) actuated joint angles of the whole hand (parked fingers at their parked pose), rad.
+        theta_cmd: (n_a,) servo set-points that exert the planned forces (seed 003, eq. 9.27), rad.
+        tau: (n_a,) joint torques of the planned contact forces (parked fingers: 0), N m.
+        reference: the reference grasp the start was rolled back from.
+        rolled_steps: rolling steps taken back.
+        status: ``ok``, or why the start is not the centred one (``reference_failed``, ``rollback_failed``).
+    """
+
+    solution: GraspSolution
+    theta: np.ndarray
+    theta_cmd: np.ndarray
+    tau: np.ndarray
+    reference: GraspSolution
+    rolled_steps: int
+    status: str
+
+
+class InHandStarts:
+    """Start grasps of one hand and object for the in-hand tasks (see the module docstring).
+
+    Args:
+        hand: the whole hand.
+        obj: the object.
+        placement: where the hand holds it (default ``hand.in_hand_start(obj.name)``).
+    """
+
+    def __init__(self, hand: HandModel, obj: ObjectSpec) -> None:
+        self.hand, self.obj = hand, obj
+        self.placement = hand.in_hand_start(obj.name)
+        self.finger_names = holding_fingers(hand, obj)
+        self.fingers = np.array([hand.finger_names.index(n) for n in self.finger_names])
+        self.sub_hand = hand.sub_hand(self.finger_names)
+        #: actuator indices of the whole hand that the sub-hand drives, in the sub-hand's order
+        self.actuators = holding_actuators(hand, obj)
+        #: actuated angles of the whole hand with the parked fingers parked (the holding ones overwritten)
+        self.parked_theta = parked_actuated_angles(hand, obj)
+        self.synergy = synergy = holding_synergy(hand, obj)
+        margin = REFERENCE_MARGIN_FRACTION * self.placement.joint_margin_rad
+        self.reference_nlp = GraspNLP(
+            self.sub_hand,
+            obj,
+            weights=REFERENCE_WEIGHTS,
+            options=in_hand_nlp_options().with_margins(max(margin, 0.5 * DEG), *REFERENCE_MARGINS),
+            synergy=synergy,
+            surface=make_surface(obj).with_margin(REFERENCE_EDGE_MARGIN_M),
+        )
+        self.rolling_nlp = GraspNLP(self.sub_hand, obj, options=in_hand_nlp_options(), synergy=synergy, contact_model="rolling")
+        self.planner = SensitivityPlanner(self.rolling_nlp, fallback_violation=1e-4, fallback_max_iter=40)
+        self._nominal: GraspSolution | None = None
+
+    # ------------------------------------------------------------------ poses
+    def reference_pose(self, palm_rot0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The placement's object centre and orientation in the palm frame, for the nominal orientation
+        ``palm_rot0`` (the object's orientation in the palm frame before the placement's rotation)."""
+        pos = np.asarray(self.hand.grasp_centre_m, dtype=float) + np.asarray(self.placement.object_offset_m)
+        return pos, rotation(np.asarray(self.placement.object_angles_rad)) @ np.asarray(palm_rot0, dtype=float)
+
+    # ------------------------------------------------------------------ grasps
+    def _solve_reference(self, pos: np.ndarray, rot: np.ndarray, mass_kg: float) -> GraspSolution:
+        nlp = self.reference_nlp
+        if self._nominal is None:  # the reference grasp at the nominal placement, from postures between open/closed
+            p0 = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, mass_kg=mass_kg)
+            pinv = np.linalg.pinv(nlp.C)
+            t_open, t_close = pinv @ self.sub_hand.open_pose, pinv @ self.sub_hand.close_pose
+            tries = [nlp.solve(p0, nlp.initial_guess(t_open + f * (t_close - t_open), p0)) for f in (0.1, 0.25, 0.4)]
+            good = [s for s in tries if s.success]
+            self._nominal = min(good or tries, key=lambda s: (not s.success, s.objective))
+        p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, mass_kg=mass_kg)
+        return nlp.solve(p, self._nominal.x, max_iter=150)
+
+    def grasp(
+        self, pos: np.ndarray, rot: np.ndarray, command: np.ndarray, mass_kg: float | None = None
+    ) -> StartGrasp:
+        """The start grasp for a reference object pose ``(pos, rot)`` (palm frame) and a command (6: m, rad)."""
+        mass = self.obj.total_mass_kg if mass_kg is None else float(mass_kg)
+        ref = self._solve_reference(pos, rot, mass)
+        status = "ok" if ref.success and ref.violation < 1e-5 else "reference_failed"
+        planner, nlp = self.planner, self.rolling_nlp
+        sol = planner.anchored(ref, self.reference_nlp)
+        command = np.asarray(command, dtype=float)
+        back = np.concatenate([-0.5 * command[:3], angles_of(rotation(0.5 * command[3:]).T)])
+        n = max(4, math.ceil(max(np.linalg.norm(back[:3]) * ROLL_STEPS_PER_M, np.linalg.norm(back[3:]) * ROLL_STEPS_PER_RAD)))
+        a0 = nlp.pose_of(sol.p)
+        steps = 0
+        for k in range(1, n + 1):
+            nxt = planner.step(sol, a0 + back * k / n)
+            if not (nxt.success and nxt.violation < 1e-4):
+                status = "rollback_failed" if status == "ok" else status
+                break
+            sol, steps = nxt, k
+        # the start as a clean optimum of the rolling NLP at the pose reached (held contacts its own)
+        final = nlp.solve(sol.p, sol.x, sol.lam_g, sol.lam_x, max_iter=60)
+        if final.success and final.violation < 1e-5:
+            sol = planner.hold_own_contacts(final)
+        det = nlp.details(sol.x, sol.p)
+        parts = nlp.split(sol.x)
+        tau = np.zeros(self.hand.n_actuators)
+        tau[self.actuators] = det["tau"]
+        theta_cmd = self.parked_theta.copy()
+        theta = self.parked_theta.copy()
+        if self.synergy is not None:  # every servo follows the synergies; the parked fingers go to their references
+            from dexgym.hands.synergy import synergy_actuation
+
+            full = synergy_actuation(self.hand)
+            theta_cmd = full.mean + full.matrix.T @ parts["sigma"]
+            theta = theta_cmd.copy()
+        theta_cmd[self.actuators] = det["theta_cmd"]
+        theta[self.actuators] = parts["theta"]
+        return StartGrasp(sol, theta, theta_cmd, tau, ref, steps, status)
