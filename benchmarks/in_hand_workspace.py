@@ -8,8 +8,14 @@ farther from the surface's edges: :data:`dexgym.starts.in_hand.REFERENCE_MARGINS
 with the index, middle and ring fingers (the little finger parked). Five fingers are shipped where they reach
 5 deg.
 
+Then (``--refine``, default on) the placement is refined for what the in-hand tasks ask of it: the start grasp is
+the reference grasp rolled back by half the command (:mod:`dexgym.starts.in_hand`), so a command is planned when
+the hand rolls the object from the reference grasp by half of it forwards and backwards. A cross-entropy search
+over the placement (object offset and angles, from the max-min placement) maximises the share of commands
+(drawn as the three in-hand tasks draw them) planned so, the least joint margin breaking ties.
+
 Writes ``benchmarks/results/in_hand_workspace.json``; prints a table and the ``InHandStart`` lines.
-Usage: ``python benchmarks/in_hand_workspace.py [--objects cylinder slim_cylinder ...] [--starts N]``.
+Usage: ``python benchmarks/in_hand_workspace.py [--objects cylinder slim_cylinder ...] [--starts N] [--no-refine]``.
 """
 
 from __future__ import annotations
@@ -27,9 +33,64 @@ from _common import format_table, write_json  # noqa: E402
 FINGER_SETS = {"five": ("thumb", "index", "middle", "ring", "pinky"), "thumb+3": ("thumb", "index", "middle", "ring")}
 
 
+def draw_commands(n_per_task: int, seed: int) -> list[np.ndarray]:
+    """Commands drawn as the in-hand tasks draw them (default ranges), ``n_per_task`` of each task."""
+    from dexgym.envs.in_hand import DEG, TASK_FAMILIES, family_axes
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for fams in TASK_FAMILIES.values():
+        for _ in range(n_per_task):
+            trans, rot = family_axes(fams[int(rng.integers(len(fams)))])
+            cmd = np.zeros(6)
+            for k in trans:
+                cmd[k] = rng.choice((-1.0, 1.0)) * rng.uniform(0.003, 0.005)
+            for k in rot:
+                cmd[3 + k] = rng.choice((-1.0, 1.0)) * rng.uniform(4.0 * DEG, 8.0 * DEG)
+            out.append(cmd)
+    return out
+
+
+def planned_share(hand, obj, placement, commands) -> float:
+    """Share of ``commands`` whose half rolls forwards and backwards from the reference grasp are feasible."""
+    from dexgym.starts.in_hand import InHandStarts, half_command_back
+
+    starts = InHandStarts(hand, obj, placement)
+    pos, rot = starts.reference_pose(np.asarray(hand.mount_rot, dtype=float).T)
+    ref = starts.reference(pos, rot)
+    if not (ref.success and ref.violation < 1e-5):
+        return 0.0
+    ok = 0
+    for cmd in commands:
+        ok += all(starts.roll(ref, half_command_back(sign * cmd))[2] for sign in (1.0, -1.0))
+    return ok / len(commands)
+
+
+def refine(hand, obj, placement, commands, iterations: int, population: int, seed: int):
+    """Cross-entropy search of the placement maximising :func:`planned_share` (see the module docstring)."""
+    from dataclasses import replace
+
+    rng = np.random.default_rng(seed)
+    mean = np.concatenate([placement.object_offset_m, placement.object_angles_rad])
+    std = np.array([0.003] * 3 + [np.radians(8.0)] * 3)
+    best = (planned_share(hand, obj, placement, commands), placement)
+    for _ in range(iterations):
+        scored = []
+        for cand in mean + rng.normal(size=(population, 6)) * std:
+            trial = replace(placement, object_offset_m=tuple(cand[:3]), object_angles_rad=tuple(cand[3:]))
+            scored.append((planned_share(hand, obj, trial, commands), cand, trial))
+        scored.sort(key=lambda t: -t[0])
+        if scored[0][0] > best[0]:
+            best = (scored[0][0], scored[0][2])
+        elites = np.array([c for _, c, _ in scored[: max(2, population // 4)]])
+        mean, std = elites.mean(axis=0), np.maximum(elites.std(axis=0), 0.2 * std)
+        print(f"    refine: best share {best[0]:.2f} (this round {scored[0][0]:.2f})", flush=True)
+    return best
+
+
 def main() -> None:
     from dexgym.envs.in_hand import SLIM_CYLINDER
-    from dexgym.hands import make_hand
+    from dexgym.hands import InHandStart, make_hand
     from dexgym.objects import make_object
     from dexgym.planner import GraspNLP
     from dexgym.planner.workspace import most_dexterous_placement
@@ -40,7 +101,12 @@ def main() -> None:
     parser.add_argument("--hand", default="dlr_hit2")
     parser.add_argument("--objects", nargs="+", default=["cylinder", "slim_cylinder", "bottle", "sphere"])
     parser.add_argument("--starts", type=int, default=10)
+    parser.add_argument("--no-refine", dest="refine", action="store_false", help="only the max-min search")
+    parser.add_argument("--commands", type=int, default=12, help="commands per task for the refinement")
+    parser.add_argument("--iterations", type=int, default=6)
+    parser.add_argument("--population", type=int, default=10)
     args = parser.parse_args()
+    commands = draw_commands(args.commands, seed=7)
     hand = make_hand(args.hand)
     # the object's nominal orientation in the palm frame: upright in the world (the in-hand envs' reset)
     rot0 = np.asarray(hand.mount_rot, dtype=float).T
@@ -62,32 +128,53 @@ def main() -> None:
                 rows.append({"object": name, "fingers": label, "margin_deg": "none", "time_s": f"{wall:.0f}"})
                 out[key] = None
                 continue
+            placement = InHandStart(
+                fingers=() if label == "five" else fingers,
+                object_offset_m=tuple(best.offset_m),
+                object_angles_rad=tuple(best.angles_rad),
+                joint_margin_rad=best.joint_margin_rad,
+            )
+            share0 = share = planned_share(hand, obj, placement, commands) if args.refine else float("nan")
+            if args.refine:
+                share, placement = refine(hand, obj, placement, commands, args.iterations, args.population, seed=1)
             out[key] = {
                 "fingers": list(fingers),
-                "offset_m": best.offset_m.tolist(),
-                "angles_rad": best.angles_rad.tolist(),
-                "joint_margin_rad": best.joint_margin_rad,
-                "theta_rad": best.theta.tolist(),
-                "status": best.status,
+                "max_min": {
+                    "offset_m": best.offset_m.tolist(),
+                    "angles_rad": best.angles_rad.tolist(),
+                    "joint_margin_rad": best.joint_margin_rad,
+                    "theta_rad": best.theta.tolist(),
+                    "status": best.status,
+                    "planned_share": share0,
+                },
+                "refined": {
+                    "offset_m": list(placement.object_offset_m),
+                    "angles_rad": list(placement.object_angles_rad),
+                    "planned_share": share,
+                },
             }
+            wall = time.perf_counter() - t0
             rows.append(
                 {
                     "object": name,
                     "fingers": label,
                     "margin_deg": f"{np.degrees(best.joint_margin_rad):.1f}",
-                    "offset_mm": np.round(1e3 * best.offset_m, 1).tolist(),
-                    "angles_deg": np.round(np.degrees(best.angles_rad), 1).tolist(),
+                    "planned_max_min": f"{share0:.2f}",
+                    "planned_refined": f"{share:.2f}",
+                    "offset_mm": np.round(1e3 * np.asarray(placement.object_offset_m), 1).tolist(),
+                    "angles_deg": np.round(np.degrees(placement.object_angles_rad), 1).tolist(),
                     "time_s": f"{wall:.0f}",
                 }
             )
-            offset = ", ".join(f"{v:.4f}" for v in best.offset_m)
-            angles = ", ".join(f"{v:.4f}" for v in best.angles_rad)
+            offset = ", ".join(f"{v:.4f}" for v in placement.object_offset_m)
+            angles = ", ".join(f"{v:.4f}" for v in placement.object_angles_rad)
             print(
                 f'"{name}": InHandStart(fingers={fingers!r}, object_offset_m=({offset}), '
                 f"object_angles_rad=({angles}), joint_margin_rad={best.joint_margin_rad:.4f}),",
                 flush=True,
             )
-    print(format_table(rows, ["object", "fingers", "margin_deg", "offset_mm", "angles_deg", "time_s"]))
+    cols = ["object", "fingers", "margin_deg", "planned_max_min", "planned_refined", "offset_mm", "angles_deg", "time_s"]
+    print(format_table(rows, cols))
     print(f"wrote {write_json('in_hand_workspace', {'hand': args.hand, 'placements': out})}")
 
 

@@ -12,9 +12,11 @@ from dexgym.hands import make_hand
 from dexgym.kinematics import HandKinematics
 from dexgym.objects import ObjectSpec, make_object
 from dexgym.planner import GraspNLP, KKTSensitivity, NLPOptions, SynergyActuation
+from dexgym.planner.contacts import rolling_residual
 from dexgym.planner.manipulation import SensitivityPlanner
 from dexgym.planner.pose import angles_of, rotation
 from dexgym.planner.surfaces import NP, make_surface
+from dexgym.starts.in_hand import InHandStarts
 
 #: the seed-002 cylinder's axis along the wrist y axis (object z -> palm y)
 ROT0 = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
@@ -152,49 +154,68 @@ def test_sphere_grasp(hand):
 
 
 # ---------------------------------------------------------------------- sensitivities
-def test_sensitivity_matches_finite_differences(nlp, grasp):
-    """dx*/da (eqs. 4.18-4.24) against differences of ipopt optima at a +- h e_k.
+@pytest.fixture(scope="module")
+def starts(hand):
+    """The in-hand tasks' start grasps of the seed-002 cylinder: its reference grasp has room to roll (the upright
+    grasp of ``grasp`` has joints at their limits, which block rolling in some directions)."""
+    return InHandStarts(hand, make_object("cylinder"))
 
-    Where the active set is the same on both sides (forward and backward differences agree) the central
-    difference must match; at a kink the sensitivity (of the current active set) must match one side.
+
+@pytest.fixture(scope="module")
+def rolling(starts):
+    return starts.rolling_nlp
+
+
+@pytest.fixture(scope="module")
+def held(starts):
+    """The reference grasp as the start of a rolling manipulation (its held contacts its own)."""
+    sol = starts.reference(*starts.reference_pose(np.asarray(starts.hand.mount_rot, dtype=float).T))
+    assert sol.success and sol.violation < 1e-6, sol.status
+    return sol
+
+
+@pytest.mark.parametrize("model", ["free", "rolling"])
+def test_sensitivity_matches_finite_differences(nlp, rolling, grasp, held, model):
+    """dx*/da (eqs. 4.18-4.24) against differences of ipopt optima at a +- h e_k (held contacts fixed).
+
+    Where the active set is the same on both sides the central difference must match (also where the optimum
+    curves strongly, as the rolling grasp's forces do: forward and backward differences then disagree at O(h) but
+    their mean is O(h^2) off); at a kink the sensitivity (of the current active set) must match one side.
     """
-    sens = KKTSensitivity(nlp)
-    for w_keep in (0.0, 100.0):
-        p = nlp.parameters(A0, ROT0, c_ref=nlp.contact_points_object(grasp.x), w_keep=w_keep)
-        s0 = nlp.solve(p, grasp.x)
-        dxda, _, _ = sens.sensitivity(s0)
-        smooth = 0
-        for k in range(6):
-            h = 2e-5 if k < 3 else 2e-4
-            e = np.zeros(6)
-            e[k] = h
-            sp = nlp.solve(nlp.with_pose(p, A0 + e), s0.x, s0.lam_g, s0.lam_x)
-            sm = nlp.solve(nlp.with_pose(p, A0 - e), s0.x, s0.lam_g, s0.lam_x)
-            assert sp.success and sm.success
-            fwd, bwd = (sp.x - s0.x) / h, (s0.x - sm.x) / h
-            scale = max(1.0, np.abs(fwd).max(), np.abs(bwd).max())
-            err_c = np.abs(0.5 * (fwd + bwd) - dxda[:, k]).max() / scale
-            if np.abs(fwd - bwd).max() / scale < 0.02:
-                smooth += 1
-                assert err_c < 0.02, (w_keep, k, err_c)
-            else:
-                side = min(np.abs(fwd - dxda[:, k]).max(), np.abs(bwd - dxda[:, k]).max()) / scale
-                assert side < 0.05, (w_keep, k, side)
-        assert smooth >= 3  # the test must have compared real derivatives
+    problem, s0 = (nlp, grasp) if model == "free" else (rolling, held)
+    a0 = problem.pose_of(s0.p)
+    sens = KKTSensitivity(problem)
+    dxda, _, _ = sens.sensitivity(s0)
+    smooth = 0
+    for k in range(6):
+        h = 2e-5 if k < 3 else 2e-4
+        e = np.zeros(6)
+        e[k] = h
+        sp = problem.solve(problem.with_pose(s0.p, a0 + e), s0.x, s0.lam_g, s0.lam_x)
+        sm = problem.solve(problem.with_pose(s0.p, a0 - e), s0.x, s0.lam_g, s0.lam_x)
+        assert sp.success and sm.success
+        fwd, bwd = (sp.x - s0.x) / h, (s0.x - sm.x) / h
+        scale = max(1.0, np.abs(fwd).max(), np.abs(bwd).max())
+        err_c = np.abs(0.5 * (fwd + bwd) - dxda[:, k]).max() / scale
+        side = min(np.abs(fwd - dxda[:, k]).max(), np.abs(bwd - dxda[:, k]).max()) / scale
+        if np.abs(fwd - bwd).max() / scale < 0.02:
+            smooth += 1
+            assert err_c < 0.02, (model, k, err_c)
+        else:
+            assert err_c < 0.02 or side < 0.05, (model, k, err_c, side)
+    assert smooth >= 3  # the test must have compared real derivatives
 
 
 def test_predictor_corrector_tracks_the_resolved_path(nlp, grasp):
     task = np.array([0.0, 0.0, -0.003, 0.0, 0.06, 0.0])
-    p = nlp.parameters(A0, ROT0, c_ref=nlp.contact_points_object(grasp.x), w_keep=100.0)
-    s0 = nlp.solve(p, grasp.x)
     ratios, drift = {}, {}
     for corr in (0, 1):
         sens = KKTSensitivity(nlp, corrector_iterations=corr)
-        s, r, out = s0, s0, []
+        s, r, out = grasp, grasp, []
         for k in range(1, 11):
             a = A0 + task * k / 10
             s = sens.step(s, a)
-            r = nlp.solve(nlp.with_pose(p, a), r.x, r.lam_g, r.lam_x)
+            r = nlp.solve(nlp.with_pose(grasp.p, a), r.x, r.lam_g, r.lam_x)
             out.append((s.objective / r.objective, s.violation, np.abs(s.x - r.x).max()))
         ratios[corr] = np.array(out)
         drift[corr] = ratios[corr][:, 2].max()
@@ -205,18 +226,98 @@ def test_predictor_corrector_tracks_the_resolved_path(nlp, grasp):
     assert drift[0] > 10 * drift[1]  # the corrector removes the predictor's linearisation drift
 
 
-def test_planner_methods_and_kept_contacts(nlp, grasp):
-    planner = SensitivityPlanner(nlp, w_keep=1e4)
-    s0 = planner.anchored(grasp)
-    c0 = nlp.contact_points_object(s0.x)
-    target = A0 + np.array([0.0, -0.002, 0.0, 0.0, 0.0, 0.0])
-    plan = planner.plan(s0, target, 8)
-    assert len(plan) == 9 and np.allclose(nlp.pose_of(plan[-1].p), target)
-    assert max(s.violation for s in plan) < 1e-5
-    # kept contacts: the material points move by well under a millimetre
-    assert np.linalg.norm(nlp.contact_points_object(plan[-1].x) - c0, axis=1).max() < 2e-4
-    resolve = SensitivityPlanner(nlp, method="resolve", w_keep=1e4).plan(s0, target, 8)
-    assert abs(resolve[-1].objective - plan[-1].objective) < 1e-4 * abs(resolve[-1].objective)
+# ---------------------------------------------------------------------- rolling contacts
+def test_rolling_residual_integrates_a_sphere_rolling_around_a_cylinder():
+    """A sphere (r) carried around a fixed cylinder (R) through psi about its axis rolls without slipping when it
+    turns by psi (R + r) / r; the contact then travels the arc R psi on both surfaces. Integrated step by step as
+    the planner does (the held points advanced to each new contact), with the sphere's turn solved from the
+    residual alone."""
+    big_r, r, psi_total, n = 0.03, 0.01, 0.6, 200
+    axis = np.array([0.0, 0.0, 1.0])
+
+    def e_r(psi):
+        return np.array([np.cos(psi), np.sin(psi), 0.0])
+
+    def e_psi(psi):
+        return np.array([-np.sin(psi), np.cos(psi), 0.0])
+
+    def rot_z(b):
+        return np.array([[np.cos(b), -np.sin(b), 0.0], [np.sin(b), np.cos(b), 0.0], [0.0, 0.0, 1.0]])
+
+    def residual(psi, beta, c_ref, d_ref):
+        centre = (big_r + r) * e_r(psi)
+        return rolling_residual(centre, rot_z(beta), d_ref, np.zeros(3), np.eye(3), c_ref, (axis, e_psi(psi)))
+
+    psi, beta = 0.0, 0.0
+    d0 = rot_z(beta).T @ (-r * e_r(psi))  # the first contact on the sphere, sphere frame
+    for k in range(1, n + 1):
+        c_ref, d_ref = big_r * e_r(psi), rot_z(beta).T @ (-r * e_r(psi))  # held: the current contact
+        psi_new = psi_total * k / n
+        # the residual is linear near the solution: one secant step from two trial turns
+        b0, b1 = beta, beta + 1e-3
+        f0, f1 = residual(psi_new, b0, c_ref, d_ref)[1], residual(psi_new, b1, c_ref, d_ref)[1]
+        beta_new = b0 - f0 * (b1 - b0) / (f1 - f0)
+        assert abs(residual(psi_new, beta_new, c_ref, d_ref)[0]) < 1e-15  # nothing slides along the axis
+        psi, beta = psi_new, beta_new
+    assert beta == pytest.approx(psi_total * (big_r + r) / r, rel=1e-3)
+    d_end = rot_z(beta).T @ (-r * e_r(psi))
+    travel_sphere = r * np.arccos(np.clip(d0 @ d_end / r**2, -1, 1))
+    assert travel_sphere == pytest.approx(big_r * psi_total, rel=1e-3)
+    # sliding instead (the sphere carried round 0.01 rad without turning): its held point moves with the centre
+    sliding = residual(0.01, 0.0, big_r * e_r(0.0), -r * e_r(0.0))
+    assert abs(sliding[1]) == pytest.approx((big_r + r) * 0.01, rel=1e-3)
+
+
+def test_rolling_nlp_rows_are_the_rolling_residual(rolling, held, hand):
+    """The NLP's ``rolling`` rows, evaluated at a perturbed point, equal :func:`rolling_residual` computed with the
+    numpy kinematics and surfaces."""
+    rng = np.random.default_rng(5)
+    x = held.x + rng.normal(size=held.x.shape) * 1e-3
+    p = rolling.with_pose(held.p, rolling.pose_of(held.p) + np.array([1e-3, -1e-3, 5e-4, 0.01, -0.02, 0.01]))
+    g = np.asarray(rolling.f_g(x, p)).ravel()[rolling.layout.g["rolling"]]
+    kin = HandKinematics(hand)
+    poses = kin.fingertip_poses(hand.coupling_matrix() @ rolling.split(x)["theta"])
+    rot = rolling.object_rotation(p)
+    c_ref = p[rolling.layout.p["c_ref"]].reshape(-1, 3)
+    d_ref = p[rolling.layout.p["d_ref"]].reshape(-1, 3)
+    expected = []
+    for i, u in enumerate(rolling.split(x)["u"]):
+        _, t1, t2 = (rot @ v for v in rolling.surface.frame(u, i, NP))
+        expected += rolling_residual(poses[i, :3, 3], poses[i, :3, :3], d_ref[i], p[:3], rot, c_ref[i], (t1, t2))
+    np.testing.assert_allclose(g, expected, atol=1e-12)
+
+
+def test_rolling_plan_keeps_contacts_from_sliding(rolling, held, hand):
+    """Along a rolling plan the held material points never separate tangentially by more than second order, while
+    the free NLP's plan of the same motion slides its contacts over the object."""
+    planner = SensitivityPlanner(rolling)
+    target = rolling.pose_of(held.p) + np.array([0.0, 0.0, -0.002, 0.03, 0.0, 0.0])
+    plan = planner.plan(held, target, 10)
+    assert all(s.success and s.violation < 1e-5 for s in plan)
+    assert np.allclose(rolling.pose_of(plan[-1].p), target)
+    kin = HandKinematics(hand)
+    worst = 0.0
+    for a, b in zip(plan[:-1], plan[1:], strict=True):
+        c_ref, d_ref = rolling.held_contacts(a.x, a.p)  # the contacts at the start of the step
+        pose = kin.fingertip_poses(hand.coupling_matrix() @ rolling.split(b.x)["theta"])
+        rot = rolling.object_rotation(b.p)
+        on_tip = pose[:, :3, 3] + np.einsum("nij,nj->ni", pose[:, :3, :3], d_ref)
+        on_obj = b.p[:3] + c_ref @ rot.T
+        normals = rolling.details(b.x, b.p)["normals"]
+        sep = on_tip - on_obj
+        tangential = sep - np.sum(sep * normals, axis=1, keepdims=True) * normals
+        worst = max(worst, float(np.abs(tangential).max()))
+    assert worst < 1e-6  # m: no slip (the steps move the contacts ~0.1 mm)
+    # the contacts roll: they move on the object, by less than the object moves
+    c0, c1 = rolling.contact_points_object(held.x), rolling.contact_points_object(plan[-1].x)
+    assert 1e-5 < np.linalg.norm(c1 - c0, axis=1).max() < 2e-3
+
+
+def test_infeasible_rolling_step_is_reported(rolling, held):
+    """A pose the hand cannot reach by rolling (far beyond the joints' room) fails; it is not planned."""
+    planner = SensitivityPlanner(rolling, fallback_violation=1e-4, fallback_max_iter=30)
+    far = planner.step(held, rolling.pose_of(held.p) + np.array([0.03, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    assert not (far.success and far.violation < 1e-4)
 
 
 def test_synergy_restricted_nlp(hand, grasp, nlp):
@@ -248,8 +349,10 @@ def test_synergy_restricted_nlp(hand, grasp, nlp):
 def test_bad_arguments(hand, nlp):
     with pytest.raises(ValueError, match="a must be the 6-vector"):
         nlp.parameters(np.zeros(3), ROT0)
-    with pytest.raises(ValueError, match="w_keep"):
-        nlp.parameters(A0, ROT0, w_keep=-1.0)
+    with pytest.raises(ValueError, match="c_ref must be 5 finite contact points"):
+        nlp.parameters(A0, ROT0, c_ref=np.zeros((4, 3)))
+    with pytest.raises(ValueError, match="contact_model='sliding'"):
+        GraspNLP(hand, nlp.obj, contact_model="sliding")
     with pytest.raises(ValueError, match="method='newton'.*sensitivity"):
         SensitivityPlanner(nlp, method="newton")
     with pytest.raises(ValueError, match="corrector_iterations"):

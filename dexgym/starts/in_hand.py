@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dexgym.hands.model import HandModel
+from dexgym.hands.model import HandModel, InHandStart
 from dexgym.objects import ObjectSpec
 from dexgym.planner import GraspNLP, GraspSolution, NLPOptions, PlannerWeights, SynergyActuation
 from dexgym.planner.manipulation import SensitivityPlanner
@@ -80,6 +80,13 @@ def holding_synergy(hand: HandModel, obj: ObjectSpec) -> SynergyActuation | None
     return SynergyActuation(syn.mean[cols], syn.matrix[:, cols], syn.sigma_low, syn.sigma_high)
 
 
+def half_command_back(command: np.ndarray) -> np.ndarray:
+    """The planner's pose change (6: m, rad) that undoes half of a command (dx, dy, dz m; rx, ry, rz rad applied
+    about the palm axes, :mod:`dexgym.planner.pose`)."""
+    command = np.asarray(command, dtype=float)
+    return np.concatenate([-0.5 * command[:3], angles_of(rotation(0.5 * command[3:]).T)])
+
+
 def in_hand_nlp_options(**overrides) -> NLPOptions:
     """The in-hand grasp NLP's settings: cones at 0.7 mu, at least 0.5 N per contact, joints 0.5 deg inside."""
     return NLPOptions(**{"mu_safety": 0.7, "min_normal_n": 0.5, "joint_margin_rad": 0.5 * DEG, **overrides})
@@ -117,9 +124,9 @@ class InHandStarts:
         placement: where the hand holds it (default ``hand.in_hand_start(obj.name)``).
     """
 
-    def __init__(self, hand: HandModel, obj: ObjectSpec) -> None:
+    def __init__(self, hand: HandModel, obj: ObjectSpec, placement: InHandStart | None = None) -> None:
         self.hand, self.obj = hand, obj
-        self.placement = hand.in_hand_start(obj.name)
+        self.placement = placement or hand.in_hand_start(obj.name)
         self.finger_names = holding_fingers(hand, obj)
         self.fingers = np.array([hand.finger_names.index(n) for n in self.finger_names])
         self.sub_hand = hand.sub_hand(self.finger_names)
@@ -161,26 +168,34 @@ class InHandStarts:
         p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, mass_kg=mass_kg)
         return nlp.solve(p, self._nominal.x, max_iter=150)
 
+    def roll(self, sol: GraspSolution, delta: np.ndarray) -> tuple[GraspSolution, int, bool]:
+        """Roll the object from the grasp ``sol`` by the pose change ``delta`` (6: m, the planner's rad) in
+        :data:`ROLL_STEPS_PER_M` / :data:`ROLL_STEPS_PER_RAD` steps: ``(last feasible grasp, steps, reached)``."""
+        delta = np.asarray(delta, dtype=float)
+        n = max(4, math.ceil(max(np.linalg.norm(delta[:3]) * ROLL_STEPS_PER_M, np.linalg.norm(delta[3:]) * ROLL_STEPS_PER_RAD)))
+        a0 = self.rolling_nlp.pose_of(sol.p)
+        for k in range(1, n + 1):
+            nxt = self.planner.step(sol, a0 + delta * k / n)
+            if not (nxt.success and nxt.violation < 1e-4):
+                return sol, k - 1, False
+            sol = nxt
+        return sol, n, True
+
+    def reference(self, pos: np.ndarray, rot: np.ndarray, mass_kg: float | None = None) -> GraspSolution:
+        """The reference grasp at ``(pos, rot)`` as the start of a rolling plan (held contacts its own)."""
+        mass = self.obj.total_mass_kg if mass_kg is None else float(mass_kg)
+        return self.planner.anchored(self._solve_reference(pos, rot, mass), self.reference_nlp)
+
     def grasp(
         self, pos: np.ndarray, rot: np.ndarray, command: np.ndarray, mass_kg: float | None = None
     ) -> StartGrasp:
         """The start grasp for a reference object pose ``(pos, rot)`` (palm frame) and a command (6: m, rad)."""
-        mass = self.obj.total_mass_kg if mass_kg is None else float(mass_kg)
-        ref = self._solve_reference(pos, rot, mass)
+        ref = self.reference(pos, rot, mass_kg)
         status = "ok" if ref.success and ref.violation < 1e-5 else "reference_failed"
         planner, nlp = self.planner, self.rolling_nlp
-        sol = planner.anchored(ref, self.reference_nlp)
-        command = np.asarray(command, dtype=float)
-        back = np.concatenate([-0.5 * command[:3], angles_of(rotation(0.5 * command[3:]).T)])
-        n = max(4, math.ceil(max(np.linalg.norm(back[:3]) * ROLL_STEPS_PER_M, np.linalg.norm(back[3:]) * ROLL_STEPS_PER_RAD)))
-        a0 = nlp.pose_of(sol.p)
-        steps = 0
-        for k in range(1, n + 1):
-            nxt = planner.step(sol, a0 + back * k / n)
-            if not (nxt.success and nxt.violation < 1e-4):
-                status = "rollback_failed" if status == "ok" else status
-                break
-            sol, steps = nxt, k
+        sol, steps, reached = self.roll(ref, half_command_back(command))
+        if not reached and status == "ok":
+            status = "rollback_failed"
         # the start as a clean optimum of the rolling NLP at the pose reached (held contacts its own)
         final = nlp.solve(sol.p, sol.x, sol.lam_g, sol.lam_x, max_iter=60)
         if final.success and final.violation < 1e-5:
