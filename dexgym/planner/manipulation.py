@@ -113,8 +113,8 @@ class SensitivityPlanner:
             return sol
         nlp = self.nlp
         sol.p = nlp.with_held_contacts(sol.p, *nlp.held_contacts(sol.x, sol.p))
-        sol.g = np.asarray(nlp.f_g(sol.x, sol.p)).ravel()
-        sol.violation = nlp.violation(sol.x, sol.p)
+        sol.g = nlp.constraints(sol.x, sol.p)
+        sol.violation = nlp.violation(sol.x, sol.p, sol.g)
         return sol
 
     def step(self, sol: GraspSolution, a_new: np.ndarray) -> GraspSolution:

@@ -72,6 +72,7 @@ import numpy as np
 from dexgym.hands.model import HandModel
 from dexgym.kinematics import CasadiOps, HandKinematics, point_jacobian
 from dexgym.objects import ObjectSpec
+from dexgym.planner._buffered import BufferedFunction
 from dexgym.planner.contacts import CONTACT_MODELS, rolling_residual
 from dexgym.planner.pose import rotation, rotation_casadi
 from dexgym.planner.surfaces import CA, NP, Surface, make_surface
@@ -486,6 +487,11 @@ class GraspNLP:
             ["z", "thesis", "force", "inv_manipulability", "joint_range", "reg"],
         )
         self.f_g = ca.Function("g", [x, p], [g])
+        # numeric evaluation on buffers (the symbolic Functions above stay for composition)
+        self._terms_eval = BufferedFunction(
+            "terms_eval", [x, p], [z, thesis, force_sum, inv_m, q_index, reg], tuple(self.f_terms.name_out())
+        )
+        self._g_eval = BufferedFunction("g_eval", [x, p], [g], ("g",))
         self.f_details = ca.Function(
             "details",
             [x, p],
@@ -500,6 +506,9 @@ class GraspNLP:
             ],
             ["x", "p"],
             ["tips", "contacts", "normals", "tip_contacts", "tau", "theta_cmd", "rot"],
+        )
+        self._details_eval = BufferedFunction(
+            "details_eval", [x, p], list(self.f_details(x, p)), tuple(self.f_details.name_out())
         )
 
     def _link_points(self, frames: list[Any], finger: Any) -> list[Any]:
@@ -629,30 +638,30 @@ class GraspNLP:
 
     # ------------------------------------------------------------------ evaluation
     def terms(self, x: np.ndarray, p: np.ndarray) -> dict[str, float]:
-        out = self.f_terms(x=x, p=p)
-        return {k: float(v) for k, v in out.items()}
+        return {k: float(v[0]) for k, v in self._terms_eval(x, p).items()}
 
-    def violation(self, x: np.ndarray, p: np.ndarray) -> float:
-        """Largest violation (constraint units) of the constraints and bounds at ``x``."""
-        g = np.asarray(self.f_g(x, p)).ravel()
+    def constraints(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The constraint values ``g(x, p)``."""
+        return self._g_eval(x, p)["g"]
+
+    def violation(self, x: np.ndarray, p: np.ndarray, g: np.ndarray | None = None) -> float:
+        """Largest violation (constraint units) of the constraints and bounds at ``x`` (``g``: its constraints)."""
+        g = self.constraints(x, p) if g is None else g
         v = max(np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0))
         vx = max(np.max(self.lbx - x, initial=0.0), np.max(x - self.ubx, initial=0.0))
         return float(max(v, vx))
 
     def violations_by_group(self, x: np.ndarray, p: np.ndarray) -> dict[str, float]:
-        g = np.asarray(self.f_g(x, p)).ravel()
+        g = self.constraints(x, p)
         viol = np.maximum(self.lbg - g, 0.0) + np.maximum(g - self.ubg, 0.0)
         return {k: float(viol[s].max(initial=0.0)) for k, s in self.layout.g.items()}
 
     def details(self, x: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
         """Palm-frame fingertip centres, contact points and normals (n_f, 3), the contact points on the fingertips
         (``tip_contacts``, fingertip frames), joint torques and servo set-points."""
-        out = self.f_details(x=x, p=p)
-        d = {k: np.asarray(v) for k, v in out.items()}
+        d = self._details_eval(x, p)
         for k in ("tips", "contacts", "normals", "tip_contacts"):
             d[k] = d[k].T.copy()
-        d["tau"] = d["tau"].ravel()
-        d["theta_cmd"] = d["theta_cmd"].ravel()
         return d
 
     def split(self, x: np.ndarray) -> dict[str, np.ndarray]:

@@ -31,38 +31,13 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from dexgym.planner._buffered import BufferedFunction
 from dexgym.planner.nlp import GraspNLP, GraspSolution
 
 #: a constraint counts as at its bound within this (constraint units)
 ACTIVE_TOL = 1e-6
 #: ... and as active when its multiplier exceeds this in magnitude
 MULTIPLIER_TOL = 1e-7
-
-
-class BufferedFunction:
-    """A CasADi function with dense outputs evaluated through ``Function.buffer()`` on numpy arrays."""
-
-    def __init__(self, name: str, inputs: list, outputs: list, names: tuple[str, ...]) -> None:
-        dense = ca.Function(name, inputs, [ca.densify(o) for o in outputs])
-        self.function = dense
-        self.names = names
-        self._ins = [np.zeros(dense.numel_in(i)) for i in range(dense.n_in())]
-        self._outs = [np.zeros(dense.numel_out(i)) for i in range(dense.n_out())]
-        self._shapes = [dense.size_out(i) for i in range(dense.n_out())]
-        self._buffer, self._eval = dense.buffer()
-        for i, arr in enumerate(self._ins):
-            self._buffer.set_arg(i, memoryview(arr))
-        for i, arr in enumerate(self._outs):
-            self._buffer.set_res(i, memoryview(arr))
-
-    def __call__(self, *args: np.ndarray) -> dict[str, np.ndarray]:
-        for buf, arg in zip(self._ins, args, strict=True):
-            buf[:] = arg
-        self._eval()
-        out = {}
-        for name, arr, (r, c) in zip(self.names, self._outs, self._shapes, strict=True):
-            out[name] = arr.copy() if c == 1 else arr.reshape((r, c), order="F").copy()
-        return out
 
 
 @dataclass
@@ -150,7 +125,7 @@ class KKTSensitivity:
         if sol.active is not None:  # carried along by the steps: never re-guessed from tolerances
             return sol.active
         if g is None:
-            g = sol.g if sol.g is not None else np.asarray(nlp.f_g(sol.x, sol.p)).ravel()
+            g = sol.g if sol.g is not None else nlp.constraints(sol.x, sol.p)
         lam = sol.lam_g
         upper = ~self.is_eq & (g >= nlp.ubg - ACTIVE_TOL) & (lam > MULTIPLIER_TOL)
         lower = ~self.is_eq & (g <= nlp.lbg + ACTIVE_TOL) & (lam < -MULTIPLIER_TOL)
@@ -233,7 +208,7 @@ class KKTSensitivity:
         """
         nlp = self.nlp
         t0 = time.perf_counter()
-        g0 = sol.g if sol.g is not None else np.asarray(nlp.f_g(sol.x, sol.p)).ravel()
+        g0 = sol.g if sol.g is not None else nlp.constraints(sol.x, sol.p)
         active = self.active_set(sol, g0)
         lam_g, lam_x = self.clean_multipliers(sol, active)
         x, p = sol.x.copy(), sol.p.copy()
