@@ -93,8 +93,8 @@ def main() -> None:
     from dexgym.hands import InHandStart, make_hand
     from dexgym.objects import make_object
     from dexgym.planner import GraspNLP
-    from dexgym.planner.workspace import most_dexterous_placement
     from dexgym.planner.surfaces import make_surface
+    from dexgym.planner.workspace import most_dexterous_placement
     from dexgym.starts.in_hand import REFERENCE_EDGE_MARGIN_M, REFERENCE_MARGINS, in_hand_nlp_options
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -173,7 +173,16 @@ def main() -> None:
                 f"object_angles_rad=({angles}), joint_margin_rad={best.joint_margin_rad:.4f}),",
                 flush=True,
             )
-    cols = ["object", "fingers", "margin_deg", "planned_max_min", "planned_refined", "offset_mm", "angles_deg", "time_s"]
+    cols = [
+        "object",
+        "fingers",
+        "margin_deg",
+        "planned_max_min",
+        "planned_refined",
+        "offset_mm",
+        "angles_deg",
+        "time_s",
+    ]
     print(format_table(rows, cols))
     print(f"wrote {write_json('in_hand_workspace', {'hand': args.hand, 'placements': out})}")
 

@@ -4,21 +4,28 @@
    -- 1 cm down in z from (-0.06, 0, 0.20) and 5 mm along x from (-0.065, 0, 0.20), 100 grasp poses each --
    planned by the sensitivity of the grasp NLP (the thesis's NLP, free contacts), once as the pure predictor
    (the thesis's method) and once with the corrector, each compared pose by pose with the warm-started ipopt
-   re-solve (the "optimal" curve); fully actuated and synergy-restricted (n_s = 4). Also the kept-contact
-   manipulation NLP that the expert executes, and its thesis objective against the free optimum.
+   re-solve (the "optimal" curve); fully actuated and synergy-restricted (n_s = 4). Also the rolling-contact
+   manipulation NLP that the expert executes (from the in-hand reference grasp of the cylinder, the re-solve at
+   each pose from the same held contacts).
 2. **Time per planning step**: the sensitivity step (predictor + corrector) against the warm-started re-solve,
    on the same poses.
 3. **Table 5-20**: success rates of transfers, rotations and combinations (``dexgym/Translate-v0``,
-   ``Rotate-v0``, ``TranslateRotate-v0``) with randomised commands, fully actuated (``dlr_hit2``) vs
-   synergy-actuated (``dlr_hit2_synergy``, n_s = 4), 95 % Wilson intervals. Two measures:
+   ``Rotate-v0``, ``TranslateRotate-v0``, default kwargs) with randomised commands, fully actuated (``dlr_hit2``)
+   vs synergy-actuated (``dlr_hit2_synergy``, n_s = 4), 95 % Wilson intervals. Three measures:
 
-   * *execution*: the ``sensitivity_planner`` expert in MuJoCo, success as the environment defines it
-     (within 2 mm / 2 deg of the target, grasp kept);
-   * *planning* (the thesis's sense): the sensitivity planner (thesis NLP, free contacts) finds feasible grasps
-     from the start all the way to the target.
+   * *executed*: the ``sensitivity_planner`` expert in MuJoCo, success as the environment defines it
+     (within 2 mm / 2 deg of the target, grasp kept) -- what a user gets;
+   * *planned*: the expert's planner (rolling contacts, the contact model the simulation has) reaches the target
+     from the settled start (``SensitivityPlannerExpert.plan``);
+   * *planned, free contacts* (the thesis's sense): the thesis's NLP (contacts free to slide) finds feasible
+     grasps from the start to the target -- plans the simulated hand cannot execute.
 
-   Two set-ups: the seed-002 cylinder at the seed-002 centre (the thesis's), and the slim cylinder
-   (``dexgym.envs.in_hand.SLIM_CYLINDER``, r = 1.5 cm, 1 cm lower) where the DLR/HIT II has room to move.
+   Every miss is classified (``infeasible``: the plan does not reach the target; ``dropped``; ``slipped``: contact
+   slip over the limit or the thumb + 2 fingers no longer touching; ``stalled``: the reference did not reach the
+   target; ``inaccurate``: it did, the object is off by more than the tolerance).
+
+   Two set-ups: the seed-002 cylinder (r = 3 cm; held where ``HandModel.in_hand_start`` puts it) and the slim
+   cylinder (``dexgym.envs.in_hand.SLIM_CYLINDER``, r = 1.5 cm).
 
 Writes ``benchmarks/results/manipulation_table.json`` and PNG plots under ``benchmarks/results/manipulation_table/``.
 Usage: ``python benchmarks/manipulation_table.py [--quick] [--trials N] [--workers W]`` (default 50 trials per
@@ -58,9 +65,9 @@ SEED_BASE = 20_000
 
 # ---------------------------------------------------------------------- helpers
 def env_kwargs(setup: str) -> dict[str, Any]:
-    from dexgym.envs.in_hand import SLIM_CYLINDER, SLIM_START_OFFSET_M
+    from dexgym.envs.in_hand import SLIM_CYLINDER
 
-    return {"object": SLIM_CYLINDER, "start_offset_m": SLIM_START_OFFSET_M} if setup == "slim_cylinder" else {}
+    return {"object": SLIM_CYLINDER} if setup == "slim_cylinder" else {}
 
 
 def make_nlp(hand_name: str, obj):
@@ -80,47 +87,56 @@ def wilson(successes: int, n: int) -> tuple[float, float]:
 
 
 # ---------------------------------------------------------------------- 1 + 2: ratio and timing
-def ratio_scenario(hand_name: str, a0: np.ndarray, delta: np.ndarray, n_poses: int, w_keep: float) -> dict[str, Any]:
-    """Sensitivity paths (predictor only, predictor + corrector) against the re-solved optimum at every pose."""
+def ratio_scenario(hand_name: str, a0: np.ndarray | None, delta: np.ndarray, n_poses: int, rolling: bool) -> dict:
+    """Sensitivity paths (predictor only, predictor + corrector, Hessian every 5 steps) against the re-solved optimum
+    at every pose. Free contacts (the thesis's NLP) from ``a0``; rolling contacts from the in-hand reference grasp
+    of the cylinder (``a0`` None), each pose re-solved from the same held contacts as the step that reached it."""
+    from dexgym.hands import make_hand
     from dexgym.objects import make_object
     from dexgym.planner.manipulation import SensitivityPlanner
     from dexgym.planner.sensitivity import KKTSensitivity
+    from dexgym.starts.in_hand import InHandStarts
 
-    nlp = make_nlp(hand_name, make_object("cylinder"))
-    p = nlp.parameters(a0, ROT0)
-    first = nlp.solve(p, nlp.initial_guess(nlp.nominal_posture(), p))
-    if not first.success:
-        return {"status": f"no first grasp: {first.status}"}
-    planner = SensitivityPlanner(nlp, w_keep=w_keep)
-    start = planner.anchored(first) if w_keep > 0 else first
+    if rolling:
+        hand = make_hand(hand_name)
+        starts = InHandStarts(hand, make_object("cylinder"))
+        start = starts.reference(*starts.reference_pose(np.asarray(hand.mount_rot, dtype=float).T))
+        nlp = starts.rolling_nlp
+        a0 = nlp.pose_of(start.p)
+    else:
+        nlp = make_nlp(hand_name, make_object("cylinder"))
+        p = nlp.parameters(a0, ROT0)
+        start = nlp.solve(p, nlp.initial_guess(nlp.nominal_posture(), p))
+    if not start.success:
+        return {"status": f"no first grasp: {start.status}"}
     out: dict[str, Any] = {"hand": hand_name, "a0": a0.tolist(), "delta": delta.tolist(), "poses": n_poses}
-    free = None
-    if w_keep > 0:  # the thesis objective of the kept-contact plan against the free (w_keep = 0) optimum
-        pf = nlp.parameters(a0, ROT0)
-        free, f = [], nlp.solve(pf, first.x, first.lam_g, first.lam_x)
-        for k in range(1, n_poses + 1):
-            f = nlp.solve(nlp.with_pose(pf, a0 + delta * k / n_poses), f.x, f.lam_g, f.lam_x)
-            free.append(f)
+    out["contact_model"] = nlp.contact_model
     variants = {"predictor": (0, 1), "corrected": (1, 1), "corrected_refresh5": (1, 5)}
-    sens = {name: KKTSensitivity(nlp, corrector_iterations=c, hessian_refresh=h) for name, (c, h) in variants.items()}
+    planners = {}
+    for name, (c, h) in variants.items():
+        planners[name] = SensitivityPlanner(nlp)
+        planners[name].sensitivity = KKTSensitivity(nlp, corrector_iterations=c, hessian_refresh=h)
     state = dict.fromkeys(variants, start)
-    log: dict[str, dict[str, list]] = {name: {"ratio": [], "viol": [], "time": [], "contacts": []} for name in variants}
-    resolved, r, t_resolve = [], start, []
+    log: dict[str, dict[str, list]] = {n: {"ratio": [], "viol": [], "time": [], "contacts": []} for n in variants}
+    resolved, t_resolve, iterations = [], [], []
     for k in range(1, n_poses + 1):
         a = a0 + delta * k / n_poses
-        # interleaved, so that the machine's load weighs on both alike
-        t0 = time.perf_counter()
-        r = nlp.solve(nlp.with_pose(start.p, a), r.x, r.lam_g, r.lam_x)
-        t_resolve.append(time.perf_counter() - t0)
-        resolved.append(r)
-        for name in variants:
-            s = sens[name].step(state[name], a)
-            state[name] = s
+        for name in variants:  # interleaved, so that the machine's load weighs on both alike
+            prev = state[name]
+            t0 = time.perf_counter()
+            r = nlp.solve(nlp.with_pose(prev.p, a), prev.x, prev.lam_g, prev.lam_x)
+            t_r = time.perf_counter() - t0
+            s_ = planners[name].step(prev, a)
+            state[name] = s_
             entry = log[name]
-            entry["time"].append(sens[name].last_report.time_s)
-            entry["ratio"].append(s.objective / r.objective)
-            entry["viol"].append(s.violation)
-            entry["contacts"].append(nlp.details(s.x, s.p)["contacts"].tolist())
+            entry["time"].append(planners[name].sensitivity.last_report.time_s)
+            entry["ratio"].append(s_.objective / r.objective)
+            entry["viol"].append(s_.violation)
+            entry["contacts"].append(nlp.details(s_.x, s_.p)["contacts"].tolist())
+            if name == "corrected":
+                resolved.append(r)
+                t_resolve.append(t_r)
+                iterations.append(r.iterations)
     for name, entry in log.items():
         out[name] = {
             "ratio": entry["ratio"],
@@ -131,17 +147,13 @@ def ratio_scenario(hand_name: str, a0: np.ndarray, delta: np.ndarray, n_poses: i
             "step_time_mean_s": float(np.mean(entry["time"])),
             "contacts": entry["contacts"],
         }
-    if free is not None:  # the price of keeping the contacts: kept optimum's thesis objective / free optimum's
-        kept_free = zip(resolved, free, strict=True)
-        out["kept_vs_free_thesis_ratio"] = [r.terms["thesis"] / f.terms["thesis"] for r, f in kept_free]
-        out["kept_vs_free_thesis_ratio_mean"] = float(np.mean(out["kept_vs_free_thesis_ratio"]))
     out["resolve"] = {
         "objective": [r.objective for r in resolved],
         "status_ok": int(sum(r.success for r in resolved)),
         "step_time_median_s": float(np.median(t_resolve)),
         "step_time_mean_s": float(np.mean(t_resolve)),
         "contacts": [nlp.details(r.x, r.p)["contacts"].tolist() for r in resolved],
-        "iterations_mean": float(np.mean([r.iterations for r in resolved])),
+        "iterations_mean": float(np.mean(iterations)),
     }
     out["speedup_median"] = out["resolve"]["step_time_median_s"] / out["corrected"]["step_time_median_s"]
     out["speedup_median_refresh5"] = (
@@ -151,6 +163,21 @@ def ratio_scenario(hand_name: str, a0: np.ndarray, delta: np.ndarray, n_poses: i
 
 
 # ---------------------------------------------------------------------- 3: Table 5-20
+def classify(trial: dict[str, Any]) -> str:
+    """Why an episode missed (see the module docstring), or ``success``."""
+    if trial["success"]:
+        return "success"
+    if not trial["planned"]:
+        return "infeasible"
+    if trial["dropped"]:
+        return "dropped"
+    if trial["slip_distance_m"] > 0.01 or not trial["grasp_kept"]:
+        return "slipped"
+    if trial["plan_progress"] < 1.0:
+        return "stalled"
+    return "inaccurate"
+
+
 def run_trials(job: tuple[str, str, str, list[int]]) -> list[dict[str, Any]]:
     """Execution and planning success of one (set-up, hand, category) for a list of seeds (in a worker)."""
     import gymnasium as gym
@@ -165,47 +192,55 @@ def run_trials(job: tuple[str, str, str, list[int]]) -> list[dict[str, Any]]:
     env = gym.make(CATEGORIES[category], hand=hand_name, **env_kwargs(setup))
     u = env.unwrapped
     expert = make_expert("sensitivity_planner", env)
-    thesis_planner = SensitivityPlanner(make_nlp(hand_name, u.obj), w_keep=0.0, fallback_violation=1e-5)
+    thesis_planner = SensitivityPlanner(make_nlp(hand_name, u.obj), fallback_violation=1e-5)
     out = []
     for seed in seeds:
         obs, info = env.reset(seed=seed)
         t0 = time.perf_counter()
-        # planning success (thesis): a feasible grasp sequence from the settled pose to the target
+        # planned: the expert's rolling-contact planner from the settled start to the target
+        planned, _ = expert.plan(obs)
+        t_plan = time.perf_counter() - t0
+        # planned with free contacts (the thesis's sense): feasible grasps from the settled pose to the target
         pos, rot = obs["object_pos"], quat_to_mat(obs["object_quat"])
         theta = np.linalg.pinv(u.scene.coupling) @ obs["joint_pos"]
         goal = obs["goal"]
         a0 = np.concatenate([pos, np.zeros(3)])
         target = np.concatenate([goal[6:9], angles_of(quat_to_mat(goal[9:13]) @ rot.T)])
         sol = thesis_planner.first_grasp(a0, rot, theta, mass_kg=u.obj.total_mass_kg)
-        planned = bool(sol.success and sol.violation < 1e-5)
-        if planned:
+        planned_free = bool(sol.success and sol.violation < 1e-5)
+        if planned_free:
             for k in range(1, 21):
                 sol = thesis_planner.step(sol, a0 + (target - a0) * k / 20)
                 if not (sol.success and sol.violation < 1e-5):
-                    planned = False
+                    planned_free = False
                     break
-        t_plan = time.perf_counter() - t0
-        # execution success: the expert in MuJoCo
+        # executed: the expert in MuJoCo
         expert.reset(seed)
         done = False
+        statuses: dict[str, int] = {}
         while not done:
             obs, _, term, trunc, info = env.step(expert.act(obs, info))
             done = term or trunc
-        out.append(
-            {
-                "seed": seed,
-                "family": info["family"],
-                "command": info["command"].tolist(),
-                "success": bool(info["is_success"]),
-                "dropped": bool(info["dropped"]),
-                "position_error_m": float(info["position_error_m"]),
-                "rotation_error_rad": float(info["rotation_error_rad"]),
-                "slip_distance_m": float(info["slip_distance_m"]),
-                "planned": planned,
-                "plan_time_s": t_plan,
-                "expert_step_time_median_s": float(np.median(expert.step_times)),
-            }
-        )
+            statuses[info["expert_status"]] = statuses.get(info["expert_status"], 0) + 1
+        trial = {
+            "seed": seed,
+            "family": info["family"],
+            "command": info["command"].tolist(),
+            "success": bool(info["is_success"]),
+            "dropped": bool(info["dropped"]),
+            "grasp_kept": bool(info["thumb_contact"] and info["n_tip_contacts"] >= 3),
+            "position_error_m": float(info["position_error_m"]),
+            "rotation_error_rad": float(info["rotation_error_rad"]),
+            "slip_distance_m": float(info["slip_distance_m"]),
+            "plan_progress": float(info["expert_plan_progress"]),
+            "expert_statuses": statuses,
+            "planned": planned,
+            "planned_free": planned_free,
+            "plan_time_s": t_plan,
+            "expert_step_time_median_s": float(np.median(expert.step_times)),
+        }
+        trial["outcome"] = classify(trial)
+        out.append(trial)
     env.close()
     return out
 
@@ -227,6 +262,29 @@ def table(trials: dict[str, list[dict[str, Any]]], key: str) -> list[dict[str, A
         row["thesis_full"], row["thesis_synergy"] = THESIS_TABLE[cat]
         rows.append(row)
     return rows
+
+
+OUTCOMES = ("success", "infeasible", "dropped", "slipped", "stalled", "inaccurate")
+
+
+def outcome_rows(trials: dict[str, list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Counts of each episode outcome per hand and category."""
+    rows = []
+    for hand in HANDS:
+        for cat in CATEGORIES:
+            res = trials[f"{hand}/{cat}"]
+            rows.append({"hand": hand, "category": cat, **{o: sum(t["outcome"] == o for t in res) for o in OUTCOMES}})
+    return rows
+
+
+def executed_over_planned(trials: dict[str, list[dict[str, Any]]]) -> str:
+    """Per hand: the share of planned episodes that the simulated hand executed."""
+    parts = []
+    for hand in HANDS:
+        res = [t for c in CATEGORIES for t in trials[f"{hand}/{c}"] if t["planned"]]
+        rate = sum(t["success"] for t in res) / len(res) if res else float("nan")
+        parts.append(f"{hand} {rate:.2f} of {len(res)}")
+    return ", ".join(parts)
 
 
 # ---------------------------------------------------------------------- plots
@@ -288,16 +346,16 @@ def main() -> None:
     t_start = time.time()
 
     # 1 + 2: objective ratio and step timing
-    scenarios = {
-        "z_down_1cm": (np.array([-0.06, 0.0, 0.20, 0, 0, 0]), np.array([0, 0, -0.01, 0, 0, 0]), 0.0),
-        "x_5mm": (np.array([-0.065, 0.0, 0.20, 0, 0, 0]), np.array([0.005, 0, 0, 0, 0, 0]), 0.0),
-        "kept_contacts_y_down_4mm": (np.array([-0.06, 0.0, 0.20, 0, 0, 0]), np.array([0, -0.004, 0, 0, 0, 0]), 100.0),
+    scenarios = {  # name: (start pose or None for the in-hand reference grasp, motion, hands)
+        "z_down_1cm": (np.array([-0.06, 0.0, 0.20, 0, 0, 0]), np.array([0, 0, -0.01, 0, 0, 0]), HANDS),
+        "x_5mm": (np.array([-0.065, 0.0, 0.20, 0, 0, 0]), np.array([0.005, 0, 0, 0, 0, 0]), HANDS),
+        "rolling_y_down_3mm_rx_4deg": (None, np.array([0, -0.003, 0, np.radians(4.0), 0, 0]), ("dlr_hit2",)),
     }
     ratio: dict[str, Any] = {}
-    for name, (a0, delta, w_keep) in scenarios.items():
-        for hand in HANDS:
+    for name, (a0, delta, hands) in scenarios.items():
+        for hand in hands:
             key = f"{name}/{hand}"
-            ratio[key] = ratio_scenario(hand, a0, delta, n_poses, w_keep)
+            ratio[key] = ratio_scenario(hand, a0, delta, n_poses, rolling=a0 is None)
             sc = ratio[key]
             if "corrected" in sc:
                 pr, co, rs = sc["predictor"], sc["corrected"], sc["resolve"]
@@ -325,13 +383,22 @@ def main() -> None:
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
         for job, res in zip(jobs, pool.map(run_trials, jobs), strict=True):
             results[job[0]][f"{job[1]}/{job[2]}"].extend(res)
-    tables = {}
+    tables, outcomes = {}, {}
+    measures = (
+        ("success", "executed in MuJoCo"),
+        ("planned", "planned, rolling contacts"),
+        ("planned_free", "planned, free contacts (thesis sense)"),
+    )
     for setup in SETUPS:
-        for key, label in (("success", "execution in MuJoCo"), ("planned", "planning (thesis sense)")):
+        for key, label in measures:
             rows = table(results[setup], key)
             tables[f"{setup}/{key}"] = rows
             print(f"\nTable 5-20, {setup}, {label} -- success rate [95 % Wilson interval]:")
             print(format_table(rows, ["category", *HANDS, "thesis_full", "thesis_synergy"]))
+        rows = outcome_rows(results[setup])
+        outcomes[setup] = rows
+        print(f"\n{setup}: outcomes of every episode (executed / planned = {executed_over_planned(results[setup])})")
+        print(format_table(rows, ["hand", "category", *OUTCOMES]))
 
     files = plots(ratio, RESULTS_DIR / "manipulation_table")
     slim = results["slim_cylinder"]
@@ -345,6 +412,7 @@ def main() -> None:
             "grasp_poses": n_poses,
             "ratio": ratio,
             "tables": tables,
+            "outcomes": outcomes,
             "trials": results,
             "expert_step_time_median_s": expert_ms,
             "thesis_table_5_20": THESIS_TABLE,

@@ -220,7 +220,7 @@ class InHandEnv(DexHandEnv):
 
     # ------------------------------------------------------------------ the settled grasp
     def starts(self):
-        """The start grasps of this hand and object (:class:`dexgym.starts.in_hand.InHandStarts`, built on first use)."""
+        """The start grasps of this hand and object (:class:`dexgym.starts.in_hand.InHandStarts`; built once)."""
         if self._starts is None:
             from dexgym.starts.in_hand import InHandStarts
 

@@ -63,7 +63,7 @@ FEASIBLE_VIOLATION = 1e-4
 @register_expert(
     "sensitivity_planner",
     IN_HAND_IDS,
-    "seed-002 grasp NLP with rolling contacts + KKT-sensitivity predictor-corrector along the command; servo set-points",
+    "seed-002 grasp NLP, rolling contacts, KKT-sensitivity predictor-corrector along the command; servo set-points",
 )
 class SensitivityPlannerExpert(ExpertBase):
     """The seed-002 sensitivity planner as an expert (see the module docstring).
@@ -253,6 +253,22 @@ class SensitivityPlannerExpert(ExpertBase):
         delta = self.a_target - self.a0
         duration = max(np.linalg.norm(delta[:3]) / self.speed_m_s, np.linalg.norm(delta[3:]) / self.speed_rad_s)
         self.n_move = max(1, int(math.ceil(duration / self.dt)))
+
+    def plan(self, obs: dict[str, np.ndarray], n_steps: int = 30) -> tuple[bool, int]:
+        """The kinematic plan alone (nothing is acted): from the grasp the hand holds in ``obs`` (an episode's first
+        observation), roll the object to the commanded target through ``n_steps`` poses, each step shortened as
+        :meth:`act` does when it is infeasible. ``(reached, poses reached)``; the expert is left reset."""
+        self.reset()
+        self._start(obs)
+        reached = bool(self.sol.success and self.sol.violation < FEASIBLE_VIOLATION)
+        k, calls = 0, 0
+        while reached and k < n_steps and calls < 4 * n_steps:
+            calls += 1
+            pose = self.a0 + (self.a_target - self.a0) * (k + 1) / n_steps
+            reached = self._plan_step(pose) != "infeasible"
+            k += bool(reached and np.allclose(self.nlp.pose_of(self.sol.p), pose, atol=1e-9))
+        self.reset()
+        return reached and k == n_steps, k
 
     def reference(self) -> np.ndarray:
         s = min(1.0, self.k / self.n_move)

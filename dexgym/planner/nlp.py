@@ -36,8 +36,9 @@ contact's tangent plane::
 (``t_k`` the new contact's tangents; :func:`dexgym.planner.contacts.rolling_residual`): the first-order
 no-slip condition of a rolling contact, so the contact point travels on both surfaces by the rolling
 kinematics and never slides. With it the fingers' joints follow from the object's pose (3 equations per
-3-DoF finger); a pose the hand cannot reach by rolling is infeasible, not a plan that slides. A manipulation advances ``c_ref``, ``d_ref`` to each new grasp's own
-contacts (:meth:`GraspNLP.with_held_contacts`), which keeps every step feasible by construction.
+3-DoF finger); a pose the hand cannot reach by rolling is infeasible, not a plan that slides. A manipulation
+advances ``c_ref``, ``d_ref`` to each new grasp's own contacts (:meth:`GraspNLP.with_held_contacts`), which keeps
+every step feasible by construction.
 
 Constraints (``g``; equalities have lbg = ubg):
 

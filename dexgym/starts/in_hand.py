@@ -144,7 +144,9 @@ class InHandStarts:
             synergy=synergy,
             surface=make_surface(obj).with_margin(REFERENCE_EDGE_MARGIN_M),
         )
-        self.rolling_nlp = GraspNLP(self.sub_hand, obj, options=in_hand_nlp_options(), synergy=synergy, contact_model="rolling")
+        self.rolling_nlp = GraspNLP(
+            self.sub_hand, obj, options=in_hand_nlp_options(), synergy=synergy, contact_model="rolling"
+        )
         self.planner = SensitivityPlanner(self.rolling_nlp, fallback_violation=1e-4, fallback_max_iter=40)
         self._nominal: GraspSolution | None = None
 
@@ -172,7 +174,12 @@ class InHandStarts:
         """Roll the object from the grasp ``sol`` by the pose change ``delta`` (6: m, the planner's rad) in
         :data:`ROLL_STEPS_PER_M` / :data:`ROLL_STEPS_PER_RAD` steps: ``(last feasible grasp, steps, reached)``."""
         delta = np.asarray(delta, dtype=float)
-        n = max(4, math.ceil(max(np.linalg.norm(delta[:3]) * ROLL_STEPS_PER_M, np.linalg.norm(delta[3:]) * ROLL_STEPS_PER_RAD)))
+        n = max(
+            4,
+            math.ceil(
+                max(np.linalg.norm(delta[:3]) * ROLL_STEPS_PER_M, np.linalg.norm(delta[3:]) * ROLL_STEPS_PER_RAD)
+            ),
+        )
         a0 = self.rolling_nlp.pose_of(sol.p)
         for k in range(1, n + 1):
             nxt = self.planner.step(sol, a0 + delta * k / n)
@@ -186,9 +193,7 @@ class InHandStarts:
         mass = self.obj.total_mass_kg if mass_kg is None else float(mass_kg)
         return self.planner.anchored(self._solve_reference(pos, rot, mass), self.reference_nlp)
 
-    def grasp(
-        self, pos: np.ndarray, rot: np.ndarray, command: np.ndarray, mass_kg: float | None = None
-    ) -> StartGrasp:
+    def grasp(self, pos: np.ndarray, rot: np.ndarray, command: np.ndarray, mass_kg: float | None = None) -> StartGrasp:
         """The start grasp for a reference object pose ``(pos, rot)`` (palm frame) and a command (6: m, rad)."""
         ref = self.reference(pos, rot, mass_kg)
         status = "ok" if ref.success and ref.violation < 1e-5 else "reference_failed"
