@@ -9,8 +9,8 @@ with the index, middle and ring fingers (the little finger parked). Five fingers
 5 deg.
 
 Then (``--refine``, default on) the placement is refined for what the in-hand tasks ask of it: the start grasp is
-the reference grasp rolled back by half the command (:mod:`dexgym.starts.in_hand`), so a command is planned when
-the hand rolls the object from the reference grasp by half of it forwards and backwards. A cross-entropy search
+the reference grasp rolled back along the command (:mod:`dexgym.starts.in_hand`), so a command is planned when
+the hand's forward and backward reach along it from the reference grasp cover it. A cross-entropy search
 over the placement (object offset and angles, from the max-min placement) maximises the share of commands
 (drawn as the three in-hand tasks draw them) planned so, the least joint margin breaking ties.
 
@@ -52,8 +52,8 @@ def draw_commands(n_per_task: int, seed: int) -> list[np.ndarray]:
 
 
 def planned_share(hand, obj, placement, commands) -> float:
-    """Share of ``commands`` whose half rolls forwards and backwards from the reference grasp are feasible."""
-    from dexgym.starts.in_hand import InHandStarts, half_command_back
+    """Share of ``commands`` that the reach forwards and backwards from the reference grasp covers."""
+    from dexgym.starts.in_hand import InHandStarts, command_delta
 
     starts = InHandStarts(hand, obj, placement)
     pos, rot = starts.reference_pose(np.asarray(hand.mount_rot, dtype=float).T)
@@ -62,7 +62,8 @@ def planned_share(hand, obj, placement, commands) -> float:
         return 0.0
     ok = 0
     for cmd in commands:
-        ok += all(starts.roll(ref, half_command_back(sign * cmd))[2] for sign in (1.0, -1.0))
+        forward, backward = starts.command_reach(ref, cmd)
+        ok += forward + (len(backward) - 1) / starts.roll_steps(command_delta(cmd, -1.0)) >= 1.0
     return ok / len(commands)
 
 

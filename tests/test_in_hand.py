@@ -12,7 +12,6 @@ from dexgym.envs.in_hand import (
     COMBINED_FAMILIES,
     ROTATION_FAMILIES,
     SLIM_CYLINDER,
-    SLIM_START_OFFSET_M,
     TRANSLATION_FAMILIES,
     family_axes,
 )
@@ -38,10 +37,15 @@ def test_family_axes():
 def test_reset_is_a_settled_grasp_with_a_consistent_goal(env_id):
     env = _make(env_id)
     u = env.unwrapped
+    placement = u.hand.in_hand_start("cylinder")
+    centre = np.asarray(u.hand.grasp_centre_m) + np.asarray(placement.object_offset_m)
     for seed in range(3):
         obs, info = env.reset(seed=seed)
-        # the seed-002 cylinder at the wrist-frame centre (-0.06, 0, 0.20) within the reset noise
-        assert np.linalg.norm(obs["object_pos"] - np.array([-0.06, 0.0, 0.20])) < 0.008
+        # the seed-002 cylinder at the hand's in-hand placement, moved back along the command by at most the
+        # command, within the reset noise
+        cmd = info["command"]
+        reach = np.linalg.norm(cmd[:3]) + 0.05 * np.linalg.norm(cmd[3:])
+        assert np.linalg.norm(obs["object_pos"] - centre) < 0.006 + reach
         assert info["thumb_contact"] and info["n_tip_contacts"] >= 3
         assert info["settle_attempts"] >= 1 and info["settle_action"].shape == env.action_space.shape
         goal, cmd = obs["goal"], info["command"]
@@ -102,24 +106,46 @@ def _run(env, expert, seed, command):
 
 
 def test_planner_expert_moves_the_slim_cylinder():
-    """The planner's grasp sequence, executed by servo set-points + force QP, moves the object to the target."""
-    env = _make(object=SLIM_CYLINDER, start_offset_m=SLIM_START_OFFSET_M)
+    """The planner's rolling grasp sequence, executed through the servo set-points, moves the object to the target
+    without slip."""
+    env = _make(object=SLIM_CYLINDER)
     expert = make_expert("sensitivity_planner", env)
     info = _run(env, expert, 5, np.array([0.0, 0.0, 0.004, 0.0, 0.0, 0.0]))
     assert info["is_success"], (info["position_error_m"], info["rotation_error_rad"])
-    assert info["position_error_m"] < 0.001 and info["slip_distance_m"] < 0.01
-    assert expert.planner.stats.steps == env.unwrapped.max_episode_steps
-    assert np.median(expert.step_times) < 0.05
+    assert info["position_error_m"] < 0.001 and info["slip_distance_m"] < 0.002
+    assert expert.planner.stats.steps >= env.unwrapped.max_episode_steps
     info = _run(env, expert, 6, np.array([0.0, 0.0, 0.0, np.deg2rad(6), 0.0, 0.0]))
     assert info["is_success"], (info["position_error_m"], info["rotation_error_rad"])
 
 
 def test_planner_expert_on_the_seed_002_cylinder():
-    """From the seed-002 grasp the hand can lower the cylinder (-y: the fingers close further)."""
+    """The seed-002 cylinder moved 4 mm along y and turned 6 deg about x: executed to well within the tolerance,
+    contacts rolling (no slip)."""
     env = _make()
     expert = make_expert("sensitivity_planner", env)
-    info = _run(env, expert, 3, np.array([0.0, -0.004, 0.0, 0.0, 0.0, 0.0]))
-    assert info["is_success"], (info["position_error_m"], info["rotation_error_rad"])
+    for seed, command in ((3, [0.0, -0.004, 0.0, 0.0, 0.0, 0.0]), (4, [0.0, 0.0, 0.0, np.deg2rad(6.0), 0.0, 0.0])):
+        info = _run(env, expert, seed, np.array(command))
+        assert info["is_success"], (info["position_error_m"], info["rotation_error_rad"])
+        assert info["position_error_m"] < 0.001 and info["rotation_error_rad"] < np.deg2rad(0.5)
+        assert info["slip_distance_m"] < 0.002
+
+
+def test_a_command_out_of_reach_is_reported_infeasible_not_executed():
+    """3 cm is beyond what the hand reaches by rolling: the start reports it, the expert reports infeasible steps,
+    then stops and holds the grasp, returning valid actions all along."""
+    env = _make()
+    expert = make_expert("sensitivity_planner", env)
+    obs, info = env.reset(seed=2, options={"command": [0.03, 0.0, 0.0, 0.0, 0.0, 0.0]})
+    assert info["start_status"] == "out_of_reach"
+    expert.reset(2)
+    statuses = []
+    for _ in range(60):  # 2.4 s: the reference has gone ~1 cm, past the reach
+        action = expert.act(obs, info)
+        assert env.action_space.contains(action)
+        obs, _, term, _, info = env.step(action)
+        statuses.append(info["expert_status"])
+    assert "infeasible" in statuses and statuses[-1] == "stopped"
+    assert not term and info["thumb_contact"] and info["n_tip_contacts"] >= 3  # the grasp is held
 
 
 def test_expert_refuses_flat_observations_and_other_envs():

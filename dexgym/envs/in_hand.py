@@ -255,7 +255,8 @@ class InHandEnv(DexHandEnv):
         self._start_status = start.status
         if start.status == "reference_failed":
             return False
-        pos_s, rot_s = start.solution.p[:3], self.starts().rolling_nlp.object_rotation(start.solution.p)
+        nlp, sol = self.starts().rolling_nlp, start.solution
+        pos_s, rot_s = nlp.planned_pose(sol.x, sol.p)[:3], nlp.object_rotation(sol.p, sol.x)
         d.qpos[sc.object_qpos[:3]] = self._palm_pos + self._palm_rot @ pos_s
         d.qpos[sc.object_qpos[3:]] = mat_to_quat(self._palm_rot @ rot_s)
         d.qpos[sc.joint_qpos] = sc.coupling @ start.theta

@@ -112,6 +112,7 @@ class SensitivityPlannerExpert(ExpertBase):
         from dexgym.planner import GraspNLP
         from dexgym.planner.manipulation import SensitivityPlanner
         from dexgym.starts.in_hand import (
+            SYNERGY_POSE_WEIGHT,
             holding_actuators,
             holding_fingers,
             holding_synergy,
@@ -152,6 +153,7 @@ class SensitivityPlannerExpert(ExpertBase):
             options=in_hand_nlp_options(**(nlp_options or {})),
             synergy=self.synergy,
             contact_model="rolling",
+            pose_weight=SYNERGY_POSE_WEIGHT if self.synergy is not None else None,
         )
         self.planner = SensitivityPlanner(
             self.nlp,

@@ -99,9 +99,10 @@ class SensitivityPlanner:
         hand and object, whose optimum is the thesis's grasp)."""
         nlp = self.nlp
         source = source or nlp
-        p = nlp.with_held_contacts(sol.p, *nlp.held_contacts(sol.x, sol.p))
+        x, lam_x = (sol.x, sol.lam_x) if source is nlp else nlp.decision_from(sol.x, sol.p, source)
+        p = nlp.with_held_contacts(sol.p, *nlp.held_contacts(x, sol.p))
         lam_g = nlp.constraint_multipliers(sol.lam_g, source)
-        return self.hold_own_contacts(nlp.solve(p, sol.x, lam_g, sol.lam_x))
+        return self.hold_own_contacts(nlp.solve(p, x, lam_g, lam_x))
 
     def hold_own_contacts(self, sol: GraspSolution) -> GraspSolution:
         """A rolling plan's grasp with its held contacts advanced to its own contacts (the next step's start).

@@ -82,6 +82,8 @@ DEG = np.pi / 180.0
 GRAVITY_PALM_DEFAULT = (0.0, -9.81, 0.0)
 #: moment scale of the equilibrium rows (m)
 MOMENT_SCALE_M = 0.05
+#: units of the pose-tracking term of a pose-free NLP (m, rad)
+POSE_UNITS = (1e-3, 1e-3, 1e-3, np.pi / 180.0, np.pi / 180.0, np.pi / 180.0)
 
 
 @dataclass(frozen=True)
@@ -255,6 +257,11 @@ class GraspNLP:
         surface: the object's analytic surface (default :func:`make_surface`; a box needs one built
             with fingertip guesses, which pick the faces).
         contact_model: ``free`` (the thesis's NLP) or ``rolling`` (see the module docstring).
+        pose_weight: None (default): the object pose is the parameter ``a``. A weight: the pose is a decision
+            variable (block ``pose`` of ``x``) and ``a`` its reference, the objective gaining
+            ``pose_weight * |(pose - a) / (1 mm, 1 deg)|^2`` -- for a hand that cannot put the object anywhere
+            (a synergy hand's servo set-points span fewer dimensions than the pose has), the grasp nearest the
+            reference it can reach; the sensitivities are taken with respect to the reference.
     """
 
     def __init__(
@@ -266,7 +273,11 @@ class GraspNLP:
         synergy: SynergyActuation | None = None,
         surface: Surface | None = None,
         contact_model: str = "free",
+        pose_weight: float | None = None,
     ) -> None:
+        if pose_weight is not None and not (np.isfinite(pose_weight) and pose_weight > 0):
+            raise ValueError(f"pose_weight={pose_weight!r} must be None or a positive weight")
+        self.pose_weight = pose_weight
         if contact_model not in CONTACT_MODELS:
             raise ValueError(f"contact_model={contact_model!r} is not valid; expected one of {list(CONTACT_MODELS)}")
         self.contact_model = contact_model
@@ -291,6 +302,8 @@ class GraspNLP:
         sizes_x = [("theta", self.n_a), ("f", 3 * self.n_f), ("u", 2 * self.n_f)]
         if self.n_s:
             sizes_x.append(("sigma", self.n_s))
+        if pose_weight is not None:
+            sizes_x.append(("pose", 6))
         self.layout = Layout(self.n_f, self.n_a, self.n_s)
         self.layout.x = _blocks(sizes_x)
         self.layout.p = _blocks(
@@ -340,7 +353,8 @@ class GraspNLP:
         theta = x[lay.x["theta"]]
         f = ca.reshape(x[lay.x["f"]], 3, n_f)  # column i: (f_n, f_t1, f_t2) of contact i
         u = ca.reshape(x[lay.x["u"]], 2, n_f)
-        a = p[lay.p["a"]]
+        a_ref = p[lay.p["a"]]
+        a = x[lay.x["pose"]] if self.pose_weight is not None else a_ref
         rot0 = ca.reshape(p[lay.p["rot0"]], 3, 3).T  # row-major in p
         c_ref = ca.reshape(p[lay.p["c_ref"]], 3, n_f)
         d_ref = ca.reshape(p[lay.p["d_ref"]], 3, n_f)
@@ -462,6 +476,8 @@ class GraspNLP:
         reg = ca.sumsqr(x[lay.x["f"]])
         thesis = w.force * force_sum + w.manipulability * inv_m + w.joint_range * q_index  # eq. 4.8
         z = thesis + w.force_reg * reg
+        if self.pose_weight is not None:  # the grasp nearest the reference pose (1 mm, 1 deg units)
+            z += self.pose_weight * ca.sumsqr((a - a_ref) / ca.DM(POSE_UNITS))
 
         names, rows, lbg, ubg = [], [], [], []
         start = 0
@@ -600,6 +616,17 @@ class GraspNLP:
                 out[rows] = np.asarray(lam_g)[src]
         return out
 
+    def decision_from(self, x: np.ndarray, p: np.ndarray, source: GraspNLP) -> tuple[np.ndarray, np.ndarray]:
+        """``(x, lam_x)`` layouts for this NLP of a point ``x`` of ``source`` (the same hand and object): block by
+        block, the pose of ``p`` where ``source`` has no pose block; ``lam_x`` zero."""
+        out = np.zeros(self.layout.nx)
+        for name, sl in self.layout.x.items():
+            if name in source.layout.x:
+                out[sl] = np.asarray(x)[source.layout.x[name]]
+            elif name == "pose":
+                out[sl] = source.planned_pose(x, p)
+        return out, np.zeros(self.layout.nx)
+
     def with_held_contacts(self, p: np.ndarray, c_ref: np.ndarray, d_ref: np.ndarray) -> np.ndarray:
         """``p`` with the held contacts replaced."""
         out = np.array(p, dtype=float)
@@ -624,6 +651,8 @@ class GraspNLP:
         if self.synergy is not None:
             syn = self.synergy
             x[lay.x["sigma"]] = np.clip(syn.matrix @ (theta - syn.mean), syn.sigma_low, syn.sigma_high)
+        if self.pose_weight is not None:
+            x[lay.x["pose"]] = a
         return x
 
     def nominal_posture(self) -> np.ndarray:
@@ -666,12 +695,14 @@ class GraspNLP:
         return d
 
     def split(self, x: np.ndarray) -> dict[str, np.ndarray]:
-        """The blocks of ``x``: ``theta`` (n_a), ``f`` (n_f, 3), ``u`` (n_f, 2) [, ``sigma``]."""
+        """The blocks of ``x``: ``theta`` (n_a), ``f`` (n_f, 3), ``u`` (n_f, 2) [, ``sigma``, ``pose``]."""
         lay = self.layout
         out = {"theta": x[lay.x["theta"]].copy(), "f": x[lay.x["f"]].reshape(self.n_f, 3).copy()}
         out["u"] = x[lay.x["u"]].reshape(self.n_f, 2).copy()
         if self.n_s:
             out["sigma"] = x[lay.x["sigma"]].copy()
+        if self.pose_weight is not None:
+            out["pose"] = x[lay.x["pose"]].copy()
         return out
 
     # ------------------------------------------------------------------ solving
@@ -760,6 +791,13 @@ class GraspNLP:
             g=None if g is None else np.asarray(g, dtype=float).copy(),
         )
 
-    def object_rotation(self, p: np.ndarray) -> np.ndarray:
-        a = self.pose_of(p)
+    def object_rotation(self, p: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
+        """The object's orientation (palm frame) at the reference pose of ``p``, or planned by ``x``."""
+        a = self.pose_of(p) if x is None else self.planned_pose(x, p)
         return rotation(a[3:]) @ np.asarray(p[self.layout.p["rot0"]]).reshape(3, 3)
+
+    def planned_pose(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The object pose (6) of the grasp ``x``: its own for a pose-free NLP, else the parameter's."""
+        if self.pose_weight is not None:
+            return np.asarray(x)[self.layout.x["pose"]].copy()
+        return self.pose_of(p)

@@ -1,4 +1,4 @@
-"""The in-hand tasks' start grasp: the hand's most dexterous grasp of the object, rolled back by half the command.
+"""The in-hand tasks' start grasp: the hand's most dexterous grasp of the object, rolled back along the command.
 
 1. **Reference grasp.** The object at the hand's in-hand placement (:class:`dexgym.hands.InHandStart`: measured by
    ``benchmarks/in_hand_workspace.py`` as the pose whose grasp keeps the smallest joint margin largest) plus the
@@ -6,12 +6,15 @@
    a margin inside its bound (:data:`REFERENCE_MARGINS`; joints at least half the placement's margin inside their
    limits) and the joint-range index (eq. 4.7) weighted up (:data:`REFERENCE_WEIGHTS`), so that the joints sit
    near the middle of their ranges.
-2. **Start grasp.** The commanded motion is centred on it: from the reference grasp the object is rolled
-   (contacts rolling without slipping, :mod:`dexgym.planner.contacts`) *back* by half the command, and that grasp
-   is where the episode starts. Rolling forward by the command then passes through the reference grasp and ends
-   half a command beyond it, so each joint needs half the room on either side of its most central posture. Rolling
-   contacts are reversible (the same path backwards retraces the same grasps), so the forward plan exists whenever
-   the backward one did.
+2. **Start grasp.** The commanded motion is fitted around it: from the reference grasp the object is rolled
+   (contacts rolling without slipping, :mod:`dexgym.planner.contacts`) forwards along the command and backwards
+   against it, each as far as the grasps stay feasible (joint limits, cones, torques...). When the two reaches
+   together cover the command, the episode starts on the backward path at the point that leaves equal slack at
+   both ends (half the command back when both reaches are unlimited); rolling forwards by the command from there
+   passes through the reference grasp and ends inside the forward reach. Rolling contacts are reversible (the same
+   path backwards retraces the same grasps), so the forward plan exists whenever both rolls did. A command the two
+   reaches do not cover is ``out_of_reach``: no start on that line reaches its target (it starts half the command
+   back, and the episode counts as a miss).
 
 Only the fingers of the placement hold the object; the others are parked at ``InHandStart.parked_pose_rad`` (or
 their open pose). The planner reasons about the holding fingers as a hand of their own
@@ -42,6 +45,9 @@ REFERENCE_EDGE_MARGIN_M = 0.006
 REFERENCE_WEIGHTS = PlannerWeights(joint_range=10.0)
 #: the reference grasp keeps at least this fraction of the placement's joint margin (the rest absorbs pose noise)
 REFERENCE_MARGIN_FRACTION = 0.5
+#: a synergy hand's rolling NLP plans the grasp nearest the reference pose with this weight
+#: (:class:`dexgym.planner.GraspNLP`'s ``pose_weight``): its set-points cannot put the object anywhere
+SYNERGY_POSE_WEIGHT = 10.0
 #: rolling steps per metre / radian of the rolled-back half command (at least 4)
 ROLL_STEPS_PER_M, ROLL_STEPS_PER_RAD = 3000.0, 180.0
 
@@ -80,11 +86,12 @@ def holding_synergy(hand: HandModel, obj: ObjectSpec) -> SynergyActuation | None
     return SynergyActuation(syn.mean[cols], syn.matrix[:, cols], syn.sigma_low, syn.sigma_high)
 
 
-def half_command_back(command: np.ndarray) -> np.ndarray:
-    """The planner's pose change (6: m, rad) that undoes half of a command (dx, dy, dz m; rx, ry, rz rad applied
-    about the palm axes, :mod:`dexgym.planner.pose`)."""
+def command_delta(command: np.ndarray, fraction: float = 1.0) -> np.ndarray:
+    """The planner's pose change (6: m, rad) of a ``fraction`` of a command (dx, dy, dz m; rx, ry, rz rad applied
+    about the palm axes, :mod:`dexgym.planner.pose`); a negative fraction undoes it."""
     command = np.asarray(command, dtype=float)
-    return np.concatenate([-0.5 * command[:3], angles_of(rotation(0.5 * command[3:]).T)])
+    turn = rotation(abs(fraction) * command[3:])
+    return np.concatenate([fraction * command[:3], angles_of(turn if fraction >= 0 else turn.T)])
 
 
 def in_hand_nlp_options(**overrides) -> NLPOptions:
@@ -103,7 +110,9 @@ class StartGrasp:
         tau: (n_a,) joint torques of the planned contact forces (parked fingers: 0), N m.
         reference: the reference grasp the start was rolled back from.
         rolled_steps: rolling steps taken back.
-        status: ``ok``, or why the start is not the centred one (``reference_failed``, ``rollback_failed``).
+        status: ``ok``; ``out_of_reach`` (the hand rolls the object less far forwards and backwards along the
+            command, together, than the command asks: no start on that line reaches the target) or
+            ``reference_failed``.
     """
 
     solution: GraspSolution
@@ -145,7 +154,12 @@ class InHandStarts:
             surface=make_surface(obj).with_margin(REFERENCE_EDGE_MARGIN_M),
         )
         self.rolling_nlp = GraspNLP(
-            self.sub_hand, obj, options=in_hand_nlp_options(), synergy=synergy, contact_model="rolling"
+            self.sub_hand,
+            obj,
+            options=in_hand_nlp_options(),
+            synergy=synergy,
+            contact_model="rolling",
+            pose_weight=SYNERGY_POSE_WEIGHT if synergy is not None else None,
         )
         self.planner = SensitivityPlanner(self.rolling_nlp, fallback_violation=1e-4, fallback_max_iter=40)
         self._nominal: GraspSolution | None = None
@@ -170,23 +184,33 @@ class InHandStarts:
         p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, mass_kg=mass_kg)
         return nlp.solve(p, self._nominal.x, max_iter=150)
 
-    def roll(self, sol: GraspSolution, delta: np.ndarray) -> tuple[GraspSolution, int, bool]:
+    def roll(self, sol: GraspSolution, delta: np.ndarray) -> list[GraspSolution]:
         """Roll the object from the grasp ``sol`` by the pose change ``delta`` (6: m, the planner's rad) in
-        :data:`ROLL_STEPS_PER_M` / :data:`ROLL_STEPS_PER_RAD` steps: ``(last feasible grasp, steps, reached)``."""
-        delta = np.asarray(delta, dtype=float)
-        n = max(
-            4,
-            math.ceil(
-                max(np.linalg.norm(delta[:3]) * ROLL_STEPS_PER_M, np.linalg.norm(delta[3:]) * ROLL_STEPS_PER_RAD)
-            ),
-        )
+        :data:`ROLL_STEPS_PER_M` / :data:`ROLL_STEPS_PER_RAD` steps, as far as the grasps stay feasible: the
+        grasps reached, ``sol`` first (the roll reached ``delta`` when it holds every step, :meth:`roll_steps`)."""
+        n = self.roll_steps(delta)
         a0 = self.rolling_nlp.pose_of(sol.p)
+        path = [sol]
         for k in range(1, n + 1):
-            nxt = self.planner.step(sol, a0 + delta * k / n)
+            nxt = self.planner.step(path[-1], a0 + np.asarray(delta, dtype=float) * k / n)
             if not (nxt.success and nxt.violation < 1e-4):
-                return sol, k - 1, False
-            sol = nxt
-        return sol, n, True
+                break
+            path.append(nxt)
+        return path
+
+    @staticmethod
+    def roll_steps(delta: np.ndarray) -> int:
+        """Steps of a roll by the pose change ``delta`` (at least 4)."""
+        delta = np.asarray(delta, dtype=float)
+        per = max(np.linalg.norm(delta[:3]) * ROLL_STEPS_PER_M, np.linalg.norm(delta[3:]) * ROLL_STEPS_PER_RAD)
+        return max(4, math.ceil(per))
+
+    def command_reach(self, ref: GraspSolution, command: np.ndarray) -> tuple[float, list[GraspSolution]]:
+        """How far the hand rolls the object from ``ref`` along ``command`` (forwards, the fraction of the command
+        reached) and against it (the backward path, whose last grasp is ``len(path) - 1`` steps back)."""
+        forward = self.roll(ref, command_delta(command))
+        backward = self.roll(ref, command_delta(command, -1.0))
+        return (len(forward) - 1) / self.roll_steps(command_delta(command)), backward
 
     def reference(self, pos: np.ndarray, rot: np.ndarray, mass_kg: float | None = None) -> GraspSolution:
         """The reference grasp at ``(pos, rot)`` as the start of a rolling plan (held contacts its own)."""
@@ -198,9 +222,15 @@ class InHandStarts:
         ref = self.reference(pos, rot, mass_kg)
         status = "ok" if ref.success and ref.violation < 1e-5 else "reference_failed"
         planner, nlp = self.planner, self.rolling_nlp
-        sol, steps, reached = self.roll(ref, half_command_back(command))
-        if not reached and status == "ok":
-            status = "rollback_failed"
+        reach_forward, backward = self.command_reach(ref, command)
+        reach_backward = (len(backward) - 1) / self.roll_steps(command_delta(command, -1.0))
+        # the command fits between the backward and forward reach: start mid-way in the slack on either end
+        if reach_forward + reach_backward < 1.0 and status == "ok":
+            status = "out_of_reach"
+        back = 0.5 * (1.0 - reach_forward + reach_backward) if status != "out_of_reach" else 0.5
+        back = min(back, reach_backward)
+        steps = int(round(back * self.roll_steps(command_delta(command, -1.0))))
+        sol = backward[min(steps, len(backward) - 1)]
         # the start as a clean optimum of the rolling NLP at the pose reached (held contacts its own)
         final = nlp.solve(sol.p, sol.x, sol.lam_g, sol.lam_x, max_iter=60)
         if final.success and final.violation < 1e-5:
