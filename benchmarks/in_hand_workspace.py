@@ -96,7 +96,12 @@ def main() -> None:
     from dexgym.planner import GraspNLP
     from dexgym.planner.surfaces import make_surface
     from dexgym.planner.workspace import most_dexterous_placement
-    from dexgym.starts.in_hand import REFERENCE_EDGE_MARGIN_M, REFERENCE_MARGINS, in_hand_nlp_options
+    from dexgym.starts.in_hand import (
+        REFERENCE_EDGE_MARGIN_M,
+        REFERENCE_MARGINS,
+        REFERENCE_MIN_NORMAL_N,
+        in_hand_nlp_options,
+    )
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hand", default="dlr_hit2")
@@ -104,8 +109,9 @@ def main() -> None:
     parser.add_argument("--starts", type=int, default=10)
     parser.add_argument("--no-refine", dest="refine", action="store_false", help="only the max-min search")
     parser.add_argument("--commands", type=int, default=12, help="commands per task for the refinement")
-    parser.add_argument("--iterations", type=int, default=6)
-    parser.add_argument("--population", type=int, default=10)
+    parser.add_argument("--iterations", type=int, default=5)
+    parser.add_argument("--population", type=int, default=8)
+    parser.add_argument("--fingers", nargs="+", default=list(FINGER_SETS), choices=list(FINGER_SETS))
     args = parser.parse_args()
     commands = draw_commands(args.commands, seed=7)
     hand = make_hand(args.hand)
@@ -114,12 +120,13 @@ def main() -> None:
     rows, out = [], {}
     for name in args.objects:
         obj = SLIM_CYLINDER if name == "slim_cylinder" else make_object(name)
-        for label, fingers in FINGER_SETS.items():
+        for label in args.fingers:
+            fingers = FINGER_SETS[label]
             t0 = time.perf_counter()
             nlp = GraspNLP(
                 hand.sub_hand(fingers),
                 obj,
-                options=in_hand_nlp_options().with_margins(0.0, *REFERENCE_MARGINS),
+                options=in_hand_nlp_options(min_normal_n=REFERENCE_MIN_NORMAL_N).with_margins(0.0, *REFERENCE_MARGINS),
                 surface=make_surface(obj).with_margin(REFERENCE_EDGE_MARGIN_M),
             )
             best = most_dexterous_placement(nlp, np.asarray(hand.grasp_centre_m), rot0, starts=args.starts)

@@ -45,6 +45,13 @@ REFERENCE_EDGE_MARGIN_M = 0.006
 REFERENCE_WEIGHTS = PlannerWeights(joint_range=10.0)
 #: the reference grasp keeps at least this fraction of the placement's joint margin (the rest absorbs pose noise)
 REFERENCE_MARGIN_FRACTION = 0.5
+#: least normal force of every holding contact while the object is moved (N). Measured (the workspace benchmark's
+#: command set on the seed-002 cylinder): with 0.5 N on every finger 64 % of the commands are planned, the
+#: fingers whose normals push the object against its weight making the forces infeasible long before any joint
+#: limit; with 0.2 N 83 % (0.1 N: the same). The reference grasp keeps 0.5 N (:data:`REFERENCE_MIN_NORMAL_N`).
+MANIPULATION_MIN_NORMAL_N = 0.2
+#: least normal force of the reference (start) grasp's contacts (N)
+REFERENCE_MIN_NORMAL_N = 0.5
 #: a synergy hand's rolling NLP plans the grasp nearest the reference pose with this weight
 #: (:class:`dexgym.planner.GraspNLP`'s ``pose_weight``): its set-points cannot put the object anywhere
 SYNERGY_POSE_WEIGHT = 10.0
@@ -95,8 +102,10 @@ def command_delta(command: np.ndarray, fraction: float = 1.0) -> np.ndarray:
 
 
 def in_hand_nlp_options(**overrides) -> NLPOptions:
-    """The in-hand grasp NLP's settings: cones at 0.7 mu, at least 0.5 N per contact, joints 0.5 deg inside."""
-    return NLPOptions(**{"mu_safety": 0.7, "min_normal_n": 0.5, "joint_margin_rad": 0.5 * DEG, **overrides})
+    """The in-hand rolling NLP's settings: cones at 0.7 mu, at least :data:`MANIPULATION_MIN_NORMAL_N` per contact,
+    joints 0.5 deg inside their limits."""
+    defaults = {"mu_safety": 0.7, "min_normal_n": MANIPULATION_MIN_NORMAL_N, "joint_margin_rad": 0.5 * DEG}
+    return NLPOptions(**{**defaults, **overrides})
 
 
 @dataclass
@@ -149,7 +158,9 @@ class InHandStarts:
             self.sub_hand,
             obj,
             weights=REFERENCE_WEIGHTS,
-            options=in_hand_nlp_options().with_margins(max(margin, 0.5 * DEG), *REFERENCE_MARGINS),
+            options=in_hand_nlp_options(min_normal_n=REFERENCE_MIN_NORMAL_N).with_margins(
+                max(margin, 0.5 * DEG), *REFERENCE_MARGINS
+            ),
             synergy=synergy,
             surface=make_surface(obj).with_margin(REFERENCE_EDGE_MARGIN_M),
         )
