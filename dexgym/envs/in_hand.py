@@ -255,7 +255,7 @@ class InHandEnv(DexHandEnv):
         self._start_status = start.status
         if start.status == "reference_failed":
             return False
-        nlp, sol = self.starts().rolling_nlp, start.solution
+        nlp, sol = self.starts().holding.nlp, start.solution
         pos_s, rot_s = nlp.planned_pose(sol.x, sol.p)[:3], nlp.object_rotation(sol.p, sol.x)
         d.qpos[sc.object_qpos[:3]] = self._palm_pos + self._palm_rot @ pos_s
         d.qpos[sc.object_qpos[3:]] = mat_to_quat(self._palm_rot @ rot_s)
@@ -273,7 +273,7 @@ class InHandEnv(DexHandEnv):
         mujoco.mj_step(m, d, nstep=int(round(self.settle_s / m.opt.timestep)))
         moved = float(np.linalg.norm(d.qpos[sc.object_qpos[:3]] - placed))
         touching = self._touching_now()
-        holding = touching[self.starts().fingers]
+        holding = touching[[self.hand.finger_names.index(n) for n in start.holding]]
         return moved < 0.005 and bool(touching[0]) and int(holding.sum()) >= min(3, holding.size)
 
     def _touching_now(self) -> np.ndarray:

@@ -78,6 +78,8 @@ class SensitivityPlannerExpert(ExpertBase):
         leash_m / leash_rad: the reference waits while the object lags it by more than this (per axis).
         retries: halvings of an infeasible step before the reference waits.
         max_rejections: consecutive steps without a feasible grasp after which the expert stops planning.
+        release: let a finger go when it runs out of room (:class:`dexgym.planner.holding.HoldingPlanner`; down to
+            the thumb and two fingers).
         force_method: ``plan`` (the NLP's forces), ``qp`` (seed 000) or ``lp`` (seed 003) at the felt contacts.
         mu_safety / load_safety / torque_margin: the force optimiser's friction factor, weight factor and torque
             reserve (``qp`` / ``lp`` only).
@@ -101,6 +103,7 @@ class SensitivityPlannerExpert(ExpertBase):
         leash_rad: float = 1.5 * DEG,
         retries: int = 2,
         max_rejections: int = 8,
+        release: bool = True,
         force_method: str = "plan",
         mu_safety: float = 0.7,
         load_safety: float = 1.2,
@@ -109,11 +112,9 @@ class SensitivityPlannerExpert(ExpertBase):
         nlp_options: dict[str, Any] | None = None,
     ) -> None:
         super().__init__(env)
-        from dexgym.planner import GraspNLP
-        from dexgym.planner.manipulation import SensitivityPlanner
+        from dexgym.planner.holding import HoldingPlanner
         from dexgym.starts.in_hand import (
             SYNERGY_POSE_WEIGHT,
-            holding_actuators,
             holding_fingers,
             holding_synergy,
             in_hand_nlp_options,
@@ -139,35 +140,26 @@ class SensitivityPlannerExpert(ExpertBase):
         self.synergy_planning = synergy_planning
         self.force_method = force_method
         self.retries, self.max_rejections = int(retries), int(max_rejections)
-        # the fingers that hold the object, as a hand of their own (the planner's hand)
-        holding = holding_fingers(self.hand, self.obj)
-        self.fingers = np.array([self.hand.finger_names.index(n) for n in holding])
-        self.sub_hand = self.hand.sub_hand(holding)
-        self.actuators = holding_actuators(self.hand, self.obj)
-        slices = self.hand.finger_joint_slices()
-        self.joints = np.concatenate([np.arange(slices[f].start, slices[f].stop) for f in self.fingers])
-        self.synergy = holding_synergy(self.hand, self.obj) if synergy_planning == "subspace" else None
-        self.nlp = GraspNLP(
-            self.sub_hand,
+        self.placement_fingers = holding_fingers(self.hand, self.obj)
+        synergy = holding_synergy(self.hand, self.obj) if synergy_planning == "subspace" else None
+        self.parked_theta = parked_actuated_angles(self.hand, self.obj)
+        self.holding = HoldingPlanner(
+            self.hand,
             self.obj,
-            options=in_hand_nlp_options(**(nlp_options or {})),
-            synergy=self.synergy,
-            contact_model="rolling",
-            pose_weight=SYNERGY_POSE_WEIGHT if self.synergy is not None else None,
-        )
-        self.planner = SensitivityPlanner(
-            self.nlp,
+            self.placement_fingers,
+            in_hand_nlp_options(**(nlp_options or {})),
+            self.parked_theta,
+            release=release,
+            retries=self.retries,
+            synergy=synergy,
+            pose_weight=SYNERGY_POSE_WEIGHT if synergy is not None else None,
             method=method,
             corrector_iterations=corrector_iterations,
-            fallback_violation=FEASIBLE_VIOLATION,
-            fallback_max_iter=30,
         )
+        self.synergy = synergy
         self.kin = HandKinematics(self.hand)
-        self.sub_kin = HandKinematics(self.sub_hand)
         self.C = u.scene.coupling
         self._c_pinv = np.linalg.pinv(self.C)
-        self.C_sub = self.sub_hand.coupling_matrix()
-        self.parked_theta = parked_actuated_angles(self.hand, self.obj)
         self.dyn = HandDynamics(self.hand, u.palm_pose.copy(), u.model.opt.gravity.copy())
         self.palm_rot = u.palm_pose[:3, :3].copy()
         self.kp = np.array([a.kp_nm_per_rad for a in self.hand.actuators])
@@ -185,7 +177,7 @@ class SensitivityPlannerExpert(ExpertBase):
 
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)
-        self.sol = None
+        self.holding.reset()
         self.k = 0
         self.n_move = 1
         self.a0 = np.zeros(6)
@@ -209,19 +201,30 @@ class SensitivityPlannerExpert(ExpertBase):
 
         return np.concatenate([pos, angles_of(rot @ self.rot0.T)])
 
-    def held_contacts(self, obs: dict[str, np.ndarray], q: np.ndarray, pos: np.ndarray, rot: np.ndarray):
-        """``(c_ref, d_ref)`` of the holding fingers: where the pads feel the object (the tactile centroid, on the
-        fingertip sphere), else the fingertip's point nearest the object, and the object's surface point there."""
+    @property
+    def sol(self):
+        """The current planned grasp (of the holding fingers' NLP), or None before the first step."""
+        return self.holding.sol
+
+    @property
+    def nlp(self):
+        """The holding fingers' rolling grasp NLP."""
+        return self.holding.nlp
+
+    def held_contacts(
+        self, obs: dict[str, np.ndarray], q: np.ndarray, pos: np.ndarray, rot: np.ndarray, fingers: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(c_ref, d_ref)`` of ``fingers``: where the pads feel the object (the tactile centroid, on the fingertip
+        sphere), else the fingertip's point nearest the object, and the object's surface point there."""
         surf = self.nlp.surface
-        poses = self.kin.fingertip_poses(q)[self.fingers]
-        totals = np.asarray(obs["tactile_total"], dtype=float)[self.fingers] if "tactile_total" in obs else None
-        centroids = np.asarray(obs["tactile_centroid"], dtype=float)[self.fingers] if totals is not None else None
-        c_ref, d_ref = np.zeros((len(self.fingers), 3)), np.zeros((len(self.fingers), 3))
+        poses = self.kin.fingertip_poses(q)[fingers]
+        totals = np.asarray(obs["tactile_total"], dtype=float)[fingers] if "tactile_total" in obs else None
+        centroids = np.asarray(obs["tactile_centroid"], dtype=float)[fingers] if totals is not None else None
+        c_ref, d_ref = np.zeros((len(fingers), 3)), np.zeros((len(fingers), 3))
         for i, pose in enumerate(poses):
             tip, tip_rot = pose[:3, 3], pose[:3, :3]
-            u = surf.project(rot.T @ (tip - pos), i)
-            c_ref[i] = surf.point(u, i)
-            r = float(self.sub_hand.fingers[i].tip_radius_m)
+            c_ref[i] = surf.point(surf.project(rot.T @ (tip - pos), i), i)
+            r = float(self.hand.fingers[fingers[i]].tip_radius_m)
             felt = totals is not None and totals[i] > 0.05 and np.linalg.norm(centroids[i]) > 0.5 * r
             if felt:
                 d_ref[i] = centroids[i] * (r / np.linalg.norm(centroids[i]))
@@ -231,6 +234,20 @@ class SensitivityPlannerExpert(ExpertBase):
             c_world = tip + tip_rot @ d_ref[i]
             c_ref[i] = surf.point(surf.project(rot.T @ (c_world - pos), i), i)
         return c_ref, d_ref
+
+    def touching_fingers(self, obs: dict[str, np.ndarray], q: np.ndarray, pos: np.ndarray, rot: np.ndarray):
+        """Indices of the placement's fingers that touch the object: their pads feel it, or (without tactile
+        observations) their fingertip lies within 1 mm of the surface."""
+        names = self.hand.finger_names
+        fingers = np.array([names.index(n) for n in self.placement_fingers])
+        if "tactile_total" in obs:
+            felt = np.asarray(obs["tactile_total"], dtype=float)[fingers] > 0.05
+        else:
+            tips = self.kin.fingertip_positions(q)[fingers]
+            dist = self.obj.surface_distance((tips - pos) @ rot)
+            radius = np.array([self.hand.fingers[f].tip_radius_m for f in fingers])
+            felt = dist < radius + 1e-3
+        return fingers[felt] if felt.sum() >= 2 else fingers
 
     # ------------------------------------------------------------------ planning
     def _start(self, obs: dict[str, np.ndarray]) -> None:
@@ -246,10 +263,16 @@ class SensitivityPlannerExpert(ExpertBase):
             pos = goal[6:9] - goal[0:3]
         self.rot0 = rot
         self.a0 = np.concatenate([pos, np.zeros(3)])
-        theta = (self._c_pinv @ q)[self.actuators]
+        theta = self._c_pinv @ q
         t0 = time.perf_counter()
-        held = self.held_contacts(obs, q, pos, rot)
-        self.sol = self.planner.first_grasp(self.a0, rot, theta, held=held, mass_kg=self.obj.total_mass_kg)
+        # the fingers that touch hold the object; the placement's others stay where they are
+        touching = self.touching_fingers(obs, q, pos, rot)
+        acts = self.hand.actuator_fingers
+        lifted = {int(f): theta[acts == f] for f in map(self.hand.finger_names.index, self.placement_fingers)}
+        lifted = {f: v for f, v in lifted.items() if f not in touching}
+        self.holding.start_from(None, tuple(int(f) for f in touching), lifted)
+        held = self.held_contacts(obs, q, pos, rot, self.holding.current.fingers)
+        self.holding.first_grasp(self.a0, rot, theta, held=held, mass_kg=self.obj.total_mass_kg)
         self.first_grasp_time_s = time.perf_counter() - t0
         self.a_target = self.pose_parameter(goal[6:9], quat_to_mat(goal[9:13]))
         delta = self.a_target - self.a0
@@ -258,16 +281,16 @@ class SensitivityPlannerExpert(ExpertBase):
 
     def plan(self, obs: dict[str, np.ndarray], n_steps: int = 30) -> tuple[bool, int]:
         """The kinematic plan alone (nothing is acted): from the grasp the hand holds in ``obs`` (an episode's first
-        observation), roll the object to the commanded target through ``n_steps`` poses, each step shortened as
-        :meth:`act` does when it is infeasible. ``(reached, poses reached)``; the expert is left reset."""
+        observation), roll the object to the commanded target through ``n_steps`` poses, each step shortened and
+        fingers released as :meth:`act` does. ``(reached, poses reached)``; the expert is left reset."""
         self.reset()
         self._start(obs)
-        reached = bool(self.sol.success and self.sol.violation < FEASIBLE_VIOLATION)
+        reached = self.holding.feasible(self.sol)
         k, calls = 0, 0
         while reached and k < n_steps and calls < 4 * n_steps:
             calls += 1
             pose = self.a0 + (self.a_target - self.a0) * (k + 1) / n_steps
-            reached = self._plan_step(pose) != "infeasible"
+            reached = self.holding.step(pose) != "infeasible"
             k += bool(reached and np.allclose(self.nlp.pose_of(self.sol.p), pose, atol=1e-9))
         self.reset()
         return reached and k == n_steps, k
@@ -275,17 +298,6 @@ class SensitivityPlannerExpert(ExpertBase):
     def reference(self) -> np.ndarray:
         s = min(1.0, self.k / self.n_move)
         return self.a0 + s * (self.a_target - self.a0)
-
-    def _plan_step(self, a_plan: np.ndarray) -> str:
-        """Step the plan towards ``a_plan``, halving the step while it is infeasible; the status."""
-        a_last = self.nlp.pose_of(self.sol.p)
-        for attempt in range(self.retries + 1):
-            a = a_last + (a_plan - a_last) * 0.5**attempt
-            new = self.planner.step(self.sol, a)
-            if new.success and new.violation < FEASIBLE_VIOLATION and np.all(np.isfinite(new.x)):
-                self.sol = new
-                return "resolved" if self.planner.method == "resolve" else new.status
-        return "infeasible"
 
     # ------------------------------------------------------------------ acting
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
@@ -310,7 +322,7 @@ class SensitivityPlannerExpert(ExpertBase):
         if self.rejections >= self.max_rejections:
             status = "stopped"  # the target lies outside what the hand reaches by rolling: hold the last grasp
         else:
-            status = self._plan_step(a_ref + self.integral)
+            status = self.holding.step(a_ref + self.integral)
             if status == "infeasible":
                 self.rejections += 1
                 self.infeasible_steps += 1
@@ -327,36 +339,38 @@ class SensitivityPlannerExpert(ExpertBase):
             "plan_objective": float(self.sol.objective),
             "plan_progress": min(1.0, self.k / self.n_move),
             "integral_saturated": saturated,
+            "holding_fingers": len(self.holding.current.fingers),
         }
         self.unwrapped.set_policy_diagnostics(self.diagnostics)
         return action
 
     def _optimizer(self, n: int) -> ForceOptimizer:
-        if n not in self._optimizers:
-            self._optimizers[n] = ForceOptimizer(n, len(self.actuators), 8, self.force_method)
-        return self._optimizers[n]
+        n_act = len(self.holding.current.actuators)
+        if (n, n_act) not in self._optimizers:
+            self._optimizers[(n, n_act)] = ForceOptimizer(n, n_act, 8, self.force_method)
+        return self._optimizers[(n, n_act)]
 
     def _command(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, str]:
         """The action realising the current planned grasp (see the module docstring, step 4)."""
         nlp, u = self.nlp, self.unwrapped
         det = nlp.details(self.sol.x, self.sol.p)
-        theta_plan = self.parked_theta.copy()
-        theta_plan[self.actuators] = nlp.split(self.sol.x)["theta"]
+        theta_plan = self.holding.theta()
         q = np.asarray(obs["joint_pos"], dtype=float)
         g_act = self.C.T @ self.dyn.gravity_torques(q)
-        tau = g_act.copy()
         status = "plan"
         if self.synergy is not None:
-            ctrl = self.parked_theta.copy()
-            ctrl[self.actuators] = det["theta_cmd"]
-            tau[self.actuators] += det["tau"]
-            ctrl = ctrl + g_act / self.kp
+            from dexgym.hands.synergy import synergy_actuation
+
+            full = synergy_actuation(self.hand)
+            refs = full.mean + full.matrix.T @ nlp.split(self.sol.x)["sigma"]
+            tau = g_act + self.holding.whole(det["tau"], np.zeros(self.hand.n_actuators))
+            ctrl = self.holding.whole(det["theta_cmd"], refs) + g_act / self.kp
         else:
             if self.force_method == "plan":
-                tau[self.actuators] += det["tau"]
+                tau_c = det["tau"]
             else:
                 tau_c, status = self._force_torques(obs, q, det)
-                tau[self.actuators] += tau_c
+            tau = g_act + self.holding.whole(tau_c, np.zeros(self.hand.n_actuators))
             ctrl = theta_plan + tau / self.kp  # seed 003, eq. 9.27
         if self.control == "torque":
             theta = self._c_pinv @ q
@@ -374,25 +388,25 @@ class SensitivityPlannerExpert(ExpertBase):
         003's LP (least total normal force, every planned normal force kept as a floor). Infeasible, or too few
         felt contacts: the plan's own forces.
         """
+        hs = self.holding.current
         tc = tactile_contacts(self.kin, q, np.eye(4), obs["tactile_centroid"], obs["tactile_total"], 0.05)
-        mine = np.isin(tc.fingers, self.fingers)
+        mine = np.isin(tc.fingers, hs.fingers)
         if mine.sum() < 2 or 0 not in tc.fingers.tolist():
             return det["tau"], "plan_forces"
         fingers = tc.fingers[mine]
-        local = np.searchsorted(self.fingers, fingers)
+        local = np.searchsorted(hs.fingers, fingers)
         points, normals = tc.points[mine], tc.normals[mine]
         frames = contact_frames(normals)
         measured = self.measured_pose(obs)
         centre = measured[0] if measured is not None else self.nlp.pose_of(self.sol.p)[:3]
         G = grasp_matrix(points, frames, centre)
-        pts = np.zeros((len(self.fingers), 3))
-        pts[local] = points
-        q_sub = q[self.joints]
-        jacp, _ = self.sub_kin.fingertip_jacobians(q_sub, None, pts)
-        J = contact_hand_jacobian(jacp[local], frames, coupling=self.C_sub)
+        pts = np.zeros((len(self.hand.fingers), 3))
+        pts[fingers] = points
+        jacp, _ = self.kin.fingertip_jacobians(q, None, pts)
+        J = contact_hand_jacobian(jacp[fingers], frames, coupling=self.C)[:, hs.actuators]
         w = np.zeros(6)
         w[:3] = self.load_safety * self.obj.total_mass_kg * self.gravity_palm
-        lim = self.tau_max[self.actuators] * (1.0 - self.torque_margin)
+        lim = self.tau_max[hs.actuators] * (1.0 - self.torque_margin)
         mu = self.mu_safety * self.obj.friction
         # the planned forces (palm frame) expressed in the felt contacts' frames
         f_plan = self.nlp.split(self.sol.x)["f"]

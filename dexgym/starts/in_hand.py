@@ -14,7 +14,8 @@
    passes through the reference grasp and ends inside the forward reach. Rolling contacts are reversible (the same
    path backwards retraces the same grasps), so the forward plan exists whenever both rolls did. A command the two
    reaches do not cover is ``out_of_reach``: no start on that line reaches its target (it starts half the command
-   back, and the episode counts as a miss).
+   back, and the episode counts as a miss). A finger that runs out of room on the way lets go
+   (:class:`dexgym.planner.holding.HoldingPlanner`): the episode may start with it lifted off.
 
 Only the fingers of the placement hold the object; the others are parked at ``InHandStart.parked_pose_rad`` (or
 their open pose). The planner reasons about the holding fingers as a hand of their own
@@ -31,7 +32,7 @@ import numpy as np
 from dexgym.hands.model import HandModel, InHandStart
 from dexgym.objects import ObjectSpec
 from dexgym.planner import GraspNLP, GraspSolution, NLPOptions, PlannerWeights, SynergyActuation
-from dexgym.planner.manipulation import SensitivityPlanner
+from dexgym.planner.holding import HoldingPlanner
 from dexgym.planner.pose import angles_of, rotation
 from dexgym.planner.surfaces import make_surface
 
@@ -113,10 +114,12 @@ class StartGrasp:
     """A start grasp of the holding fingers (:class:`InHandStarts`).
 
     Attributes:
-        solution: the grasp of the rolling NLP (the sub-hand's decision vector, parameters with its held contacts).
-        theta: (n_a,) actuated joint angles of the whole hand (parked fingers at their parked pose), rad.
+        solution: the grasp of the holding set's rolling NLP (decision vector, parameters with its held contacts).
+        holding: the fingers that hold the object at the start (names; the placement's, less any released on the
+            way back).
+        theta: (n_a,) actuated joint angles of the whole hand (released fingers lifted, parked ones parked), rad.
         theta_cmd: (n_a,) servo set-points that exert the planned forces (seed 003, eq. 9.27), rad.
-        tau: (n_a,) joint torques of the planned contact forces (parked fingers: 0), N m.
+        tau: (n_a,) joint torques of the planned contact forces (other fingers: 0), N m.
         reference: the reference grasp the start was rolled back from.
         rolled_steps: rolling steps taken back.
         status: ``ok``; ``out_of_reach`` (the hand rolls the object less far forwards and backwards along the
@@ -125,6 +128,7 @@ class StartGrasp:
     """
 
     solution: GraspSolution
+    holding: tuple[str, ...]
     theta: np.ndarray
     theta_cmd: np.ndarray
     tau: np.ndarray
@@ -140,16 +144,18 @@ class InHandStarts:
         hand: the whole hand.
         obj: the object.
         placement: where the hand holds it (default ``hand.in_hand_start(obj.name)``).
+        release: whether the rolls may let a finger go (:class:`dexgym.planner.holding.HoldingPlanner`).
     """
 
-    def __init__(self, hand: HandModel, obj: ObjectSpec, placement: InHandStart | None = None) -> None:
+    def __init__(
+        self, hand: HandModel, obj: ObjectSpec, placement: InHandStart | None = None, release: bool = True
+    ) -> None:
         self.hand, self.obj = hand, obj
         self.placement = placement or hand.in_hand_start(obj.name)
-        self.finger_names = holding_fingers(hand, obj)
+        names = self.placement.fingers or tuple(hand.finger_names)
+        self.finger_names = tuple(n for n in hand.finger_names if n in names)
         self.fingers = np.array([hand.finger_names.index(n) for n in self.finger_names])
         self.sub_hand = hand.sub_hand(self.finger_names)
-        #: actuator indices of the whole hand that the sub-hand drives, in the sub-hand's order
-        self.actuators = holding_actuators(hand, obj)
         #: actuated angles of the whole hand with the parked fingers parked (the holding ones overwritten)
         self.parked_theta = parked_actuated_angles(hand, obj)
         self.synergy = synergy = holding_synergy(hand, obj)
@@ -164,15 +170,19 @@ class InHandStarts:
             synergy=synergy,
             surface=make_surface(obj).with_margin(REFERENCE_EDGE_MARGIN_M),
         )
-        self.rolling_nlp = GraspNLP(
-            self.sub_hand,
+        self.holding = HoldingPlanner(
+            hand,
             obj,
-            options=in_hand_nlp_options(),
+            self.finger_names,
+            in_hand_nlp_options(),
+            self.parked_theta,
+            release=release,
             synergy=synergy,
-            contact_model="rolling",
             pose_weight=SYNERGY_POSE_WEIGHT if synergy is not None else None,
         )
-        self.planner = SensitivityPlanner(self.rolling_nlp, fallback_violation=1e-4, fallback_max_iter=40)
+        #: the rolling NLP and planner of the placement's fingers
+        self.rolling_nlp = self.holding.nlp
+        self.planner = self.holding.current.planner
         self._nominal: GraspSolution | None = None
 
     # ------------------------------------------------------------------ poses
@@ -195,18 +205,18 @@ class InHandStarts:
         p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, mass_kg=mass_kg)
         return nlp.solve(p, self._nominal.x, max_iter=150)
 
-    def roll(self, sol: GraspSolution, delta: np.ndarray) -> list[GraspSolution]:
-        """Roll the object from the grasp ``sol`` by the pose change ``delta`` (6: m, the planner's rad) in
-        :data:`ROLL_STEPS_PER_M` / :data:`ROLL_STEPS_PER_RAD` steps, as far as the grasps stay feasible: the
-        grasps reached, ``sol`` first (the roll reached ``delta`` when it holds every step, :meth:`roll_steps`)."""
+    def roll(self, sol: GraspSolution, delta: np.ndarray) -> list[tuple]:
+        """Roll the object from the reference-set grasp ``sol`` by the pose change ``delta`` (6: m, the planner's
+        rad) in :meth:`roll_steps` steps, as far as the grasps stay feasible (fingers released on the way): the
+        :meth:`HoldingPlanner.snapshot` of every grasp reached, ``sol``'s first."""
         n = self.roll_steps(delta)
         a0 = self.rolling_nlp.pose_of(sol.p)
-        path = [sol]
+        self.holding.start_from(sol)
+        path = [self.holding.snapshot()]
         for k in range(1, n + 1):
-            nxt = self.planner.step(path[-1], a0 + np.asarray(delta, dtype=float) * k / n)
-            if not (nxt.success and nxt.violation < 1e-4):
+            if self.holding.step(a0 + np.asarray(delta, dtype=float) * k / n) == "infeasible":
                 break
-            path.append(nxt)
+            path.append(self.holding.snapshot())
         return path
 
     @staticmethod
@@ -216,7 +226,7 @@ class InHandStarts:
         per = max(np.linalg.norm(delta[:3]) * ROLL_STEPS_PER_M, np.linalg.norm(delta[3:]) * ROLL_STEPS_PER_RAD)
         return max(4, math.ceil(per))
 
-    def command_reach(self, ref: GraspSolution, command: np.ndarray) -> tuple[float, list[GraspSolution]]:
+    def command_reach(self, ref: GraspSolution, command: np.ndarray) -> tuple[float, list[tuple]]:
         """How far the hand rolls the object from ``ref`` along ``command`` (forwards, the fraction of the command
         reached) and against it (the backward path, whose last grasp is ``len(path) - 1`` steps back)."""
         forward = self.roll(ref, command_delta(command))
@@ -232,7 +242,6 @@ class InHandStarts:
         """The start grasp for a reference object pose ``(pos, rot)`` (palm frame) and a command (6: m, rad)."""
         ref = self.reference(pos, rot, mass_kg)
         status = "ok" if ref.success and ref.violation < 1e-5 else "reference_failed"
-        planner, nlp = self.planner, self.rolling_nlp
         reach_forward, backward = self.command_reach(ref, command)
         reach_backward = (len(backward) - 1) / self.roll_steps(command_delta(command, -1.0))
         # the command fits between the backward and forward reach: start mid-way in the slack on either end
@@ -240,24 +249,24 @@ class InHandStarts:
             status = "out_of_reach"
         back = 0.5 * (1.0 - reach_forward + reach_backward) if status != "out_of_reach" else 0.5
         back = min(back, reach_backward)
-        steps = int(round(back * self.roll_steps(command_delta(command, -1.0))))
-        sol = backward[min(steps, len(backward) - 1)]
-        # the start as a clean optimum of the rolling NLP at the pose reached (held contacts its own)
-        final = nlp.solve(sol.p, sol.x, sol.lam_g, sol.lam_x, max_iter=60)
+        steps = min(int(round(back * self.roll_steps(command_delta(command, -1.0)))), len(backward) - 1)
+        sol, fingers, lifted = backward[steps]
+        self.holding.start_from(sol, fingers, lifted)
+        hs = self.holding.current
+        # the start as a clean optimum of its rolling NLP at the pose reached (held contacts its own)
+        final = hs.nlp.solve(sol.p, sol.x, sol.lam_g, sol.lam_x, max_iter=60)
         if final.success and final.violation < 1e-5:
-            sol = planner.hold_own_contacts(final)
-        det = nlp.details(sol.x, sol.p)
-        parts = nlp.split(sol.x)
-        tau = np.zeros(self.hand.n_actuators)
-        tau[self.actuators] = det["tau"]
-        theta_cmd = self.parked_theta.copy()
-        theta = self.parked_theta.copy()
+            self.holding.start_from(hs.planner.hold_own_contacts(final), fingers, lifted)
+        sol = self.holding.sol
+        det = hs.nlp.details(sol.x, sol.p)
+        theta = self.holding.theta()
+        rest = theta.copy()
         if self.synergy is not None:  # every servo follows the synergies; the parked fingers go to their references
             from dexgym.hands.synergy import synergy_actuation
 
             full = synergy_actuation(self.hand)
-            theta_cmd = full.mean + full.matrix.T @ parts["sigma"]
-            theta = theta_cmd.copy()
-        theta_cmd[self.actuators] = det["theta_cmd"]
-        theta[self.actuators] = parts["theta"]
-        return StartGrasp(sol, theta, theta_cmd, tau, ref, steps, status)
+            rest = full.mean + full.matrix.T @ hs.nlp.split(sol.x)["sigma"]
+            theta = self.holding.whole(hs.nlp.split(sol.x)["theta"], rest)
+        theta_cmd = self.holding.whole(det["theta_cmd"], rest)
+        tau = self.holding.whole(det["tau"], np.zeros(self.hand.n_actuators))
+        return StartGrasp(sol, self.holding.holding_names, theta, theta_cmd, tau, ref, steps, status)
