@@ -5,8 +5,9 @@ step of expert episodes --
 
 * grasps: ``grasp_qp`` on ``dexgym/Grasp-v0`` (cylinder, sphere, box, bottle) and ``hold_qp`` on
   ``dexgym/HoldForce-v0`` (cylinder, sphere, box): closing from the open hand and holding;
-* manipulations: ``sensitivity_planner`` on ``dexgym/Translate-v0``, ``Rotate-v0`` and ``TranslateRotate-v0``
-  with the seed-002 cylinder and the slim cylinder (``dexgym.envs.in_hand.SLIM_CYLINDER``).
+* manipulations: ``sensitivity_planner`` (rolling contacts) on ``dexgym/Translate-v0``, ``Rotate-v0`` and
+  ``TranslateRotate-v0`` with the seed-002 cylinder and the slim cylinder (``dexgym.envs.in_hand.SLIM_CYLINDER``):
+  every family of every task (6 + 6 + 18), so that the synergies span every commanded direction.
 
 As seed 002 (section 3.4, figure 3-6) the two sets are composed into one *mixed* set; PCA of it is the shipped
 fit. The explained-variance tables (grasp only, manipulation only, mixed: the analogues of tables 3-7 and 3-9)
@@ -29,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import format_table, write_json  # noqa: E402
 
 import dexgym  # noqa: E402, F401
-from dexgym.envs.in_hand import SLIM_CYLINDER, SLIM_START_OFFSET_M  # noqa: E402
+from dexgym.envs.in_hand import SLIM_CYLINDER, TASK_FAMILIES  # noqa: E402
 from dexgym.experts import make_expert  # noqa: E402
 from dexgym.hands.synergy import fit_synergies  # noqa: E402
 
@@ -60,19 +61,21 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a few episodes per source (a smoke run)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="where to write the fit (.npz)")
     args = parser.parse_args()
-    n_grasp, n_hold, n_manip = (2, 1, 2) if args.quick else (8, 4, 8)
+    n_grasp, n_hold, n_manip = (2, 1, 1) if args.quick else (8, 4, 2)
     t0 = time.time()
     grasp, manip = {}, {}
     for obj in ("cylinder", "sphere", "box", "bottle"):
         grasp[f"grasp_qp/Grasp-v0/{obj}"] = references("dexgym/Grasp-v0", "grasp_qp", n_grasp, 100, object=obj)
     for obj in ("cylinder", "sphere", "box"):
         grasp[f"hold_qp/HoldForce-v0/{obj}"] = references("dexgym/HoldForce-v0", "hold_qp", n_hold, 200, object=obj)
-    for env_id in ("dexgym/Translate-v0", "dexgym/Rotate-v0", "dexgym/TranslateRotate-v0"):
-        name = env_id.split("/")[1]
-        manip[f"sensitivity_planner/{name}/cylinder"] = references(env_id, "sensitivity_planner", n_manip, 300)
-        manip[f"sensitivity_planner/{name}/slim_cylinder"] = references(
-            env_id, "sensitivity_planner", n_manip, 400, object=SLIM_CYLINDER, start_offset_m=SLIM_START_OFFSET_M
-        )
+    tasks = {"translate": "dexgym/Translate-v0", "rotate": "dexgym/Rotate-v0", "combined": "dexgym/TranslateRotate-v0"}
+    for task, env_id in tasks.items():
+        for k, family in enumerate(TASK_FAMILIES[task]):
+            for obj_name, obj in (("cylinder", "cylinder"), ("slim_cylinder", SLIM_CYLINDER)):
+                manip[f"sensitivity_planner/{task}/{family}/{obj_name}"] = references(
+                    env_id, "sensitivity_planner", n_manip, 300 + 10 * k, object=obj, families=(family,)
+                )
+            print(f"  {task} {family}: {sum(len(v) for v in manip.values())} manipulation samples", flush=True)
     sources = {k: len(v) for k, v in {**grasp, **manip}.items()}
     sets = {
         "grasp": np.concatenate(list(grasp.values())),

@@ -21,10 +21,9 @@ from dexgym.transforms import mat_to_quat, quat_to_mat
 DEG = np.pi / 180.0
 AXES = "xyz"
 
-#: A slimmer cylinder (r = 1.5 cm, the seed-002 cylinder's height and density) that the DLR/HIT II can move
-#: in hand, and the start offset (palm frame) where its grasp keeps every joint clear of its limits.
+#: A slimmer cylinder (r = 1.5 cm, the seed-002 cylinder's height and density); where the hand holds it for the
+#: in-hand tasks is the hand's data (``HandModel.in_hand_starts["slim_cylinder"]``).
 SLIM_CYLINDER = ObjectSpec("slim_cylinder", "cylinder", (0.015, 0.065), 0.0375)
-SLIM_START_OFFSET_M = (0.0, 0.0, 0.0)
 
 #: task -> families; a family names the commanded axes: "x" translate along x, "rx" rotate about x,
 #: "xy" translate along x and y, "rxrz" rotate about x and z, "z+rx" translate along z and rotate about x.
@@ -52,16 +51,26 @@ def family_axes(family: str) -> tuple[list[int], list[int]]:
 class InHandEnv(DexHandEnv):
     """Move a grasped object by a commanded displacement and/or rotation, keeping the grasp.
 
-    **Initial state** -- a *settled grasp* of the object (default the seed-002 cylinder, r = 3 cm,
-    h = 13 cm, 150 g, mu = 0.3) at the hand's grasp centre (seed 002: (-0.06, 0, 0.20) m in the
-    wrist frame) plus the base env's pose/mass noise: the grasp of seed 002's NLP (eqs. 4.8-4.14,
-    :class:`dexgym.planner.GraspNLP`, solved by ipopt for the drawn pose) is placed kinematically
-    (fingertips on the surface), its contact forces are commanded (position mode: servo set-points
-    ``theta + tau / kp``, seed 003 eq. 9.27; torque mode: ``tau + g(q)``) and the hand settles for
-    ``settle_s`` = 0.25 s under gravity. A synergy hand (``hand="dlr_hit2_synergy"``) is settled by the
-    NLP restricted to its synergy subspace, so its first action already holds. Should the grasp not
-    hold (the object moves over 5 mm or the thumb and two fingers do not all touch) another pose is
-    drawn (up to ``settle_attempts``). ``info["settle_action"]`` (at reset) is the action that holds it.
+    **Initial state** -- a *settled grasp* of the object (default the seed-002 cylinder, r = 3 cm, h = 13 cm,
+    150 g, mu = 0.3) chosen for the episode's command (:mod:`dexgym.starts.in_hand`): the object is placed where
+    the hand holds it with the most room to move (``HandModel.in_hand_start``: for the DLR/HIT II and the seed-002
+    cylinder 7.7 mm nearer the fingers' side, tilted 50 deg about the wrist x axis, the grasp keeping every joint
+    >= 6 deg inside its limits -- upright at the seed-002 centre every grasp has the proximal flexions at their
+    limits), plus the pose noise (``object_pos_noise_m`` default 2 mm per axis, ``object_yaw_noise_rad`` 3 deg)
+    and the mass noise; the seed-002 grasp NLP (eqs. 4.8-4.14, :class:`dexgym.planner.GraspNLP`) gives the
+    reference grasp there, and the start is that grasp rolled back along the command so that the commanded
+    motion fits between what the hand reaches forwards and backwards (contacts rolling without slipping). The
+    grasp is placed kinematically, its contact forces are commanded through the servo set-points
+    (``theta + tau / kp``, seed 003 eq. 9.27; torque mode ``tau + g(q)``) and the hand settles for ``settle_s`` =
+    0.25 s under gravity. Should it not hold (the object moves over 5 mm, or the thumb and two holding fingers do
+    not touch) another pose is drawn (up to ``settle_attempts``). ``info["settle_action"]`` (at reset) is the
+    action that holds it; ``info["start_status"]`` is ``ok``, ``out_of_reach`` (no start on the command's line
+    reaches its target: the episode is a miss for any policy that keeps the grasp) or ``reference_failed``.
+
+    **Physics**: MuJoCo's no-slip pass is on (``noslip=True`` by default, :data:`dexgym.scene.NOSLIP_ITERATIONS`):
+    contacts stick inside their friction cones, as the planner's rolling contacts assume; without it the soft
+    friction creeps (``benchmarks/friction_creep.py``). Elliptic cones, implicitfast, 2 ms steps
+    (:func:`dexgym.scene.set_solver_options`); condim-3 fingertip contacts (no rolling resistance).
 
     **Command** (``obs["goal"]``, palm = wrist frame, relative to the settled pose):
     ``goal[0:3]`` the displacement (m), ``goal[3:6]`` rotation angles (rad) about the palm x, y, z axes
@@ -95,17 +104,16 @@ class InHandEnv(DexHandEnv):
     ``slip_distance_m``, ``n_tip_contacts``, ``thumb_contact``, ``settle_action`` (at reset),
     ``settle_attempts``.
 
-    **Workspace** (measured with the planner's NLP, see ``benchmarks/manipulation_table.py``): the seed-002
-    cylinder (6 cm across) spans about the largest opening of the DLR/HIT II's thumb and fingers. Every
-    five-fingertip grasp of it at the seed-002 centre has the four fingers' proximal flexion at its 5 deg limit
-    and the thumb's a/a near its -15 deg limit (no grasp exists with the flexions 3 deg inside their limits), so
-    with contacts that stick -- as they must to carry the object -- only a few of the commanded directions are
-    open (lowering it, -y; moving it along the fingers, +z). ``object=SLIM_CYLINDER,
-    start_offset_m=SLIM_START_OFFSET_M`` (r = 1.5 cm, 1 cm lower) is a set-up where the hand has room.
+    **Workspace** (``benchmarks/manipulation_table.py``, ``benchmarks/in_hand_workspace.py``): the seed-002 cylinder
+    (6 cm across) spans about the largest opening of the DLR/HIT II's thumb and fingers; which commands the hand
+    reaches by rolling is measured there, and a command it cannot reach is reported (``start_status``), not
+    dropped from the draw.
 
     Episode: ``episode_seconds`` = 4 s (100 steps at 25 Hz). Shared kwargs: see :class:`DexHandEnv`.
 
-    Version history: v0 -- initial release.
+    Version history: v0 -- initial release; revised before any release (2026-12-17): the start is the placement's
+    grasp fitted to the command (was: the grasp at the seed-002 centre), the no-slip pass on, smaller pose noise,
+    ``info["start_status"]``.
 
     Args:
         task: ``translate``, ``rotate`` or ``combined``.
@@ -113,7 +121,7 @@ class InHandEnv(DexHandEnv):
             above is accepted, whatever the task.
         translation_range_m: (low, high) magnitude of a commanded translation per axis (m).
         rotation_range_rad: (low, high) magnitude of a commanded rotation per axis (rad).
-        start_offset_m: offset (palm frame, m) of the object's start from the hand's grasp centre.
+        start_offset_m: offset (palm frame, m) of the object's reference pose from the hand's in-hand placement.
         **kwargs: :class:`DexHandEnv` kwargs (hand, object, obs_mode, control, ...).
     """
 
