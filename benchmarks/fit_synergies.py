@@ -13,7 +13,7 @@ As seed 002 (section 3.4, figure 3-6) the two sets are composed into one *mixed*
 fit. The explained-variance tables (grasp only, manipulation only, mixed: the analogues of tables 3-7 and 3-9)
 are printed and written to ``benchmarks/results/synergies.json``.
 
-Usage: ``python benchmarks/fit_synergies.py [--quick] [--out PATH]``.
+Usage: ``python benchmarks/fit_synergies.py [--quick] [--manip-episodes N] [--out PATH]``.
 """
 
 from __future__ import annotations
@@ -60,8 +60,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a few episodes per source (a smoke run)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="where to write the fit (.npz)")
+    parser.add_argument("--manip-episodes", type=int, default=1, help="episodes per in-hand family and object")
     args = parser.parse_args()
-    n_grasp, n_hold, n_manip = (2, 1, 1) if args.quick else (8, 4, 2)
+    n_grasp, n_hold = (2, 1) if args.quick else (8, 4)
+    n_manip = args.manip_episodes
     t0 = time.time()
     grasp, manip = {}, {}
     for obj in ("cylinder", "sphere", "box", "bottle"):

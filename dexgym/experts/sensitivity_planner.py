@@ -102,7 +102,7 @@ class SensitivityPlannerExpert(ExpertBase):
         leash_m: float = 0.0015,
         leash_rad: float = 1.5 * DEG,
         retries: int = 2,
-        max_rejections: int = 8,
+        max_rejections: int = 4,
         release: bool = True,
         force_method: str = "plan",
         mu_safety: float = 0.7,
@@ -322,7 +322,8 @@ class SensitivityPlannerExpert(ExpertBase):
         if self.rejections >= self.max_rejections:
             status = "stopped"  # the target lies outside what the hand reaches by rolling: hold the last grasp
         else:
-            status = self.holding.step(a_ref + self.integral)
+            # a finger may let go on the first infeasible step (not again while the reference waits at the same pose)
+            status = self.holding.step(a_ref + self.integral, release=self.rejections == 0)
             if status == "infeasible":
                 self.rejections += 1
                 self.infeasible_steps += 1

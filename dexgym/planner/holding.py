@@ -162,8 +162,9 @@ class HoldingPlanner:
     def feasible(sol: GraspSolution) -> bool:
         return bool(sol.success and sol.violation < FEASIBLE_VIOLATION and np.all(np.isfinite(sol.x)))
 
-    def step(self, a_new: np.ndarray) -> str:
-        """Step the plan towards the pose ``a_new`` (retries halve the step; then a finger may be released).
+    def step(self, a_new: np.ndarray, release: bool = True) -> str:
+        """Step the plan towards the pose ``a_new`` (retries halve the step; then, if ``release`` and the planner
+        allows it, a finger may be released).
 
         Returns the status: the planner's (``corrected``, ``predicted``, ipopt's for a fallback),
         ``released:<finger>`` when a finger let go on the way, or ``infeasible`` (the plan stays where it was).
@@ -172,7 +173,7 @@ class HoldingPlanner:
         if new is not None:
             self.sol = new
             return "resolved" if self.current.planner.method == "resolve" else new.status
-        if not self.release:
+        if not (self.release and release):
             return "infeasible"
         for finger in self._release_order():
             reduced = tuple(int(i) for i in self.current.fingers if i != finger)
