@@ -361,3 +361,34 @@ def test_bad_arguments(hand, nlp):
         NLPOptions(mu_safety=1.5)
     with pytest.raises(ValueError, match="guess_points_obj"):
         make_surface(ObjectSpec("b", "box", (0.02, 0.02, 0.02), 0.1))
+
+
+def test_holding_planner_lets_a_blocked_finger_go(starts, held):
+    """Lowering the cylinder 4 mm (-y) while lifting it 5 mm (+z) drives a finger to its joint limit: the plan of all
+    five fingers stops there, the holding planner lets that finger go (never the thumb), lifts it off and goes on
+    with the others; the released fingertip is clear of the object."""
+    from dexgym.planner.holding import LIFT_M
+    from dexgym.starts.in_hand import command_delta
+
+    command = np.array([0.0, -0.004, 0.005, 0.0, 0.0, 0.0])
+    starts.holding.release = False
+    try:
+        stuck = starts.roll(held, command_delta(command))
+    finally:
+        starts.holding.release = True
+    steps = starts.roll_steps(command_delta(command))
+    assert len(stuck) - 1 < steps  # blocked without releasing
+    path = starts.roll(held, command_delta(command))
+    assert len(path) > len(stuck)
+    sol, fingers, lifted = path[-1]
+    assert len(fingers) < 5 and 0 in fingers and lifted and 0 not in lifted
+    hold = starts.holding
+    hold.start_from(sol, fingers, lifted)
+    theta = hold.theta()
+    kin = HandKinematics(hold.hand)
+    tips = kin.fingertip_positions(hold.hand.coupling_matrix() @ theta)
+    nlp = hold.nlp
+    pos, rot = nlp.planned_pose(sol.x, sol.p)[:3], nlp.object_rotation(sol.p, sol.x)
+    for finger in lifted:
+        gap = nlp.obj.surface_distance((tips[finger] - pos) @ rot)[0] - hold.hand.fingers[finger].tip_radius_m
+        assert gap > 0.5 * LIFT_M
