@@ -8,14 +8,19 @@ farther from the surface's edges: :data:`dexgym.starts.in_hand.REFERENCE_MARGINS
 with the index, middle and ring fingers (the little finger parked). Five fingers are shipped where they reach
 5 deg.
 
-Then (``--refine``, default on) the placement is refined for what the in-hand tasks ask of it: the start grasp is
+Then (``--refine``) the placement can be refined for what the in-hand tasks ask of it: the start grasp is
 the reference grasp rolled back along the command (:mod:`dexgym.starts.in_hand`), so a command is planned when
 the hand's forward and backward reach along it from the reference grasp cover it. A cross-entropy search
 over the placement (object offset and angles, from the max-min placement) maximises the share of commands
 (drawn as the three in-hand tasks draw them) planned so, the least joint margin breaking ties.
 
 Writes ``benchmarks/results/in_hand_workspace.json``; prints a table and the ``InHandStart`` lines.
-Usage: ``python benchmarks/in_hand_workspace.py [--objects cylinder slim_cylinder ...] [--starts N] [--no-refine]``.
+The shipped placements are the max-min ones: measured on the seed-002 cylinder (36 commands, 12 per task), the
+refinement raised the share without finger releases from 0.79 to 0.83 of 24 commands, and with releases
+(:class:`dexgym.planner.holding.HoldingPlanner`, what the tasks use) both placements plan 1.0 / 1.0 / 0.83 of
+the translations / rotations / combinations (diagnostic runs, 2026-12-17).
+
+Usage: ``python benchmarks/in_hand_workspace.py [--objects cylinder slim_cylinder ...] [--starts N] [--refine]``.
 """
 
 from __future__ import annotations
@@ -107,7 +112,7 @@ def main() -> None:
     parser.add_argument("--hand", default="dlr_hit2")
     parser.add_argument("--objects", nargs="+", default=["cylinder", "slim_cylinder", "bottle", "sphere"])
     parser.add_argument("--starts", type=int, default=10)
-    parser.add_argument("--no-refine", dest="refine", action="store_false", help="only the max-min search")
+    parser.add_argument("--refine", action="store_true", help="refine the max-min placement (see the docstring)")
     parser.add_argument("--commands", type=int, default=12, help="commands per task for the refinement")
     parser.add_argument("--iterations", type=int, default=5)
     parser.add_argument("--population", type=int, default=8)

@@ -28,8 +28,8 @@
    cylinder (``dexgym.envs.in_hand.SLIM_CYLINDER``, r = 1.5 cm).
 
 Writes ``benchmarks/results/manipulation_table.json`` and PNG plots under ``benchmarks/results/manipulation_table/``.
-Usage: ``python benchmarks/manipulation_table.py [--quick] [--trials N] [--workers W]`` (default 50 trials per
-category, 2 workers: about 15 minutes on 2 cores; ``--quick``: 6 trials, a smoke run).
+Usage: ``python benchmarks/manipulation_table.py [--quick] [--trials N] [--workers W] [--hands ...] [--setups ...]
+[--no-ratio]`` (default 50 trials per category, both hands and set-ups, 2 workers; ``--quick``: 6 trials).
 """
 
 from __future__ import annotations
@@ -245,11 +245,11 @@ def run_trials(job: tuple[str, str, str, list[int]]) -> list[dict[str, Any]]:
     return out
 
 
-def table(trials: dict[str, list[dict[str, Any]]], key: str) -> list[dict[str, Any]]:
+def table(trials: dict[str, list[dict[str, Any]]], key: str, hands: tuple[str, ...] = HANDS) -> list[dict[str, Any]]:
     rows = []
     for cat in [*CATEGORIES, "average"]:
         row: dict[str, Any] = {"category": cat}
-        for hand in HANDS:
+        for hand in hands:
             if cat == "average":
                 res = [t for c in CATEGORIES for t in trials[f"{hand}/{c}"]]
             else:
@@ -267,20 +267,20 @@ def table(trials: dict[str, list[dict[str, Any]]], key: str) -> list[dict[str, A
 OUTCOMES = ("success", "infeasible", "dropped", "slipped", "stalled", "inaccurate")
 
 
-def outcome_rows(trials: dict[str, list[dict[str, Any]]]) -> list[dict[str, Any]]:
+def outcome_rows(trials: dict[str, list[dict[str, Any]]], hands: tuple[str, ...] = HANDS) -> list[dict[str, Any]]:
     """Counts of each episode outcome per hand and category."""
     rows = []
-    for hand in HANDS:
+    for hand in hands:
         for cat in CATEGORIES:
             res = trials[f"{hand}/{cat}"]
             rows.append({"hand": hand, "category": cat, **{o: sum(t["outcome"] == o for t in res) for o in OUTCOMES}})
     return rows
 
 
-def executed_over_planned(trials: dict[str, list[dict[str, Any]]]) -> str:
+def executed_over_planned(trials: dict[str, list[dict[str, Any]]], hands: tuple[str, ...] = HANDS) -> str:
     """Per hand: the share of planned episodes that the simulated hand executed."""
     parts = []
-    for hand in HANDS:
+    for hand in hands:
         res = [t for c in CATEGORIES for t in trials[f"{hand}/{c}"] if t["planned"]]
         rate = sum(t["success"] for t in res) / len(res) if res else float("nan")
         parts.append(f"{hand} {rate:.2f} of {len(res)}")
@@ -340,7 +340,11 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="6 trials per category, 30 grasp poses (a smoke run)")
     parser.add_argument("--trials", type=int, default=None, help="trials per category and hand (default 50)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes for the MuJoCo trials")
+    parser.add_argument("--hands", nargs="+", default=list(HANDS), choices=list(HANDS))
+    parser.add_argument("--setups", nargs="+", default=list(SETUPS), choices=list(SETUPS))
+    parser.add_argument("--no-ratio", dest="ratio", action="store_false", help="skip the objective-ratio part")
     args = parser.parse_args()
+    hands, setups = tuple(args.hands), tuple(args.setups)
     n_trials = args.trials or (6 if args.quick else 50)
     n_poses = 30 if args.quick else 100
     t_start = time.time()
@@ -352,8 +356,8 @@ def main() -> None:
         "rolling_y_down_3mm_rx_4deg": (None, np.array([0, -0.003, 0, np.radians(4.0), 0, 0]), ("dlr_hit2",)),
     }
     ratio: dict[str, Any] = {}
-    for name, (a0, delta, hands) in scenarios.items():
-        for hand in hands:
+    for name, (a0, delta, scenario_hands) in scenarios.items() if args.ratio else ():
+        for hand in scenario_hands:
             key = f"{name}/{hand}"
             ratio[key] = ratio_scenario(hand, a0, delta, n_poses, rolling=a0 is None)
             sc = ratio[key]
@@ -371,15 +375,15 @@ def main() -> None:
 
     # 3: Table 5-20
     jobs = []
-    for setup in SETUPS:
-        for hand in HANDS:
+    for setup in setups:
+        for hand in hands:
             for c_index, cat in enumerate(CATEGORIES):
                 seeds = [SEED_BASE + 1000 * c_index + k for k in range(n_trials)]
                 half = (len(seeds) + 1) // 2
                 for part in (seeds[:half], seeds[half:]):
                     if part:
                         jobs.append((setup, hand, cat, part))
-    results: dict[str, dict[str, list]] = {s: {f"{h}/{c}": [] for h in HANDS for c in CATEGORIES} for s in SETUPS}
+    results: dict[str, dict[str, list]] = {s: {f"{h}/{c}": [] for h in hands for c in CATEGORIES} for s in setups}
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
         for job, res in zip(jobs, pool.map(run_trials, jobs), strict=True):
             results[job[0]][f"{job[1]}/{job[2]}"].extend(res)
@@ -389,22 +393,23 @@ def main() -> None:
         ("planned", "planned, rolling contacts"),
         ("planned_free", "planned, free contacts (thesis sense)"),
     )
-    for setup in SETUPS:
+    for setup in setups:
         for key, label in measures:
-            rows = table(results[setup], key)
+            rows = table(results[setup], key, hands)
             tables[f"{setup}/{key}"] = rows
             print(f"\nTable 5-20, {setup}, {label} -- success rate [95 % Wilson interval]:")
-            print(format_table(rows, ["category", *HANDS, "thesis_full", "thesis_synergy"]))
-        rows = outcome_rows(results[setup])
+            print(format_table(rows, ["category", *hands, "thesis_full", "thesis_synergy"]))
+        rows = outcome_rows(results[setup], hands)
         outcomes[setup] = rows
-        print(f"\n{setup}: outcomes of every episode (executed / planned = {executed_over_planned(results[setup])})")
+        ratio_text = executed_over_planned(results[setup], hands)
+        print(f"\n{setup}: outcomes of every episode (executed / planned = {ratio_text})")
         print(format_table(rows, ["hand", "category", *OUTCOMES]))
 
     files = plots(ratio, RESULTS_DIR / "manipulation_table")
-    slim = results["slim_cylinder"]
     expert_ms = {}
-    for h in HANDS:
-        expert_ms[h] = float(np.median([t["expert_step_time_median_s"] for c in CATEGORIES for t in slim[f"{h}/{c}"]]))
+    for h in hands:
+        times = [t["expert_step_time_median_s"] for s_ in setups for c in CATEGORIES for t in results[s_][f"{h}/{c}"]]
+        expert_ms[h] = float(np.median(times))
     path = write_json(
         "manipulation_table",
         {

@@ -268,4 +268,3 @@ class HoldingPlanner:
         out = self.theta() if rest is None else np.array(rest, dtype=float)
         out[self.current.actuators] = values
         return out
-
