@@ -61,8 +61,8 @@ def planned_share(hand, obj, placement, commands) -> float:
     from dexgym.starts.in_hand import InHandStarts, command_delta
 
     starts = InHandStarts(hand, obj, placement)
-    pos, rot = starts.reference_pose(np.asarray(hand.mount_rot, dtype=float).T)
-    ref = starts.reference(pos, rot)
+    palm_rot0 = np.asarray(hand.mount_rot, dtype=float).T
+    ref = starts.reference(*starts.reference_pose(palm_rot0), palm_rot0)
     if not (ref.success and ref.violation < 1e-5):
         return 0.0
     ok = 0

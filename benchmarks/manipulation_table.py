@@ -100,7 +100,8 @@ def ratio_scenario(hand_name: str, a0: np.ndarray | None, delta: np.ndarray, n_p
     if rolling:
         hand = make_hand(hand_name)
         starts = InHandStarts(hand, make_object("cylinder"))
-        start = starts.reference(*starts.reference_pose(np.asarray(hand.mount_rot, dtype=float).T))
+        palm_rot0 = np.asarray(hand.mount_rot, dtype=float).T
+        start = starts.reference(*starts.reference_pose(palm_rot0), palm_rot0)
         nlp = starts.rolling_nlp
         a0 = nlp.pose_of(start.p)
     else:

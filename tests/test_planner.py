@@ -169,7 +169,8 @@ def rolling(starts):
 @pytest.fixture(scope="module")
 def held(starts):
     """The reference grasp as the start of a rolling manipulation (its held contacts its own)."""
-    sol = starts.reference(*starts.reference_pose(np.asarray(starts.hand.mount_rot, dtype=float).T))
+    palm_rot0 = np.asarray(starts.hand.mount_rot, dtype=float).T
+    sol = starts.reference(*starts.reference_pose(palm_rot0), palm_rot0)
     assert sol.success and sol.violation < 1e-6, sol.status
     return sol
 

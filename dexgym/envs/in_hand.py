@@ -259,7 +259,7 @@ class InHandEnv(DexHandEnv):
         holds."""
         m, d, sc = self.model, self.data, self.scene
         pos, rot = self._object_pose_palm()
-        start = self.starts().grasp(pos, rot, self._command, mass_kg=self.object_mass_kg())
+        start = self.starts().grasp(pos, rot, self._command, self._palm_rot_t, mass_kg=self.object_mass_kg())
         self._start_status = start.status
         if start.status == "reference_failed":
             return False

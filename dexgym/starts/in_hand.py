@@ -1,11 +1,11 @@
 """The in-hand tasks' start grasp: the hand's most dexterous grasp of the object, rolled back along the command.
 
-1. **Reference grasp.** The object at the hand's in-hand placement (:class:`dexgym.hands.InHandStart`: measured by
-   ``benchmarks/in_hand_workspace.py`` as the pose whose grasp keeps the smallest joint margin largest) plus the
-   episode's pose noise; the grasp is the seed-002 NLP's optimum (eqs. 4.8-4.14) with every kinematic inequality
-   a margin inside its bound (:data:`REFERENCE_MARGINS`; joints at least half the placement's margin inside their
-   limits) and the joint-range index (eq. 4.7) weighted up (:data:`REFERENCE_WEIGHTS`), so that the joints sit
-   near the middle of their ranges.
+1. **Reference grasp.** At the hand's in-hand placement (:class:`dexgym.hands.InHandStart`: measured by
+   ``benchmarks/in_hand_workspace.py`` as the object pose whose grasp keeps the smallest joint margin largest) the
+   grasp is the seed-002 NLP's optimum (eqs. 4.8-4.14) with every kinematic inequality a margin inside its bound
+   (:data:`REFERENCE_MARGINS`; every joint at least 5 deg inside its limits, :data:`REFERENCE_MARGIN_FRACTION`)
+   and the joint-range index (eq. 4.7) weighted up (:data:`REFERENCE_WEIGHTS`). The episode's pose noise moves
+   the object from there by rolling (the nominal grasp's margins absorb it).
 2. **Start grasp.** The commanded motion is fitted around it: from the reference grasp the object is rolled
    (contacts rolling without slipping, :mod:`dexgym.planner.contacts`) forwards along the command and backwards
    against it, each as far as the grasps stay feasible (joint limits, cones, torques...). When the two reaches
@@ -44,8 +44,9 @@ REFERENCE_MARGINS = (0.5 * DEG, 30.0 * DEG, 0.003)
 REFERENCE_EDGE_MARGIN_M = 0.006
 #: objective weights of the reference grasp: the joint-range index (eq. 4.7) weighted up
 REFERENCE_WEIGHTS = PlannerWeights(joint_range=10.0)
-#: the reference grasp keeps at least this fraction of the placement's joint margin (the rest absorbs pose noise)
-REFERENCE_MARGIN_FRACTION = 0.5
+#: the nominal reference grasp keeps at least this fraction of the placement's joint margin (5 deg of the DLR/HIT II's
+#: 5.8 deg on the seed-002 cylinder)
+REFERENCE_MARGIN_FRACTION = 0.86
 #: least normal force of every holding contact while the object is moved (N). Measured (the workspace benchmark's
 #: command set on the seed-002 cylinder): with 0.5 N on every finger 64 % of the commands are planned, the
 #: fingers whose normals push the object against its weight making the forces infeasible long before any joint
@@ -170,6 +171,7 @@ class InHandStarts:
             synergy=synergy,
             surface=make_surface(obj).with_margin(REFERENCE_EDGE_MARGIN_M),
         )
+        self.release = release
         self.holding = HoldingPlanner(
             hand,
             obj,
@@ -183,7 +185,7 @@ class InHandStarts:
         #: the rolling NLP and planner of the placement's fingers
         self.rolling_nlp = self.holding.nlp
         self.planner = self.holding.current.planner
-        self._nominal: GraspSolution | None = None
+        self._nominal: tuple | None = None
 
     # ------------------------------------------------------------------ poses
     def reference_pose(self, palm_rot0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -193,17 +195,22 @@ class InHandStarts:
         return pos, rotation(np.asarray(self.placement.object_angles_rad)) @ np.asarray(palm_rot0, dtype=float)
 
     # ------------------------------------------------------------------ grasps
-    def _solve_reference(self, pos: np.ndarray, rot: np.ndarray, mass_kg: float) -> GraspSolution:
-        nlp = self.reference_nlp
-        if self._nominal is None:  # the reference grasp at the nominal placement, from postures between open/closed
+    def nominal_reference(self, palm_rot0: np.ndarray, mass_kg: float) -> GraspSolution:
+        """The reference grasp at the nominal placement (the object's nominal orientation ``palm_rot0``), as the start
+        of a rolling plan: the NLP of the placement's fingers with every kinematic margin (solved once per mass and
+        orientation, from postures between the open and closed poses)."""
+        key = (tuple(np.round(np.asarray(palm_rot0, dtype=float).ravel(), 12)), round(float(mass_kg), 12))
+        if self._nominal is None or self._nominal[0] != key:
+            nlp = self.reference_nlp
+            pos, rot = self.reference_pose(palm_rot0)
             p0 = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, mass_kg=mass_kg)
             pinv = np.linalg.pinv(nlp.C)
             t_open, t_close = pinv @ self.sub_hand.open_pose, pinv @ self.sub_hand.close_pose
             tries = [nlp.solve(p0, nlp.initial_guess(t_open + f * (t_close - t_open), p0)) for f in (0.1, 0.25, 0.4)]
             good = [s for s in tries if s.success]
-            self._nominal = min(good or tries, key=lambda s: (not s.success, s.objective))
-        p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, mass_kg=mass_kg)
-        return nlp.solve(p, self._nominal.x, max_iter=150)
+            best = min(good or tries, key=lambda s: (not s.success, s.objective))
+            self._nominal = (key, self.planner.anchored(best, self.reference_nlp))
+        return self._nominal[1]
 
     def roll(self, sol: GraspSolution, delta: np.ndarray) -> list[tuple]:
         """Roll the object from the reference-set grasp ``sol`` by the pose change ``delta`` (6: m, the planner's
@@ -233,14 +240,45 @@ class InHandStarts:
         backward = self.roll(ref, command_delta(command, -1.0))
         return (len(forward) - 1) / self.roll_steps(command_delta(command)), backward
 
-    def reference(self, pos: np.ndarray, rot: np.ndarray, mass_kg: float | None = None) -> GraspSolution:
-        """The reference grasp at ``(pos, rot)`` as the start of a rolling plan (held contacts its own)."""
+    def reference(
+        self, pos: np.ndarray, rot: np.ndarray, palm_rot0: np.ndarray, mass_kg: float | None = None
+    ) -> GraspSolution:
+        """The reference grasp at the object pose ``(pos, rot)`` (palm frame; near the placement of the nominal
+        orientation ``palm_rot0``): the nominal reference grasp rolled there (the pose noise moves the object in
+        the hand, the margins of the nominal grasp absorbing it), its pose parameter re-based so that ``a = (pos,
+        0)`` and ``R0 = rot``. Where the roll does not reach (rare) the NLP is solved at the pose itself."""
         mass = self.obj.total_mass_kg if mass_kg is None else float(mass_kg)
-        return self.planner.anchored(self._solve_reference(pos, rot, mass), self.reference_nlp)
+        nominal = self.nominal_reference(palm_rot0, mass)
+        nlp = self.rolling_nlp
+        a0 = nlp.pose_of(nominal.p)
+        rot0 = np.asarray(nominal.p[nlp.layout.p["rot0"]]).reshape(3, 3)
+        delta = np.concatenate([np.asarray(pos, dtype=float) - a0[:3], angles_of(np.asarray(rot) @ rot0.T)])
+        self.holding.release = False
+        try:
+            path = self.roll(nominal, delta)
+        finally:
+            self.holding.release = self.release
+        sol = path[-1][0]
+        if len(path) - 1 < self.roll_steps(delta):  # not reached: the grasp of the pose itself
+            p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, *nlp.held_contacts(sol.x, sol.p), mass_kg=mass)
+            sol = self.planner.hold_own_contacts(nlp.solve(p, sol.x, max_iter=150))
+        p = nlp.with_pose(sol.p, np.concatenate([pos, np.zeros(3)]))
+        p[nlp.layout.p["rot0"]] = np.asarray(nlp.object_rotation(sol.p, sol.x)).reshape(9)
+        if nlp.pose_weight is not None:  # a pose-free grasp: its planned pose is the new reference
+            p[nlp.layout.p["a"][:3]] = nlp.planned_pose(sol.x, sol.p)[:3]
+        return self.planner.hold_own_contacts(nlp.solve(p, sol.x, sol.lam_g, sol.lam_x, max_iter=60))
 
-    def grasp(self, pos: np.ndarray, rot: np.ndarray, command: np.ndarray, mass_kg: float | None = None) -> StartGrasp:
-        """The start grasp for a reference object pose ``(pos, rot)`` (palm frame) and a command (6: m, rad)."""
-        ref = self.reference(pos, rot, mass_kg)
+    def grasp(
+        self,
+        pos: np.ndarray,
+        rot: np.ndarray,
+        command: np.ndarray,
+        palm_rot0: np.ndarray,
+        mass_kg: float | None = None,
+    ) -> StartGrasp:
+        """The start grasp for a reference object pose ``(pos, rot)`` (palm frame; the nominal orientation
+        ``palm_rot0``) and a command (6: m, rad)."""
+        ref = self.reference(pos, rot, palm_rot0, mass_kg)
         status = "ok" if ref.success and ref.violation < 1e-5 else "reference_failed"
         reach_forward, backward = self.command_reach(ref, command)
         reach_backward = (len(backward) - 1) / self.roll_steps(command_delta(command, -1.0))
