@@ -262,10 +262,10 @@ class InHandStarts:
         if len(path) - 1 < self.roll_steps(delta):  # not reached: the grasp of the pose itself
             p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, *nlp.held_contacts(sol.x, sol.p), mass_kg=mass)
             sol = self.planner.hold_own_contacts(nlp.solve(p, sol.x, max_iter=150))
-        p = nlp.with_pose(sol.p, np.concatenate([pos, np.zeros(3)]))
+        # (a pose-free grasp's own pose is its new reference)
+        here = nlp.planned_pose(sol.x, sol.p)[:3] if nlp.pose_weight is not None else np.asarray(pos, dtype=float)
+        p = nlp.with_pose(sol.p, np.concatenate([here, np.zeros(3)]))
         p[nlp.layout.p["rot0"]] = np.asarray(nlp.object_rotation(sol.p, sol.x)).reshape(9)
-        if nlp.pose_weight is not None:  # a pose-free grasp: its planned pose is the new reference
-            p[nlp.layout.p["a"][:3]] = nlp.planned_pose(sol.x, sol.p)[:3]
         return self.planner.hold_own_contacts(nlp.solve(p, sol.x, sol.lam_g, sol.lam_x, max_iter=60))
 
     def grasp(
