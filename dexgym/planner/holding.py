@@ -98,6 +98,11 @@ class HoldingPlanner:
         self.lifted: dict[int, np.ndarray] = {}
         self.releases: list[str] = []
 
+    @property
+    def steps(self) -> int:
+        """Sensitivity steps taken by every holding set's planner since construction."""
+        return sum(s.planner.stats.steps for s in self._sets.values())
+
     # ------------------------------------------------------------------ holding sets
     def holding_set(self, fingers: tuple[int, ...]) -> HoldingSet:
         """The planner of a set of holding fingers (whole-hand finger indices), built on first use."""
