@@ -2,7 +2,8 @@
 
 Runs the three user journeys end to end, each as its one command:
 
-1. collect expert demonstrations (``python -m dexgym.collect``) for Grasp-v0 and HoldForce-v0;
+1. collect expert demonstrations (``python -m dexgym.collect``) for Grasp-v0, HoldForce-v0, Translate-v0 and
+   Rotate-v0;
 2. behaviour cloning from them (``python train.py configs/bc/<task>.yaml``), evaluated with the
    common evaluator; target: >= 90 % of the expert's success rate;
 3. PPO (the native 16-env configs by default) and SAC from the shipped configs
@@ -28,6 +29,7 @@ few-minute smoke version of the same pipeline (written to ``learning_quick.json`
     python benchmarks/learning.py --dart-only --algos --dagger-rounds 0   # the DART clone on 200 episodes alone
     python benchmarks/learning.py --tasks hold_force --skip-bc --algos ppo --rl-warm-start without --rl-steps 983040
     python benchmarks/learning.py --quick
+    python benchmarks/learning.py --tasks translate rotate --algos --dagger-rounds 0 --no-force-net  # in-hand clones
 """
 
 from __future__ import annotations
@@ -45,8 +47,13 @@ except ImportError:  # pragma: no cover
     from _common import RESULTS_DIR, format_table, write_json
 
 ROOT = Path(__file__).resolve().parents[1]
-TASKS = {"grasp": ("dexgym/Grasp-v0", "grasp_qp"), "hold_force": ("dexgym/HoldForce-v0", "hold_qp")}
-POLICY_ORDER = ("grasp_qp", "hold_qp", "bc", "bc, DART only", "bc, DART", "ppo", "sac")
+TASKS = {
+    "grasp": ("dexgym/Grasp-v0", "grasp_qp"),
+    "hold_force": ("dexgym/HoldForce-v0", "hold_qp"),
+    "translate": ("dexgym/Translate-v0", "sensitivity_planner"),
+    "rotate": ("dexgym/Rotate-v0", "sensitivity_planner"),
+}
+POLICY_ORDER = ("grasp_qp", "hold_qp", "sensitivity_planner", "bc", "bc, DART only", "bc, DART", "ppo", "sac")
 
 
 def sh(args: list[str], log: Path) -> float:
@@ -137,6 +144,7 @@ def main() -> None:
     parser.add_argument("--dagger-rounds", type=int, default=3, help="DAgger rounds after the DART clone (0: none)")
     parser.add_argument("--dagger-episodes", type=int, default=100, help="episodes per DAgger round")
     parser.add_argument("--no-dart", action="store_true", help="plain BC only (no DART/DAgger recipe)")
+    parser.add_argument("--no-force-net", action="store_true", help="skip the seed-000 force network")
     parser.add_argument("--skip-bc", action="store_true", help="no cloning (e.g. to run the RL part on its own)")
     parser.add_argument(
         "--dart-only",
@@ -189,7 +197,9 @@ def main() -> None:
             save(tasks={task: {"table": table, "runs": runs, "timings_s": timings}}, quick=args.quick)  # noqa: B023
 
         collect = ["-m", "dexgym.collect", "--env", env_id, "--expert", expert, "--no-progress"]
-        ds = data_dir / f"{expert}{tag}"
+        # an expert that serves several tasks gets one dataset per task
+        stem = f"{expert}_{task}" if sum(e == expert for _, e in TASKS.values()) > 1 else expert
+        ds = data_dir / f"{stem}{tag}"
         timings["collect"] = sh([*collect, "--episodes", str(n_demo), "--out", str(ds)], out / f"collect_{task}.log")
         ex = evaluate_expert(env_id, expert, n_eval)
         table.append({"task": task, "policy": expert, **ex})
@@ -205,7 +215,7 @@ def main() -> None:
         # 2. DART (the env executes expert + AR(1) noise, the label stays the expert's) + previous action
         #    as input, then DAgger rounds (the last clone acts, the expert labels)
         if not args.no_dart:
-            dart = data_dir / f"{expert}_dart{tag}"
+            dart = data_dir / f"{stem}_dart{tag}"
             timings["collect_dart"] = sh(
                 [*collect, "--episodes", str(n_demo), "--seed", "5000", "--action-noise", str(args.dart_sigma),
                  "--out", str(dart)], out / f"collect_{task}_dart.log",
@@ -215,7 +225,7 @@ def main() -> None:
             prev = None
             for r in range(args.dagger_rounds + 1):
                 if r > 0:
-                    agg = data_dir / f"{expert}_dagger{r}{tag}"
+                    agg = data_dir / f"{stem}_dagger{r}{tag}"
                     timings[f"collect_dagger{r}"] = sh(
                         [*collect, "--episodes", str(6 if args.quick else args.dagger_episodes),
                          "--seed", str(9000 + 1000 * r), "--executor", str(prev / "policy.pt"), "--out", str(agg)],
@@ -258,12 +268,14 @@ def main() -> None:
                               "return": final["mean_return"], "steps": m["timesteps"],
                               "train_min": m["train_wall_time_s"] / 60})  # fmt: skip
                 commit()
-    fn_out = runs_dir / "force_net"
-    fn_sets = ["--set", f"output_dir={fn_out}"] + (
-        ["--set", "episodes=4", "--set", "max_iter=200"] if args.quick else []
-    )
-    t_fn = sh(["train.py", "configs/force_net/seed000.yaml", *fn_sets], out / "force_net.log")
-    force_net = {**json.loads((fn_out / "metrics.json").read_text()), "wall_s": t_fn}
+    force_net = None
+    if not args.no_force_net:
+        fn_out = runs_dir / "force_net"
+        fn_sets = ["--set", f"output_dir={fn_out}"] + (
+            ["--set", "episodes=4", "--set", "max_iter=200"] if args.quick else []
+        )
+        t_fn = sh(["train.py", "configs/force_net/seed000.yaml", *fn_sets], out / "force_net.log")
+        force_net = {**json.loads((fn_out / "metrics.json").read_text()), "wall_s": t_fn}
     _, per_task = save()
     table = [row for t in TASKS if t in per_task for row in per_task[t]["table"]]
     runs = {name: m for t in TASKS if t in per_task for name, m in per_task[t]["runs"].items()}
@@ -271,6 +283,10 @@ def main() -> None:
     plot_bars(table, out)
     cols = ["task", "policy", "episodes", "success", "ci95", "return", "vs_expert", "steps", "train_min"]
     print(format_table(table, cols))
+    if force_net is None:
+        path, _ = save(table=table, quick=args.quick)
+        print(f"wrote {path}")
+        return
     print(
         f"seed-000 network: force error {100 * force_net['test_rel_force_error_mean']:.1f} % (mean), "
         f"{force_net['speedup_single_numpy']:.0f}x faster per pattern (numpy), "

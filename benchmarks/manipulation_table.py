@@ -241,6 +241,7 @@ def run_trials(job: tuple[str, str, str, list[int]]) -> list[dict[str, Any]]:
             "expert_step_time_median_s": float(np.median(expert.step_times)),
         }
         trial["outcome"] = classify(trial)
+        print(f"  {setup} {hand_name} {category} seed {seed}: {trial['outcome']}", flush=True)
         out.append(trial)
     env.close()
     return out
@@ -344,6 +345,7 @@ def main() -> None:
     parser.add_argument("--hands", nargs="+", default=list(HANDS), choices=list(HANDS))
     parser.add_argument("--setups", nargs="+", default=list(SETUPS), choices=list(SETUPS))
     parser.add_argument("--no-ratio", dest="ratio", action="store_false", help="skip the objective-ratio part")
+    parser.add_argument("--tag", default="", help="suffix of the JSON's name (a partial run beside the full one)")
     args = parser.parse_args()
     hands, setups = tuple(args.hands), tuple(args.setups)
     n_trials = args.trials or (6 if args.quick else 50)
@@ -412,7 +414,7 @@ def main() -> None:
         times = [t["expert_step_time_median_s"] for s_ in setups for c in CATEGORIES for t in results[s_][f"{h}/{c}"]]
         expert_ms[h] = float(np.median(times))
     path = write_json(
-        "manipulation_table",
+        "manipulation_table" + (f"_{args.tag}" if args.tag else ""),
         {
             "trials_per_category": n_trials,
             "grasp_poses": n_poses,

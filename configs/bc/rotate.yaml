@@ -1,0 +1,19 @@
+# Behaviour cloning of the sensitivity_planner expert on Rotate-v0 (in-hand, rolling contacts).
+# Collect first:  python -m dexgym.collect --env dexgym/Rotate-v0 --expert sensitivity_planner --episodes 200 --out datasets/sensitivity_planner_rotate
+# The recipe that works for these closed-loop tasks (DART + the previous action) is in benchmarks/learning.py.
+kind: bc
+dataset: datasets/sensitivity_planner_rotate
+model:
+  hidden: [256, 256]
+  activation: relu
+  use_tactile: true
+training:
+  epochs: 60
+  batch_size: 256
+  lr: 1.0e-3
+  val_fraction: 0.1
+  seed: 0
+  output_dir: runs/bc_rotate
+eval:
+  episodes: 50
+  seed: 1000
