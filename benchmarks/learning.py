@@ -144,6 +144,9 @@ def main() -> None:
     parser.add_argument("--dagger-rounds", type=int, default=3, help="DAgger rounds after the DART clone (0: none)")
     parser.add_argument("--dagger-episodes", type=int, default=100, help="episodes per DAgger round")
     parser.add_argument("--no-dart", action="store_true", help="plain BC only (no DART/DAgger recipe)")
+    parser.add_argument(
+        "--expert-eval-episodes", type=int, default=None, help="episodes of the expert's own row (default: 50)"
+    )
     parser.add_argument("--no-force-net", action="store_true", help="skip the seed-000 force network")
     parser.add_argument("--skip-bc", action="store_true", help="no cloning (e.g. to run the RL part on its own)")
     parser.add_argument(
@@ -201,8 +204,8 @@ def main() -> None:
         stem = f"{expert}_{task}" if sum(e == expert for _, e in TASKS.values()) > 1 else expert
         ds = data_dir / f"{stem}{tag}"
         timings["collect"] = sh([*collect, "--episodes", str(n_demo), "--out", str(ds)], out / f"collect_{task}.log")
-        ex = evaluate_expert(env_id, expert, n_eval)
-        table.append({"task": task, "policy": expert, **ex})
+        ex = evaluate_expert(env_id, expert, args.expert_eval_episodes or n_eval)
+        table.append({"task": task, "policy": expert, "eval_episodes": args.expert_eval_episodes or n_eval, **ex})
         commit()
         epochs = ["--set", "training.epochs=3"] if args.quick else []
         # 1. plain BC on the expert's own episodes

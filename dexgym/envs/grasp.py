@@ -46,6 +46,11 @@ class GraspEnv(DexHandEnv):
     over the trailing window, evaluated once the final-second window has begun; 0 before),
     plus everything of :class:`~dexgym.envs.base.DexHandEnv`.
 
+    Physics: MuJoCo's soft friction (``noslip=False`` by default; pass ``noslip=True`` for the no-slip pass that
+    HoldForce-v0 and the in-hand ids run). Kept because the success criterion (held to 1 cm for 1 s) tolerates the
+    sub-millimetre creep ``benchmarks/friction_creep.py`` measures and the ``grasp_qp`` rows of
+    ``benchmarks/experts.py`` were measured under it; changing it would be a new version.
+
     Shared kwargs (hand, object, obs_mode, control, tactile, frame_skip, friction, flat_obs,
     noise ranges, reward_weights, render_mode) are those of :class:`DexHandEnv`.
 

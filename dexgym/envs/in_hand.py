@@ -16,7 +16,7 @@ from gymnasium import spaces
 
 from dexgym.envs.base import DexHandEnv
 from dexgym.objects import ObjectSpec
-from dexgym.transforms import mat_to_quat, quat_to_mat
+from dexgym.transforms import mat_to_quat, quat_to_mat, rot_x, rot_y, rot_z
 
 DEG = np.pi / 180.0
 AXES = "xyz"
@@ -303,10 +303,9 @@ class InHandEnv(DexHandEnv):
                 break
         d.time = 0.0
         self._start_pos, self._start_rot = self._object_pose_palm()
-        from dexgym.planner.pose import rotation
-
         self._target_pos = self._start_pos + self._command[:3]
-        self._target_rot = rotation(self._command[3:]) @ self._start_rot
+        rx, ry, rz = self._command[3:]  # Rz Ry Rx, as dexgym.planner.pose.rotation
+        self._target_rot = rot_z(rz) @ rot_y(ry) @ rot_x(rx) @ self._start_rot
 
     def _draw_command(self, options: dict | None) -> None:
         rng = self.np_random
