@@ -158,3 +158,15 @@ def test_expert_refuses_flat_observations_and_other_envs():
         expert.act(obs, info)
     with pytest.raises(ValueError, match="synergy_planning"):
         make_expert("sensitivity_planner", _make(), synergy_planning="magic")
+
+
+def test_synergy_holding_planner_never_lets_a_finger_go():
+    """A synergy hand's fingers move together: an infeasible roll is reported, no finger is split off (a sub-hand
+    of a synergy hand has no synergy matrix of its size), even with ``release`` switched back on."""
+    env = _make(hand="dlr_hit2_synergy")
+    env.reset(seed=1)
+    holding = env.unwrapped.starts().holding
+    holding.release = True  # what InHandStarts.reference restores after its own rolls
+    holding._try = lambda *args: None  # every step infeasible (a pose-free synergy NLP rarely is)
+    assert holding.step(holding.nlp.pose_of(holding.sol.p)) == "infeasible"
+    assert len(holding._sets) == 1 and not holding.releases

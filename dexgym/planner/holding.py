@@ -178,7 +178,7 @@ class HoldingPlanner:
         if new is not None:
             self.sol = new
             return "resolved" if self.current.planner.method == "resolve" else new.status
-        if not (self.release and release):
+        if not (self.release and release) or self.synergy is not None:  # a synergy hand moves its fingers together
             return "infeasible"
         for finger in self._release_order():
             reduced = tuple(int(i) for i in self.current.fingers if i != finger)
