@@ -23,7 +23,7 @@ from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_config
 from dexgym.sdh2.objects import FAMILIES, UnknownObject, generate_object
 from dexgym.sdh2.pad import N_COLS, N_ROWS, PAD_LENGTH_M, ROW_PITCH_M, SDH2_TACTILE_DEFAULTS, PadReading, PadSensor
 from dexgym.sdh2.planar import PlanarHand
-from dexgym.sdh2.scene import SDH2Scene
+from dexgym.sdh2.scene import ACC_SIZE, SDH2Scene
 from dexgym.tactile import TactileOptions
 
 OBS_MODES = ("tactile", "state", "state+tactile")
@@ -80,7 +80,10 @@ class TactileTwoFingerEnv(gym.Env):
     gamma counter-clockwise about Z = X x Y (seen from the thumb's side: X right, Y up).
 
     **Info** (every step): ``is_success``; ``contact_normal_force`` / ``contact_tangential_force``
-    (2, N, solver, per pad); ``link_contact_force`` (2, N, other finger links); ``slip`` (2, bool) and
+    (2, N, solver, per pad); ``contact_shear_force`` (2, N, solver: the signed in-plane tangential force
+    of each pad on the object, counter-clockwise from the inward normal, see :meth:`contact_shear` -- what
+    a 3-axis skin would read; the SDH2 pads of the observation measure normal force only);
+    ``link_contact_force`` (2, N, other finger links); ``slip`` (2, bool) and
     ``slip_speed`` (2, m/s) of the object over a touching pad (threshold ``slip_speed_threshold``);
     ``grip_force`` (N, mean solver normal force over touching pads); ``tactile_force`` (2, N, pad
     totals) and ``F_k`` (their mean, seed 004 eq. 2); ``gamma`` (rad, true orientation since the
@@ -224,7 +227,7 @@ class TactileTwoFingerEnv(gym.Env):
         self._step_count = 0
         self._clipped_total = 0
         self._reading: PadReading | None = None
-        self._acc = [[0.0] * 10, [0.0] * 10]
+        self._acc = [[0.0] * ACC_SIZE, [0.0] * ACC_SIZE]
         self._pad_state = None
         self._beta = np.zeros(2)
         self._indices = {"I_hc": 0.0, "I_gq": 0.0}
@@ -587,6 +590,26 @@ class TactileTwoFingerEnv(gym.Env):
         touching = [q[0] for q in self._acc if q[0] > thr]
         return sum(touching) / len(touching) if touching else 0.0
 
+    def contact_shear(self) -> np.ndarray:
+        """(2,) signed in-plane tangential force of each pad on the object (N, solver).
+
+        Along ``tau_i``, the inward contact normal turned +90 deg about the plane's Z, so that
+        ``atan2(shear_i, normal_i)`` is the angle from the normal to the contact force, counter-clockwise
+        -- the same convention as beta_i (with no weight to carry, the two forces lie on the line
+        C_1 C_2 and that angle *is* beta_i). 0 for a pad without contact.
+        """
+        out = np.zeros(2)
+        for i, q in enumerate(self._acc):
+            if q[0] <= 0.0:
+                continue
+            n = self.planar.dir_to_plane(np.array(q[6:9]))
+            norm = float(np.hypot(n[0], n[1]))
+            if norm < 1e-12:
+                continue
+            t = self.planar.dir_to_plane(np.array(q[10:13]))
+            out[i] = (n[0] * t[1] - n[1] * t[0]) / norm
+        return out
+
     def _slip(self) -> np.ndarray:
         return np.array([q[2] / q[0] if q[0] > 0 else 0.0 for q in self._acc])
 
@@ -615,6 +638,7 @@ class TactileTwoFingerEnv(gym.Env):
             "is_success": bool(self._success()),
             "contact_normal_force": np.array([acc[0][0], acc[1][0]]),
             "contact_tangential_force": np.array([acc[0][1], acc[1][1]]),
+            "contact_shear_force": self.contact_shear(),
             "link_contact_force": self._net.copy(),
             "slip_speed": slip,
             "slip": slip > self.slip_speed_threshold,

@@ -1,8 +1,10 @@
 """Seed 004's reactive tactile manipulation (Algorithm 1) as an expert for the two-finger tasks.
 
-The expert is the paper's robot: it reads **only the joint angles and the tactile pads** of the
-observation (plus the task's command in ``obs["goal"]``), and knows only its own hand (the DH rows
-and the pad geometry). It never reads the object model, the simulator state or ``info``.
+The expert is the paper's robot: it reads the joint angles and the tactile pads of the observation
+(plus the task's command in ``obs["goal"]``) and knows only its own hand (the DH rows, the pad geometry
+and stiffness). To measure the friction instead of assuming it, it also reads what a 3-axis skin would
+give -- each pad's tangential force and slip speed, from ``info`` -- see :class:`TactileTwoFingerExpert`.
+It never reads the object model or the simulator state.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 from dexgym.experts.base import ExpertBase, register_expert
+from dexgym.sdh2.friction import GripReleaseProbe, force_angles, predicted_force_angles
 from dexgym.sdh2.hand import DEG
 from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
 from dexgym.sdh2.pad import TEXEL_MASK, row_centres_m
@@ -24,6 +27,9 @@ from dexgym.sdh2.scene import PAD_STIFFNESS_N_PER_M
 
 STRATEGIES = ("hc", "gq", "oe")
 STOP_REASONS = ("optimal", "no_improvement", "friction", "workspace")
+COMBINATIONS = ("sensitivity", "paper")
+#: seed 004's assumed friction coefficient (section 4.2), used when the pads give no tangential reading
+PAPER_MU = 0.4
 
 
 def distance_step(e_n: float, lam_m_per_n: float) -> float:
@@ -51,15 +57,28 @@ class TactileTwoFingerExpert(ExpertBase):
     """Reactive tactile manipulation of an unknown object with two fingers (seed 004, Algorithm 1).
 
     Reads: ``obs["joint_pos"]`` (measured joint angles), ``obs["tactile"]`` (texel forces) and
-    ``obs["goal"]`` (gamma_d for Rotate, the index weights for Regrasp). It does **not** read the
-    object (shape, pose, mass, friction), the simulator or ``info``; what it knows is the hand's own
-    kinematics and pad geometry. Position control only.
+    ``obs["goal"]`` (gamma_d for Rotate, the index weights for Regrasp); what it knows is the hand's own
+    kinematics, pad geometry and pad stiffness. It does **not** read the object (shape, pose, mass,
+    friction) or the simulator state. Position control only.
+
+    **What it reads that a real SDH2 pad would not give** (only to measure the friction, step 1b; with
+    ``mu_assumed`` set, none of it): from ``info``, each pad's normal force and signed in-plane tangential
+    force (``contact_normal_force``, ``contact_shear_force``: a 3-axis skin such as seed 004's reference
+    [45] reads both; the SDH2's texels read pressure only) and its slip speed (``slip_speed``: a real pad
+    senses the onset of slip from the vibration of its signal). Without them (``predict`` with no
+    ``info``) it falls back to the paper's assumed mu = 0.4 and says so in ``diagnostics["friction_source"]``.
 
     Per step (one step = one iteration k of Algorithm 1):
 
     1. *Blind grasp* (lines 2-4), while the mean pad force F_k is below F_d or a pad does not touch:
        close both fingers along the predefined path (1 deg/step until a pad touches, then 0.05 deg/step,
        about 0.1 N/step). From an environment's own blind grasp this takes at most a step or two.
+
+       1b. *Friction probe* (not in the paper, which assumes mu; skipped with ``mu_assumed``): the
+       fingers hold their pose and open the grip, paced by the measured tangential/normal ratio, until a
+       pad starts to slip (:class:`dexgym.sdh2.friction.GripReleaseProbe`); the largest ratio is the
+       estimate of mu. Then the grip is restored to F_d (eq. 4) and the manipulation starts. About 10-40
+       steps; the onset slip is below 5 mm/s (the environments' slip threshold).
     2. *State* (lines 6-7): per pad the force-weighted barycentre of the active texels (the contact
        point, mapped onto the pad surface), the pad total F_i, ``F_k = (F_1 + F_2)/2`` (eq. 2); the
        contact points C_i and inward normals by forward kinematics with the contact fixed on the pad
@@ -81,6 +100,13 @@ class TactileTwoFingerExpert(ExpertBase):
          by ``tanh(gamma_d - gamma_k) dgamma`` (eq. 23, read with the set-point error: as printed,
          ``tanh(gamma_k)``, it would never start from gamma = 0), turned into ``dQ`` by inverse kinematics.
 
+       The weights of a combination (section 3.4): ``combination="paper"`` uses eq. 25's w_j as given.
+       Each dQ_j is normalised to about 1 deg, so eq. 25 adds *directions*; on this hand a degree of
+       ``hc`` changes the contact angles about ten times as much (in I_gq's radians) as it lowers I_hc, and
+       the plain sum raises I_cq = sum_j w_j I_j (eq. 24) from most blind grasps. ``"sensitivity"``
+       (default) scales each w_j by the rate ``-grad I_j . dQ_j / |dQ_j|`` at which its own step lowers its
+       index, renormalised to sum 1 (eq. 25's condition), so that the sum is the descent of I_cq the paper
+       describes ("following the gradient of these functions"); with one strategy both are the paper's.
        Then ``C*_i = FK(Q*)``.
     5. *Force regulation* (lines 10-12): ``d_{k+1} = d_k + dd`` (eq. 3) with ``e = F_k - F_d`` and
        ``dd = 2 lambda (e - e^2)`` for ``e <= 0``, ``lambda e`` for ``e > 0`` (eq. 4: the printed
@@ -90,12 +116,18 @@ class TactileTwoFingerExpert(ExpertBase):
        chased (``dd = 0``), as section 4.1 advises. ``|dd|`` is bounded by ``max_dd_m`` (3 mm), a
        safety bound the paper does not state. Targets ``C_i = R + (d_{k+1}/2) delta_i`` (eq. 5) with R
        and delta_i from C*; joints by inverse kinematics (branch nearest Q*).
-    6. *Stop* (line 13), then hold the last command: ``optimal`` -- the index reaches its optimum
-       (within ``tolerances``); ``no_improvement`` -- no new best for ``patience`` iterations;
-       ``friction`` -- at the targets a predicted |beta_i| would reach ``atan(mu)`` (with
-       ``allow_recovery``, only if it also grows, so that a blind grasp that starts outside the cone
-       can be improved; off by default, as the paper: the real friction is unknown);
-       ``workspace`` -- the targets are unreachable or outside the joint limits.
+    6. *Stop* (line 13): ``optimal`` -- the index reaches its optimum (within ``tolerances``);
+       ``no_improvement`` -- no new best for ``patience`` iterations; ``friction`` -- the grasp expected at the
+       targets leaves the friction cones: with ``mu_assumed`` (the paper) a predicted |beta_i| reaches
+       ``atan(mu_assumed)``; with the estimate, a predicted force angle ``|psi_i|`` reaches
+       ``atan(mu_est / safety_factor)``, where ``psi_i`` keeps the measured tilt of the contact force
+       off the line C_1 C_2 that the weight adds (:func:`dexgym.sdh2.friction.predicted_force_angles`);
+       with ``allow_recovery`` (default with the estimate) a move that brings the angle back towards
+       the cone is allowed; ``workspace`` -- the targets are unreachable or outside the joint limits.
+       After a ``friction`` stop, or a ``no_improvement`` stop more than 5 % above the run's best index,
+       the hand steps back to the configuration where the index was best (``return_to_best``: the path
+       there was just travelled inside the cones; seed 004 stops where it is, so its runs can end worse
+       than they began), then holds.
 
     A change of ``obs["goal"]`` (a new set-point or new weights) starts a new run from the current
     grasp, with gamma_i = the current estimate (eq. 16); :meth:`begin` does it programmatically.
@@ -104,7 +136,12 @@ class TactileTwoFingerExpert(ExpertBase):
         env: a ``TactileRotate-v0`` or ``TactileRegrasp-v0`` environment (position control, tactile obs).
         strategy: ``None`` (from the task: ``oe`` for Rotate; the goal's weights of ``hc``/``gq`` for
             Regrasp), one of ``hc``, ``gq``, ``oe``, or a dict of weights, e.g. ``{"hc": .5, "gq": .5}``.
-        grip_force_n: F_d (N). mu: friction coefficient used in the computation (seed 004: 0.4).
+        grip_force_n: F_d (N).
+        mu_assumed: ``None`` (default): measure the friction (step 1b); a number: the paper's behaviour,
+            an assumed coefficient in the two-force friction stop and no probe (seed 004 used 0.4).
+        safety_factor: the estimate is divided by this in the friction stop (> 1).
+        probe: options of the friction probe (a :class:`GripReleaseProbe` or a dict of its fields).
+        combination: ``sensitivity`` or ``paper`` (step 4).
         lam_m_per_n: lambda of eq. 4 (m/N; 0.25 mm). dgamma_rad: the orientation step (0.25 deg).
         q0_rad: the desired configuration Q0 (rad). patience: N of the no-improvement stop (10).
         tolerances: index values counted optimal, per strategy (``hc`` 1e-4, ``gq`` 0.2 deg, ``oe`` 0.01).
@@ -113,8 +150,12 @@ class TactileTwoFingerExpert(ExpertBase):
             press it in by ``F_i / stiffness`` (contact points lie on the compressed surface).
         substeps: integration steps of the orientation estimate between two measurements.
         grasp_fraction: the blind grasp ends at ``F_k >= grasp_fraction * F_d``.
-        allow_recovery: let the friction stop pass moves that bring a predicted |beta_i| back towards
-            the cone (see step 6).
+        allow_recovery: let the friction stop pass moves that bring a predicted angle back towards the
+            cone (see step 6); ``None``: on with the estimate, off with ``mu_assumed`` (as the paper).
+        return_to_best: after a ``no_improvement`` or ``friction`` stop, step back to the configuration
+            where the run's index was best (seed 004 stops where it is; its runs may end worse than their best).
+        friction_blends: the ``gq`` weights tried, in order, when a move of an ``oe`` or ``hc`` run would
+            leave the friction cones (step 6); ``()``: stop there, as the paper.
     """
 
     def __init__(
@@ -122,7 +163,10 @@ class TactileTwoFingerExpert(ExpertBase):
         env: gym.Env,
         strategy: str | Mapping[str, float] | None = None,
         grip_force_n: float = 5.0,
-        mu: float = 0.4,
+        mu_assumed: float | None = None,
+        safety_factor: float = 1.25,
+        probe: GripReleaseProbe | Mapping[str, Any] | None = None,
+        combination: str = "sensitivity",
         lam_m_per_n: float = 0.25e-3,
         dgamma_rad: float = 0.25 * DEG,
         q0_rad: tuple[float, ...] = (-45 * DEG, 45 * DEG, -45 * DEG, 45 * DEG),
@@ -132,7 +176,9 @@ class TactileTwoFingerExpert(ExpertBase):
         pad_stiffness_n_per_m: float = PAD_STIFFNESS_N_PER_M,
         substeps: int = 4,
         grasp_fraction: float = 1.0,
-        allow_recovery: bool = False,
+        allow_recovery: bool | None = None,
+        return_to_best: bool = True,
+        friction_blends: tuple[float, ...] = (0.25, 0.5, 0.75, 1.0),
     ) -> None:
         super().__init__(env)
         u = self.unwrapped
@@ -145,15 +191,29 @@ class TactileTwoFingerExpert(ExpertBase):
             raise ValueError(
                 f"tactile_two_finger reads the tactile pads: obs_mode must include 'tactile', got {u.obs_mode!r}"
             )
-        for key, value in (("grip_force_n", grip_force_n), ("mu", mu), ("lam_m_per_n", lam_m_per_n)):
+        for key, value in (("grip_force_n", grip_force_n), ("lam_m_per_n", lam_m_per_n)):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{key}={value!r} must be positive")
+        if mu_assumed is not None and not (np.isfinite(mu_assumed) and mu_assumed > 0):
+            raise ValueError(f"mu_assumed={mu_assumed!r} must be None (measure it) or a positive coefficient")
+        if not (np.isfinite(safety_factor) and safety_factor >= 1.0):
+            raise ValueError(f"safety_factor={safety_factor!r} must be a number >= 1")
+        if combination not in COMBINATIONS:
+            raise ValueError(f"combination={combination!r} is not valid; expected one of {list(COMBINATIONS)}")
         if not (isinstance(patience, int) and patience >= 1):
             raise ValueError(f"patience={patience!r} must be a positive integer")
         self.task = "rotate" if hasattr(u, "set_gamma_d") else "regrasp"
         self.fixed_strategy = None if strategy is None else self._parse_strategy(strategy)
-        self.grip_force_n, self.mu = float(grip_force_n), float(mu)
-        self.alpha = math.atan(self.mu)  # friction cone half-angle
+        self.grip_force_n = float(grip_force_n)
+        self.mu_assumed = None if mu_assumed is None else float(mu_assumed)
+        self.safety_factor = float(safety_factor)
+        if isinstance(probe, GripReleaseProbe):
+            self.probe = probe
+        else:
+            if probe is not None and not isinstance(probe, Mapping):
+                raise ValueError(f"probe={probe!r} must be a GripReleaseProbe or a dict of its options")
+            self.probe = GripReleaseProbe(**dict(probe or {}))
+        self.combination = combination
         self.lam, self.dgamma = float(lam_m_per_n), float(dgamma_rad)
         self.q0 = np.asarray(q0_rad, dtype=float)
         self.patience = patience
@@ -162,7 +222,11 @@ class TactileTwoFingerExpert(ExpertBase):
         self.pad_stiffness = float(pad_stiffness_n_per_m)
         self.substeps = int(substeps)
         self.grasp_fraction = float(grasp_fraction)
-        self.allow_recovery = bool(allow_recovery)
+        self.allow_recovery = (self.mu_assumed is None) if allow_recovery is None else bool(allow_recovery)
+        self.return_to_best = bool(return_to_best)
+        self.friction_blends = tuple(float(w) for w in friction_blends)
+        if any(not (0.0 < w <= 1.0) for w in self.friction_blends):
+            raise ValueError(f"friction_blends={friction_blends!r} must be weights in (0, 1]")
         self.planar = PlanarHand(u.hand)
         self.q_min, self.q_max = self.planar.q_min, self.planar.q_max
         path = u.hand.close_pose - u.hand.open_pose
@@ -205,9 +269,23 @@ class TactileTwoFingerExpert(ExpertBase):
         self.k = 0
         self.gamma = 0.0
         self._goal: np.ndarray | None = None
-        self._prev: tuple[np.ndarray, np.ndarray] | None = None
+        self._prev: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._q_cmd: np.ndarray | None = None
+        self.probe.reset()
+        self.mu_estimate: float | None = None
+        self.friction_source = "assumed" if self.mu_assumed is not None else "not measured yet"
+        self._regrip_steps = 0
+        self._q_pre_probe = np.zeros(4)
         self._begin_run(None, np.zeros(1))
+
+    @property
+    def friction_limit(self) -> float:
+        """The coefficient the friction stop uses: ``mu_assumed``, or the estimate / ``safety_factor``."""
+        if self.mu_assumed is not None:
+            return self.mu_assumed
+        if self.mu_estimate is None:
+            return PAPER_MU
+        return self.mu_estimate / self.safety_factor
 
     def begin(self, strategy: str | Mapping[str, float] | None = None, gamma_d: float | None = None) -> None:
         """Start a new manipulation run from the current grasp (as a change of set-point does)."""
@@ -224,8 +302,11 @@ class TactileTwoFingerExpert(ExpertBase):
         self.gamma_i = self.gamma
         self.run_k = 0
         self.best = math.inf
+        self.best_q: np.ndarray | None = None
         self.since_best = 0
         self.stop_reason: str | None = None
+        self._returning = False
+        self._beta_prev: np.ndarray | None = None
 
     # ------------------------------------------------------------------ perception
     def _parse_obs(self, obs: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -250,29 +331,61 @@ class TactileTwoFingerExpert(ExpertBase):
         saturated = (t >= 0.999 * full).any(axis=(1, 2))
         return total, s, touching, saturated
 
+    @staticmethod
+    def _shear_reading(info: Mapping[str, Any] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """``(normal, shear, slip speed)`` per pad from ``info`` (what a 3-axis skin would read), or None."""
+        if not info:
+            return None
+        try:
+            return (
+                np.asarray(info["contact_normal_force"], dtype=float).reshape(2),
+                np.asarray(info["contact_shear_force"], dtype=float).reshape(2),
+                np.asarray(info["slip_speed"], dtype=float).reshape(2),
+            )
+        except (KeyError, ValueError):
+            return None
+
     # ------------------------------------------------------------------ the algorithm
     def act(self, obs: Any, info: dict[str, Any] | None = None) -> np.ndarray:
         t0 = time.perf_counter()
         q, tactile, goal = self._parse_obs(obs)
         forces, s, touching, saturated = self.contacts_from_tactile(tactile)
         f_k = float(forces.mean())  # eq. 2
+        reading = self._shear_reading(info if info else self._last_info)
         if self._q_cmd is None:
             self._q_cmd = q.copy()
         if self._goal is None or not np.array_equal(goal, self._goal):
             self._goal = goal.copy()
             self._begin_run(self._strategy_from_goal(goal), goal)  # a new command: a new run (gamma_i = gamma)
         diag: dict[str, Any] = {"F_k": f_k, "touching": touching.copy()}
+        comp = forces / self.pad_stiffness  # the rubber layer's compression (m): the hand's own pads
         if self.phase == "blind_grasp":
             if f_k >= self.grasp_fraction * self.grip_force_n and touching.all():
-                self.phase = "manipulate"
-                self.gamma, self.gamma_i = 0.0, 0.0
-                self._prev = None
-                self._begin_run(self._strategy_from_goal(goal), goal)
+                self.gamma, self._prev = 0.0, None
+                if self.mu_assumed is not None:
+                    self._start_manipulation(goal)
+                elif reading is None:  # no tangential reading: the paper's assumption, said so
+                    self.friction_source = f"assumed mu = {PAPER_MU} (no shear reading in info)"
+                    self._start_manipulation(goal)
+                else:
+                    self.phase = "probe"
+                    self.probe.reset()
+                    self._q_pre_probe = self._q_cmd.copy()
             else:  # Algorithm 1, lines 2-4: close the fingers along the predefined path
                 step = (0.05 if touching.any() else 1.0) * DEG
                 self._q_cmd = np.clip(self._q_cmd + step * self.closing, self.q_min, self.q_max)
+        if self.phase in ("probe", "regrip", "manipulate") and touching.all():
+            self._track(q, s, comp)
+        if self.phase == "probe":
+            self._probe_step(q, s, comp, forces, touching, reading, goal, diag)
+        if self.phase == "regrip":
+            self._regrip_steps += 1
+            if (f_k >= 0.9 * self.grip_force_n and touching.all()) or self._regrip_steps > 20:
+                self._start_manipulation(goal)
+            elif touching.all() and self._regrip_steps > 3:  # not back at F_d yet: close (eq. 4)
+                self._hold(q, s, comp, forces, distance_step(f_k - self.grip_force_n, self.lam), saturated)
         if self.phase == "manipulate":
-            self._iterate(q, s, forces, saturated, touching, diag)
+            self._iterate(q, s, comp, forces, saturated, touching, reading, diag)
         self.k += 1
         diag.update(
             {
@@ -280,14 +393,76 @@ class TactileTwoFingerExpert(ExpertBase):
                 "phase": self.phase,
                 "strategy": dict(self.strategy),
                 "stop_reason": self.stop_reason,
+                "returning": self._returning,
+                "run_over": self.stop_reason is not None and not self._returning,
                 "gamma_est": self.gamma,
                 "gamma_d": self.gamma_d,
+                "mu_estimate": self.mu_estimate,
+                "mu_limit": self.friction_limit,
+                "friction_source": self.friction_source,
+                "probe_steps": self.probe.steps,
                 "solve_time_s": time.perf_counter() - t0,
                 "status": "ok" if self.stop_reason is None else "none",
             }
         )
         self.diagnostics = diag
         return self.unwrapped.joint_targets_to_action(self._q_cmd)
+
+    def _start_manipulation(self, goal: np.ndarray) -> None:
+        self.phase = "manipulate"
+        self._begin_run(self._strategy_from_goal(goal), goal)
+        self.gamma_i = self.gamma
+
+    def _track(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray) -> None:
+        """Orientation estimate (section 3.3.2, exact no-slip form) from the last measured state to this one."""
+        if self._prev is not None:
+            self.gamma += self._rotation_increment(*self._prev, q, s, comp)
+        self._prev = (q.copy(), s.copy(), comp.copy())
+
+    def _hold(
+        self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, forces: np.ndarray, dd: float, saturated: np.ndarray
+    ) -> None:
+        """Keep the contacts where they are and change their distance by ``dd`` (m) (eqs. 3 and 5, no strategy)."""
+        c, _ = self.planar.contacts(q, s, comp)
+        r = 0.5 * (c[0] + c[1])
+        delta = c - r
+        d_k = float(np.linalg.norm(c[1] - c[0]))
+        delta /= np.maximum(np.linalg.norm(delta, axis=1, keepdims=True), 1e-12)
+        if dd < 0 and saturated.any():
+            dd = 0.0
+        dd = float(np.clip(dd, -self.max_dd, self.max_dd))
+        q_next = self.planar.ik(r + 0.5 * (d_k + dd) * delta, s, q, comp)
+        if q_next is not None:
+            self._q_cmd = q_next
+
+    def _probe_step(
+        self,
+        q: np.ndarray,
+        s: np.ndarray,
+        comp: np.ndarray,
+        forces: np.ndarray,
+        touching: np.ndarray,
+        reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+        goal: np.ndarray,
+        diag: dict[str, Any],
+    ) -> None:
+        """Step 1b: release the grip towards the probe's next target, or end the probe (see the class doc)."""
+        target = None
+        if reading is not None and touching.all():
+            normal, shear, slip = reading
+            target = self.probe.update(normal, shear, slip)
+            diag["probe_ratio"] = self.probe.history[-1][1] if self.probe.history else 0.0
+        if target is None:  # onset of slip, a bound reached, or the reading/contact lost: measure, then regrip
+            self.probe.done = True
+            self.mu_estimate = max(self.probe.mu, 1e-3)
+            self.friction_source = "lower bound (no slip in the probe)" if self.probe.bounded else "probe"
+            self.phase = "regrip"
+            self._regrip_steps = 0
+            self._q_cmd = self._q_pre_probe.copy()  # the probe only opened the grip: its start holds F_d
+            return
+        grip = float(np.mean(reading[0]))
+        # open by the pads' compression change: each pad decompresses by dd/2 (the hand's own pad stiffness)
+        self._hold(q, s, comp, forces, 2.0 * (grip - target) / self.pad_stiffness, np.zeros(2, dtype=bool))
 
     def _indices(self, q: np.ndarray, beta: np.ndarray) -> dict[str, float]:
         return {
@@ -300,21 +475,19 @@ class TactileTwoFingerExpert(ExpertBase):
         self,
         q: np.ndarray,
         s: np.ndarray,
+        comp: np.ndarray,
         forces: np.ndarray,
         saturated: np.ndarray,
         touching: np.ndarray,
+        reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
         diag: dict[str, Any],
     ) -> None:
         ph = self.planar
         if not touching.all():  # a pad lost the object: keep estimating nothing, hold and report
             diag.update({"lost_contact": True})
             return
-        comp = forces / self.pad_stiffness  # the rubber layer's compression (m): the hand's own pads
         c, n = ph.contacts(q, s, comp)  # virtual links: contact points and inward normals (fig. 1)
         d_k = float(np.linalg.norm(c[1] - c[0]))  # eq. 1
-        if self._prev is not None:  # orientation estimate (section 3.3.2, exact no-slip form)
-            self.gamma += self._rotation_increment(*self._prev, q, s, comp)
-        self._prev = (q.copy(), s.copy(), comp.copy())
         beta = contact_angles(c, n)  # eqs. 12-13
         idx = self._indices(q, beta)
         index = sum(w * idx[j] for j, w in self.strategy.items())  # eq. 24
@@ -330,11 +503,13 @@ class TactileTwoFingerExpert(ExpertBase):
             }
         )
         if self.stop_reason is not None:
+            if self._returning:
+                self._return_step(q, s, comp, forces, saturated, diag)
             return
         # Stop conditions on the index (line 13): optimal, or no improvement for `patience` iterations.
         optimal = all(idx[j] <= self.tolerances[j] for j in self.strategy)
         if not math.isfinite(self.best) or index < self.best - (1e-3 * self.best + 1e-9):
-            self.best, self.since_best = index, 0
+            self.best, self.since_best, self.best_q = index, 0, q.copy()
         else:
             self.since_best += 1
         if optimal:
@@ -342,47 +517,192 @@ class TactileTwoFingerExpert(ExpertBase):
             return
         if self.since_best >= self.patience:
             self.stop_reason = "no_improvement"
+            # worth the walk back only if the run has drifted off its best (a plateau is not)
+            self._returning = self.return_to_best and self.best_q is not None and index > 1.05 * self.best
+            if self._returning:
+                self._return_step(q, s, comp, forces, saturated, diag)
             return
         # Virtual configuration Q* (eqs. 7-10, 14-15, 19-23, 25).
-        dq = np.zeros(4)
-        for name, w in self.strategy.items():
-            step = getattr(self, f"_step_{name}")(q, s, comp, c, beta)
-            if step is None:
+        steps, rates = {}, {}
+        for name in self.strategy:
+            out = getattr(self, f"_step_{name}")(q, s, comp, c, beta)
+            if out is None:
                 self.stop_reason = "workspace"
                 return
-            dq += w * step
-        q_star = q + dq
-        c_star, _ = ph.contacts(q_star, s, comp)
+            steps[name], rates[name] = out
+        weights = self._combine(rates)
+        diag["weights"] = dict(weights)
+        dq = sum((weights[j] * steps[j] for j in steps), np.zeros(4))
+        moved = self._move(q, s, comp, d_k, forces, saturated, dq, diag)
+        if moved is None:
+            self.stop_reason = "workspace"
+            return
+        q_next, beta_next = moved
+        # Friction stop: the grasp expected at the targets must stay inside the friction cones.
+        if self._friction_violated(beta, beta_next, reading, diag):
+            avoided = self._avoid_friction(q, s, comp, d_k, c, beta, forces, saturated, dq, steps, reading, diag)
+            if avoided is None:
+                self.stop_reason = "friction"
+                self._beta_prev = beta.copy()
+                self._returning = self.return_to_best and self.best_q is not None
+                return
+            q_next = avoided
+        self._beta_prev = beta.copy()
+        self._q_cmd = q_next
+        self.run_k += 1
+
+    def _move(
+        self,
+        q: np.ndarray,
+        s: np.ndarray,
+        comp: np.ndarray,
+        d_k: float,
+        forces: np.ndarray,
+        saturated: np.ndarray,
+        dq: np.ndarray,
+        diag: dict[str, Any],
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Lines 10-12: from ``Q* = q + dq`` to the next joints, with the grip regulated (eqs. 3-5).
+
+        Returns the joints and the contact angles expected there, or None outside the workspace.
+        """
+        ph = self.planar
+        c_star, _ = ph.contacts(q + dq, s, comp)
         r = 0.5 * (c_star[0] + c_star[1])
         delta = c_star - r
         delta /= np.linalg.norm(delta, axis=1, keepdims=True)
-        # Grasp-force regulation through the contact distance (eqs. 3-4), targets (eq. 5), IK.
         e = float(forces.mean()) - self.grip_force_n
         dd = distance_step(e, self.lam)
         if e < 0 and saturated.any():
             dd = 0.0  # the reading under-estimates a saturated pad: do not push for more (section 4.1)
         dd = float(np.clip(dd, -self.max_dd, self.max_dd))
-        d_next = d_k + dd
-        targets = r + 0.5 * d_next * delta
-        q_next = ph.ik(targets, s, q_star, comp)
+        targets = r + 0.5 * (d_k + dd) * delta
+        q_next = ph.ik(targets, s, q + dq, comp)
         diag.update({"dd_m": dd, "e_n": e})
         if q_next is None:
-            self.stop_reason = "workspace"
-            return
-        # Friction stop: the grasp expected at the targets must stay inside the friction cones.
+            return None
         _, n_next = ph.contacts(q_next, s, comp)
         beta_next = contact_angles(targets, n_next)
         diag["beta_next"] = beta_next.copy()
-        outside = np.abs(beta_next) >= self.alpha
-        if self.allow_recovery:  # moving towards the cone from outside it is allowed
-            outside &= np.abs(beta_next) > np.abs(beta) - 1e-9
-        if outside.any():
-            self.stop_reason = "friction"
-            return
-        self._q_cmd = q_next
-        self.run_k += 1
+        return q_next, beta_next
 
-    # -- strategies: joint steps in rad (their magnitudes are set in degrees, as the paper)
+    def _combine(self, rates: dict[str, float]) -> dict[str, float]:
+        """The weights of eq. 25 (see step 4 of the class docstring)."""
+        if self.combination == "paper" or len(self.strategy) == 1:
+            return dict(self.strategy)
+        scaled = {j: self.strategy[j] * max(rates[j], 0.0) for j in self.strategy}
+        total = sum(scaled.values())
+        if total <= 1e-12:
+            return dict(self.strategy)
+        return {j: v / total for j, v in scaled.items()}
+
+    def _friction_violated(
+        self,
+        beta: np.ndarray,
+        beta_next: np.ndarray,
+        reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+        diag: dict[str, Any],
+    ) -> bool:
+        """Whether the move to ``beta_next`` leaves the friction cones (step 6).
+
+        With the estimate: the predicted force angle (the measured one moved by the predicted change of
+        beta) must stay below ``atan(mu_est / safety_factor)``. The prediction keeps the contacts fixed
+        on the pads; where they roll, beta changes faster than predicted, so the change observed over
+        the last iteration, when larger, is added as a margin. A move back towards the cone is allowed
+        (``allow_recovery``) when beta is predicted to shrink and the contact is not already at its cone.
+        """
+        alpha = math.atan(self.friction_limit)
+        if self.mu_assumed is None and reading is not None and self.mu_estimate is not None:
+            psi = force_angles(reading[0], reading[1])
+            nxt = predicted_force_angles(psi, beta, beta_next)
+            prev = self._beta_prev if self._beta_prev is not None else beta
+            margin = np.maximum(np.abs(beta - prev) - np.abs(beta_next - beta), 0.0)
+            at_cone = np.abs(psi) >= math.atan(self.mu_estimate) - 0.5 * DEG
+        else:  # the paper's two-force model: the contact forces lie on the line C_1 C_2
+            nxt = beta_next
+            margin, at_cone = np.zeros(2), np.zeros(2, dtype=bool)
+        diag["psi_next"] = nxt.copy()
+        outside = np.abs(nxt) + margin >= alpha
+        if self.allow_recovery:  # moving towards the cone from outside it is allowed
+            outside &= (np.abs(beta_next) > np.abs(beta) - 1e-9) | at_cone
+        return bool(outside.any())
+
+    def _avoid_friction(
+        self,
+        q: np.ndarray,
+        s: np.ndarray,
+        comp: np.ndarray,
+        d_k: float,
+        c: np.ndarray,
+        beta: np.ndarray,
+        forces: np.ndarray,
+        saturated: np.ndarray,
+        dq: np.ndarray,
+        steps: dict[str, np.ndarray],
+        reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+        diag: dict[str, Any],
+    ) -> np.ndarray | None:
+        """A move that keeps the friction margin: the run's step blended with the ``gq`` step (eq. 25).
+
+        Seed 004 stops at the friction limit. Lowering |beta_i| while the run goes on is a combination of
+        strategies (section 3.4); the blend ``(1 - w) dQ + w dQ_gq`` with the smallest ``w`` of
+        ``friction_blends`` whose move is inside the cones and still advances the run's own index
+        (predicted by the hand's model) is taken; ``w = 1`` (a pure ``gq`` step, the paper's examples 1-4
+        order: grasp quality before orientation) only has to stay inside. None when no blend does.
+        """
+        if not self.friction_blends or "gq" in self.strategy:
+            return None
+        out = self._step_gq(q, s, comp, c, beta)
+        dq_gq = out[0]
+        for w in self.friction_blends:
+            trial = (1.0 - w) * dq + w * dq_gq
+            scratch: dict[str, Any] = {}
+            moved = self._move(q, s, comp, d_k, forces, saturated, trial, scratch)
+            if moved is None or self._friction_violated(beta, moved[1], reading, scratch):
+                continue
+            if w < 1.0 and not self._advances(q, s, comp, moved[0]):
+                continue  # a pure ``gq`` step (w = 1) only restores the margin: the run goes on after it
+            diag.update(scratch)
+            diag["friction_blend"] = w
+            return moved[0]
+        return None
+
+    def _advances(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, q_next: np.ndarray) -> bool:
+        """Whether moving to ``q_next`` is predicted to lower the run's index (I_oe, or I_hc)."""
+        if "oe" in self.strategy:
+            turn = self._rotation_increment(q, s, comp, q_next, s, comp)
+            return turn * (self.gamma_d - self.gamma) > 0.0
+        if "hc" in self.strategy:
+            now = hand_configuration_index(q, self.q0, self.q_min, self.q_max)
+            return hand_configuration_index(q_next, self.q0, self.q_min, self.q_max) < now
+        return False
+
+    def _return_step(
+        self,
+        q: np.ndarray,
+        s: np.ndarray,
+        comp: np.ndarray,
+        forces: np.ndarray,
+        saturated: np.ndarray,
+        diag: dict[str, Any],
+    ) -> None:
+        """After a no-improvement stop: step back towards the run's best configuration (eq. 10's law with
+        Q0 = the best configuration, at most 1 deg, the grip regulated as in every iteration)."""
+        diff = (self.best_q - q) / DEG
+        norm = float(np.linalg.norm(diff))
+        if norm < 0.05:
+            self._returning = False
+            return
+        c, _ = self.planar.contacts(q, s, comp)
+        moved = self._move(q, s, comp, float(np.linalg.norm(c[1] - c[0])), forces, saturated,
+                           math.tanh(norm) / norm * diff * DEG, diag)  # fmt: skip
+        if moved is None:
+            self._returning = False
+            return
+        self._q_cmd = moved[0]
+
+    # -- strategies: joint steps in rad (their magnitudes are set in degrees, as the paper), and the rate
+    # (index units per rad) at which each step lowers its own index
     def _rotation_increment(
         self, q0: np.ndarray, s0: np.ndarray, c0: np.ndarray, q1: np.ndarray, s1: np.ndarray, c1: np.ndarray
     ) -> float:
@@ -390,28 +710,37 @@ class TactileTwoFingerExpert(ExpertBase):
 
         The rate ``omega = (C_2 - C_1) x (u_2 - u_1) / |C_2 - C_1|^2`` integrated along the straight
         path between the two states (joints, contact positions and compressions interpolated) in
-        ``substeps`` midpoint steps.
+        ``substeps`` midpoint steps. ``u_i`` is the velocity of the pad's surface material at the contact:
+        the finger's motion and the rubber layer's, which slides along the pad frame's x (on the pad's
+        curved part that has a component along the surface: a pad unloading from 5 to 2.5 N turns an
+        object held 15 deg up the curve by about 0.3 deg).
         """
         total = 0.0
         n = self.substeps
         for j in range(n):
             ta, tb, tm = j / n, (j + 1) / n, (j + 0.5) / n
-            sm, cm = s0 + tm * (s1 - s0), c0 + tm * (c1 - c0)
-            pa, _ = self.planar.contacts(q0 + ta * (q1 - q0), sm, cm)
-            pb, _ = self.planar.contacts(q0 + tb * (q1 - q0), sm, cm)
+            sm = s0 + tm * (s1 - s0)
+            pa, _ = self.planar.contacts(q0 + ta * (q1 - q0), sm, c0 + ta * (c1 - c0))
+            pb, _ = self.planar.contacts(q0 + tb * (q1 - q0), sm, c0 + tb * (c1 - c0))
             du = pb - pa
             v = 0.5 * ((pa[1] - pa[0]) + (pb[1] - pb[0]))
             total += _cross(v, du[1] - du[0]) / float(v @ v)
         return total
 
-    def _step_hc(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, c: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    def _step_hc(
+        self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, c: np.ndarray, beta: np.ndarray
+    ) -> tuple[np.ndarray, float]:
         diff = (self.q0 - q) / DEG
         norm = float(np.linalg.norm(diff))
+        grad = 2.0 * (q - self.q0) / (self.q_max - self.q_min) ** 2  # d I_hc / d q (eq. 6), per rad
         if norm < 1e-9:
-            return np.zeros(4)
-        return math.tanh(norm) / norm * diff * DEG  # eq. 10
+            return np.zeros(4), 0.0
+        step = math.tanh(norm) / norm * diff * DEG  # eq. 10
+        return step, float(-grad @ step / np.linalg.norm(step))
 
-    def _step_gq(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, c: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    def _step_gq(
+        self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, c: np.ndarray, beta: np.ndarray
+    ) -> tuple[np.ndarray, float]:
         h = 1e-4
         grad = np.zeros((2, 4))
         for j in range(4):
@@ -425,11 +754,14 @@ class TactileTwoFingerExpert(ExpertBase):
             g = float(np.linalg.norm(grad[i]))
             if g > 1e-12:
                 step -= 0.5 * math.tanh(beta[i] / DEG) * grad[i] / g  # eq. 15, descent of |beta_i|
-        return step * DEG
+        step *= DEG
+        norm = float(np.linalg.norm(step))
+        grad_index = 0.5 * (np.sign(beta) @ grad)  # d I_gq / d q (eq. 11), per rad
+        return step, (float(-grad_index @ step / norm) if norm > 1e-12 else 0.0)
 
     def _step_oe(
         self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, c: np.ndarray, beta: np.ndarray
-    ) -> np.ndarray | None:
+    ) -> tuple[np.ndarray, float] | None:
         step = math.tanh((self.gamma_d - self.gamma) / DEG) * self.dgamma  # eq. 23
         r = 0.5 * (c[0] + c[1])  # R_k
         v = c[1] - c[0]
@@ -438,4 +770,10 @@ class TactileTwoFingerExpert(ExpertBase):
         u = np.array([math.cos(ang), math.sin(ang)])
         c_star = np.stack([r - half * u, r + half * u])  # eqs. 19-22, on the circle of diameter d_k
         q_star = self.planar.ik(c_star, s, q, comp)
-        return None if q_star is None else q_star - q
+        if q_star is None:
+            return None
+        dq = q_star - q
+        norm = float(np.linalg.norm(dq))
+        den = abs(self.gamma_d - self.gamma_i)
+        rate = abs(step) / den / norm if norm > 1e-12 and den > 1e-12 else 0.0  # d I_oe per rad of the step
+        return dq, rate

@@ -66,6 +66,8 @@ _FLAT, _RADIUS, _PAD_Z0 = FLAT_LENGTH_M, CURVE_RADIUS_M, PAD_START_M
 _PAD_Z_TOP = PAD_START_M + FLAT_LENGTH_M
 _ARC_CX = PAD_OFFSET_M - CURVE_RADIUS_M
 GUIDE_DAMPING = (0.05, 0.05, 2e-5)  # N s/m (x, z), N m s/rad (rotation)
+#: length of a pad's row in :attr:`PadState.acc`
+ACC_SIZE = 13
 
 
 def _set_pose(element, t: np.ndarray) -> None:
@@ -304,13 +306,14 @@ class PadState:
     """Per pad the solver's contact totals, and the contact groups for the tactile model.
 
     Attributes:
-        acc: per pad ``[f_n, f_t, sum f_n * slip speed, sum f_n * pos (3), sum f_n * normal (3), count]``
-            (N, N, N m/s, N m, N, -), world frame, normals from the pad into the object.
+        acc: per pad ``[f_n, f_t, sum f_n * slip speed, sum f_n * pos (3), sum f_n * normal (3), count,
+            tangential force (3)]`` (N, N, N m/s, N m, N, -, N), world frame, normals from the pad into the
+            object; the last three are the summed tangential force vector the pad exerts on the object.
         groups: per (pad solid, object piece) pair ``(pad, total_n, centroid_s, s_min, s_max, count)``
             (see :func:`dexgym.sdh2.pad.group_loads`).
     """
 
-    acc: list[list[float]] = field(default_factory=lambda: [[0.0] * 10, [0.0] * 10])
+    acc: list[list[float]] = field(default_factory=lambda: [[0.0] * ACC_SIZE, [0.0] * ACC_SIZE])
     groups: list[tuple[int, float, float, float, float, int]] = field(default_factory=list)
 
     def centroid_s(self) -> np.ndarray:
@@ -483,7 +486,8 @@ class SDH2Scene:
                 s = _FLAT + _RADIUS * atan2(lz - z_top, lx - _ARC_CX)
             else:
                 s = lz - _PAD_Z0
-            ft = sqrt(force[a + 1] ** 2 + force[a + 2] ** 2)
+            f1, f2 = force[a + 1], force[a + 2]
+            ft = sqrt(f1 * f1 + f2 * f2)
             slip = sqrt(vel[a + 1] ** 2 + vel[a + 2] ** 2)
             q = acc[pad]
             q[0] += fn
@@ -496,6 +500,10 @@ class SDH2Scene:
             q[7] += fn * ny
             q[8] += fn * nz
             q[9] += 1
+            # tangential force on the object, world frame (the frame's rows 2-3 span the tangent plane)
+            q[10] += sign * (f1 * fr[3] + f2 * fr[6])
+            q[11] += sign * (f1 * fr[4] + f2 * fr[7])
+            q[12] += sign * (f1 * fr[5] + f2 * fr[8])
             g = groups.get((solid, other))
             if g is None:
                 groups[(solid, other)] = [pad, fn, fn * s, s, s, 1]

@@ -1,0 +1,129 @@
+"""Friction from touch: a grip-release probe to incipient slip, and the friction margin of a two-finger grasp.
+
+Seed 004 does not identify the friction coefficient: its friction stop uses an assumed minimum (mu = 0.4,
+"below the real one", sections 2.1 and 4.2) in the two-force model of a grasp -- the contact forces lie on
+the line C_1 C_2, so contact i is safe while ``|beta_i| < atan(mu)``. This module replaces the assumption by
+a measurement and keeps the weight of the object in the margin.
+
+**The probe** (:class:`GripReleaseProbe`, after Johansson and Westling's grip-load coordination: a grip is
+set a safety margin above the slip ratio found by letting it slip). From the blind grasp the fingers hold
+their pose and only open, so the load each pad carries (its share of the object's weight plus the squeeze's
+tangential part) stays put while the normal force falls: the tangential/normal ratio of each pad rises until
+one contact reaches the friction cone and slips. The release is paced by that ratio: each step lowers the
+grip by the factor ``rho = 1 / (1 + ratio_step)``, so the ratio rises by at most that fraction a step
+(under sticking ``r = a + b / F``, ``a`` the squeeze's share, ``0 <= a <= r``) and the load at the onset
+exceeds what friction holds by at most that fraction: the slip starts slowly. The first step with a
+slip speed above ``slip_speed_m_s`` at a pad ends the probe; the estimate is the largest ratio seen, which under Coulomb friction is mu at the slipping
+contact. Without slip before the grip reaches ``min_force_n`` (or the ratio reaches ``ratio_cap``) the
+estimate is only a lower bound (``bounded``).
+
+**The margin** (:func:`force_angles`, :func:`predicted_force_angles`). The measured force angle of a
+contact, ``psi_i = atan2(t_i, n_i)`` (counter-clockwise from the inward normal, as beta_i), is beta_i plus
+the tilt that carrying the weight adds. A move that changes beta_i to ``beta_i'`` keeps that share:
+``psi_i' = beta_i' + (psi_i - beta_i)``; the move is safe while ``|tan psi_i'| < mu_est / safety_factor``.
+(With the paper's ``|beta_i| < atan(mu)`` a 144 g box at mu = 0.3 slips at beta = 8.8 deg, not 16.7.)
+
+What a real SDH2 pad would not give: the tangential force ``t_i`` (its texels measure pressure only; a
+3-axis skin such as uSkin, seed 004's reference [45], does) and the slip speed at the contact (a real pad
+senses slip onset from the vibration of its signal; the simulated texels do not carry it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def force_angles(normal_n: np.ndarray, shear_n: np.ndarray) -> np.ndarray:
+    """Per contact the angle psi (rad) from the inward normal to the contact force, counter-clockwise."""
+    return np.arctan2(np.asarray(shear_n, dtype=float), np.maximum(np.asarray(normal_n, dtype=float), 1e-12))
+
+
+def predicted_force_angles(psi: np.ndarray, beta: np.ndarray, beta_next: np.ndarray) -> np.ndarray:
+    """Force angles (rad) after a move that takes the contact angles from ``beta`` to ``beta_next``.
+
+    ``psi - beta`` is the tilt of each contact force off the line C_1 C_2 (the object's weight and any
+    estimation bias of beta); it is kept, the line part follows beta (seed 004, eqs. 12-13).
+    """
+    return np.asarray(beta_next, dtype=float) + (np.asarray(psi, dtype=float) - np.asarray(beta, dtype=float))
+
+
+def friction_ratio(normal_n: np.ndarray, shear_n: np.ndarray, min_normal_n: float = 0.05) -> float:
+    """The largest ``|t_i| / n_i`` over the pads that press with at least ``min_normal_n`` (0 if none)."""
+    n = np.asarray(normal_n, dtype=float)
+    t = np.abs(np.asarray(shear_n, dtype=float))
+    ok = n >= min_normal_n
+    return float(np.max(t[ok] / n[ok])) if ok.any() else 0.0
+
+
+@dataclass
+class GripReleaseProbe:
+    """Estimate the friction coefficient by releasing the grip to incipient slip (see the module docstring).
+
+    Args:
+        ratio_step: largest relative rise of the tangential/normal ratio per release step (sets the pace).
+        min_force_n: the grip (N, mean pad normal force) below which the probe stops without slip.
+        ratio_cap: stop, without slip, once the ratio reaches this (the estimate is then ``>= ratio_cap``).
+        slip_speed_m_s: a pad slip speed above this marks the onset of slip (m/s).
+        max_steps: release steps at most.
+
+    Attributes (after :meth:`update` returned None): ``mu`` the estimate, ``bounded`` whether it is only a
+    lower bound (no slip), ``onset_force_n`` the grip at the onset, ``steps`` the release steps, ``history``
+    ``(grip, ratio, slip speed)`` per step.
+    """
+
+    ratio_step: float = 0.05
+    min_force_n: float = 0.15
+    ratio_cap: float = 0.75
+    slip_speed_m_s: float = 1e-3
+    max_steps: int = 80
+    mu: float = 0.0
+    bounded: bool = True
+    onset_force_n: float = math.nan
+    steps: int = 0
+    done: bool = False
+    history: list[tuple[float, float, float]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        checks = {
+            "ratio_step": self.ratio_step > 0,
+            "min_force_n": self.min_force_n > 0,
+            "ratio_cap": self.ratio_cap > 0,
+            "slip_speed_m_s": self.slip_speed_m_s > 0,
+            "max_steps": self.max_steps >= 1,
+        }
+        for key, ok in checks.items():
+            value = getattr(self, key)
+            if not (ok and np.isfinite(value)):
+                raise ValueError(f"GripReleaseProbe: {key}={value!r} must be positive")
+
+    def reset(self) -> None:
+        self.mu, self.bounded, self.onset_force_n, self.steps, self.done = 0.0, True, math.nan, 0, False
+        self.history = []
+
+    def update(self, normal_n: np.ndarray, shear_n: np.ndarray, slip_speed_m_s: np.ndarray) -> float | None:
+        """Feed one measurement; returns the grip (N) to command next, or None once the probe is over.
+
+        Args:
+            normal_n: (2,) normal force of each pad on the object (N).
+            shear_n: (2,) signed tangential force of each pad (N).
+            slip_speed_m_s: (2,) slip speed of the object over each pad (m/s).
+        """
+        if self.done:
+            return None
+        n = np.asarray(normal_n, dtype=float)
+        grip = float(n.mean())
+        ratio = friction_ratio(n, shear_n)
+        slip = float(np.max(np.asarray(slip_speed_m_s, dtype=float)))
+        self.history.append((grip, ratio, slip))
+        self.mu = max(self.mu, ratio)
+        if slip > self.slip_speed_m_s:  # incipient slip: the slipping contact sits on its cone
+            self.done, self.bounded, self.onset_force_n = True, False, grip
+            return None
+        if grip < self.min_force_n or ratio >= self.ratio_cap or self.steps >= self.max_steps:
+            self.done = True
+            return None
+        self.steps += 1
+        return grip / (1.0 + self.ratio_step)
