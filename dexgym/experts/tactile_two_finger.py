@@ -21,7 +21,7 @@ from dexgym.experts.base import ExpertBase, register_expert
 from dexgym.sdh2.friction import GripReleaseProbe, force_angles, predicted_force_angles
 from dexgym.sdh2.hand import DEG
 from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
-from dexgym.sdh2.pad import TEXEL_MASK, row_centres_m
+from dexgym.sdh2.pad import PAD_LENGTH_M, ROW_PITCH_M, TEXEL_MASK, row_centres_m
 from dexgym.sdh2.planar import PlanarHand
 from dexgym.sdh2.scene import PAD_STIFFNESS_N_PER_M
 
@@ -156,6 +156,8 @@ class TactileTwoFingerExpert(ExpertBase):
             where the run's index was best (seed 004 stops where it is; its runs may end worse than their best).
         friction_blends: the ``gq`` weights tried, in order, when a move of an ``oe`` or ``hc`` run would
             leave the friction cones (step 6); ``()``: stop there, as the paper.
+        edge_margin_m: a contact centroid this close to either end of the pad stops the run (``workspace``:
+            off the pad the contact is no longer where the virtual link puts it); 0 disables it.
     """
 
     def __init__(
@@ -164,7 +166,7 @@ class TactileTwoFingerExpert(ExpertBase):
         strategy: str | Mapping[str, float] | None = None,
         grip_force_n: float = 5.0,
         mu_assumed: float | None = None,
-        safety_factor: float = 1.25,
+        safety_factor: float = 1.15,
         probe: GripReleaseProbe | Mapping[str, Any] | None = None,
         combination: str = "sensitivity",
         lam_m_per_n: float = 0.25e-3,
@@ -179,6 +181,9 @@ class TactileTwoFingerExpert(ExpertBase):
         allow_recovery: bool | None = None,
         return_to_best: bool = True,
         friction_blends: tuple[float, ...] = (0.25, 0.5, 0.75, 1.0),
+        edge_margin_m: float = 0.6 * ROW_PITCH_M,
+        tangent_steps: bool = True,
+        max_travel_m: float = 0.025,
     ) -> None:
         super().__init__(env)
         u = self.unwrapped
@@ -224,6 +229,9 @@ class TactileTwoFingerExpert(ExpertBase):
         self.grasp_fraction = float(grasp_fraction)
         self.allow_recovery = (self.mu_assumed is None) if allow_recovery is None else bool(allow_recovery)
         self.return_to_best = bool(return_to_best)
+        self.edge_margin_m = float(edge_margin_m)
+        self.tangent_steps = bool(tangent_steps)
+        self.max_travel_m = float(max_travel_m)
         self.friction_blends = tuple(float(w) for w in friction_blends)
         if any(not (0.0 < w <= 1.0) for w in self.friction_blends):
             raise ValueError(f"friction_blends={friction_blends!r} must be weights in (0, 1]")
@@ -276,6 +284,7 @@ class TactileTwoFingerExpert(ExpertBase):
         self.friction_source = "assumed" if self.mu_assumed is not None else "not measured yet"
         self._regrip_steps = 0
         self._q_pre_probe = np.zeros(4)
+        self._mid0: np.ndarray | None = None
         self._begin_run(None, np.zeros(1))
 
     @property
@@ -307,6 +316,7 @@ class TactileTwoFingerExpert(ExpertBase):
         self.stop_reason: str | None = None
         self._returning = False
         self._beta_prev: np.ndarray | None = None
+        self._psi_prev: np.ndarray | None = None
 
     # ------------------------------------------------------------------ perception
     def _parse_obs(self, obs: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -522,6 +532,21 @@ class TactileTwoFingerExpert(ExpertBase):
             if self._returning:
                 self._return_step(q, s, comp, forces, saturated, diag)
             return
+        # The contact leaving the sensing pad: the virtual link (the contact fixed on the pad, the pad's
+        # normal as the contact normal) no longer holds there -- a workspace limit of this hand.
+        if np.any((s < self.edge_margin_m) | (s > PAD_LENGTH_M - self.edge_margin_m)):
+            self.stop_reason = "workspace"
+            diag["pad_edge"] = True
+            return
+        # The grasp carried too far from where it was made (the environments count an object 3 cm away
+        # from its grasp position as dropped): the hand's own reach for this task.
+        mid = 0.5 * (c[0] + c[1])
+        if self._mid0 is None:
+            self._mid0 = mid.copy()
+        if float(np.linalg.norm(mid - self._mid0)) > self.max_travel_m:
+            self.stop_reason = "workspace"
+            diag["travel_limit"] = True
+            return
         # Virtual configuration Q* (eqs. 7-10, 14-15, 19-23, 25).
         steps, rates = {}, {}
         for name in self.strategy:
@@ -530,6 +555,10 @@ class TactileTwoFingerExpert(ExpertBase):
                 self.stop_reason = "workspace"
                 return
             steps[name], rates[name] = out
+        if self.tangent_steps:
+            grad_d = self._distance_gradient(q, s, comp)
+            for name in steps.keys() & {"hc"}:
+                steps[name] = self._along_grasp(steps[name], grad_d)
         weights = self._combine(rates)
         diag["weights"] = dict(weights)
         dq = sum((weights[j] * steps[j] for j in steps), np.zeros(4))
@@ -539,17 +568,21 @@ class TactileTwoFingerExpert(ExpertBase):
             return
         q_next, beta_next = moved
         # Friction stop: the grasp expected at the targets must stay inside the friction cones.
-        if self._friction_violated(beta, beta_next, reading, diag):
+        if self._friction_violated(beta, beta_next, reading, diag, weights.get("gq", 0.0) > 0.8):
             avoided = self._avoid_friction(q, s, comp, d_k, c, beta, forces, saturated, dq, steps, reading, diag)
             if avoided is None:
                 self.stop_reason = "friction"
-                self._beta_prev = beta.copy()
+                self._remember(beta, reading)
                 self._returning = self.return_to_best and self.best_q is not None
                 return
             q_next = avoided
-        self._beta_prev = beta.copy()
+        self._remember(beta, reading)
         self._q_cmd = q_next
         self.run_k += 1
+
+    def _remember(self, beta: np.ndarray, reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> None:
+        self._beta_prev = beta.copy()
+        self._psi_prev = None if reading is None else force_angles(reading[0], reading[1])
 
     def _move(
         self,
@@ -586,6 +619,29 @@ class TactileTwoFingerExpert(ExpertBase):
         diag["beta_next"] = beta_next.copy()
         return q_next, beta_next
 
+    def _distance_gradient(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray) -> np.ndarray:
+        """(4,) d d_k / d q with the contacts fixed on the pads (central differences)."""
+        h = 1e-4
+        out = np.zeros(4)
+        for j in range(4):
+            dq = np.zeros(4)
+            dq[j] = h
+            cp, _ = self.planar.contacts(q + dq, s, comp)
+            cm, _ = self.planar.contacts(q - dq, s, comp)
+            out[j] = (np.linalg.norm(cp[1] - cp[0]) - np.linalg.norm(cm[1] - cm[0])) / (2 * h)
+        return out
+
+    @staticmethod
+    def _along_grasp(step: np.ndarray, grad_d: np.ndarray) -> np.ndarray:
+        """``step`` without its change of the contact distance, kept as long (``tangent_steps``)."""
+        g2 = float(grad_d @ grad_d)
+        norm = float(np.linalg.norm(step))
+        if g2 < 1e-12 or norm < 1e-12:
+            return step
+        out = step - (grad_d @ step) / g2 * grad_d
+        out_norm = float(np.linalg.norm(out))
+        return out * (norm / out_norm) if out_norm > 1e-3 * norm else step
+
     def _combine(self, rates: dict[str, float]) -> dict[str, float]:
         """The weights of eq. 25 (see step 4 of the class docstring)."""
         if self.combination == "paper" or len(self.strategy) == 1:
@@ -602,8 +658,12 @@ class TactileTwoFingerExpert(ExpertBase):
         beta_next: np.ndarray,
         reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
         diag: dict[str, Any],
+        recovering: bool = False,
     ) -> bool:
         """Whether the move to ``beta_next`` leaves the friction cones (step 6).
+
+        ``recovering``: the move is mostly a ``gq`` step (designed to lower |beta|), so with
+        ``allow_recovery`` it may start outside the safety limit if it is predicted to move inwards.
 
         With the estimate: the predicted force angle (the measured one moved by the predicted change of
         beta) must stay below ``atan(mu_est / safety_factor)``. The prediction keeps the contacts fixed
@@ -616,15 +676,22 @@ class TactileTwoFingerExpert(ExpertBase):
             psi = force_angles(reading[0], reading[1])
             nxt = predicted_force_angles(psi, beta, beta_next)
             prev = self._beta_prev if self._beta_prev is not None else beta
-            margin = np.maximum(np.abs(beta - prev) - np.abs(beta_next - beta), 0.0)
+            psi_prev = self._psi_prev if self._psi_prev is not None else psi
+            # the model moves psi with beta; the last iteration's own change bounds what it misses
+            # (contacts rolling, the weight's share shifting as the object turns)
+            margin = np.maximum(np.maximum(np.abs(beta - prev), np.abs(psi - psi_prev)) - np.abs(beta_next - beta), 0.0)
             at_cone = np.abs(psi) >= math.atan(self.mu_estimate) - 0.5 * DEG
+            beyond = np.abs(psi) >= alpha
         else:  # the paper's two-force model: the contact forces lie on the line C_1 C_2
             nxt = beta_next
             margin, at_cone = np.zeros(2), np.zeros(2, dtype=bool)
+            beyond = np.abs(beta) >= alpha
         diag["psi_next"] = nxt.copy()
         outside = np.abs(nxt) + margin >= alpha
-        if self.allow_recovery:  # moving towards the cone from outside it is allowed
+        if self.allow_recovery and recovering:  # a grasp-quality move back towards the cone's axis
             outside &= (np.abs(beta_next) > np.abs(beta) - 1e-9) | at_cone
+        elif self.mu_assumed is None:
+            outside |= beyond  # already past the limit: only a recovery may move
         return bool(outside.any())
 
     def _avoid_friction(
