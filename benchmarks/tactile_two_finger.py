@@ -1,22 +1,29 @@
-"""Seed 004's reactive tactile manipulation on unknown objects: the paper's examples and 100 random objects.
+"""Seed 004's reactive tactile manipulation on unknown objects: the paper's examples, friction from touch, 100 objects.
 
-    python benchmarks/tactile_two_finger.py [--objects 100] [--no-plots]
+    python benchmarks/tactile_two_finger.py [--objects 100] [--seeds-per-mu 3] [--no-plots]
 
-What it measures (the expert ``tactile_two_finger`` on ``TactileRotate-v0`` / ``TactileRegrasp-v0``):
+What it measures (the expert ``tactile_two_finger`` on ``TactileRotate-v0`` / ``TactileRegrasp-v0``; the
+default expert measures the friction by its grip-release probe, ``paper`` is the same expert with the
+paper's assumed mu = 0.4 and eq. 25 as printed):
 
-1. **Example 5** (fig. 15): set-points 5, -5, 10, -10, 15 deg in sequence on one object, each set-point
-   given when the last run stopped. The object is the first ``rounded_box`` (seeds 0, 1, ...) whose
-   blind grasp starts inside the computed friction cone with margin (max |beta| <= 12 deg) -- the
-   paper's example also started from a usable grasp. Per stop: internal estimate and true
-   orientation, iterations, stop reason, final beta, grip-force error.
-2. **100 random unknown objects** (env seeds 0..N-1, random family): gamma_d = +10 and -10 deg from the
-   same blind grasp; success = true |gamma - gamma_d| <= 0.5 deg after the stop (95 % Wilson
-   interval); stop reasons; estimate error; grip force |F_k - F_d| while manipulating; whether the
-   object slipped before the run stopped (in particular before a friction stop).
-3. **Combined I_hc + I_gq** (eq. 24-25, w = 0.5/0.5, example 6) on the same objects: final indices,
-   iterations, stop reasons.
-4. **Figures** like figs. 11-16: examples 1-4 (I_gq, then I_hc, then I_oe to 5 deg clockwise, on four
-   families), example 5 and example 6: indices, joints, force, orientation, beta.
+1. **Example 5** (fig. 15): set-points 5, -5, 10, -10, 15 deg in sequence on one object, each given when
+   the last run stopped; the object is the first ``rounded_box`` (seeds 0, 1, ...) whose blind grasp starts
+   with max |beta| <= 12 deg (the paper's example also started from a usable grasp). Both experts.
+2. **Example 6** (fig. 16): I_cq = 0.5 I_hc + 0.5 I_gq (eqs. 24-25) on the first ``lobed`` object whose blind
+   grasp has max |beta| >= 8 deg (something to improve, as the paper's); iterations, stop, beta and the
+   indices before and after, both experts.
+3. **Friction from touch**: objects of known mu (0.3, 0.5, 0.8), every family, ``--seeds-per-mu`` seeds:
+   the probe's estimate, its error, whether it is a bound, steps, the slip it caused.
+4. **100 random unknown objects** (env seeds 0..N-1, default ``gym.make``: random family, its 10 s episode):
+   Rotate to +10 and -10 deg from the same blind grasp (success = true |gamma - gamma_d| <= 0.5 deg when the
+   episode ends, grasped, not dropped; 95 % Wilson intervals); the true error of runs that report success;
+   friction stops and slip (> 5 mm/s) during manipulation before the stop; the probe's own slip; drops.
+   Regrasp with w = (0.5, 0.5) (example 6's), (1, 0) and (0, 1): success = the env's (true I_cq >= 20 %
+   below its start), runs that end worse than they began, iterations. Per family and per strategy, each
+   for the expert and ``paper``; Rotate also with the paper's expert told the true mu (``mu_assumed=0.8``).
+5. **Ten seeded default episodes** per id (seeds 0-9, ``dexgym.evaluation.evaluate``).
+6. **Figures** like figs. 11-16: examples 1-4 (I_gq, then I_hc, then I_oe to 5 deg clockwise, on four
+   families), 5 and 6: indices, joints, force, orientation, beta.
 
 Writes ``benchmarks/results/tactile_two_finger.json`` and PNGs in ``benchmarks/results/tactile_two_finger/``.
 """
@@ -27,6 +34,7 @@ import argparse
 import math
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -37,23 +45,35 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import RESULTS_DIR, format_table, write_json  # noqa: E402
 
 import dexgym  # noqa: E402, F401 - registers the environments
-from dexgym.evaluation import wilson_interval  # noqa: E402
+from dexgym.evaluation import evaluate, wilson_interval  # noqa: E402
 from dexgym.experts import make_expert  # noqa: E402
-from dexgym.sdh2.objects import generate_object  # noqa: E402
+from dexgym.sdh2.objects import FAMILIES, generate_object  # noqa: E402
 
 DEG = math.pi / 180
 F_D = 5.0
+SLIP_M_S = 0.005  # the environments' slip threshold
 PLOTS = RESULTS_DIR / "tactile_two_finger"
+#: the experts compared: the default, and seed 004 as printed (assumed mu, eq. 25's plain sum, its stops only)
+_PAPER = {"combination": "paper", "friction_blends": (), "return_to_best": False, "tangent_steps": False}
+_PAPER |= {"edge_margin_m": 0.0, "max_travel_m": 1.0}
+EXPERTS: dict[str, dict[str, Any]] = {
+    "expert": {},
+    "paper": {"mu_assumed": 0.4, **_PAPER},
+    "paper, true mu": {"mu_assumed": 0.8, **_PAPER},
+}
 
 
 def record(env: gym.Env, expert: Any, obs: Any, info: dict, max_steps: int, log: list) -> tuple[Any, dict, bool]:
-    """Step until the expert's run stops (or the object is dropped); append one row per step to ``log``."""
+    """Step until the expert's run is over (stopped and settled), the object drops or the episode ends.
+
+    Appends one row per step to ``log``; returns the last observation, info and whether it dropped.
+    """
     u = env.unwrapped
     term = False
     for _ in range(max_steps):
         action = expert.act(obs, info)
         dg = expert.diagnostics
-        obs, _, term, _, info = env.step(action)
+        obs, _, term, trunc, info = env.step(action)
         log.append(
             {
                 "phase": dg["phase"],
@@ -63,6 +83,7 @@ def record(env: gym.Env, expert: Any, obs: Any, info: dict, max_steps: int, log:
                 "I_hc": dg.get("I_hc", np.nan),
                 "I_gq": dg.get("I_gq", np.nan),
                 "I_oe": dg.get("I_oe", np.nan),
+                "index": dg.get("index", np.nan),
                 "I_hc_true": info["I_hc"],
                 "I_gq_true": info["I_gq"],
                 "q_deg": np.degrees(obs["joint_pos"] if isinstance(obs, dict) else u.joint_pos).tolist(),
@@ -72,45 +93,52 @@ def record(env: gym.Env, expert: Any, obs: Any, info: dict, max_steps: int, log:
                 "gamma_true_deg": math.degrees(info["gamma"]),
                 "beta_est_deg": np.degrees(dg.get("beta_est", [np.nan, np.nan])).tolist(),
                 "beta_true_deg": np.degrees(info["beta"]).tolist(),
-                "slip": bool(info["slip"].any()),
+                "slip_speed": float(np.max(info["slip_speed"])),
+                "mu_limit": dg["mu_limit"],
             }
         )
-        if dg["stop_reason"] is not None or term:
+        if dg["run_over"] or term or trunc:
             break
     return obs, info, term
 
 
 def run_summary(log: list, start: int) -> dict[str, Any]:
-    """Figures of one run (the rows ``log[start:]``)."""
+    """Figures of one run (the rows ``log[start:]``): the probe's rows apart from the manipulation's."""
     rows = log[start:]
-    moving = [r for r in rows if r["phase"] == "manipulate" and r["stop"] is None]
-    stop_at = next((i for i, r in enumerate(rows) if r["stop"] is not None), len(rows))
-    slip_at = next((i for i, r in enumerate(rows) if r["slip"]), None)
+    probe = [r for r in rows if r["phase"] in ("probe", "regrip")]
+    manip = [r for r in rows if r["phase"] == "manipulate"]
+    moving = [r for r in manip if r["stop"] is None]
+    stop_at = next((i for i, r in enumerate(manip) if r["stop"] is not None), len(manip))
+    stop = next((r["stop"] for r in manip if r["stop"] is not None), None)
     return {
-        "stop_reason": rows[-1]["stop"] if rows else None,
+        "stop_reason": stop,
         "iterations": rows[-1]["iteration"] if rows else 0,
+        "probe_steps": len(probe),
+        "probe_max_slip_m_s": max((r["slip_speed"] for r in probe), default=0.0),
         "gamma_est_deg": rows[-1]["gamma_est_deg"] if rows else 0.0,
         "gamma_true_deg": rows[-1]["gamma_true_deg"] if rows else 0.0,
         "beta_true_deg": rows[-1]["beta_true_deg"] if rows else [0.0, 0.0],
         "max_grip_error_n": max((abs(r["F_k"] - F_D) for r in moving), default=0.0),
-        "max_solver_grip_error_n": max((abs(r["F_solver"] - F_D) for r in moving), default=0.0),
         "mean_grip_error_n": float(np.mean([abs(r["F_k"] - F_D) for r in moving])) if moving else 0.0,
-        "slip_before_stop": slip_at is not None and slip_at <= stop_at,
+        "slip_before_stop": any(r["slip_speed"] > SLIP_M_S for r in manip[: stop_at + 1]),
+        "mu_limit": rows[-1]["mu_limit"] if rows else math.nan,
     }
 
 
-def example5(max_steps: int) -> tuple[dict[str, Any], list]:
-    seed = next(
-        s
-        for s in range(50)
-        if np.abs(
-            gym.make("dexgym/TactileRotate-v0", object=generate_object(s, "rounded_box")).reset(seed=s)[1]["beta"]
-        ).max()
-        <= 12 * DEG
-    )
+def _first_seed(family: str, test: Callable[[np.ndarray], bool]) -> int:
+    """The first seed of ``family`` whose blind grasp passes ``test(beta)`` (true contact angles, rad)."""
+    for s in range(60):
+        info = gym.make("dexgym/TactileRotate-v0", object=generate_object(s, family)).reset(seed=s)[1]
+        if test(np.abs(info["beta"])):
+            return s
+    raise RuntimeError(f"no {family} object in 60 seeds passes the example's test")
+
+
+def example5(kwargs: dict, max_steps: int) -> tuple[dict[str, Any], list]:
+    seed = _first_seed("rounded_box", lambda b: b.max() <= 12 * DEG)
     env = gym.make("dexgym/TactileRotate-v0", object=generate_object(seed, "rounded_box"), max_episode_steps=10_000)
     obs, info = env.reset(seed=seed, options={"gamma_d_deg": 5.0})
-    expert = make_expert("tactile_two_finger", env)
+    expert = make_expert("tactile_two_finger", env, **kwargs)
     expert.reset(seed)
     log: list = []
     stops = []
@@ -119,58 +147,125 @@ def example5(max_steps: int) -> tuple[dict[str, Any], list]:
             obs = env.unwrapped.set_gamma_d(gd * DEG)
         start = len(log)
         obs, info, term = record(env, expert, obs, info, max_steps, log)
-        s = run_summary(log, start)
-        stops.append({"setpoint_deg": gd, **s, "start_step": start})
+        stops.append({"setpoint_deg": gd, **run_summary(log, start), "start_step": start})
         if term:
             break
     return {"object_seed": seed, "family": "rounded_box", "stops": stops}, log
 
 
-def random_objects(n: int, max_steps: int) -> dict[str, Any]:
-    rotate, combined = [], []
+def example6(kwargs: dict, max_steps: int) -> tuple[dict[str, Any], list]:
+    seed = _first_seed("lobed", lambda b: b.max() >= 8 * DEG)
+    env = gym.make("dexgym/TactileRegrasp-v0", object=generate_object(seed, "lobed"), max_episode_steps=10_000)
+    obs, info = env.reset(seed=seed, options={"weights": (0.5, 0.5)})
+    first = {k: info[k] for k in ("I_hc", "I_gq", "I_cq")} | {"beta_deg": np.degrees(info["beta"]).tolist()}
+    expert = make_expert("tactile_two_finger", env, **kwargs)
+    expert.reset(seed)
+    log: list = []
+    obs, info, term = record(env, expert, obs, info, max_steps, log)
+    last = {k: info[k] for k in ("I_hc", "I_gq", "I_cq")} | {"beta_deg": np.degrees(info["beta"]).tolist()}
+    s = run_summary(log, 0)
+    return {"object_seed": seed, "family": "lobed", "initial": first, "final": last, **s, "dropped": term}, log
+
+
+def friction_estimates(seeds_per_mu: int) -> list[dict[str, Any]]:
+    """The probe on objects of known mu: every family, mu 0.3 / 0.5 / 0.8, ``seeds_per_mu`` seeds each."""
+    rows = []
+    for mu in (0.3, 0.5, 0.8):
+        for family in FAMILIES:
+            for seed in range(seeds_per_mu):
+                obj = generate_object(seed, family, friction=mu)
+                env = gym.make("dexgym/TactileRotate-v0", object=obj)
+                obs, info = env.reset(seed=seed, options={"gamma_d_deg": 0.0})
+                gamma0 = info["gamma"]
+                expert = make_expert("tactile_two_finger", env)
+                expert.reset(seed)
+                slip, term = 0.0, False
+                for _ in range(120):
+                    obs, _, term, _, info = env.step(expert.act(obs, info))
+                    dg = expert.diagnostics
+                    slip = max(slip, float(np.max(info["slip_speed"])))
+                    if dg["phase"] == "manipulate" or term:
+                        break
+                est = dg["mu_estimate"]
+                rows.append(
+                    {
+                        "mu": mu,
+                        "family": family,
+                        "seed": seed,
+                        "mass_kg": obj.mass_kg,
+                        "estimate": est,
+                        "error": None if est is None else est - mu,
+                        "bounded": dg["friction_source"] != "probe",
+                        "probe_steps": dg["probe_steps"],
+                        "max_slip_m_s": slip,
+                        "gamma_change_deg": math.degrees(info["gamma"] - gamma0),
+                        "dropped": bool(term),
+                    }
+                )
+    return rows
+
+
+def _rotate_run(seed: int, gd: float, kwargs: dict) -> dict[str, Any]:
+    env = gym.make("dexgym/TactileRotate-v0")
+    obs, info = env.reset(seed=seed, options={"gamma_d_deg": gd})
+    expert = make_expert("tactile_two_finger", env, **kwargs)
+    expert.reset(seed)
+    log: list = []
+    obs, info, term = record(env, expert, obs, info, 10_000, log)
+    s = run_summary(log, 0)
+    err = abs(math.degrees(info["gamma"]) - gd)
+    return {
+        "seed": seed,
+        "setpoint_deg": gd,
+        "family": info["object_family"],
+        **s,
+        "true_error_deg": err,
+        "estimate_error_deg": abs(s["gamma_est_deg"] - s["gamma_true_deg"]),
+        "success": bool(err <= 0.5 and info["grasped"] and not term),
+        "dropped": bool(term),
+    }
+
+
+def _regrasp_run(seed: int, weights: tuple[float, float], kwargs: dict) -> dict[str, Any]:
+    env = gym.make("dexgym/TactileRegrasp-v0")
+    obs, info = env.reset(seed=seed, options={"weights": weights})
+    i0 = {k: info[k] for k in ("I_hc", "I_gq", "I_cq")}
+    expert = make_expert("tactile_two_finger", env, **kwargs)
+    expert.reset(seed)
+    log: list = []
+    obs, info, term = record(env, expert, obs, info, 10_000, log)
+    s = run_summary(log, 0)
+    final = {k: info[k] for k in ("I_hc", "I_gq", "I_cq")}
+    return {
+        "seed": seed,
+        "weights": list(weights),
+        "family": info["object_family"],
+        **s,
+        "initial": i0,
+        "final": final,
+        "change": final["I_cq"] / max(i0["I_cq"], 1e-9) - 1.0,
+        "worse": bool(final["I_cq"] > i0["I_cq"]),
+        "success": bool(info["is_success"]),
+        "dropped": bool(term),
+    }
+
+
+REGRASP_GOALS = {"hc+gq (0.5, 0.5)": (0.5, 0.5), "hc (1, 0)": (1.0, 0.0), "gq (0, 1)": (0.0, 1.0)}
+
+
+def random_objects(n: int) -> dict[str, Any]:
+    out: dict[str, Any] = {"rotate": {}, "regrasp": {}}
     t0 = time.perf_counter()
-    for seed in range(n):
-        for gd in (10.0, -10.0):
-            env = gym.make("dexgym/TactileRotate-v0")
-            obs, info = env.reset(seed=seed, options={"gamma_d_deg": gd})
-            expert = make_expert("tactile_two_finger", env)
-            expert.reset(seed)
-            log: list = []
-            obs, info, term = record(env, expert, obs, info, max_steps, log)
-            s = run_summary(log, 0)
-            err = abs(s["gamma_true_deg"] - gd)
-            rotate.append(
-                {
-                    "seed": seed,
-                    "setpoint_deg": gd,
-                    "family": info["object_family"],
-                    **s,
-                    "true_error_deg": err,
-                    "estimate_error_deg": abs(s["gamma_est_deg"] - s["gamma_true_deg"]),
-                    "success": bool(err <= 0.5 and info["grasped"] and not term),
-                    "dropped": bool(term),
-                }
-            )
-        env = gym.make("dexgym/TactileRegrasp-v0")
-        obs, info = env.reset(seed=seed, options={"weights": (0.5, 0.5)})
-        i0 = {"I_hc": info["I_hc"], "I_gq": info["I_gq"], "I_cq": info["I_cq"]}
-        expert = make_expert("tactile_two_finger", env)
-        expert.reset(seed)
-        log = []
-        obs, info, term = record(env, expert, obs, info, max_steps, log)
-        s = run_summary(log, 0)
-        combined.append(
-            {
-                "seed": seed,
-                "family": info["object_family"],
-                **s,
-                "initial": i0,
-                "final": {"I_hc": info["I_hc"], "I_gq": info["I_gq"], "I_cq": info["I_cq"]},
-                "success": bool(info["is_success"]),
-                "dropped": bool(term),
-            }
-        )
-    return {"rotate": rotate, "combined": combined, "wall_s": time.perf_counter() - t0}
+    for name, kwargs in EXPERTS.items():
+        out["rotate"][name] = [_rotate_run(seed, gd, kwargs) for seed in range(n) for gd in (10.0, -10.0)]
+        print(f"  rotate, {name}: {time.perf_counter() - t0:.0f} s", flush=True)
+    for name in ("expert", "paper"):
+        out["regrasp"][name] = {
+            goal: [_regrasp_run(seed, w, EXPERTS[name]) for seed in range(n)] for goal, w in REGRASP_GOALS.items()
+        }
+        print(f"  regrasp, {name}: {time.perf_counter() - t0:.0f} s", flush=True)
+    out["wall_s"] = time.perf_counter() - t0
+    return out
 
 
 def sequential_example(seed: int, family: str, max_steps: int) -> tuple[list, list[int]]:
@@ -192,16 +287,6 @@ def sequential_example(seed: int, family: str, max_steps: int) -> tuple[list, li
     return log, marks
 
 
-def combined_example(seed: int, max_steps: int) -> list:
-    env = gym.make("dexgym/TactileRegrasp-v0", object=generate_object(seed, "lobed"))
-    obs, info = env.reset(seed=seed, options={"weights": (0.5, 0.5)})
-    expert = make_expert("tactile_two_finger", env)
-    expert.reset(seed)
-    log: list = []
-    record(env, expert, obs, info, max_steps, log)
-    return log
-
-
 def plot_run(log: list, marks: list[int], title: str, path: Path, setpoints: list | None = None) -> None:
     import matplotlib
 
@@ -212,6 +297,9 @@ def plot_run(log: list, marks: list[int], title: str, path: Path, setpoints: lis
     fig, ax = plt.subplots(5, 1, figsize=(7, 11), sharex=True)
     ax[0].plot(k, [r["I_hc"] for r in log], "b", label="I_hc")
     ax[0].plot(k, [r["I_gq"] for r in log], "r", label="I_gq (rad)")
+    if any("+" in r["strategy"] for r in log):
+        ax[0].plot(k, [r["index"] if "+" in r["strategy"] else np.nan for r in log], "k", label="I_cq")
+        ax[0].plot(k, [0.5 * (r["I_hc_true"] + r["I_gq_true"]) for r in log], "k:", lw=0.8, label="I_cq true")
     ax[0].plot(k, [r["I_oe"] if "oe" in r["strategy"] else np.nan for r in log], "g", label="I_oe (oe runs)")
     ax[0].set_ylabel("indices (estimates)")
     ax[0].legend(fontsize=7)
@@ -237,11 +325,12 @@ def plot_run(log: list, marks: list[int], title: str, path: Path, setpoints: lis
     ax[4].plot(k, b[:, 1], "r", label="beta2")
     ax[4].plot(k, bt[:, 0], "b:", lw=0.8, label="beta1 true")
     ax[4].plot(k, bt[:, 1], "r:", lw=0.8, label="beta2 true")
-    for sign in (1, -1):
-        ax[4].axhline(sign * math.degrees(math.atan(0.4)), ls="--", c="k", lw=0.8)
+    limit = np.degrees(np.arctan([r["mu_limit"] for r in log]))
+    ax[4].plot(k, limit, "k--", lw=0.8, label="friction limit")
+    ax[4].plot(k, -limit, "k--", lw=0.8)
     ax[4].set_ylabel("beta (deg)")
-    ax[4].set_xlabel("iteration (control step)")
-    ax[4].legend(fontsize=7, ncol=2)
+    ax[4].set_xlabel("control step (probe, then one iteration per step)")
+    ax[4].legend(fontsize=7, ncol=3)
     for a in ax:
         for m in marks[1:]:
             a.axvline(m, ls=":", c="k", lw=0.8)
@@ -254,192 +343,228 @@ def plot_run(log: list, marks: list[int], title: str, path: Path, setpoints: lis
 
 def _rate(rows: list, key: str = "success") -> dict[str, Any]:
     k = sum(bool(r[key]) for r in rows)
-    lo, hi = wilson_interval(k, len(rows))
+    lo, hi = wilson_interval(k, len(rows)) if rows else (math.nan, math.nan)
     return {"successes": k, "n": len(rows), "rate": k / max(len(rows), 1), "ci95": [lo, hi]}
+
+
+def _fmt(rate: dict[str, Any]) -> str:
+    lo, hi = rate["ci95"]
+    return f"{rate['successes']}/{rate['n']} ({100 * rate['rate']:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}])"
+
+
+def _count(rows: list, key: str) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for r in rows:
+        out[str(r[key])] = out.get(str(r[key]), 0) + 1
+    return dict(sorted(out.items()))
+
+
+def rotate_summary(rows: list) -> dict[str, Any]:
+    reported = [r for r in rows if r["stop_reason"] == "optimal"]
+    friction = [r for r in rows if r["stop_reason"] == "friction"]
+    moving = [r for r in rows if r["iterations"] > 0]
+    return {
+        "reached": _rate(rows),
+        "by_family": {f: _rate([r for r in rows if r["family"] == f]) for f in FAMILIES},
+        "stop_reasons": _count(rows, "stop_reason"),
+        "reported_success_within_0.5": _rate([{"ok": r["true_error_deg"] <= 0.5} for r in reported], "ok"),
+        "reported_success_true_error_deg": {
+            "median": float(np.median([r["true_error_deg"] for r in reported])) if reported else None,
+            "max": float(np.max([r["true_error_deg"] for r in reported])) if reported else None,
+        },
+        "friction_stop_before_any_slip": _rate([{"ok": not r["slip_before_stop"]} for r in friction], "ok"),
+        "manipulation_slip_before_stop": _rate([{"s": r["slip_before_stop"]} for r in rows], "s"),
+        "probe_slip_over_5mm_s": _rate([{"s": r["probe_max_slip_m_s"] > SLIP_M_S} for r in rows], "s"),
+        "probe_max_slip_mm_s": 1e3 * max((r["probe_max_slip_m_s"] for r in rows), default=0.0),
+        "dropped": sum(r["dropped"] for r in rows),
+        "grip_mean_abs_error_n": float(np.mean([r["mean_grip_error_n"] for r in moving])) if moving else None,
+        "probe_steps_median": float(np.median([r["probe_steps"] for r in rows])),
+        "iterations_median": float(np.median([r["iterations"] for r in rows])),
+    }
+
+
+def regrasp_summary(rows: list) -> dict[str, Any]:
+    return {
+        "improved_20pct": _rate(rows),
+        "by_family": {f: _rate([r for r in rows if r["family"] == f]) for f in FAMILIES},
+        "worse": sum(r["worse"] for r in rows),
+        "median_change": float(np.median([r["change"] for r in rows])),
+        "iterations": {
+            "min": int(min(r["iterations"] for r in rows)),
+            "median": float(np.median([r["iterations"] for r in rows])),
+            "max": int(max(r["iterations"] for r in rows)),
+        },
+        "stop_reasons": _count(rows, "stop_reason"),
+        "dropped": sum(r["dropped"] for r in rows),
+        "probe_steps_median": float(np.median([r["probe_steps"] for r in rows])),
+    }
+
+
+def print_examples(ex5: dict[str, dict], ex6: dict[str, dict]) -> list[dict]:
+    rows = []
+    for name, ex in ex5.items():
+        for s in ex["stops"]:
+            rows.append(
+                {
+                    "example": f"5 ({name})",
+                    "set-point / goal": f"{s['setpoint_deg']:+.0f} deg",
+                    "stop": s["stop_reason"],
+                    "iterations": s["iterations"],
+                    "result": f"gamma {s['gamma_est_deg']:+.2f} est, {s['gamma_true_deg']:+.2f} true",
+                    "final beta (deg)": f"{s['beta_true_deg'][0]:+.1f}, {s['beta_true_deg'][1]:+.1f}",
+                    "slip before stop": s["slip_before_stop"],
+                }
+            )
+    for name, ex in ex6.items():
+        b0, b1 = ex["initial"]["beta_deg"], ex["final"]["beta_deg"]
+        rows.append(
+            {
+                "example": f"6 ({name})",
+                "set-point / goal": "0.5 I_hc + 0.5 I_gq",
+                "stop": ex["stop_reason"],
+                "iterations": ex["iterations"],
+                "result": f"I_cq {ex['initial']['I_cq']:.3f} -> {ex['final']['I_cq']:.3f}, I_hc "
+                f"{ex['initial']['I_hc']:.3f} -> {ex['final']['I_hc']:.3f}",
+                "final beta (deg)": f"{b0[0]:+.1f}, {b0[1]:+.1f} -> {b1[0]:+.1f}, {b1[1]:+.1f}",
+                "slip before stop": ex["slip_before_stop"],
+            }
+        )
+    print(f"\nExamples 5 (fig. 15, rounded_box seed {ex5['expert']['object_seed']}) and 6 (fig. 16, lobed seed "
+          f"{ex6['expert']['object_seed']}); paper: +-5, +-10 reached, 15 stopped by friction; "
+          "example 6 beta -> 0 in 38 iterations, stopped after 10 without improvement")  # fmt: skip
+    print(format_table(rows, list(rows[0])))
+    return rows
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", type=int, default=100, help="number of random unknown objects")
-    parser.add_argument("--max-steps", type=int, default=300, help="steps per manipulation run")
+    parser.add_argument("--seeds-per-mu", type=int, default=3, help="objects per family and mu for the probe table")
+    parser.add_argument("--max-steps", type=int, default=300, help="steps per run of the examples")
     parser.add_argument("--no-plots", action="store_true")
     args = parser.parse_args()
-    if args.objects < 1:
-        raise SystemExit(f"--objects={args.objects} must be a positive count")
+    if args.objects < 1 or args.seeds_per_mu < 1:
+        raise SystemExit(f"--objects={args.objects} and --seeds-per-mu={args.seeds_per_mu} must be positive counts")
+    t_start = time.perf_counter()
 
-    ex5, ex5_log = example5(args.max_steps)
-    rows5 = []
-    for s in ex5["stops"]:
-        rows5.append(
+    ex5, ex5_logs, ex6, ex6_logs = {}, {}, {}, {}
+    for name in ("expert", "paper"):
+        ex5[name], ex5_logs[name] = example5(EXPERTS[name], args.max_steps)
+        ex6[name], ex6_logs[name] = example6(EXPERTS[name], args.max_steps)
+    example_rows = print_examples(ex5, ex6)
+
+    fr = friction_estimates(args.seeds_per_mu)
+    fr_rows = []
+    for mu in (0.3, 0.5, 0.8):
+        sel = [r for r in fr if r["mu"] == mu]
+        err = np.array([abs(r["error"]) for r in sel])
+        fr_rows.append(
             {
-                "set-point (deg)": s["setpoint_deg"],
-                "stop": s["stop_reason"],
-                "iterations": s["iterations"],
-                "gamma est (deg)": round(s["gamma_est_deg"], 2),
-                "gamma true (deg)": round(s["gamma_true_deg"], 2),
-                "true error (deg)": round(abs(s["gamma_true_deg"] - s["setpoint_deg"]), 2),
-                "beta1, beta2 (deg)": f"{s['beta_true_deg'][0]:.1f}, {s['beta_true_deg'][1]:.1f}",
-                "max |F_k - F_d| (N)": round(s["max_grip_error_n"], 2),
-                "slip before stop": s["slip_before_stop"],
+                "true mu": mu,
+                "objects": len(sel),
+                "estimate (median, min-max)": f"{np.median([r['estimate'] for r in sel]):.3f} "
+                f"({min(r['estimate'] for r in sel):.3f}-{max(r['estimate'] for r in sel):.3f})",
+                "|error| <= 0.1": f"{int((err <= 0.1).sum())}/{len(sel)}",
+                "lower bounds (cap)": sum(r["bounded"] for r in sel),
+                "probe steps (median)": float(np.median([r["probe_steps"] for r in sel])),
+                "slip > 5 mm/s": sum(r["max_slip_m_s"] > SLIP_M_S for r in sel),
+                "max |gamma change| (deg)": max(abs(r["gamma_change_deg"]) for r in sel),
+                "dropped": sum(r["dropped"] for r in sel),
             }
         )
-    print(f"\nExample 5 (fig. 15): rounded_box seed {ex5['object_seed']}")
-    print("paper: +-5 and +-10 reached (I_oe optimal), 15 stopped by the friction limit (beta_1)")
-    print(format_table(rows5, list(rows5[0])))
+    print("\nFriction from touch: the grip-release probe on objects of known mu (every family)")
+    print(format_table(fr_rows, list(fr_rows[0])))
 
-    res = random_objects(args.objects, args.max_steps)
-    rot, comb = res["rotate"], res["combined"]
-    pos = [r for r in rot if r["setpoint_deg"] > 0]
-    neg = [r for r in rot if r["setpoint_deg"] < 0]
-    friction = [r for r in rot + comb if r["stop_reason"] == "friction"]
-    moving = [r for r in rot if r["iterations"] > 0]
-    stops: dict[str, int] = {}
-    for r in rot:
-        stops[str(r["stop_reason"])] = stops.get(str(r["stop_reason"]), 0) + 1
-    reached = [r for r in rot if r["stop_reason"] == "optimal"]
-    summary = {
-        "rotate_+-10": _rate(rot),
-        "rotate_+10": _rate(pos),
-        "rotate_-10": _rate(neg),
-        "rotate_stop_reasons": stops,
-        "rotate_true_error_deg_when_optimal": {
-            "median": float(np.median([r["true_error_deg"] for r in reached])) if reached else None,
-            "p95": float(np.percentile([r["true_error_deg"] for r in reached], 95)) if reached else None,
-            "within_0.5": _rate(reached, "success") if reached else None,
-        },
-        "estimate_error_deg": {
-            "median": float(np.median([r["estimate_error_deg"] for r in rot])),
-            "p95": float(np.percentile([r["estimate_error_deg"] for r in rot], 95)),
-        },
-        "grip_within_1n_while_manipulating": _rate([{"ok": r["max_grip_error_n"] <= 1.0} for r in moving], "ok"),
-        "grip_mean_abs_error_n": float(np.mean([r["mean_grip_error_n"] for r in moving])) if moving else None,
-        "friction_stop_before_any_slip": _rate([{"ok": not r["slip_before_stop"]} for r in friction], "ok"),
-        "any_slip_before_stop_all_runs": _rate([{"s": r["slip_before_stop"]} for r in rot + comb], "s"),
-        "dropped": sum(r["dropped"] for r in rot + comb),
-        "combined_success": _rate(comb),
-        "combined_iterations": {
-            "min": int(min(r["iterations"] for r in comb)),
-            "median": float(np.median([r["iterations"] for r in comb])),
-            "max": int(max(r["iterations"] for r in comb)),
-        },
-        "combined_final_indices_median": {
-            k: float(np.median([r["final"][k] for r in comb])) for k in ("I_hc", "I_gq", "I_cq")
-        },
-        "combined_initial_indices_median": {
-            k: float(np.median([r["initial"][k] for r in comb])) for k in ("I_hc", "I_gq", "I_cq")
-        },
-        "combined_stop_reasons": {
-            s: sum(1 for r in comb if str(r["stop_reason"]) == s) for s in {str(r["stop_reason"]) for r in comb}
-        },
-        "wall_s": res["wall_s"],
-    }
-    lo, hi = summary["rotate_+-10"]["ci95"]
-    table = [
-        {
-            "measure": "rotate to +-10 deg: success (true error <= 0.5 deg)",
-            "ours": f"{summary['rotate_+-10']['rate']:.2f} [{lo:.2f}, {hi:.2f}] (n={len(rot)})",
-            "paper": "+-10 reached on its example-5 object",
-        },
-        {
-            "measure": "  +10 / -10",
-            "ours": f"{summary['rotate_+10']['rate']:.2f} / {summary['rotate_-10']['rate']:.2f}",
-            "paper": "",
-        },
-        {"measure": "  stop reasons", "ours": str(stops), "paper": "optimal at +-5, +-10; friction at 15"},
-        {
-            "measure": "  true error when the run stopped 'optimal' (median, p95)",
-            "ours": f"{summary['rotate_true_error_deg_when_optimal']['median']:.2f}, "
-            f"{summary['rotate_true_error_deg_when_optimal']['p95']:.2f} deg",
-            "paper": "target 0.5 deg",
-        },
-        {
-            "measure": "  |internal estimate - true| (median, p95)",
-            "ours": f"{summary['estimate_error_deg']['median']:.2f}, {summary['estimate_error_deg']['p95']:.2f} deg",
-            "paper": "fig. 15c: close (numbers in the figure)",
-        },
-        {
-            "measure": "grip force within +-1 N of F_d while manipulating (runs)",
-            "ours": f"{summary['grip_within_1n_while_manipulating']['rate']:.2f}, "
-            f"mean |F_k - F_d| {summary['grip_mean_abs_error_n']:.2f} N",
-            "paper": "figs. 11-16h: F_k around F_d = 5 N",
-        },
-        {
-            "measure": "friction stop fired before any slip",
-            "ours": f"{summary['friction_stop_before_any_slip']['successes']}/"
-            f"{summary['friction_stop_before_any_slip']['n']}",
-            "paper": "example 5: stopped before slipping",
-        },
-        {
-            "measure": "runs with slip before their stop (all runs)",
-            "ours": f"{summary['any_slip_before_stop_all_runs']['successes']}/"
-            f"{summary['any_slip_before_stop_all_runs']['n']}, dropped {summary['dropped']}",
-            "paper": "no object fell",
-        },
-        {
-            "measure": "combined 0.5 I_hc + 0.5 I_gq: iterations (min/median/max)",
-            "ours": f"{summary['combined_iterations']['min']}/{summary['combined_iterations']['median']:.0f}/"
-            f"{summary['combined_iterations']['max']}",
-            "paper": "38 (example 6); runs 16-95",
-        },
-        {
-            "measure": "  I_hc, I_gq (rad), I_cq: median initial -> final",
-            "ours": ", ".join(
-                f"{summary['combined_initial_indices_median'][k]:.3f} -> "
-                f"{summary['combined_final_indices_median'][k]:.3f}"
-                for k in ("I_hc", "I_gq", "I_cq")
-            ),
-            "paper": "beta -> 0, joints -> Q0 (fig. 16)",
-        },
-        {
-            "measure": "  stop reasons; success (I_cq down >= 20 %)",
-            "ours": f"{summary['combined_stop_reasons']}; {summary['combined_success']['rate']:.2f}",
-            "paper": "no improvement in 10 iterations",
-        },
-    ]
-    print(f"\n{args.objects} random unknown objects ({res['wall_s']:.0f} s):")
-    print(format_table(table, ["measure", "ours", "paper"]))
+    res = random_objects(args.objects)
+    rot = {name: rotate_summary(rows) for name, rows in res["rotate"].items()}
+    reg = {name: {g: regrasp_summary(rows) for g, rows in goals.items()} for name, goals in res["regrasp"].items()}
+    table = []
+    for name, s in rot.items():
+        table.append(
+            {
+                "strategy": f"Rotate +-10 deg ({name})",
+                "success": _fmt(s["reached"]),
+                "stops": str(s["stop_reasons"]),
+                "notes": f"reported successes within 0.5 deg {s['reported_success_within_0.5']['successes']}/"
+                f"{s['reported_success_within_0.5']['n']}; friction stops before any slip "
+                f"{s['friction_stop_before_any_slip']['successes']}/{s['friction_stop_before_any_slip']['n']}; "
+                f"slip while manipulating {s['manipulation_slip_before_stop']['successes']}; "
+                f"probe slip > 5 mm/s {s['probe_slip_over_5mm_s']['successes']}; dropped {s['dropped']}",
+            }
+        )
+    for name, goals in reg.items():
+        for g, s in goals.items():
+            it = s["iterations"]
+            table.append(
+                {
+                    "strategy": f"Regrasp {g} ({name})",
+                    "success": _fmt(s["improved_20pct"]),
+                    "stops": str(s["stop_reasons"]),
+                    "notes": f"iterations {it['min']}/{it['median']:.0f}/{it['max']}; median change "
+                    f"{100 * s['median_change']:+.0f} %; ended worse {s['worse']}; dropped {s['dropped']}",
+                }
+            )
+    print(f"\n{args.objects} random unknown objects ({res['wall_s']:.0f} s): success with 95 % Wilson interval")
+    print(format_table(table, ["strategy", "success", "stops", "notes"]))
+    fam_rows = []
+    for f in FAMILIES:
+        row: dict[str, Any] = {"family": f}
+        for name, s in rot.items():
+            r = s["by_family"][f]
+            row[f"rotate ({name})"] = f"{r['successes']}/{r['n']}"
+        for name, goals in reg.items():
+            for g, s in goals.items():
+                r = s["by_family"][f]
+                row[f"{g.split(' ')[0]} ({name})"] = f"{r['successes']}/{r['n']}"
+        fam_rows.append(row)
+    print("\nPer family (runs reaching the goal / runs)")
+    print(format_table(fam_rows, list(fam_rows[0])))
+
+    seeded = {}
+    for env_id in ("dexgym/TactileRotate-v0", "dexgym/TactileRegrasp-v0"):
+        r = evaluate("tactile_two_finger", env_id, 10, seed=0)
+        seeded[env_id] = {"successes": round(r.success_rate * 10), "n": 10, "ci95": list(r.success_ci95)}
+    counts = ", ".join(f"{k}: {v['successes']}/10" for k, v in seeded.items())
+    print(f"\nTen seeded default episodes (seeds 0-9): {counts}")
 
     plots = []
     if not args.no_plots:
-        plot_run(
-            ex5_log,
-            [s["start_step"] for s in ex5["stops"]],
-            "Example 5 (fig. 15): set-points 5, -5, 10, -10, 15 deg",
-            PLOTS / "example5.png",
-            [5, -5, 10, -10, 15],
-        )
-        plots.append("example5.png")
+        for name, log in ex5_logs.items():
+            tag = "" if name == "expert" else "_paper"
+            plot_run(log, [s["start_step"] for s in ex5[name]["stops"]],
+                     f"Example 5 (fig. 15, {name}): set-points 5, -5, 10, -10, 15 deg",
+                     PLOTS / f"example5{tag}.png", [5, -5, 10, -10, 15])  # fmt: skip
+            plots.append(f"example5{tag}.png")
+        for name, log in ex6_logs.items():
+            tag = "" if name == "expert" else "_paper"
+            plot_run(log, [0], f"Example 6 (fig. 16, {name}): I_cq = 0.5 I_hc + 0.5 I_gq", PLOTS / f"example6{tag}.png")
+            plots.append(f"example6{tag}.png")
         for i, family in enumerate(("toothed", "lobed", "stadium", "polygon"), start=1):
-            seed = next(
-                s
-                for s in range(50)
-                if np.abs(
-                    gym.make("dexgym/TactileRotate-v0", object=generate_object(s, family)).reset(seed=s)[1]["beta"]
-                ).max()
-                <= 15 * DEG
-            )
+            seed = _first_seed(family, lambda b: b.max() <= 15 * DEG)
             log, marks = sequential_example(seed, family, args.max_steps)
-            plot_run(
-                log,
-                marks,
-                f"Example {i} (fig. {10 + i}): {family} seed {seed}: I_gq, I_hc, I_oe",
-                PLOTS / f"example{i}.png",
-            )
+            plot_run(log, marks, f"Example {i} (fig. {10 + i}): {family} seed {seed}: I_gq, I_hc, I_oe",
+                     PLOTS / f"example{i}.png")  # fmt: skip
             plots.append(f"example{i}.png")
-        log = combined_example(0, args.max_steps)
-        plot_run(log, [0], "Example 6 (fig. 16): I_cq = 0.5 I_hc + 0.5 I_gq", PLOTS / "example6.png")
-        plots.append("example6.png")
         print(f"\nplots: {', '.join(str(PLOTS / p) for p in plots)}")
 
     path = write_json(
         "tactile_two_finger",
         {
-            "example5": ex5,
-            "summary": summary,
-            "rotate_runs": rot,
-            "combined_runs": comb,
-            "plots": [str(PLOTS / p) for p in plots],
             "objects": args.objects,
+            "examples": example_rows,
+            "example5": ex5,
+            "example6": ex6,
+            "friction_estimates": fr,
+            "friction_table": fr_rows,
+            "rotate_summary": rot,
+            "regrasp_summary": reg,
+            "summary_table": table,
+            "family_table": fam_rows,
+            "ten_seeded_episodes": seeded,
+            "rotate_runs": res["rotate"],
+            "regrasp_runs": res["regrasp"],
+            "plots": [str(PLOTS / p) for p in plots],
+            "wall_s": time.perf_counter() - t_start,
         },
     )
     print(f"wrote {path}")

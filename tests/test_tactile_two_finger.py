@@ -140,12 +140,13 @@ def test_expert_rotates_an_unknown_object_to_the_setpoint():
     expert = make_expert("tactile_two_finger", env)
     expert.reset(seed=6)
     slipped = False
-    for _ in range(80):
+    for _ in range(150):
         obs, _, term, _, info = env.step(expert.act(obs, info))
         slipped |= bool(info["slip"].any())
         assert not term
         if expert.diagnostics["stop_reason"]:
             break
+    assert expert.diagnostics["friction_source"] in ("probe", "lower bound (no slip in the probe)")
     dg = expert.diagnostics
     assert dg["stop_reason"] == "optimal" and 30 <= dg["iteration"] <= 70
     assert info["is_success"] and abs(info["gamma"] - 10 * DEG) < 0.5 * DEG
@@ -155,10 +156,10 @@ def test_expert_rotates_an_unknown_object_to_the_setpoint():
         assert key in dg
 
 
-def test_friction_stop_fires_before_slip_on_a_flat_faced_object():
+def test_paper_friction_stop_fires_before_slip_on_a_flat_faced_object():
     env = gym.make("dexgym/TactileRotate-v0", object=generate_object(1, "rounded_box"))
     obs, info = env.reset(seed=1, options={"gamma_d_deg": 15.0})
-    expert = make_expert("tactile_two_finger", env)
+    expert = make_expert("tactile_two_finger", env, mu_assumed=0.4, friction_blends=())  # seed 004's stop
     expert.reset(seed=1)
     for _ in range(100):
         obs, _, term, _, info = env.step(expert.act(obs, info))
@@ -187,22 +188,50 @@ def test_expert_improves_grasp_quality_with_flat_obs_and_predict():
             break
     assert expert.diagnostics["strategy"] == {"gq": 1.0}
     assert info["I_gq"] < 0.5 * i_gq0 and info["is_success"]
+    # predict() passes no info, so no shear reading: the expert says it fell back on the paper's mu
+    assert expert.diagnostics["friction_source"].startswith("assumed mu = 0.4")
 
 
 def test_expert_does_the_blind_grasp_from_an_open_hand():
-    env = gym.make("dexgym/TactileRotate-v0", start="open", object=generate_object(1, "disc"))
+    env = gym.make("dexgym/TactileRotate-v0", start="open", object=generate_object(1, "disc"), max_episode_steps=300)
     obs, info = env.reset(seed=1, options={"gamma_d_deg": 5.0})
     assert not info["grasped"]
     expert = make_expert("tactile_two_finger", env)
     expert.reset(seed=1)
     phases = []
-    for _ in range(150):
+    for _ in range(300):
         obs, _, term, _, info = env.step(expert.act(obs, info))
         phases.append(expert.diagnostics["phase"])
         if expert.diagnostics["stop_reason"]:
             break
     assert phases[0] == "blind_grasp" and phases[-1] == "manipulate"
     assert info["grasped"] and info["is_success"]
+
+
+def _regrasp(seed: int, **kwargs) -> tuple[dict, dict, float]:
+    env = gym.make("dexgym/TactileRegrasp-v0")
+    obs, info = env.reset(seed=seed, options={"weights": (0.5, 0.5)})
+    i_cq0 = info["I_cq"]
+    expert = make_expert("tactile_two_finger", env, **kwargs)
+    expert.reset(seed)
+    for _ in range(200):
+        obs, _, term, trunc, info = env.step(expert.act(obs, info))
+        assert not term
+        if expert.diagnostics["run_over"] or trunc:
+            break
+    return info, expert.diagnostics, i_cq0
+
+
+def test_combined_strategy_descends_i_cq_where_eq25_as_printed_does_not():
+    """Example 6's strategy (0.5 I_hc + 0.5 I_gq): the plain sum of eq. 25 of two ~1 deg steps raises I_cq
+    on this hand and stops after 10 iterations; weighted by each step's rate it improves it by > 20 %."""
+    info, dg, i_cq0 = _regrasp(7)
+    assert info["is_success"] and info["I_cq"] < 0.8 * i_cq0
+    assert dg["weights"]["gq"] > 0.6 and dg["iteration"] >= 16
+    paper = {"combination": "paper", "mu_assumed": 0.4, "return_to_best": False, "tangent_steps": False}
+    info, dg, i_cq0 = _regrasp(7, **paper)
+    assert dg["stop_reason"] == "no_improvement" and dg["iteration"] <= 12
+    assert info["I_cq"] > 0.95 * i_cq0 and not info["is_success"]
 
 
 def test_expert_refuses_what_it_cannot_run():
@@ -213,6 +242,15 @@ def test_expert_refuses_what_it_cannot_run():
     env = gym.make("dexgym/TactileRotate-v0")
     with pytest.raises(ValueError, match="strategy='spin'"):
         make_expert("tactile_two_finger", env, strategy="spin")
+    for kwargs, name in (
+        ({"mu_assumed": -0.1}, "mu_assumed=-0.1"),
+        ({"safety_factor": 0.5}, "safety_factor=0.5"),
+        ({"combination": "sum"}, "combination='sum'"),
+        ({"probe": {"ratio_cap": -1.0}}, "ratio_cap=-1.0"),
+        ({"friction_blends": (0.0,)}, "friction_blends"),
+    ):
+        with pytest.raises(ValueError, match=name):
+            make_expert("tactile_two_finger", env, **kwargs)
 
 
 def test_render_has_scene_and_heat_maps():

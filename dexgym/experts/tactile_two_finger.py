@@ -76,9 +76,12 @@ class TactileTwoFingerExpert(ExpertBase):
 
        1b. *Friction probe* (not in the paper, which assumes mu; skipped with ``mu_assumed``): the
        fingers hold their pose and open the grip, paced by the measured tangential/normal ratio, until a
-       pad starts to slip (:class:`dexgym.sdh2.friction.GripReleaseProbe`); the largest ratio is the
-       estimate of mu. Then the grip is restored to F_d (eq. 4) and the manipulation starts. About 10-40
-       steps; the onset slip is below 5 mm/s (the environments' slip threshold).
+       pad starts to slip or the ratio reaches ``probe.ratio_cap`` (0.75) without slip
+       (:class:`dexgym.sdh2.friction.GripReleaseProbe`); the largest ratio is the estimate of mu (a lower
+       bound at the cap). Then the probe's starting command is restored (F_d) and the manipulation
+       starts. About 10-40 steps. Below the cap the onset slip is real, a few mm/s (up to ~20 mm/s at
+       mu = 0.3), and can turn the object by up to ~1 deg where a corner touches; at the default mu = 0.8
+       the probe stops at the cap without slip.
     2. *State* (lines 6-7): per pad the force-weighted barycentre of the active texels (the contact
        point, mapped onto the pad surface), the pad total F_i, ``F_k = (F_1 + F_2)/2`` (eq. 2); the
        contact points C_i and inward normals by forward kinematics with the contact fixed on the pad
@@ -103,11 +106,14 @@ class TactileTwoFingerExpert(ExpertBase):
        The weights of a combination (section 3.4): ``combination="paper"`` uses eq. 25's w_j as given.
        Each dQ_j is normalised to about 1 deg, so eq. 25 adds *directions*; on this hand a degree of
        ``hc`` changes the contact angles about ten times as much (in I_gq's radians) as it lowers I_hc, and
-       the plain sum raises I_cq = sum_j w_j I_j (eq. 24) from most blind grasps. ``"sensitivity"``
-       (default) scales each w_j by the rate ``-grad I_j . dQ_j / |dQ_j|`` at which its own step lowers its
-       index, renormalised to sum 1 (eq. 25's condition), so that the sum is the descent of I_cq the paper
-       describes ("following the gradient of these functions"); with one strategy both are the paper's.
-       Then ``C*_i = FK(Q*)``.
+       the plain sum raises I_cq = sum_j w_j I_j (eq. 24) from most blind grasps -- the combined runs then
+       stop after ``patience`` iterations worse than they began. ``"sensitivity"`` (default) scales each
+       w_j by the rate ``-grad I_j . dQ_j / |dQ_j|`` at which its own step lowers its index, renormalised
+       to sum 1 (eq. 25's condition), so that the sum is the descent of I_cq the paper describes
+       ("following the gradient of these functions"); with one strategy both are the paper's.
+       With ``tangent_steps`` the ``hc`` step loses its component that changes d_k (with the contacts
+       fixed on the pads) and keeps its length: eq. 5 would cancel that component (the object's width
+       forbids Q0's open fingers), leaving a fraction of a degree per iteration. Then ``C*_i = FK(Q*)``.
     5. *Force regulation* (lines 10-12): ``d_{k+1} = d_k + dd`` (eq. 3) with ``e = F_k - F_d`` and
        ``dd = 2 lambda (e - e^2)`` for ``e <= 0``, ``lambda e`` for ``e > 0`` (eq. 4: the printed
        ``e + e^2`` would change sign at e = -1 and open the grasp when it is weakest, against the stated
@@ -117,17 +123,25 @@ class TactileTwoFingerExpert(ExpertBase):
        safety bound the paper does not state. Targets ``C_i = R + (d_{k+1}/2) delta_i`` (eq. 5) with R
        and delta_i from C*; joints by inverse kinematics (branch nearest Q*).
     6. *Stop* (line 13): ``optimal`` -- the index reaches its optimum (within ``tolerances``);
-       ``no_improvement`` -- no new best for ``patience`` iterations; ``friction`` -- the grasp expected at the
-       targets leaves the friction cones: with ``mu_assumed`` (the paper) a predicted |beta_i| reaches
-       ``atan(mu_assumed)``; with the estimate, a predicted force angle ``|psi_i|`` reaches
-       ``atan(mu_est / safety_factor)``, where ``psi_i`` keeps the measured tilt of the contact force
-       off the line C_1 C_2 that the weight adds (:func:`dexgym.sdh2.friction.predicted_force_angles`);
-       with ``allow_recovery`` (default with the estimate) a move that brings the angle back towards
-       the cone is allowed; ``workspace`` -- the targets are unreachable or outside the joint limits.
-       After a ``friction`` stop, or a ``no_improvement`` stop more than 5 % above the run's best index,
-       the hand steps back to the configuration where the index was best (``return_to_best``: the path
-       there was just travelled inside the cones; seed 004 stops where it is, so its runs can end worse
-       than they began), then holds.
+       ``no_improvement`` -- no new best for ``patience`` iterations; ``friction`` -- the grasp expected
+       at the targets leaves the friction cones: with ``mu_assumed`` (the paper) a predicted |beta_i|
+       reaches ``atan(mu_assumed)``; with the estimate, a predicted force angle ``|psi_i|`` (plus the last
+       iteration's own change where the model moved it less: rolling contacts) reaches
+       ``atan(mu_est / safety_factor)``, where ``psi_i`` keeps the measured tilt of the contact force off
+       the line C_1 C_2 that the weight adds (:func:`dexgym.sdh2.friction.predicted_force_angles`); a
+       contact already past that limit stops every move but a ``gq`` one that lowers |beta_i|
+       (``allow_recovery``, on with the estimate). Before stopping on friction an ``oe`` or ``hc`` run
+       tries its step blended with the ``gq`` step (``friction_blends``, eq. 25 again: turning the object
+       while lowering |beta_i|), taking the first blend that stays inside and still advances its own
+       index (a pure ``gq`` step, the paper's examples 1-4 order, need only stay inside).
+       ``workspace`` -- the targets are unreachable or outside the joint limits, a contact centroid is
+       within ``edge_margin_m`` of a pad end (off the pad the contact is not where the virtual link puts
+       it), or the contacts' midpoint has travelled ``max_travel_m`` from the blind grasp (the
+       environments count an object 3 cm from its grasp position as dropped).
+       After a ``friction`` or ``workspace`` stop, or a ``no_improvement`` stop more than 5 % above the
+       run's best index, the hand steps back to the configuration where the index was best
+       (``return_to_best``: the path there was just travelled inside the cones; seed 004 stops where it
+       is, so its runs can end worse than they began), then holds; ``diagnostics["run_over"]`` says when.
 
     A change of ``obs["goal"]`` (a new set-point or new weights) starts a new run from the current
     grasp, with gamma_i = the current estimate (eq. 16); :meth:`begin` does it programmatically.
@@ -150,14 +164,15 @@ class TactileTwoFingerExpert(ExpertBase):
             press it in by ``F_i / stiffness`` (contact points lie on the compressed surface).
         substeps: integration steps of the orientation estimate between two measurements.
         grasp_fraction: the blind grasp ends at ``F_k >= grasp_fraction * F_d``.
-        allow_recovery: let the friction stop pass moves that bring a predicted angle back towards the
-            cone (see step 6); ``None``: on with the estimate, off with ``mu_assumed`` (as the paper).
-        return_to_best: after a ``no_improvement`` or ``friction`` stop, step back to the configuration
-            where the run's index was best (seed 004 stops where it is; its runs may end worse than their best).
+        allow_recovery: let a ``gq`` move start beyond the friction limit if it lowers |beta| (step 6);
+            ``None``: on with the estimate, off with ``mu_assumed`` (as the paper).
+        return_to_best: after a stop on a motion constraint (or a no-improvement stop that drifted off
+            the best), step back to where the run's index was best (step 6); off: the paper's behaviour.
         friction_blends: the ``gq`` weights tried, in order, when a move of an ``oe`` or ``hc`` run would
             leave the friction cones (step 6); ``()``: stop there, as the paper.
-        edge_margin_m: a contact centroid this close to either end of the pad stops the run (``workspace``:
-            off the pad the contact is no longer where the virtual link puts it); 0 disables it.
+        edge_margin_m: a contact centroid this close to either end of the pad stops the run (step 6).
+        tangent_steps: keep the ``hc`` step's length along the grasp (step 4).
+        max_travel_m: how far the contacts' midpoint may travel from the blind grasp (step 6, m).
     """
 
     def __init__(
@@ -307,6 +322,7 @@ class TactileTwoFingerExpert(ExpertBase):
 
     def _begin_run(self, strategy: dict[str, float] | None, goal: np.ndarray) -> None:
         self.strategy = strategy or {"oe": 1.0}
+        self.weights = dict(self.strategy)  # eq. 25's weights of the last step (step 4)
         self.gamma_d = float(goal[0]) if self.task == "rotate" else 0.0
         self.gamma_i = self.gamma
         self.run_k = 0
@@ -402,6 +418,7 @@ class TactileTwoFingerExpert(ExpertBase):
                 "iteration": self.run_k,
                 "phase": self.phase,
                 "strategy": dict(self.strategy),
+                "weights": dict(self.weights),
                 "stop_reason": self.stop_reason,
                 "returning": self._returning,
                 "run_over": self.stop_reason is not None and not self._returning,
@@ -535,7 +552,7 @@ class TactileTwoFingerExpert(ExpertBase):
         # The contact leaving the sensing pad: the virtual link (the contact fixed on the pad, the pad's
         # normal as the contact normal) no longer holds there -- a workspace limit of this hand.
         if np.any((s < self.edge_margin_m) | (s > PAD_LENGTH_M - self.edge_margin_m)):
-            self.stop_reason = "workspace"
+            self._stop("workspace")
             diag["pad_edge"] = True
             return
         # The grasp carried too far from where it was made (the environments count an object 3 cm away
@@ -544,7 +561,7 @@ class TactileTwoFingerExpert(ExpertBase):
         if self._mid0 is None:
             self._mid0 = mid.copy()
         if float(np.linalg.norm(mid - self._mid0)) > self.max_travel_m:
-            self.stop_reason = "workspace"
+            self._stop("workspace")
             diag["travel_limit"] = True
             return
         # Virtual configuration Q* (eqs. 7-10, 14-15, 19-23, 25).
@@ -552,7 +569,7 @@ class TactileTwoFingerExpert(ExpertBase):
         for name in self.strategy:
             out = getattr(self, f"_step_{name}")(q, s, comp, c, beta)
             if out is None:
-                self.stop_reason = "workspace"
+                self._stop("workspace")
                 return
             steps[name], rates[name] = out
         if self.tangent_steps:
@@ -560,25 +577,29 @@ class TactileTwoFingerExpert(ExpertBase):
             for name in steps.keys() & {"hc"}:
                 steps[name] = self._along_grasp(steps[name], grad_d)
         weights = self._combine(rates)
-        diag["weights"] = dict(weights)
+        self.weights = dict(weights)
         dq = sum((weights[j] * steps[j] for j in steps), np.zeros(4))
         moved = self._move(q, s, comp, d_k, forces, saturated, dq, diag)
         if moved is None:
-            self.stop_reason = "workspace"
+            self._stop("workspace")
             return
         q_next, beta_next = moved
         # Friction stop: the grasp expected at the targets must stay inside the friction cones.
         if self._friction_violated(beta, beta_next, reading, diag, weights.get("gq", 0.0) > 0.8):
             avoided = self._avoid_friction(q, s, comp, d_k, c, beta, forces, saturated, dq, steps, reading, diag)
             if avoided is None:
-                self.stop_reason = "friction"
+                self._stop("friction")
                 self._remember(beta, reading)
-                self._returning = self.return_to_best and self.best_q is not None
                 return
             q_next = avoided
         self._remember(beta, reading)
         self._q_cmd = q_next
         self.run_k += 1
+
+    def _stop(self, reason: str) -> None:
+        """End the run on a motion constraint; go back to its best configuration (``return_to_best``)."""
+        self.stop_reason = reason
+        self._returning = self.return_to_best and self.best_q is not None
 
     def _remember(self, beta: np.ndarray, reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> None:
         self._beta_prev = beta.copy()

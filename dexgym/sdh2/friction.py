@@ -7,15 +7,18 @@ a measurement and keeps the weight of the object in the margin.
 
 **The probe** (:class:`GripReleaseProbe`, after Johansson and Westling's grip-load coordination: a grip is
 set a safety margin above the slip ratio found by letting it slip). From the blind grasp the fingers hold
-their pose and only open, so the load each pad carries (its share of the object's weight plus the squeeze's
-tangential part) stays put while the normal force falls: the tangential/normal ratio of each pad rises until
-one contact reaches the friction cone and slips. The release is paced by that ratio: each step lowers the
-grip by the factor ``rho = 1 / (1 + ratio_step)``, so the ratio rises by at most that fraction a step
-(under sticking ``r = a + b / F``, ``a`` the squeeze's share, ``0 <= a <= r``) and the load at the onset
-exceeds what friction holds by at most that fraction: the slip starts slowly. The first step with a
-slip speed above ``slip_speed_m_s`` at a pad ends the probe; the estimate is the largest ratio seen, which under Coulomb friction is mu at the slipping
-contact. Without slip before the grip reaches ``min_force_n`` (or the ratio reaches ``ratio_cap``) the
-estimate is only a lower bound (``bounded``).
+their pose and only open, so the load each pad carries (its share of the object's weight plus the
+squeeze's tangential part) stays while the normal force falls, and the tangential/normal ratio of each pad
+rises. Each step lowers the grip by the factor ``1 / (1 + ratio_step)``: under sticking ``r = a + b / F``
+(``a`` the squeeze's share, ``0 <= a <= r``), so the ratio rises by at most that fraction a step and at
+the onset the load exceeds what friction holds by at most that fraction. The probe ends at
+
+* the first step with a slip speed above ``slip_speed_m_s`` at a pad: incipient slip; the estimate is the
+  largest ratio seen, under Coulomb friction mu of the slipping contact;
+* a ratio of ``ratio_cap`` without slip: mu is at least that (``bounded``); the cap keeps the probe from
+  slipping objects whose friction is ample for the task (a slip turns the object by an amount touch does
+  not see, up to a degree on a corner contact);
+* a grip below ``min_force_n`` or ``max_steps`` steps without slip: a lower bound too.
 
 **The margin** (:func:`force_angles`, :func:`predicted_force_angles`). The measured force angle of a
 contact, ``psi_i = atan2(t_i, n_i)`` (counter-clockwise from the inward normal, as beta_i), is beta_i plus

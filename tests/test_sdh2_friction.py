@@ -1,0 +1,113 @@
+"""Friction from touch: the grip-release probe and the force-angle margin (dexgym.sdh2.friction), in the sim."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import dexgym  # noqa: F401 - registers the environments
+from dexgym.experts import make_expert
+from dexgym.sdh2.friction import GripReleaseProbe, force_angles, friction_ratio, predicted_force_angles
+from dexgym.sdh2.objects import generate_object
+
+DEG = math.pi / 180
+
+
+def test_force_angles_and_their_prediction_by_hand():
+    # a 5 N normal with 5 N of shear is 45 deg off the normal, counter-clockwise for positive shear
+    np.testing.assert_allclose(force_angles([5.0, 5.0], [5.0, -5.0]), [45 * DEG, -45 * DEG])
+    # the weight tilts contact 1's force 5 deg beyond beta_1 = 10 deg: a move to beta_1 = 20 deg keeps it
+    psi = predicted_force_angles(np.array([15.0, -3.0]) * DEG, np.array([10.0, -8.0]) * DEG, [20 * DEG, -8 * DEG])
+    np.testing.assert_allclose(np.degrees(psi), [25.0, -3.0])
+    assert friction_ratio([4.0, 0.01], [2.0, 5.0]) == pytest.approx(0.5)  # a pad that barely touches is ignored
+
+
+def test_probe_paces_the_release_and_reads_the_ratio_at_slip():
+    probe = GripReleaseProbe(ratio_step=0.1)
+    load = 1.0  # the tangential load a pad carries (N): under sticking it stays while the grip opens
+    grip, targets = 5.0, []
+    for _ in range(30):
+        target = probe.update([grip, grip], [load, -0.5 * load], [0.0, 0.0])
+        if target is None:
+            break
+        targets.append(target)
+        grip = target
+    # no slip: the probe stops at its cap (mu >= 0.75) -- a bound, reached by releasing 1/1.1 per step
+    assert probe.bounded and probe.mu == pytest.approx(0.75, abs=0.08)
+    np.testing.assert_allclose(np.diff(np.log(targets)), -math.log(1.1))
+    probe.reset()
+    for grip in (5.0, 4.0, 3.0, 2.5):
+        slipping = load / grip >= 0.4  # Coulomb: the ratio cannot pass mu = 0.4; at it the pad slips
+        probe.update([grip, grip], [min(load, 0.4 * grip), 0.0], [0.01 if slipping else 0.0, 0.0])
+    assert probe.done and not probe.bounded and probe.mu == pytest.approx(0.4)
+    assert probe.onset_force_n == pytest.approx(2.5)
+    with pytest.raises(ValueError, match="ratio_step"):
+        GripReleaseProbe(ratio_step=0.0)
+
+
+def test_shear_info_closes_the_force_balance_of_a_held_object():
+    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(3, "rounded_box"))
+    _, info = env.reset(seed=3)
+    u = env.unwrapped
+    for _ in range(3):
+        _, _, _, _, info = env.step(info.get("grasp_action", u.joint_targets_to_action(u.joint_pos)))
+    _, normals, ok = u.contact_state()
+    assert ok.all()
+    total = np.zeros(2)
+    for i in range(2):
+        n = normals[i]
+        tau = np.array([-n[1], n[0]])  # the normal turned +90 deg about the plane's Z
+        total += info["contact_normal_force"][i] * n + info["contact_shear_force"][i] * tau
+    weight = u.object.mass_kg * 9.81  # gravity is -Y in the plane frame: the pads push up by the weight
+    np.testing.assert_allclose(total, [0.0, weight], atol=0.03 * weight)
+    # the tangential force lies in the plane (the guide plate is frictionless): shear ~ its magnitude
+    np.testing.assert_allclose(np.abs(info["contact_shear_force"]), info["contact_tangential_force"], atol=0.01)
+
+
+@pytest.mark.parametrize("mu", [0.3, 0.5, 0.8])
+@pytest.mark.parametrize("family", ["disc", "rounded_box"])
+def test_probe_estimates_the_friction_of_objects_of_known_mu(mu, family):
+    obj = generate_object(1, family, friction=mu)
+    env = gym.make("dexgym/TactileRotate-v0", object=obj)
+    obs, info = env.reset(seed=1, options={"gamma_d_deg": 0.0})
+    expert = make_expert("tactile_two_finger", env)
+    expert.reset(1)
+    for _ in range(80):
+        obs, _, term, _, info = env.step(expert.act(obs, info))
+        assert not term
+        if expert.diagnostics["phase"] == "manipulate":
+            break
+    dg = expert.diagnostics
+    assert dg["phase"] == "manipulate" and dg["probe_steps"] > 0
+    assert abs(dg["mu_estimate"] - mu) <= 0.1, dg
+    # the cap (0.75) keeps ample friction from being slipped: then the estimate is a bound, below mu
+    assert (dg["friction_source"] != "probe") == (mu > 0.75)
+    assert dg["mu_limit"] == pytest.approx(dg["mu_estimate"] / expert.safety_factor)
+    assert info["grasped"] and abs(info["F_k"] - 5.0) < 1.0  # the grip is restored
+
+
+def test_estimated_friction_stops_a_heavy_box_that_the_paper_rule_lets_slip():
+    """A 144 g box at mu = 0.3: told the true mu, the two-force stop (|beta| < atan mu) lets it slip and fall;
+    the estimate with the weight's share in the margin stops before any slip."""
+    results = {}
+    for name, kwargs in (("paper", {"mu_assumed": 0.3}), ("estimate", {})):
+        env = gym.make("dexgym/TactileRotate-v0", object=generate_object(1, "rounded_box", friction=0.3))
+        obs, info = env.reset(seed=1, options={"gamma_d_deg": 15.0})
+        expert = make_expert("tactile_two_finger", env, **kwargs)
+        expert.reset(1)
+        slipped = False
+        for _ in range(160):
+            obs, _, term, _, info = env.step(expert.act(obs, info))
+            dg = expert.diagnostics
+            if dg["phase"] == "manipulate" and dg["stop_reason"] is None:
+                slipped |= bool(info["slip"].any())
+            if dg["run_over"] or term:
+                break
+        results[name] = (slipped, term, dg)
+    assert results["paper"][0] and results["paper"][1]  # slipped and dropped
+    slipped, dropped, dg = results["estimate"]
+    assert not slipped and not dropped and dg["stop_reason"] is not None
+    assert dg["mu_estimate"] == pytest.approx(0.3, abs=0.02)
