@@ -78,10 +78,11 @@ class TactileTwoFingerExpert(ExpertBase):
        fingers hold their pose and open the grip, paced by the measured tangential/normal ratio, until a
        pad starts to slip or the ratio reaches ``probe.ratio_cap`` (0.75) without slip
        (:class:`dexgym.sdh2.friction.GripReleaseProbe`); the largest ratio is the estimate of mu (a lower
-       bound at the cap). Then the probe's starting command is restored (F_d) and the manipulation
-       starts. About 10-40 steps. Below the cap the onset slip is real, a few mm/s (up to ~20 mm/s at
-       mu = 0.3), and can turn the object by up to ~1 deg where a corner touches; at the default mu = 0.8
-       the probe stops at the cap without slip.
+       bound at the cap). Then the probe's starting command is restored (after a slip, closed by a
+       further ``max_dd_m``: an object sliding where the pads diverge loses grip as it slides) and eq. 4
+       brings F_k within 10 % of F_d before the manipulation starts. About 10-45 steps. Below the cap
+       the onset slip is real, a few to ~30 mm/s, and can turn the object by up to ~2 deg where a corner
+       touches; at the default mu = 0.8 the probe stops at the cap without slip.
     2. *State* (lines 6-7): per pad the force-weighted barycentre of the active texels (the contact
        point, mapped onto the pad surface), the pad total F_i, ``F_k = (F_1 + F_2)/2`` (eq. 2); the
        contact points C_i and inward normals by forward kinematics with the contact fixed on the pad
@@ -406,9 +407,9 @@ class TactileTwoFingerExpert(ExpertBase):
             self._probe_step(q, s, comp, forces, touching, reading, goal, diag)
         if self.phase == "regrip":
             self._regrip_steps += 1
-            if (f_k >= 0.9 * self.grip_force_n and touching.all()) or self._regrip_steps > 20:
+            if (abs(f_k - self.grip_force_n) <= 0.1 * self.grip_force_n and touching.all()) or self._regrip_steps > 20:
                 self._start_manipulation(goal)
-            elif touching.all() and self._regrip_steps > 3:  # not back at F_d yet: close (eq. 4)
+            elif touching.all() and self._regrip_steps > 2:  # not back at F_d yet: eq. 4
                 self._hold(q, s, comp, forces, distance_step(f_k - self.grip_force_n, self.lam), saturated)
         if self.phase == "manipulate":
             self._iterate(q, s, comp, forces, saturated, touching, reading, diag)
@@ -486,6 +487,16 @@ class TactileTwoFingerExpert(ExpertBase):
             self.phase = "regrip"
             self._regrip_steps = 0
             self._q_cmd = self._q_pre_probe.copy()  # the probe only opened the grip: its start holds F_d
+            if not self.probe.bounded and touching.all():
+                # it slipped: squeeze harder at once -- an object sliding where the pads diverge loses grip
+                # as it slides (the pinch's pads converge upwards); eq. 4 lowers the excess afterwards
+                c, _ = self.planar.contacts(q, s, comp)
+                r = 0.5 * (c[0] + c[1])
+                delta = (c - r) / np.maximum(np.linalg.norm(c - r, axis=1, keepdims=True), 1e-12)
+                d_k = float(np.linalg.norm(c[1] - c[0]))
+                closer = self.planar.ik(r + 0.5 * (d_k - self.max_dd) * delta, s, q, comp)
+                if closer is not None:
+                    self._q_cmd = self._q_cmd + (closer - q)
             return
         grip = float(np.mean(reading[0]))
         # open by the pads' compression change: each pad decompresses by dd/2 (the hand's own pad stiffness)
