@@ -106,8 +106,8 @@ class TactileTwoFingerEnv(gym.Env):
         control: ``position`` or ``torque``.
         tactile: :class:`TactileOptions` or a dict of them (default 12 bits over 0-3 N).
         frame_skip: physics steps of 2 ms per control step (default 25: 20 Hz).
-        friction: Coulomb friction of the object against the pads (default 0.8; the expert plans
-            with 0.4, below it, as seed 004).
+        friction: Coulomb friction of the object against the pads (default 0.8; the expert measures it
+            by a grip-release probe, or assumes 0.4 below it as seed 004 with ``mu_assumed``).
         grip_force_n: the blind grasp's force F_d (N, default 5).
         start: ``grasped`` or ``open``.
         flat_obs: return one flat ``Box``.
