@@ -1,6 +1,6 @@
 """Seed 004's reactive tactile manipulation on unknown objects: the paper's examples, friction from touch, 100 objects.
 
-    python benchmarks/tactile_two_finger.py [--objects 100] [--seeds-per-mu 3] [--no-plots]
+    python benchmarks/tactile_two_finger.py [--objects 100] [--seeds-per-mu 3] [--experts expert ...] [--no-plots]
 
 What it measures (the expert ``tactile_two_finger`` on ``TactileRotate-v0`` / ``TactileRegrasp-v0``; the
 default expert measures the friction by its grip-release probe, ``paper`` is the same expert with the
@@ -253,18 +253,30 @@ def _regrasp_run(seed: int, weights: tuple[float, float], kwargs: dict) -> dict[
 REGRASP_GOALS = {"hc+gq (0.5, 0.5)": (0.5, 0.5), "hc (1, 0)": (1.0, 0.0), "gq (0, 1)": (0.0, 1.0)}
 
 
-def random_objects(n: int) -> dict[str, Any]:
-    out: dict[str, Any] = {"rotate": {}, "regrasp": {}}
+def random_objects(n: int, experts: list[str], after_object: Callable[[dict], None] | None = None) -> dict[str, Any]:
+    """Rotate (every name in ``experts``) and Regrasp (``expert`` / ``paper`` among them) on env seeds 0..n-1.
+
+    Object by object; ``after_object(out)`` is called after each (``out["objects_done"]`` of them), so a run
+    stopped early keeps every finished object.
+    """
+    regrasp_experts = [e for e in experts if e in ("expert", "paper")]
+    out: dict[str, Any] = {
+        "rotate": {name: [] for name in experts},
+        "regrasp": {name: {goal: [] for goal in REGRASP_GOALS} for name in regrasp_experts},
+        "objects_done": 0,
+    }
     t0 = time.perf_counter()
-    for name, kwargs in EXPERTS.items():
-        out["rotate"][name] = [_rotate_run(seed, gd, kwargs) for seed in range(n) for gd in (10.0, -10.0)]
-        print(f"  rotate, {name}: {time.perf_counter() - t0:.0f} s", flush=True)
-    for name in ("expert", "paper"):
-        out["regrasp"][name] = {
-            goal: [_regrasp_run(seed, w, EXPERTS[name]) for seed in range(n)] for goal, w in REGRASP_GOALS.items()
-        }
-        print(f"  regrasp, {name}: {time.perf_counter() - t0:.0f} s", flush=True)
-    out["wall_s"] = time.perf_counter() - t0
+    for seed in range(n):
+        for name in experts:
+            out["rotate"][name] += [_rotate_run(seed, gd, EXPERTS[name]) for gd in (10.0, -10.0)]
+        for name in regrasp_experts:
+            for goal, w in REGRASP_GOALS.items():
+                out["regrasp"][name][goal].append(_regrasp_run(seed, w, EXPERTS[name]))
+        out["objects_done"] = seed + 1
+        out["wall_s"] = time.perf_counter() - t0
+        print(f"  object {seed + 1}/{n}: {out['wall_s']:.0f} s", flush=True)
+        if after_object is not None:
+            after_object(out)
     return out
 
 
@@ -436,29 +448,15 @@ def print_examples(ex5: dict[str, dict], ex6: dict[str, dict]) -> list[dict]:
     return rows
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--objects", type=int, default=100, help="number of random unknown objects")
-    parser.add_argument("--seeds-per-mu", type=int, default=3, help="objects per family and mu for the probe table")
-    parser.add_argument("--max-steps", type=int, default=300, help="steps per run of the examples")
-    parser.add_argument("--no-plots", action="store_true")
-    args = parser.parse_args()
-    if args.objects < 1 or args.seeds_per_mu < 1:
-        raise SystemExit(f"--objects={args.objects} and --seeds-per-mu={args.seeds_per_mu} must be positive counts")
-    t_start = time.perf_counter()
+PARTS = ("seeded", "examples", "friction", "population", "plots")
 
-    ex5, ex5_logs, ex6, ex6_logs = {}, {}, {}, {}
-    for name in ("expert", "paper"):
-        ex5[name], ex5_logs[name] = example5(EXPERTS[name], args.max_steps)
-        ex6[name], ex6_logs[name] = example6(EXPERTS[name], args.max_steps)
-    example_rows = print_examples(ex5, ex6)
 
-    fr = friction_estimates(args.seeds_per_mu)
-    fr_rows = []
+def friction_rows(fr: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    rows = []
     for mu in (0.3, 0.5, 0.8):
         sel = [r for r in fr if r["mu"] == mu]
         err = np.array([abs(r["error"]) for r in sel])
-        fr_rows.append(
+        rows.append(
             {
                 "true mu": mu,
                 "objects": len(sel),
@@ -472,10 +470,11 @@ def main() -> None:
                 "dropped": sum(r["dropped"] for r in sel),
             }
         )
-    print("\nFriction from touch: the grip-release probe on objects of known mu (every family)")
-    print(format_table(fr_rows, list(fr_rows[0])))
+    return rows
 
-    res = random_objects(args.objects)
+
+def population_tables(res: dict[str, Any]) -> dict[str, Any]:
+    """Summaries and the two printed tables (per strategy, per family) of :func:`random_objects`' runs."""
     rot = {name: rotate_summary(rows) for name, rows in res["rotate"].items()}
     reg = {name: {g: regrasp_summary(rows) for g, rows in goals.items()} for name, goals in res["regrasp"].items()}
     table = []
@@ -504,8 +503,6 @@ def main() -> None:
                     f"{100 * s['median_change']:+.0f} %; ended worse {s['worse']}; dropped {s['dropped']}",
                 }
             )
-    print(f"\n{args.objects} random unknown objects ({res['wall_s']:.0f} s): success with 95 % Wilson interval")
-    print(format_table(table, ["strategy", "success", "stops", "notes"]))
     fam_rows = []
     for f in FAMILIES:
         row: dict[str, Any] = {"family": f}
@@ -517,18 +514,85 @@ def main() -> None:
                 r = s["by_family"][f]
                 row[f"{g.split(' ')[0]} ({name})"] = f"{r['successes']}/{r['n']}"
         fam_rows.append(row)
-    print("\nPer family (runs reaching the goal / runs)")
-    print(format_table(fam_rows, list(fam_rows[0])))
+    return {"rotate_summary": rot, "regrasp_summary": reg, "summary_table": table, "family_table": fam_rows}
 
-    seeded = {}
-    for env_id in ("dexgym/TactileRotate-v0", "dexgym/TactileRegrasp-v0"):
-        r = evaluate("tactile_two_finger", env_id, 10, seed=0)
-        seeded[env_id] = {"successes": round(r.success_rate * 10), "n": 10, "ci95": list(r.success_ci95)}
-    counts = ", ".join(f"{k}: {v['successes']}/10" for k, v in seeded.items())
-    print(f"\nTen seeded default episodes (seeds 0-9): {counts}")
 
-    plots = []
-    if not args.no_plots:
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--objects", type=int, default=100, help="number of random unknown objects")
+    parser.add_argument("--seeds-per-mu", type=int, default=3, help="objects per family and mu for the probe table")
+    parser.add_argument("--max-steps", type=int, default=300, help="steps per run of the examples")
+    parser.add_argument("--no-plots", action="store_true", help="the same as leaving 'plots' out of --parts")
+    parser.add_argument(
+        "--experts",
+        nargs="+",
+        default=list(EXPERTS),
+        help=f"experts run on the random objects (default all: {', '.join(map(repr, EXPERTS))}); "
+        "Regrasp runs 'expert' and 'paper' among them",
+    )
+    parser.add_argument(
+        "--parts",
+        nargs="+",
+        default=list(PARTS),
+        help=f"what to run, always in this order (default all): {' '.join(PARTS)}; the JSON is rewritten after "
+        "each part and after each random object, so a run stopped early keeps what it finished",
+    )
+    args = parser.parse_args()
+    if args.objects < 1 or args.seeds_per_mu < 1:
+        raise SystemExit(f"--objects={args.objects} and --seeds-per-mu={args.seeds_per_mu} must be positive counts")
+    for flag, given, known in (("--experts", args.experts, EXPERTS), ("--parts", args.parts, PARTS)):
+        unknown = [e for e in given if e not in known]
+        if unknown:
+            raise SystemExit(f"{flag} {unknown} unknown; expected some of {list(known)}")
+    parts = [p for p in PARTS if p in args.parts and not (p == "plots" and args.no_plots)]
+    t_start = time.perf_counter()
+    out: dict[str, Any] = {"parts": parts, "objects": args.objects, "population_experts": args.experts}
+
+    def save() -> Path:
+        return write_json("tactile_two_finger", out | {"wall_s": time.perf_counter() - t_start})
+
+    if "seeded" in parts:
+        seeded = {}
+        for env_id in ("dexgym/TactileRotate-v0", "dexgym/TactileRegrasp-v0"):
+            r = evaluate("tactile_two_finger", env_id, 10, seed=0)
+            seeded[env_id] = {"successes": round(r.success_rate * 10), "n": 10, "ci95": list(r.success_ci95)}
+        counts = ", ".join(f"{k}: {v['successes']}/10" for k, v in seeded.items())
+        print(f"\nTen seeded default episodes (seeds 0-9): {counts}", flush=True)
+        out["ten_seeded_episodes"] = seeded
+        save()
+
+    ex5, ex5_logs, ex6, ex6_logs = {}, {}, {}, {}
+    if "examples" in parts:
+        for name in ("expert", "paper"):
+            ex5[name], ex5_logs[name] = example5(EXPERTS[name], args.max_steps)
+            ex6[name], ex6_logs[name] = example6(EXPERTS[name], args.max_steps)
+        out |= {"examples": print_examples(ex5, ex6), "example5": ex5, "example6": ex6}
+        save()
+
+    if "friction" in parts:
+        fr = friction_estimates(args.seeds_per_mu)
+        fr_rows = friction_rows(fr)
+        print("\nFriction from touch: the grip-release probe on objects of known mu (every family)")
+        print(format_table(fr_rows, list(fr_rows[0])), flush=True)
+        out |= {"friction_estimates": fr, "friction_table": fr_rows}
+        save()
+
+    if "population" in parts:
+
+        def after_object(res: dict[str, Any]) -> None:
+            out.update(population_tables(res))
+            out.update(objects_done=res["objects_done"], rotate_runs=res["rotate"], regrasp_runs=res["regrasp"])
+            save()
+
+        res = random_objects(args.objects, args.experts, after_object)
+        tables = population_tables(res)
+        print(f"\n{args.objects} random unknown objects ({res['wall_s']:.0f} s): success with 95 % Wilson interval")
+        print(format_table(tables["summary_table"], ["strategy", "success", "stops", "notes"]))
+        print("\nPer family (runs reaching the goal / runs)")
+        print(format_table(tables["family_table"], list(tables["family_table"][0])), flush=True)
+
+    if "plots" in parts:
+        plots = []
         for name, log in ex5_logs.items():
             tag = "" if name == "expert" else "_paper"
             plot_run(log, [s["start_step"] for s in ex5[name]["stops"]],
@@ -546,28 +610,9 @@ def main() -> None:
                      PLOTS / f"example{i}.png")  # fmt: skip
             plots.append(f"example{i}.png")
         print(f"\nplots: {', '.join(str(PLOTS / p) for p in plots)}")
+        out["plots"] = [str(PLOTS / p) for p in plots]
 
-    path = write_json(
-        "tactile_two_finger",
-        {
-            "objects": args.objects,
-            "examples": example_rows,
-            "example5": ex5,
-            "example6": ex6,
-            "friction_estimates": fr,
-            "friction_table": fr_rows,
-            "rotate_summary": rot,
-            "regrasp_summary": reg,
-            "summary_table": table,
-            "family_table": fam_rows,
-            "ten_seeded_episodes": seeded,
-            "rotate_runs": res["rotate"],
-            "regrasp_runs": res["regrasp"],
-            "plots": [str(PLOTS / p) for p in plots],
-            "wall_s": time.perf_counter() - t_start,
-        },
-    )
-    print(f"wrote {path}")
+    print(f"wrote {save()}")
 
 
 if __name__ == "__main__":
