@@ -42,10 +42,12 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
+from dexgym.arguments import Boolean, Integer, Nullable, Real, Spec, check_kwargs
 from dexgym.hands.model import HandModel, PadSpec
 
 _SQRT2 = np.sqrt(2.0)
@@ -101,41 +103,30 @@ class TactileOptions:
     tangential: bool | None = None
 
     def __post_init__(self) -> None:
-        checks = {
-            "noise_std_n": self.noise_std_n >= 0,
-            "bits": isinstance(self.bits, int | np.integer) and 0 <= self.bits <= 32,
-            "full_scale_n": self.full_scale_n > 0,
-            "dead_fraction": 0 <= self.dead_fraction < 1,
-            "latency_steps": isinstance(self.latency_steps, int | np.integer) and self.latency_steps >= 0,
-            "contact_threshold_n": self.contact_threshold_n >= 0,
-            "tangential": self.tangential is None or isinstance(self.tangential, bool | np.bool_),
-        }
-        expected = {
-            "noise_std_n": "a non-negative force in N",
-            "bits": "an integer in [0, 32]",
-            "full_scale_n": "a positive force in N",
-            "dead_fraction": "a fraction in [0, 1)",
-            "latency_steps": "a non-negative integer number of control steps",
-            "contact_threshold_n": "a non-negative force in N",
-            "tangential": "True, False or None (as the pads say)",
-        }
-        for key, ok in checks.items():
-            if not ok:
-                raise ValueError(f"tactile option {key}={getattr(self, key)!r} is invalid; expected {expected[key]}")
+        for key, spec in TACTILE_SCHEMA.items():
+            object.__setattr__(self, key, spec.check(f"tactile[{key!r}]", getattr(self, key)))
 
     @classmethod
-    def from_kwargs(cls, options: TactileOptions | dict | None) -> TactileOptions:
+    def from_kwargs(cls, options: TactileOptions | Mapping | None) -> TactileOptions:
+        """Options from ``None`` (the defaults), a :class:`TactileOptions` or a dict of some of its fields."""
         if options is None:
             return cls()
         if isinstance(options, TactileOptions):
             return options
-        if not isinstance(options, dict):
-            raise ValueError(f"tactile={options!r} must be a dict of tactile options or TactileOptions")
-        known = set(cls.__dataclass_fields__)
-        unknown = set(options) - known
-        if unknown:
-            raise ValueError(f"unknown tactile option(s) {sorted(unknown)}; expected some of {sorted(known)}")
-        return cls(**options)
+        return cls(**check_kwargs("tactile", options, TACTILE_SCHEMA))
+
+
+#: the sensor options and their valid values (see :class:`TactileOptions`)
+TACTILE_SCHEMA: dict[str, Spec] = {
+    "noise_std_n": Real(0.0, unit="N"),
+    "bits": Integer(0, 32),
+    "full_scale_n": Real(0.0, low_open=True, unit="N per taxel"),
+    "dead_fraction": Real(0.0, 1.0, high_open=True),
+    #: delays beyond 1000 control steps (tens of seconds) are refused: no episode is that long
+    "latency_steps": Integer(0, 1000, unit="control steps"),
+    "contact_threshold_n": Real(0.0, unit="N"),
+    "tangential": Nullable(Boolean(), "as the pads say"),
+}
 
 
 class PadGeometry:

@@ -1,10 +1,18 @@
-"""dexgym environments and their registration (ids ``dexgym/<Task>-v<N>``)."""
+"""dexgym environments and their registration (ids ``dexgym/<Task>-v<N>``).
+
+The ids are registered without ``max_episode_steps``: an episode's length is a duration in seconds
+(``episode_seconds``, a task constant and a constructor argument), and each env truncates its own
+episodes after ``episode_seconds / dt`` control steps -- ``dt`` follows ``frame_skip``, so a registered
+step count would be right only at the default. ``env.spec.max_episode_steps`` reports the env's own
+count; ``gym.make(id, max_episode_steps=n)`` still adds Gymnasium's ``TimeLimit`` to end episodes sooner.
+"""
 
 from __future__ import annotations
 
 import gymnasium as gym
 
-#: id -> (entry point, max_episode_steps at the default 25 Hz control)
+#: id -> (entry point, episode length in control steps at the default frame_skip: informational, the env
+#: truncates after its ``episode_seconds`` whatever the frame_skip)
 ENV_SPECS: dict[str, tuple[str, int]] = {
     "dexgym/Grasp-v0": ("dexgym.envs.grasp:GraspEnv", 75),
     "dexgym/HoldForce-v0": ("dexgym.envs.hold_force:HoldForceEnv", 125),
@@ -25,12 +33,12 @@ VECTOR_ENTRY_POINTS: dict[str, str] = {
 
 def register_envs() -> None:
     """Register every dexgym id with Gymnasium (idempotent)."""
-    for env_id, (entry_point, steps) in ENV_SPECS.items():
+    for env_id, (entry_point, _steps) in ENV_SPECS.items():
         if env_id not in gym.registry:
             gym.register(
                 id=env_id,
                 entry_point=entry_point,
-                max_episode_steps=steps,
+                max_episode_steps=None,  # each env truncates after its episode_seconds (module docstring)
                 vector_entry_point=VECTOR_ENTRY_POINTS.get(env_id),
             )
 

@@ -52,6 +52,7 @@ Common ``info`` keys:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
@@ -60,11 +61,18 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.envs.registration import EnvSpec
 
-from dexgym.hands.builder import CONTROL_MODES
-from dexgym.hands.library import HANDS, make_hand
+from dexgym.envs.validation import (
+    BASE_SCHEMA,
+    check_arguments,
+    check_episode,
+    check_reset_options,
+    reward_weights_spec,
+)
+from dexgym.hands.library import make_hand
 from dexgym.hands.model import HandModel
-from dexgym.objects import OBJECTS, ObjectSpec, make_object
+from dexgym.objects import ObjectSpec, make_object
 from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH, ContactSet, Scene
 from dexgym.tactile import TactileFrame, TactileOptions, TactileSensor
 from dexgym.transforms import mat_to_quat
@@ -72,10 +80,12 @@ from dexgym.transforms import mat_to_quat
 OBS_MODES = ("state", "tactile", "state+tactile")
 DEFAULT_OBJECT_CENTRE_M = (0.0, 0.0, 0.30)
 
-
-def _check_choice(name: str, value: Any, choices: Any) -> None:
-    if value not in choices:
-        raise ValueError(f"{name}={value!r} is not valid; expected one of {sorted(choices)}")
+#: MuJoCo's warnings that mean the simulation diverged (it then resets the state): bad qpos, qvel, qacc
+_WARN_QPOS = int(mujoco.mjtWarning.mjWARN_BADQPOS)
+_WARN_QVEL = int(mujoco.mjtWarning.mjWARN_BADQVEL)
+_WARN_QACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+DIVERGENCE_WARNINGS = (_WARN_QPOS, _WARN_QVEL, _WARN_QACC)
+MUJOCO_WARNING_NAMES = {int(w): name for name, w in mujoco.mjtWarning.__members__.items() if name.startswith("mjWARN_")}
 
 
 def _action_transform(
@@ -137,6 +147,13 @@ class DexHandEnv(gym.Env):
     default_noslip: ClassVar[bool] = False
     #: whether the hand's per-object preshape offsets apply (the Grasp and HoldForce tasks)
     object_preshape: ClassVar[bool] = False
+    #: the keys ``reset(options=...)`` accepts (others are refused)
+    reset_options: ClassVar[tuple[str, ...]] = ()
+    _spec: EnvSpec | None = None
+
+    @classmethod
+    def _check_supported(cls, hand: HandModel, obj: ObjectSpec, args: dict[str, Any]) -> None:
+        """Hook: refuse a hand/object/argument combination the task cannot run (``validation.refuse``)."""
 
     def __init__(
         self,
@@ -158,65 +175,70 @@ class DexHandEnv(gym.Env):
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
+        episode_seconds: float | None = None,
     ) -> None:
-        if isinstance(hand, str):
-            _check_choice("hand", hand, HANDS)
-            hand = make_hand(hand)
-        elif not isinstance(hand, HandModel):
-            raise ValueError(f"hand={hand!r} must be a hand name (one of {sorted(HANDS)}) or a HandModel")
-        if isinstance(object, str):
-            _check_choice("object", object, OBJECTS)
-        if not (isinstance(friction, int | float) and np.isfinite(friction) and friction >= 0):
-            raise ValueError(f"friction={friction!r} is invalid; expected a non-negative finite coefficient")
-        _check_choice("obs_mode", obs_mode, OBS_MODES)
-        _check_choice("control", control, CONTROL_MODES)
-        if render_mode is not None:
-            _check_choice("render_mode", render_mode, self.metadata["render_modes"])
-        if not (isinstance(frame_skip, int | np.integer) and frame_skip >= 1):
-            raise ValueError(f"frame_skip={frame_skip!r} is invalid; expected a positive integer")
-        noise = np.asarray(object_pos_noise_m, dtype=float)
-        if noise.shape != (3,) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
-            raise ValueError(f"object_pos_noise_m={object_pos_noise_m!r} must be 3 non-negative lengths (m)")
-        for key, value in (("object_yaw_noise_rad", object_yaw_noise_rad), ("mass_noise", mass_noise)):
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{key}={value!r} must be non-negative")
-        if mass_noise >= 1:
-            raise ValueError(f"mass_noise={mass_noise!r} must be below 1 (a relative half-width)")
+        a = check_arguments(
+            {**BASE_SCHEMA, "reward_weights": reward_weights_spec(self.default_reward_weights)},
+            {
+                "hand": hand,
+                "object": object,
+                "obs_mode": obs_mode,
+                "control": control,
+                "tactile": tactile,
+                "frame_skip": frame_skip,
+                "friction": friction,
+                "flat_obs": flat_obs,
+                "object_pos_noise_m": object_pos_noise_m,
+                "object_yaw_noise_rad": object_yaw_noise_rad,
+                "mass_noise": mass_noise,
+                "slip_speed_threshold": slip_speed_threshold,
+                "quality_info": quality_info,
+                "noslip": noslip,
+                "reward_weights": reward_weights,
+                "render_mode": render_mode,
+                "width": width,
+                "height": height,
+                "episode_seconds": episode_seconds,
+            },
+        )
+        hand = make_hand(a["hand"]) if isinstance(a["hand"], str) else a["hand"]
+        obj = make_object(a["object"], friction=a["friction"])
+        self._check_supported(hand, obj, a)
+        noise = a["object_pos_noise_m"]
+        friction, frame_skip, tactile = a["friction"], a["frame_skip"], a["tactile"]
+        reward_weights, noslip = a["reward_weights"], a["noslip"]
 
-        self.obj: ObjectSpec = make_object(object, friction=float(friction))
+        self.obj: ObjectSpec = obj
         # the grasping tasks preshape the hand for the object (HandModel.grasp_preshape_offsets_rad)
         self.hand: HandModel = hand.for_object(self.obj.name) if self.object_preshape else hand
         self.obs_mode = obs_mode
         self.control = control
         self.frame_skip = int(frame_skip)
-        self.flat_obs = bool(flat_obs)
+        self.flat_obs = a["flat_obs"]
         self.object_pos_noise_m = noise
-        self.object_yaw_noise_rad = float(object_yaw_noise_rad)
-        self.mass_noise = float(mass_noise)
-        self.slip_speed_threshold = float(slip_speed_threshold)
-        self.quality_info = bool(quality_info)
+        self.object_yaw_noise_rad = a["object_yaw_noise_rad"]
+        self.mass_noise = a["mass_noise"]
+        self.slip_speed_threshold = a["slip_speed_threshold"]
+        self.quality_info = a["quality_info"]
         self.render_mode = render_mode
-        self.width, self.height = int(width), int(height)
-        self.reward_weights = dict(self.default_reward_weights)
-        if reward_weights:
-            unknown = set(reward_weights) - set(self.reward_weights)
-            if unknown:
-                raise ValueError(
-                    f"reward_weights has unknown term(s) {sorted(unknown)}; "
-                    f"expected some of {sorted(self.reward_weights)}"
-                )
-            self.reward_weights.update({k: float(v) for k, v in reward_weights.items()})
-
-        if noslip is not None and not isinstance(noslip, bool | np.bool_):
-            raise ValueError(f"noslip={noslip!r} must be True, False or None (the task's default)")
+        self.width, self.height = a["width"], a["height"]
+        self.reward_weights = {**self.default_reward_weights, **(reward_weights or {})}
         self.noslip = self.default_noslip if noslip is None else bool(noslip)
         self.scene = Scene(
             self.hand, self.obj, control, DEFAULT_OBJECT_CENTRE_M, support=self._uses_support(), noslip=self.noslip
         )
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
-        self.tactile_options = TactileOptions.from_kwargs(tactile)
+        self.tactile_options = tactile
         self.tactile = TactileSensor(self.hand, self.tactile_options)
+        if a["episode_seconds"] is not None:
+            self.episode_seconds = a["episode_seconds"]
+        self._episode_steps = check_episode(
+            type(self).__name__, self.episode_seconds, self.dt, tactile, int(np.prod(self.tactile.shape[1:]))
+        )
+        # the offscreen buffer holds the requested image (MuJoCo's default is 640 x 480)
+        vis = self.model.vis.global_
+        vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight, self.height)
 
         m = self.model
         self._gravity0 = m.opt.gravity.copy()
@@ -255,7 +277,6 @@ class DexHandEnv(gym.Env):
         self._palm_rot_t = self._palm_rot.T.copy()
         self._palm_quat_conj = mat_to_quat(self._palm_rot) * np.array([1.0, -1.0, -1.0, -1.0])
         self._obs_keys = list(self.dict_observation_space.keys())
-        self._episode_steps = max(1, self.max_episode_steps)
         self._n_taxels = int(np.prod(self.tactile.shape))
 
         self._quality = None
@@ -274,6 +295,7 @@ class DexHandEnv(gym.Env):
         self._ref_object_pos = np.zeros(3)
         self._ref_object_list = [0.0, 0.0, 0.0]
         self._dropped = False
+        self._physics_warning = ""
 
     # ------------------------------------------------------------------ properties
     @property
@@ -283,7 +305,26 @@ class DexHandEnv(gym.Env):
 
     @property
     def max_episode_steps(self) -> int:
-        return int(round(self.episode_seconds / self.dt))
+        """Episode length in control steps: ``episode_seconds / dt`` (it follows ``frame_skip``)."""
+        return self._episode_steps
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The env's ``EnvSpec``, its ``max_episode_steps`` this env's own (``episode_seconds / dt``).
+
+        The ids are registered without a step limit: the env truncates its episodes itself, after
+        ``episode_seconds`` of simulated time whatever ``frame_skip`` is (a registered step count
+        would be right only at the default ``frame_skip``). ``gym.make(id, max_episode_steps=n)`` still
+        wraps a :class:`~gymnasium.wrappers.TimeLimit` that ends episodes earlier.
+        """
+        spec = self._spec
+        if spec is not None and spec.max_episode_steps is None:
+            spec = dataclasses.replace(spec, max_episode_steps=self._episode_steps)
+        return spec
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        self._spec = value
 
     @property
     def time_s(self) -> float:
@@ -465,12 +506,15 @@ class DexHandEnv(gym.Env):
         return float(self.model.body_mass[self.scene.object_bodies].sum())
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        options = check_reset_options(type(self).__name__, options, self.reset_options) or None
         super().reset(seed=seed)
         m, d = self.model, self.data
         self._step_count = 0
         self._clipped_total = 0
         self._dropped = False
         self._start_episode(options)
+        # a divergence while the reset simulated (a settle) is reported in the reset's info
+        self._physics_warning = self._physics_divergence()
         if self._quality is not None:
             self._quality.reset()
         mujoco.mj_forward(m, d)
@@ -531,18 +575,37 @@ class DexHandEnv(gym.Env):
             self.data.ctrl[:] = self._action_offset + self._action_matrix @ a
         self._before_physics()
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        self._physics_warning = self._physics_divergence()
         self._step_count += 1
         self._update_contacts()
         self._after_physics()
         terms = self._reward_terms(a)
         reward = float(sum(terms.values()))
         terminated = bool(self._terminated())
+        truncated = self._step_count >= self._episode_steps
+        if self._physics_warning:  # the state is MuJoCo's reset, not the task's: end the episode, flagged
+            terminated, truncated = False, True
         info = self._info(reward_terms=terms, clipped=n_clipped)
         if self._policy_diagnostics:
             for k, v in self._policy_diagnostics.items():
                 info[f"expert_{k}"] = v
             self._policy_diagnostics = {}
-        return self._observation(), reward, terminated, False, info
+        return self._observation(), reward, terminated, truncated, info
+
+    def _physics_divergence(self) -> str:
+        """The names of MuJoCo's divergence warnings raised since the last call ('' if none), then cleared.
+
+        MuJoCo checks every substep for NaN, inf or huge values (> 1e10) in qpos, qvel and qacc
+        (``mjWARN_BADQPOS``, ``mjWARN_BADQVEL``, ``mjWARN_BADQACC``) and on one resets the whole state to
+        the model's defaults and continues: the state after such a step is finite but not the task's.
+        """
+        counts = self.data.warning.number
+        if not (counts[_WARN_QPOS] or counts[_WARN_QVEL] or counts[_WARN_QACC]):
+            return ""
+        names = ",".join(MUJOCO_WARNING_NAMES[i] for i in DIVERGENCE_WARNINGS if counts[i])
+        for i in DIVERGENCE_WARNINGS:
+            counts[i] = 0
+        return names
 
     # ------------------------------------------------------------------ bookkeeping
     def _update_contacts(self) -> None:
@@ -637,8 +700,9 @@ class DexHandEnv(gym.Env):
 
     def _info(self, reward_terms: dict[str, float], clipped: int) -> dict[str, Any]:
         f = self._force_table
+        diverged = bool(self._physics_warning)
         info: dict[str, Any] = {
-            "is_success": bool(self._success()),
+            "is_success": bool(self._success()) and not diverged,
             "contact_normal_force": f[0],
             "contact_tangential_force": f[1],
             "link_contact_force": f[2],
@@ -649,6 +713,8 @@ class DexHandEnv(gym.Env):
             "dropped": self._dropped,
             "action_clipped": clipped,
             "action_clipped_total": self._clipped_total,
+            "physics_diverged": diverged,
+            "physics_warning": self._physics_warning,
         }
         if self._quality is not None:
             info.update(self._quality(self.data.sensordata, self.data.xipos[self.scene.object_body]))

@@ -12,7 +12,9 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
+from dexgym.arguments import Integer, Real
 from dexgym.envs.base import DexHandEnv
+from dexgym.envs.validation import check_arguments, check_disturbances
 
 #: Per-episode random disturbance families and the ranges their parameters are drawn from.
 DEFAULT_DISTURBANCES: dict[str, dict[str, Any]] = {
@@ -39,6 +41,13 @@ DEFAULT_DISTURBANCES: dict[str, dict[str, Any]] = {
     },
 }
 DEFAULT_ENABLED = ("mass", "wrench", "carry")
+
+#: HoldForce's own constructor arguments (the disturbances: :data:`dexgym.envs.validation.DISTURBANCE_SCHEMAS`)
+HOLD_FORCE_SCHEMA = {
+    # up to 100 N: more than any shipped hand's motors can squeeze (the DLR/HIT II's fingertips ~10 N each)
+    "grip_target_n": Real(0.0, 100.0, low_open=True, unit="N"),
+    "start_cache": Integer(0, 1_000_000, unit="settled starts to reuse; 0 settles at every reset"),
+}
 
 
 @dataclass
@@ -207,13 +216,8 @@ class HoldForceEnv(DexHandEnv):
         start_cache: int = 0,
         **kwargs: Any,
     ) -> None:
-        if not (np.isfinite(grip_target_n) and grip_target_n > 0):
-            raise ValueError(f"grip_target_n={grip_target_n!r} must be a positive force in N")
-        if isinstance(start_cache, bool) or not isinstance(start_cache, int | np.integer) or start_cache < 0:
-            raise ValueError(
-                f"start_cache={start_cache!r} must be a non-negative integer "
-                "(the number of settled start states to reuse; 0 settles at every reset)"
-            )
+        a = check_arguments(HOLD_FORCE_SCHEMA, {"grip_target_n": grip_target_n, "start_cache": start_cache})
+        grip_target_n, start_cache = a["grip_target_n"], a["start_cache"]
         self.grip_target_n = float(grip_target_n)
         self.start_cache = int(start_cache)
         #: settled start states by index (filled on first use; see the class docstring)
@@ -221,7 +225,8 @@ class HoldForceEnv(DexHandEnv):
         self.disturbance_config = self._parse_disturbances(disturbances)
         super().__init__(**kwargs)
         self._drawn = DrawnDisturbances()
-        self._grip_errors: deque[float] = deque(maxlen=int(round(1.0 / self.dt)))
+        # the grip error's trailing second (at least one step, whatever the control period)
+        self._grip_errors: deque[float] = deque(maxlen=max(1, int(round(1.0 / self.dt))))
         self._grip_error_sum = 0.0
         self._grip = 0.0
         self._displacement = 0.0
@@ -234,24 +239,7 @@ class HoldForceEnv(DexHandEnv):
 
     @staticmethod
     def _parse_disturbances(value: Sequence[str] | Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
-        if isinstance(value, str):
-            value = (value,)
-        items = value.items() if isinstance(value, Mapping) else ((name, {}) for name in value)
-        out: dict[str, dict[str, Any]] = {}
-        for name, overrides in items:
-            if name not in DEFAULT_DISTURBANCES:
-                raise ValueError(
-                    f"disturbances: {name!r} is not a disturbance family; "
-                    f"expected some of {sorted(DEFAULT_DISTURBANCES)}"
-                )
-            unknown = set(overrides or {}) - set(DEFAULT_DISTURBANCES[name])
-            if unknown:
-                raise ValueError(
-                    f"disturbances[{name!r}]: unknown parameter(s) {sorted(unknown)}; "
-                    f"expected some of {sorted(DEFAULT_DISTURBANCES[name])}"
-                )
-            out[name] = {**DEFAULT_DISTURBANCES[name], **(overrides or {})}
-        return out
+        return check_disturbances(value, DEFAULT_DISTURBANCES)
 
     def _object_offset_m(self) -> np.ndarray:
         return self._palm_rot @ np.asarray(self.hand.object_offset_m(self.obj.name))

@@ -14,7 +14,10 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from dexgym.arguments import ArgumentError, Choice, Interval, Real, Vector, fail
 from dexgym.envs.base import DexHandEnv
+from dexgym.envs.validation import check_arguments, refuse
+from dexgym.hands.model import HandModel
 from dexgym.objects import ObjectSpec
 from dexgym.transforms import mat_to_quat, quat_to_mat
 
@@ -47,6 +50,38 @@ def family_axes(family: str) -> tuple[list[int], list[int]]:
         else:
             trans += [AXES.index(c) for c in part]
     return trans, rot
+
+
+#: the in-hand tasks' own constructor arguments (``families``: :func:`check_families`)
+IN_HAND_SCHEMA = {
+    "task": Choice(tuple(TASK_FAMILIES)),
+    # commands up to the drop distance (3 cm) and a quarter turn: beyond them the grasp cannot follow
+    "translation_range_m": Interval(Real(0.0, 0.03, unit="m")),
+    "rotation_range_rad": Interval(Real(0.0, np.pi / 2, unit="rad")),
+    "start_offset_m": Vector(3, -0.05, 0.05, unit="m, palm frame"),
+}
+
+
+def check_families(families: Any, task: str) -> tuple[str, ...]:
+    """``families``: None (the task's) or a non-empty list of family strings (see :class:`InHandEnv`)."""
+    if families is None:
+        return TASK_FAMILIES[task]
+    expected = f"None or a non-empty list of family strings such as 'x', 'xz', 'ry', 'rxrz' or 'z+rx' (task {task!r})"
+    if not isinstance(families, list | tuple) or not families:
+        fail("families", families, expected, type_error=not isinstance(families, list | tuple))
+    for fam in families:
+        trans, rot = [], []
+        if isinstance(fam, str):
+            try:
+                trans, rot = family_axes(fam)
+            except ValueError:
+                trans, rot = [], []
+        if not (trans or rot) or len(set(trans)) != len(trans) or len(set(rot)) != len(rot):
+            raise ArgumentError(
+                f"families: {fam!r} is not a task family; expected e.g. 'x', 'xz', 'ry', 'rxrz' or 'z+rx' "
+                f"(the defaults: {list(TASK_FAMILIES[task])})"
+            )
+    return tuple(families)
 
 
 class InHandEnv(DexHandEnv):
@@ -135,6 +170,26 @@ class InHandEnv(DexHandEnv):
     lost_contact_steps: ClassVar[int] = 5
     settle_s: ClassVar[float] = 0.25
     settle_attempts: ClassVar[int] = 4
+    reset_options: ClassVar[tuple[str, ...]] = ("command",)
+
+    @classmethod
+    def _check_supported(cls, hand: HandModel, obj: ObjectSpec, args: dict[str, Any]) -> None:
+        """The settled start is the seed-002 grasp NLP's: a motor on every actuated joint, a smooth surface."""
+        if obj.shape == "box":
+            refuse(
+                cls.__name__,
+                "object",
+                obj.name,
+                "the in-hand start (the seed-002 grasp NLP) needs a smooth object: 'cylinder', 'bottle' or 'sphere'",
+            )
+        if hand.tendon_actuators.size:
+            refuse(
+                cls.__name__,
+                "hand",
+                hand.name,
+                "the in-hand start and planner need a motor on every actuated joint (a tendon-driven hand has none); "
+                "expected 'dlr_hit2', 'dlr_hit2_synergy' or 'four_finger'",
+            )
 
     def __init__(
         self,
@@ -145,29 +200,19 @@ class InHandEnv(DexHandEnv):
         start_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
         **kwargs: Any,
     ) -> None:
-        offset = np.asarray(start_offset_m, dtype=float)
-        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
-            raise ValueError(f"start_offset_m={start_offset_m!r} must be 3 finite lengths (m, palm frame)")
-        self.start_offset_m = offset
-        if task not in TASK_FAMILIES:
-            raise ValueError(f"task={task!r} is not an in-hand task; expected one of {sorted(TASK_FAMILIES)}")
-        fams = tuple(TASK_FAMILIES[task] if families is None else families)
-        if not fams:
-            raise ValueError("families must name at least one family")
-        for fam in fams:
-            try:
-                trans, rot = family_axes(fam)
-            except ValueError:
-                trans, rot = [], []
-            if not (trans or rot) or len(set(trans)) != len(trans) or len(set(rot)) != len(rot):
-                raise ValueError(
-                    f"families: {fam!r} is not a task family; expected e.g. 'x', 'xz', 'ry', 'rxrz' or 'z+rx' "
-                    f"(the defaults: {list(TASK_FAMILIES[task])})"
-                )
-        for name, rng in (("translation_range_m", translation_range_m), ("rotation_range_rad", rotation_range_rad)):
-            lo, hi = (float(v) for v in rng)
-            if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo <= hi):
-                raise ValueError(f"{name}={rng!r} must be (low, high) with 0 <= low <= high")
+        a = check_arguments(
+            IN_HAND_SCHEMA,
+            {
+                "task": task,
+                "translation_range_m": translation_range_m,
+                "rotation_range_rad": rotation_range_rad,
+                "start_offset_m": start_offset_m,
+            },
+        )
+        task = a["task"]
+        self.start_offset_m = a["start_offset_m"]
+        fams = check_families(families, task)
+        translation_range_m, rotation_range_rad = a["translation_range_m"], a["rotation_range_rad"]
         self.task = task
         self.task_noun = {"translate": "displacement", "rotate": "rotation", "combined": "displacement and rotation"}[
             task

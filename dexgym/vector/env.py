@@ -51,7 +51,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from dexgym.envs.base import DexHandEnv
+from dexgym.envs.base import DIVERGENCE_WARNINGS, MUJOCO_WARNING_NAMES, DexHandEnv
 from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
 from dexgym.vector._exact import masked_add, py_square, py_sum
 from dexgym.vector.tactile import BatchTactile, SensorState, TactileBatch, fresh_buffers
@@ -228,6 +228,8 @@ class DexHandVectorEnv(VectorEnv):
         self._diagnostics: list[dict[str, Any] | None] = [None] * n
         self._autoreset = np.zeros(n, dtype=bool)
         self._has_reset = np.zeros(n, dtype=bool)
+        self._diverged = np.zeros(n, dtype=bool)
+        self._physics_warning = np.full(n, "", dtype=object)
         self._obs: Any = None
         self._task_init()
 
@@ -370,6 +372,7 @@ class DexHandVectorEnv(VectorEnv):
         obs, info = w.reset(seed=seed, options=options)
         self._rngs[i], self._rng_seeds[i] = w._np_random, w._np_random_seed
         mujoco.mj_getState(w.model, w.data, self.batch.state[i], _STATE_SPEC)
+        self.batch.warning[i, :, 1] = 0  # the state is the worker's: this simulation starts with no warnings
         self._mirror_model(i)
         self._step_count[i] = w._step_count
         self._clipped_total[i] = w._clipped_total
@@ -451,13 +454,20 @@ class DexHandVectorEnv(VectorEnv):
                     self._ctrl[i] = self._action_offset + self._action_matrix @ a[i]
             self._before_physics()
             self.batch.step(ids, nstep=self.frame_skip)
+            self._physics_divergence(stepping)
             self._step_count += stepping
             self._update_contacts(stepping)
             self._after_physics()
+        else:
+            self._diverged[:] = False
+            self._physics_warning[:] = ""
         terms = self._reward_terms(a)
         reward = py_sum(list(terms.values())) if terms else np.zeros(n)
         terminated = self._terminated()
         truncated = self._step_count >= self.max_episode_steps
+        if self._diverged.any():  # as DexHandEnv.step: MuJoCo reset those states; their episodes end, flagged
+            terminated &= ~self._diverged
+            truncated |= self._diverged
         obs = self._observation()
         info = self._info(terms, clipped, stepping)
         if any(d is not None for d in self._diagnostics):
@@ -487,6 +497,18 @@ class DexHandVectorEnv(VectorEnv):
             self._autoreset = done.copy()
         self._obs = obs
         return self._copy_obs(obs), reward, terminated, truncated, info
+
+    def _physics_divergence(self, stepping: np.ndarray) -> None:
+        """Per simulation, MuJoCo's divergence warnings of this step (``DexHandEnv._physics_divergence``)."""
+        counts = self.batch.warning[:, DIVERGENCE_WARNINGS, 1]
+        bad = (counts != 0).any(axis=1) & stepping
+        self._diverged = bad
+        self._physics_warning = np.full(self.num_envs, "", dtype=object)
+        for i in np.flatnonzero(bad):
+            self._physics_warning[i] = ",".join(
+                MUJOCO_WARNING_NAMES[w] for w, c in zip(DIVERGENCE_WARNINGS, counts[i], strict=True) if c
+            )
+            self.batch.warning[i, DIVERGENCE_WARNINGS, 1] = 0
 
     @staticmethod
     def _clear_rows(info: dict[str, Any], rows: Any, keep: tuple[str, ...] = ()) -> None:
@@ -594,7 +616,10 @@ class DexHandVectorEnv(VectorEnv):
             "dropped": self._dropped.copy(),
             "action_clipped": clipped,
             "action_clipped_total": self._clipped_total.copy(),
+            "physics_diverged": self._diverged.copy(),
+            "physics_warning": self._physics_warning.copy(),
         }
+        info["is_success"] = info["is_success"] & ~self._diverged
         if self._quality is not None:
             info.update(self._quality_info(stepping))
         for k, v in terms.items():
