@@ -340,12 +340,13 @@ class TactileSensor:
         channel (``tangential``), the (n_fingers, 3) tangential forces (else None).
 
         ``tip_xmat`` empty means no fingertip touches: the frame is then the all-zero reading (it
-        still passes through the sensor model: noise, latency). Args as :meth:`read_slots`.
+        still passes through the sensor model: noise, latency -- and a pad whose noise sums above the
+        contact threshold gets the centroid of its noise, as any other reading). Args as :meth:`read_slots`.
         """
         if tip_xmat:
             frame = self.read_slots(slots, tip_xmat, stride, width, centroids=centroids)
         else:
-            frame = self.read(np.zeros(self.shape), summarise=False)
+            frame = self.read(np.zeros(self.shape), summarise=centroids)
         tangential = self.read_tangential(slots, tip_xmat, stride, width) if self.tangential else None
         return frame, tangential
 

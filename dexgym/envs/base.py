@@ -52,7 +52,6 @@ Common ``info`` keys:
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
@@ -61,13 +60,15 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
-from gymnasium.envs.registration import EnvSpec
 
+from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.validation import (
     BASE_SCHEMA,
+    as_action,
     check_arguments,
     check_episode,
     check_reset_options,
+    check_seed,
     reward_weights_spec,
 )
 from dexgym.hands.library import make_hand
@@ -79,13 +80,6 @@ from dexgym.transforms import mat_to_quat
 
 OBS_MODES = ("state", "tactile", "state+tactile")
 DEFAULT_OBJECT_CENTRE_M = (0.0, 0.0, 0.30)
-
-#: MuJoCo's warnings that mean the simulation diverged (it then resets the state): bad qpos, qvel, qacc
-_WARN_QPOS = int(mujoco.mjtWarning.mjWARN_BADQPOS)
-_WARN_QVEL = int(mujoco.mjtWarning.mjWARN_BADQVEL)
-_WARN_QACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
-DIVERGENCE_WARNINGS = (_WARN_QPOS, _WARN_QVEL, _WARN_QACC)
-MUJOCO_WARNING_NAMES = {int(w): name for name, w in mujoco.mjtWarning.__members__.items() if name.startswith("mjWARN_")}
 
 
 def _action_transform(
@@ -111,7 +105,7 @@ def _action_transform(
     return offset, matrix, np.linalg.pinv(matrix)
 
 
-class DexHandEnv(gym.Env):
+class DexHandEnv(EpisodeSpec, gym.Env):
     """Base environment: see the module docstring for control, observations and info.
 
     Args:
@@ -149,7 +143,6 @@ class DexHandEnv(gym.Env):
     object_preshape: ClassVar[bool] = False
     #: the keys ``reset(options=...)`` accepts (others are refused)
     reset_options: ClassVar[tuple[str, ...]] = ()
-    _spec: EnvSpec | None = None
 
     @classmethod
     def _check_supported(cls, hand: HandModel, obj: ObjectSpec, args: dict[str, Any]) -> None:
@@ -305,26 +298,12 @@ class DexHandEnv(gym.Env):
 
     @property
     def max_episode_steps(self) -> int:
-        """Episode length in control steps: ``episode_seconds / dt`` (it follows ``frame_skip``)."""
-        return self._episode_steps
+        """Episode length in control steps: ``episode_seconds / dt`` (it follows ``frame_skip``).
 
-    @property
-    def spec(self) -> EnvSpec | None:
-        """The env's ``EnvSpec``, its ``max_episode_steps`` this env's own (``episode_seconds / dt``).
-
-        The ids are registered without a step limit: the env truncates its episodes itself, after
-        ``episode_seconds`` of simulated time whatever ``frame_skip`` is (a registered step count
-        would be right only at the default ``frame_skip``). ``gym.make(id, max_episode_steps=n)`` still
-        wraps a :class:`~gymnasium.wrappers.TimeLimit` that ends episodes earlier.
+        The env truncates its episodes itself after this many steps (``env.spec.max_episode_steps``
+        reports it; see :mod:`dexgym.envs.episode`).
         """
-        spec = self._spec
-        if spec is not None and spec.max_episode_steps is None:
-            spec = dataclasses.replace(spec, max_episode_steps=self._episode_steps)
-        return spec
-
-    @spec.setter
-    def spec(self, value: EnvSpec | None) -> None:
-        self._spec = value
+        return self._episode_steps
 
     @property
     def time_s(self) -> float:
@@ -462,9 +441,7 @@ class DexHandEnv(gym.Env):
         return np.linalg.lstsq(c, self.joint_pos, rcond=None)[0]
 
     def _validate_action(self, action: Any) -> tuple[np.ndarray, int]:
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self._action_shape:
-            raise ValueError(f"action has shape {a.shape}; expected {self._action_shape}")
+        a = as_action(action, self._action_shape)
         if a.min() >= -1.0 and a.max() <= 1.0:  # the common case (NaN fails both tests)
             return a, 0
         if not np.isfinite(a).all():
@@ -507,14 +484,14 @@ class DexHandEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         options = check_reset_options(type(self).__name__, options, self.reset_options) or None
-        super().reset(seed=seed)
+        super().reset(seed=check_seed(seed))
         m, d = self.model, self.data
         self._step_count = 0
         self._clipped_total = 0
         self._dropped = False
         self._start_episode(options)
         # a divergence while the reset simulated (a settle) is reported in the reset's info
-        self._physics_warning = self._physics_divergence()
+        self._physics_warning = physics_divergence(self.data)
         if self._quality is not None:
             self._quality.reset()
         mujoco.mj_forward(m, d)
@@ -575,7 +552,7 @@ class DexHandEnv(gym.Env):
             self.data.ctrl[:] = self._action_offset + self._action_matrix @ a
         self._before_physics()
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
-        self._physics_warning = self._physics_divergence()
+        self._physics_warning = physics_divergence(self.data)
         self._step_count += 1
         self._update_contacts()
         self._after_physics()
@@ -591,21 +568,6 @@ class DexHandEnv(gym.Env):
                 info[f"expert_{k}"] = v
             self._policy_diagnostics = {}
         return self._observation(), reward, terminated, truncated, info
-
-    def _physics_divergence(self) -> str:
-        """The names of MuJoCo's divergence warnings raised since the last call ('' if none), then cleared.
-
-        MuJoCo checks every substep for NaN, inf or huge values (> 1e10) in qpos, qvel and qacc
-        (``mjWARN_BADQPOS``, ``mjWARN_BADQVEL``, ``mjWARN_BADQACC``) and on one resets the whole state to
-        the model's defaults and continues: the state after such a step is finite but not the task's.
-        """
-        counts = self.data.warning.number
-        if not (counts[_WARN_QPOS] or counts[_WARN_QVEL] or counts[_WARN_QACC]):
-            return ""
-        names = ",".join(MUJOCO_WARNING_NAMES[i] for i in DIVERGENCE_WARNINGS if counts[i])
-        for i in DIVERGENCE_WARNINGS:
-            counts[i] = 0
-        return names
 
     # ------------------------------------------------------------------ bookkeeping
     def _update_contacts(self) -> None:

@@ -422,6 +422,7 @@ class HoldForceEnv(DexHandEnv):
         return {
             "joint_pos": d.qpos[sc.joint_qpos].copy(),
             "joint_vel": d.qvel[sc.joint_dof].copy(),
+            "tactile": tf.taxels,
             "tactile_total": tf.total_n,
             "tactile_centroid": tf.centroid_tip,
             "object_pos": d.sensordata[sc.sensor_object][0:3].copy(),

@@ -17,11 +17,21 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from dexgym.hands.builder import CONTROL_MODES
+from dexgym.arguments import Interval, Real, Vector
+from dexgym.envs.episode import EpisodeSpec, physics_divergence
+from dexgym.envs.validation import (
+    TWO_FINGER_SCHEMA,
+    as_action,
+    check_arguments,
+    check_episode,
+    check_reset_options,
+    check_seed,
+    reward_weights_spec,
+)
 from dexgym.sdh2.hand import DEG, two_finger_view
 from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
 from dexgym.sdh2.objects import FAMILIES, UnknownObject, generate_object
-from dexgym.sdh2.pad import N_COLS, N_ROWS, PAD_LENGTH_M, ROW_PITCH_M, SDH2_TACTILE_DEFAULTS, PadReading, PadSensor
+from dexgym.sdh2.pad import N_COLS, N_ROWS, N_TEXELS, PAD_LENGTH_M, ROW_PITCH_M, PadReading, PadSensor
 from dexgym.sdh2.planar import PlanarHand
 from dexgym.sdh2.scene import SDH2Scene
 from dexgym.tactile import TactileOptions
@@ -37,7 +47,7 @@ def _check_choice(name: str, value: Any, choices: Sequence[Any]) -> None:
         raise ValueError(f"{name}={value!r} is not valid; expected one of {sorted(choices)}")
 
 
-class TactileTwoFingerEnv(gym.Env):
+class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
     """Shared base of the two-finger tasks (see :class:`TactileRotateEnv` and :class:`TactileRegraspEnv`).
 
     **Scene** (:mod:`dexgym.sdh2`): the SDH2-like hand stands on its palm, fingers up. Axis 0 is
@@ -143,29 +153,32 @@ class TactileTwoFingerEnv(gym.Env):
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
+        episode_seconds: float | None = None,
     ) -> None:
-        if isinstance(object, str):
-            _check_choice("object", object, ("random", *FAMILIES))
-        elif not isinstance(object, UnknownObject):
-            raise ValueError(f"object={object!r} must be 'random', a family in {list(FAMILIES)} or an UnknownObject")
-        _check_choice("obs_mode", obs_mode, OBS_MODES)
-        _check_choice("control", control, CONTROL_MODES)
-        _check_choice("start", start, STARTS)
-        if render_mode is not None:
-            _check_choice("render_mode", render_mode, self.metadata["render_modes"])
-        if not (isinstance(frame_skip, int | np.integer) and frame_skip >= 1):
-            raise ValueError(f"frame_skip={frame_skip!r} is invalid; expected a positive integer")
-        for key, value in (("friction", friction), ("grip_force_n", grip_force_n)):
-            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
-                raise ValueError(f"{key}={value!r} is invalid; expected a positive finite number")
-        noise = np.asarray(object_pos_noise_m, dtype=float)
-        if noise.shape != (2,) or not np.all(np.isfinite(noise)) or np.any(noise < 0) or np.any(noise > 0.02):
-            raise ValueError(f"object_pos_noise_m={object_pos_noise_m!r} must be 2 lengths in [0, 0.02] m")
-        if not (np.isfinite(object_yaw_noise_rad) and object_yaw_noise_rad >= 0):
-            raise ValueError(f"object_yaw_noise_rad={object_yaw_noise_rad!r} must be a non-negative angle (rad)")
-        lo, hi = mass_range_kg
-        if not (0 < lo <= hi):
-            raise ValueError(f"mass_range_kg={mass_range_kg!r} must satisfy 0 < low <= high (kg)")
+        a = check_arguments(
+            {**TWO_FINGER_SCHEMA, "reward_weights": reward_weights_spec(self.default_reward_weights)},
+            {
+                "object": object,
+                "obs_mode": obs_mode,
+                "control": control,
+                "tactile": tactile,
+                "frame_skip": frame_skip,
+                "friction": friction,
+                "grip_force_n": grip_force_n,
+                "start": start,
+                "flat_obs": flat_obs,
+                "object_pos_noise_m": object_pos_noise_m,
+                "object_yaw_noise_rad": object_yaw_noise_rad,
+                "mass_range_kg": mass_range_kg,
+                "slip_speed_threshold": slip_speed_threshold,
+                "reward_weights": reward_weights,
+                "render_mode": render_mode,
+                "width": width,
+                "height": height,
+                "episode_seconds": episode_seconds,
+            },
+        )
+        noise, (lo, hi) = a["object_pos_noise_m"], a["mass_range_kg"]
         self.object_choice = object
         self.obs_mode, self.control, self.start = obs_mode, control, start
         self.frame_skip = int(frame_skip)
@@ -175,27 +188,19 @@ class TactileTwoFingerEnv(gym.Env):
         self.mass_range_kg = (float(lo), float(hi))
         self.slip_speed_threshold = float(slip_speed_threshold)
         self.render_mode, self.width, self.height = render_mode, int(width), int(height)
-        self.reward_weights = dict(self.default_reward_weights)
-        if reward_weights:
-            unknown = set(reward_weights) - set(self.reward_weights)
-            if unknown:
-                raise ValueError(
-                    f"reward_weights has unknown term(s) {sorted(unknown)}; "
-                    f"expected some of {sorted(self.reward_weights)}"
-                )
-            self.reward_weights.update({k: float(v) for k, v in reward_weights.items()})
-
-        options = dict(SDH2_TACTILE_DEFAULTS)
-        if isinstance(tactile, TactileOptions):
-            self.tactile_options = tactile
-        else:
-            if tactile is not None and not isinstance(tactile, Mapping):
-                raise ValueError(f"tactile={tactile!r} must be a dict of tactile options or TactileOptions")
-            options.update(dict(tactile or {}))
-            self.tactile_options = TactileOptions.from_kwargs(options)
+        self.reward_weights = {**self.default_reward_weights, **(a["reward_weights"] or {})}
+        self.tactile_options = a["tactile"]
         self.scene = SDH2Scene(control)
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
+        if a["episode_seconds"] is not None:
+            self.episode_seconds = a["episode_seconds"]
+        self._episode_steps = check_episode(
+            type(self).__name__, self.episode_seconds, self.dt, self.tactile_options, N_TEXELS
+        )
+        vis = self.model.vis.global_  # the offscreen buffer holds the requested image
+        vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight, self.height)
+        self._physics_warning = ""
         self.full_hand = self.scene.hand
         #: the two fingers the task drives: joint/actuator order = observation/action order
         self.hand = two_finger_view(self.full_hand)
@@ -246,7 +251,8 @@ class TactileTwoFingerEnv(gym.Env):
 
     @property
     def max_episode_steps(self) -> int:
-        return int(round(self.episode_seconds / self.dt))
+        """Episode length in control steps, ``episode_seconds / dt``: the env truncates there itself."""
+        return self._episode_steps
 
     @property
     def time_s(self) -> float:
@@ -324,9 +330,7 @@ class TactileTwoFingerEnv(gym.Env):
         return self._ctrl_mid + self._ctrl_half * np.asarray(action, dtype=float)
 
     def _validate_action(self, action: Any) -> tuple[np.ndarray, int]:
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (4,):
-            raise ValueError(f"action has shape {a.shape}; expected (4,)")
+        a = as_action(action, (4,))
         if a.min() >= -1.0 and a.max() <= 1.0:
             return a, 0
         if not np.isfinite(a).all():
@@ -429,7 +433,7 @@ class TactileTwoFingerEnv(gym.Env):
         while s < 1.0:
             s += 0.0005 if both else 0.0010
             self._servo(q_open + s * path, substeps)
-            r = self._read()
+            r = self._read(ideal=True)
             both = bool(r.in_contact.all())
             if both and r.total_n.mean() >= self.grip_force_n:
                 self._q_hold = q_open + s * path
@@ -440,7 +444,7 @@ class TactileTwoFingerEnv(gym.Env):
         """A blind grasp the task starts from: both pads press the object (at least 40 % of F_d each) on
         their sensing area (the solver's contact centroid at least one row inside it), and no other
         finger link touches it."""
-        r = self._read()
+        r = self._read(ideal=True)
         s = self._pad_state.centroid_s()
         margin = ROW_PITCH_M
         nets = self.data.sensordata[self.scene.sensor_nets].reshape(2, 3, 3)
@@ -452,16 +456,21 @@ class TactileTwoFingerEnv(gym.Env):
             and np.all(link < 0.1 * self.grip_force_n)
         )
 
-    def _read(self) -> PadReading:
+    def _read(self, ideal: bool = False) -> PadReading:
+        """The pads' reading now (``ideal``: without noise, dead texels and latency -- the start's blind
+        grasp uses it, so that the start does not depend on the sensor's imperfections)."""
         state = self.scene.read_pads(self.data)
         self._pad_state = state
         self._acc = state.acc
-        self._reading = self.tactile.read_groups(state.groups)
+        self._reading = self.tactile.read_groups(state.groups, ideal=ideal)
         return self._reading
 
+    #: the keys ``reset(options=...)`` accepts (the task adds its own)
+    reset_options: ClassVar[tuple[str, ...]] = ("object",)
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        options = dict(options or {})
+        options = check_reset_options(type(self).__name__, options, self.reset_options)
+        super().reset(seed=check_seed(seed))
         m, d = self.model, self.data
         self.tactile.reset(self.np_random)
         for _attempt in range(20):
@@ -477,7 +486,13 @@ class TactileTwoFingerEnv(gym.Env):
             if self._valid_grasp():
                 break
         else:
-            raise RuntimeError("no blind grasp succeeded in 20 draws; check the object options")
+            raise RuntimeError(
+                f"{type(self).__name__}.reset: no blind grasp held the object in 20 draws with "
+                f"grip_force_n={self.grip_force_n:g} N, friction={self.friction:g}, "
+                f"mass_range_kg={self.mass_range_kg}, object={self.object_choice!r}; the shipped objects are "
+                "held at grip_force_n 0.5-15 N with the default friction (0.8) and masses (0.04-0.15 kg)"
+            )
+        self._physics_warning = physics_divergence(d)  # a divergence while the start was simulated
         self.object = obj
         d.time = 0.0
         self._step_count = 0
@@ -510,6 +525,7 @@ class TactileTwoFingerEnv(gym.Env):
         self._clipped_total += n_clipped
         self.data.ctrl[self.scene.planar_actuators] = self._ctrl_mid + self._ctrl_half * a
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        self._physics_warning = physics_divergence(self.data)
         self._step_count += 1
         self._update()
         if not self._grasped_ever and self.start == "open":
@@ -523,7 +539,10 @@ class TactileTwoFingerEnv(gym.Env):
         terms = self._reward_terms(a)
         reward = float(sum(terms.values()))
         info = self._info(terms, n_clipped)
-        return self._observation(), reward, bool(self._dropped), False, info
+        terminated, truncated = bool(self._dropped), self._step_count >= self._episode_steps
+        if self._physics_warning:  # MuJoCo reset the state (see dexgym.envs.episode): end the episode, flagged
+            terminated, truncated = False, True
+        return self._observation(), reward, terminated, truncated, info
 
     def _on_grasp(self) -> None:
         """Hook: the agent's blind grasp was just made (``start="open"``)."""
@@ -612,7 +631,7 @@ class TactileTwoFingerEnv(gym.Env):
         slip = self._slip()
         idx = self._indices
         info: dict[str, Any] = {
-            "is_success": bool(self._success()),
+            "is_success": bool(self._success()) and not self._physics_warning,
             "contact_normal_force": np.array([acc[0][0], acc[1][0]]),
             "contact_tangential_force": np.array([acc[0][1], acc[1][1]]),
             "link_contact_force": self._net.copy(),
@@ -632,6 +651,8 @@ class TactileTwoFingerEnv(gym.Env):
             "action_clipped_total": self._clipped_total,
             "object_family": self.object.family if self.object is not None else "",
             "time_s": self.time_s,
+            "physics_diverged": bool(self._physics_warning),
+            "physics_warning": self._physics_warning,
         }
         for k, v in reward_terms.items():
             info[f"reward_{k}"] = v
@@ -716,11 +737,10 @@ class TactileRotateEnv(TactileTwoFingerEnv):
     def __init__(
         self, gamma_range_deg: tuple[float, float] = (5.0, 15.0), orientation_tolerance_deg: float = 0.5, **kwargs: Any
     ) -> None:
-        lo, hi = gamma_range_deg
-        if not (0 <= lo <= hi <= 90):
-            raise ValueError(f"gamma_range_deg={gamma_range_deg!r} must satisfy 0 <= low <= high <= 90 (deg)")
-        if not (np.isfinite(orientation_tolerance_deg) and orientation_tolerance_deg > 0):
-            raise ValueError(f"orientation_tolerance_deg={orientation_tolerance_deg!r} must be a positive angle (deg)")
+        lo, hi = Interval(Real(0.0, 90.0, unit="deg")).check("gamma_range_deg", gamma_range_deg)
+        orientation_tolerance_deg = Real(0.0, 90.0, low_open=True, unit="deg").check(
+            "orientation_tolerance_deg", orientation_tolerance_deg
+        )
         self.gamma_range_rad = (lo * DEG, hi * DEG)
         self.orientation_tolerance_rad = orientation_tolerance_deg * DEG
         self.gamma_d = 0.0
@@ -745,11 +765,17 @@ class TactileRotateEnv(TactileTwoFingerEnv):
         self.gamma_i = self.gamma if self._grasped_ever else 0.0
         return self._observation() if self._reading is not None else None
 
+    reset_options: ClassVar[tuple[str, ...]] = ("object", "gamma_d_deg", "gamma_d")
+
     def _reset_task(self, options: dict) -> None:
         if "gamma_d_deg" in options:
-            self.set_gamma_d(float(options["gamma_d_deg"]) * DEG)
+            self.set_gamma_d(
+                Real(-90.0, 90.0, unit="deg").check("options['gamma_d_deg']", options["gamma_d_deg"]) * DEG
+            )
         elif "gamma_d" in options:
-            self.set_gamma_d(float(options["gamma_d"]))
+            self.set_gamma_d(
+                Real(-math.pi / 2, math.pi / 2, unit="rad").check("options['gamma_d']", options["gamma_d"])
+            )
         else:
             lo, hi = self.gamma_range_rad
             sign = 1.0 if self.np_random.random() < 0.5 else -1.0
@@ -834,19 +860,17 @@ class TactileRegraspEnv(TactileTwoFingerEnv):
             self.weights = None
         else:
             self.weights = self._check_weights(weights)
-        if not (0 < improvement < 1):
-            raise ValueError(f"improvement={improvement!r} must be a fraction in (0, 1)")
-        self.improvement = float(improvement)
+        self.improvement = Real(0.0, 1.0, low_open=True, high_open=True).check("improvement", improvement)
         self._weights_episode = np.array(self.GOALS[2]) if self.weights is None else self.weights.copy()
         self._i_cq0 = 1.0
         self._prev_action = np.zeros(4)
         super().__init__(**kwargs)
 
+    reset_options: ClassVar[tuple[str, ...]] = ("object", "weights")
+
     @staticmethod
-    def _check_weights(weights: Any) -> np.ndarray:
-        w = np.asarray(weights, dtype=float)
-        if w.shape != (2,) or not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
-            raise ValueError(f"weights={weights!r} must be two non-negative numbers (w_hc, w_gq) with a positive sum")
+    def _check_weights(weights: Any, name: str = "weights") -> np.ndarray:
+        w = Vector(2, 0.0, 1e6, unit="w_hc, w_gq", nonzero=True).check(name, weights)
         return w / w.sum()
 
     def _goal(self) -> np.ndarray:
@@ -862,7 +886,7 @@ class TactileRegraspEnv(TactileTwoFingerEnv):
 
     def _reset_task(self, options: dict) -> None:
         if "weights" in options:
-            self._weights_episode = self._check_weights(options["weights"])
+            self._weights_episode = self._check_weights(options["weights"], "options['weights']")
         elif self.weights is None:
             self._weights_episode = np.array(self.GOALS[int(self.np_random.integers(len(self.GOALS)))])
         else:

@@ -27,6 +27,8 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
 from dexgym.arguments import (
     ArgumentError,
     Boolean,
@@ -138,6 +140,24 @@ def check_episode(name: str, episode_seconds: float, dt: float, tactile: Tactile
     return steps
 
 
+def check_seed(seed: Any) -> int | None:
+    """``reset(seed=...)``: None or a non-negative integer (numpy integers accepted, returned as ``int``)."""
+    if seed is None:
+        return None
+    return Integer(0, unit="a random seed").check("seed", seed)
+
+
+def as_action(action: Any, shape: tuple[int, ...], name: str = "action") -> np.ndarray:
+    """An action as a float64 array of ``shape``; anything that is not numbers of that shape is refused."""
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        fail(name, action, f"numbers of shape {shape} in [-1, 1]", type_error=True)
+    if a.shape != shape:
+        raise ArgumentError(f"{name} has shape {a.shape}; expected {shape}")
+    return a
+
+
 def check_reset_options(env_name: str, options: Any, known: Sequence[str]) -> dict[str, Any]:
     """``reset(options=...)``: None or a dict of the env's known option names (returned as a dict)."""
     if options is None:
@@ -147,9 +167,54 @@ def check_reset_options(env_name: str, options: Any, known: Sequence[str]) -> di
     unknown = [k for k in options if k not in known]
     if unknown:
         raise ArgumentError(
-            f"{env_name}.reset: unknown option(s) {sorted(map(str, unknown))}; expected some of {sorted(known)}"
+            f"{env_name}.reset: options has unknown key(s) {sorted(map(str, unknown))}; "
+            f"expected some of {sorted(known)}"
         )
     return dict(options)
+
+
+# ---------------------------------------------------------------------- the two-finger tasks (seed 004)
+def _two_finger_object(name: str, value: Any) -> Any:
+    from dexgym.sdh2.objects import FAMILIES, UnknownObject
+
+    if isinstance(value, UnknownObject):
+        return value
+    return Choice(("random", *FAMILIES)).check(name, value)
+
+
+def _two_finger_tactile(name: str, value: Any) -> TactileOptions:
+    """The SDH2 pads' options: the user's over the pads' defaults (12 bits over 0-3 N)."""
+    from dexgym.sdh2.pad import SDH2_TACTILE_DEFAULTS
+
+    if isinstance(value, TactileOptions):
+        return value
+    if value is not None and not isinstance(value, Mapping):
+        fail(name, value, "None, a dict of tactile options or a TactileOptions", type_error=True)
+    return TactileOptions.from_kwargs({**SDH2_TACTILE_DEFAULTS, **dict(value or {})})
+
+
+#: TactileTwoFingerEnv's constructor arguments (``reward_weights`` per task)
+TWO_FINGER_SCHEMA: dict[str, Spec] = {
+    "object": Custom(_two_finger_object, "'random', a family of dexgym.sdh2.objects.FAMILIES or an UnknownObject"),
+    "obs_mode": Choice(("tactile", "state", "state+tactile")),
+    "control": Choice(tuple(CONTROL_MODES)),
+    "tactile": Custom(_two_finger_tactile, "None, a dict of tactile options or a TactileOptions"),
+    "frame_skip": FRAME_SKIP,
+    "friction": Real(0.0, 5.0, low_open=True),
+    # the blind grasp reaches 0.5-16 N on the shipped objects (measured: 20 N fails 1 draw in 4, and a
+    # failing draw costs a slow full closing); below 0.5 N the pads barely register it
+    "grip_force_n": Real(0.5, 15.0, unit="N"),
+    "start": Choice(("grasped", "open")),
+    "flat_obs": Boolean(),
+    "object_pos_noise_m": Vector(2, 0.0, 0.02, unit="m"),
+    "object_yaw_noise_rad": Real(0.0, math.pi, unit="rad"),
+    "mass_range_kg": Interval(Real(0.0, 1.0, low_open=True, unit="kg")),
+    "slip_speed_threshold": Real(0.0, 10.0, unit="m/s"),
+    "render_mode": Nullable(Choice(("rgb_array",))),
+    "width": PIXELS,
+    "height": PIXELS,
+    "episode_seconds": EPISODE_SECONDS,
+}
 
 
 # ---------------------------------------------------------------------- HoldForce's disturbances
@@ -242,6 +307,9 @@ __all__ = [
     "EPISODE_SECONDS",
     "FRAME_SKIP",
     "PIXELS",
+    "TWO_FINGER_SCHEMA",
+    "as_action",
+    "check_seed",
     "check_arguments",
     "check_disturbances",
     "check_episode",

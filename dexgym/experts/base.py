@@ -61,6 +61,15 @@ class ExpertBase:
         self._last_info = {}
         self.diagnostics = {}
 
+    def observation_dict(self, obs: Any) -> dict[str, np.ndarray]:
+        """The observation as a dict: a flat one (``flat_obs=True``) unflattened through the env's Dict space."""
+        if isinstance(obs, dict):
+            return obs
+        space = getattr(self.unwrapped, "dict_observation_space", None)
+        if space is None:
+            raise ValueError(f"expert {self.name!r} needs a Dict observation; the env has no dict_observation_space")
+        return gym.spaces.unflatten(space, np.asarray(obs))
+
     def observe_info(self, info: dict[str, Any]) -> None:
         """Hand the expert the ``info`` of the last reset/step (``predict`` callers do not pass it)."""
         self._last_info = info

@@ -37,7 +37,7 @@ import gymnasium as gym
 import numpy as np
 
 from dexgym.experts.base import ExpertBase, register_expert
-from dexgym.experts.perception import HandDynamics, tactile_contacts
+from dexgym.experts.perception import HandDynamics, PadDenoiser, tactile_contacts
 from dexgym.grasp import ForceOptimizer, GripMarginOptimizer, contact_frames, contact_hand_jacobian, grasp_matrix
 from dexgym.grasp.closure import squeeze_force
 from dexgym.kinematics import HandKinematics
@@ -112,6 +112,9 @@ class TactileForceController(ExpertBase):
         self.obj = u.obj
         self._optimizers: dict[int, ForceOptimizer] = {}
         self._margin_optimizers: dict[int, GripMarginOptimizer] = {}
+        #: pad totals and centroids read above the sensor's noise (pass-through for a noise-free sensor)
+        self.pads = PadDenoiser(u.tactile, contact_threshold_n)
+        self.threshold = self.pads.threshold_n
         self.reset()
 
     # ------------------------------------------------------------------ helpers
@@ -194,9 +197,8 @@ class TactileForceController(ExpertBase):
         """Actuated torques holding the object (None if the contacts cannot), with diagnostics."""
         q, theta, theta_dot = self.actuated_state(obs)
         self.dyn.set_gravity(self.gravity_now())  # g(q) of this step, here and in blended_action
-        tc = tactile_contacts(
-            self.kin, q, self.palm_pose, obs["tactile_centroid"], obs["tactile_total"], self.threshold
-        )
+        total, centroid = self.pads.read(obs)
+        tc = tactile_contacts(self.kin, q, self.palm_pose, centroid, total, self.threshold)
         diag: dict[str, Any] = {"n_contacts": tc.n, "solve_time_s": 0.0, "status": "none"}
         thumb_in = 0 in tc.fingers.tolist()
         if tc.n < self.min_contacts or not thumb_in:
@@ -241,24 +243,33 @@ class TactileForceController(ExpertBase):
         # the shift f = f' + f0 with f0 = f_min along each normal: f' >= 0 in its cone puts f in the
         # cone too (the cone is convex and contains f0), G f' = -(w + G f0), tau_u += J^T f0.
         # Safety cascade: the full friction margin first, then a smaller one; then without the
-        # minimum force; last the bare friction (an infeasible problem keeps the least-infeasible forces).
+        # minimum force; last the bare friction. Each stage asks only *whether* it is feasible
+        # (relax=False: an infeasible stage costs about one solve; no least-infeasible forces are made).
         t0 = time.perf_counter()
         cascade = [(self.min_normal_n, self.mu_safety), (self.min_normal_n, 0.5 * (1.0 + self.mu_safety))]
         cascade += [(0.0, self.mu_safety), (0.0, 0.5 * (1.0 + self.mu_safety)), (0.0, 1.0)]
         for f_min, factor in cascade:
             f0 = np.zeros(3 * tc.n)
             f0[0::3] = f_min
-            sol = opt.solve(G, J, w + G @ f0, factor * self.mu_nominal, lim, tau_offset=g_act + J.T @ f0)
+            sol = opt.solve(
+                G, J, w + G @ f0, factor * self.mu_nominal, lim, tau_offset=g_act + J.T @ f0, relax=self.relax
+            )
             if sol.feasible:
                 break
         diag.update(
             solve_time_s=time.perf_counter() - t0,
             status="ok" if sol.feasible else "infeasible",
-            objective=float(sol.objective),
             method=self.method,
             mu_factor=factor,
             min_normal_n=f_min,
         )
+        if not sol.feasible and not sol.relaxed:
+            # no forces to command (and none to report): the last feasible torques, or hold where touching
+            keep = self.last_feasible is not None and (
+                self.hold_last_feasible or self.last_feasible[0] == tuple(tc.fingers.tolist())
+            )
+            return (self.last_feasible[1] if keep else None), diag
+        diag["objective"] = float(sol.objective)
         f = sol.forces.reshape(-1) + f0
         # A squeeze on top: the internal force (in N(G), so the object's balance is unchanged)
         # deepest inside the friction cones (squeeze_force), per newton of grip (half the summed
@@ -351,6 +362,9 @@ class TactileForceController(ExpertBase):
         return pts
 
     track_load = False
+    #: compute the least-infeasible forces of an infeasible cascade (they are never commanded; off: ~one
+    #: solve per infeasible stage, see ForceOptimizer.solve's ``relax``)
+    relax = False
     #: on an infeasible solve, keep the last feasible torques even if they were for other contacts
     hold_last_feasible = False
     #: close the thumb (finger 0) before the others
@@ -361,12 +375,22 @@ class TactileForceController(ExpertBase):
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:  # pragma: no cover - subclasses
         raise NotImplementedError
 
+    def sense(self, obs: Any) -> dict[str, np.ndarray]:
+        """The observation as a dict with the pads in it: an ``obs_mode`` without tactile keys (``state``)
+        gets them from the env's own pads (the robot's sensor, read as the env reads it)."""
+        obs = self.observation_dict(obs)
+        if "tactile_total" in obs and "tactile_centroid" in obs:
+            return obs
+        u = self.unwrapped
+        frame = u.tactile.summarise(u.tactile_frame.taxels)
+        return {**obs, "tactile": frame.taxels, "tactile_total": frame.total_n, "tactile_centroid": frame.centroid_tip}
+
     def closing_step(self, obs: dict[str, np.ndarray]) -> None:
         _, theta, _ = self.actuated_state(obs)
         where = self.path_position(theta)
         if self.last_ctrl is None:  # first step: start each finger's path where the finger is
             self.progress = where.copy()
-        touching = np.asarray(obs["tactile_total"]) > self.threshold
+        touching = self.pads.read(obs)[0] > self.threshold
         new = touching & ~self.touched
         self.progress[new] += self.preload / max(1e-9, float(np.linalg.norm(self.theta_close - self.theta_open)))
         # A finger without contact closes on from where it actually is (the object may have moved
@@ -463,6 +487,7 @@ class GraspQPExpert(TactileForceController):
     """
 
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+        obs = self.sense(obs)
         self.closing_step(obs)
         w = np.zeros(6)
         w[:3] = self.load_safety * self.mass_nominal * self.gravity_now()
@@ -573,7 +598,8 @@ class HoldQPExpert(TactileForceController):
             centre = self.palm_pose[:3, :3] @ obs["object_pos"] + self.palm_pose[:3, 3]
         else:
             q = np.asarray(obs["joint_pos"], dtype=float)
-            tc = tactile_contacts(self.kin, q, self.palm_pose, obs["tactile_centroid"], obs["tactile_total"])
+            total, centroid = self.pads.read(obs)
+            tc = tactile_contacts(self.kin, q, self.palm_pose, centroid, total, self.threshold)
             if tc.n == 0:
                 return np.zeros(3)
             centre = tc.points.mean(axis=0)
@@ -587,6 +613,7 @@ class HoldQPExpert(TactileForceController):
         return self.holds_reference and self.theta_ref is not None and self.squeeze_torques is not None
 
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+        obs = self.sense(obs)
         self.closing_step(obs)
         w = np.zeros(6)
         w[:3] = self.load_safety * self.mass_nominal * self.gravity_now()

@@ -27,6 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 from dexgym.experts.base import ExpertBase, register_expert
+from dexgym.experts.perception import PadDenoiser
 from dexgym.tendon.statics import TendonStatics
 
 
@@ -72,7 +73,10 @@ class TendonGripExpert(ExpertBase):
             raise ValueError(f"grip_integral_gain={grip_integral_gain!r} must be non-negative")
         self.ramp_s, self.safety = float(ramp_s), float(safety)
         self.fixed_target = grip_target_n
-        self.ki, self.threshold = float(grip_integral_gain), float(contact_threshold_n)
+        self.ki = float(grip_integral_gain)
+        #: pad totals and centroids read above the sensor's noise (pass-through for a noise-free sensor)
+        self.pads = PadDenoiser(u.tactile, float(contact_threshold_n))
+        self.threshold = self.pads.threshold_n
         self.statics = TendonStatics(u.hand, u.palm_pose, u.model.opt.gravity.copy())
         act = u.hand.actuators[0]
         self.gear, self.kp, self.t_max = float(act.gear), float(act.kp_nm_per_rad), float(act.torque_limit_nm)
@@ -87,6 +91,7 @@ class TendonGripExpert(ExpertBase):
         super().reset(seed)
         self.steps = 0
         self.correction = 0.0
+        self.last_torque = 0.0
 
     def grip_target(self, obs: dict[str, np.ndarray]) -> float:
         """The grip (N) to hold: the fixed target, the task's goal, or the weight-based one."""
@@ -100,13 +105,16 @@ class TendonGripExpert(ExpertBase):
         """World contact points and normals from the pads' centroids (None: the pad centres)."""
         if "tactile_centroid" not in obs or "tactile_total" not in obs:
             return None, None
-        local = np.asarray(obs["tactile_centroid"], dtype=float)
-        touching = np.asarray(obs["tactile_total"]) > self.threshold
+        total, local = self.pads.read(obs)
+        touching = total > self.threshold
         if not touching.any():
             return None, None
         hand = self.unwrapped.hand
         pad = np.array([np.asarray(f.pad.normal_tip) * f.tip_radius_m for f in hand.fingers])
-        local = np.where(touching[:, None], local, pad)
+        radii = np.array([f.tip_radius_m for f in hand.fingers])
+        # a centroid off the fingertip sphere (a noisy or dead pad) locates nothing: the pad's centre instead
+        on_tip = np.abs(np.linalg.norm(local, axis=1) - radii) <= 0.5 * radii
+        local = np.where((touching & on_tip)[:, None], local, pad)
         poses = self.statics.kin.fingertip_poses(q, self.statics.palm_pose)
         offsets = np.einsum("nij,nj->ni", poses[:, :3, :3], local)
         return poses[:, :3, 3] + offsets, offsets
@@ -115,17 +123,27 @@ class TendonGripExpert(ExpertBase):
         """Half the pad totals of the touching fingertips (N): the grip the pads feel."""
         if "tactile_total" not in obs:
             return 0.0
-        totals = np.asarray(obs["tactile_total"], dtype=float)
+        totals = self.pads.read(obs)[0]
         return 0.5 * float(totals[totals > self.threshold].sum())
 
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
-        if not isinstance(obs, dict):
-            raise ValueError("tendon_grip needs the Dict observation (flat_obs=False)")
+        obs = self.observation_dict(obs)
         t0 = time.perf_counter()
         q = np.asarray(obs["joint_pos"], dtype=float)
         target = self.grip_target(obs)
         points, normals = self._contacts(obs, q)
-        torque = self.statics.torque_for_grip(target, q, points, normals)
+        status = None
+        try:
+            torque = self.statics.torque_for_grip(target, q, points, normals)
+        except ValueError:
+            # the sensed contacts give no grip for the torque (contact normals along the fingers, e.g.
+            # from a noisy pad): the nominal contacts (pad centres) instead, else the last torque
+            status = "no_model"
+            try:
+                torque = self.statics.torque_for_grip(target, q)
+            except ValueError:
+                torque = self.last_torque
+        self.last_torque = torque
         if self.steps == 0 and ("settle_action" in info or self._measured_grip(obs) >= 0.5 * target):
             self.steps = int(np.ceil(self.ramp_s / self.dt))  # already grasping (HoldForce's settle): no ramp
         ramp = min(1.0, (self.steps + 1) * self.dt / self.ramp_s)
@@ -143,7 +161,7 @@ class TendonGripExpert(ExpertBase):
         self.steps += 1
         self.diagnostics = {
             "solve_time_s": time.perf_counter() - t0,
-            "status": "ramp" if ramp < 1.0 else "hold",
+            "status": status or ("ramp" if ramp < 1.0 else "hold"),
             "torque_target_nm": torque,
             "torque_command_nm": command,
             "grip_target_n": target,

@@ -35,9 +35,12 @@ only when mu changes).
 
 **Certified results.** A DAQP result counts only if DAQP exits optimal (the conic raises otherwise)
 and a CasADi SX function on the same buffers confirms it: every constraint within ``feas_tol`` and
-no NaN/inf anywhere (a non-finite input is then reported as a ``ValueError`` naming it). Otherwise
-the problem is re-solved with Clarabel (``solver_status`` says why) and, if it is infeasible, a
-relaxed problem gives the least-infeasible forces: cones and ``f_n >= 0`` kept, and
+no NaN/inf anywhere (a non-finite input is then reported as a ``ValueError`` naming it). An
+infeasibility exit of DAQP is trusted (it agreed with Clarabel on every instance of
+``benchmarks/force_qp.py``): with ``solve(..., relax=False)`` it is reported at once, at the cost of one
+solve; by default a relaxed problem (Clarabel) then gives the least-infeasible forces. On any other
+DAQP failure the problem is re-solved with Clarabel (``solver_status`` says why) and, if it is
+infeasible, the relaxed problem gives the least-infeasible forces: cones and ``f_n >= 0`` kept, and
 ``min 1/2 |S_w (G f + w)|^2 + 1/2 |s_tau / tau_lim|^2 + 1/2 rho |f|^2`` with torque slack
 ``s_tau >= 0`` (``S_w = diag(1, 1, 1, 1/L, 1/L, 1/L)``, ``L`` the largest contact lever arm); those
 forces come back with ``feasible=False``, ``relaxed=True``, ``wrench_residual`` and ``torque_excess``.
@@ -202,6 +205,7 @@ class ForceOptimizer:
         tau_max: float | np.ndarray,
         tau_offset: np.ndarray | None = None,
         tau_margin: float | np.ndarray | None = None,
+        relax: bool = True,
     ) -> ForceSolution:
         """Solve one problem.
 
@@ -214,6 +218,9 @@ class ForceOptimizer:
             tau_max: joint torque limits (N m), scalar or (n_j,), >= 0 (``inf`` allowed).
             tau_offset: (n_j,) torque ``tau_u`` added to ``J^T f`` (e.g. gravity compensation), default 0.
             tau_margin: uncertainty margin ``delta_tau`` (N m) subtracted from ``tau_max`` (seed 003, eq. 9.24).
+            relax: for an infeasible problem, compute the least-infeasible forces (the default). ``False``
+                (pyramids): report infeasibility as soon as DAQP does, with ``forces`` all NaN -- for a
+                caller that only asks *whether* a problem is feasible (e.g. a cascade of safety margins).
 
         Returns:
             A :class:`ForceSolution`.
@@ -222,7 +229,7 @@ class ForceOptimizer:
             # Finiteness of G, J, w and tau_offset is checked after the solve, by the NaN probes of
             # the primal check on the solver's buffers (free there); a failing probe re-validates.
             prob = self._validate(G, J, w, mu, tau_max, tau_offset, tau_margin, check_finite=False)
-            return self._solve_daqp(prob, (G, J, w, mu, tau_max, tau_offset, tau_margin))
+            return self._solve_daqp(prob, (G, J, w, mu, tau_max, tau_offset, tau_margin), relax)
         return self._solve_clarabel(self._validate(G, J, w, mu, tau_max, tau_offset, tau_margin))
 
     def solve_batch(
@@ -318,19 +325,22 @@ class ForceOptimizer:
         return tmax
 
     # ------------------------------------------------------------------ DAQP (pyramids)
+    def _pyramid_faces(self, mu: np.ndarray) -> np.ndarray:
+        """(n_c, n_edges, 3) normalised pyramid faces: ``stacked_pyramid_halfspaces(mu, n_edges, normalize=True)``."""
+        faces = self._pyr_template.copy()  # inlined on precomputed angles
+        faces[:, :, 0] = self._pyr_cos * mu[:, None]
+        faces /= np.sqrt(1.0 + faces[:, :, :1] ** 2)
+        return faces
+
     def _write_pyramids(self, mu: np.ndarray) -> None:
         """Pyramid rows of A (normalised faces) -- rewritten only when mu changes."""
         key = mu.tobytes()
         if key == self._mu_cached:
             return
-        # stacked_pyramid_halfspaces(mu, n_edges, normalize=True), inlined on precomputed angles
-        faces = self._pyr_template.copy()
-        faces[:, :, 0] = self._pyr_cos * mu[:, None]
-        faces /= np.sqrt(1.0 + faces[:, :, :1] ** 2)
-        self._qp.a[self._pyr_var, self._pyr_row] = faces
+        self._qp.a[self._pyr_var, self._pyr_row] = self._pyramid_faces(mu)
         self._mu_cached = key
 
-    def _solve_daqp(self, p: _Problem, args: tuple) -> ForceSolution:
+    def _solve_daqp(self, p: _Problem, args: tuple, relax: bool = True) -> ForceSolution:
         qp = self._qp
         self._write_pyramids(p.mu)
         a = qp.a
@@ -350,10 +360,40 @@ class ForceOptimizer:
             return self._result(p, qp.x, tau, qp.z[:6] + p.w, "optimal", True, False, "daqp", t_solve, None, viol)
         raw = {"daqp": status}
         self._validate(*args)  # raises ValueError on non-finite inputs
+        if status == "infeasible":
+            # DAQP's own infeasibility exit (a dual active-set method: no step restores the violated
+            # constraint) is trusted -- it agreed with Clarabel on every instance of benchmarks/force_qp.py --
+            # so infeasibility costs about one solve. The least-infeasible forces (relax) are Clarabel's.
+            if not relax:
+                return self._infeasible_unrelaxed(p, t_solve, raw)
+            sol = self._solve_clarabel_relaxed(p, "infeasible", t_solve, 0, raw)
+            if sol.max_violation > self.feas_tol * (1.0 + float(np.max(np.abs(sol.forces)))):
+                return sol
+            # the relaxed forces hold everything: DAQP's verdict was wrong after all; Clarabel decides
         # Fall back on the interior-point solver for the same problem (and its relaxation if infeasible).
         sol = self._solve_clarabel(p)
         sol.solve_time_s += t_solve
         sol.solver_status = {**raw, **sol.solver_status}
+        return sol
+
+    def _infeasible_unrelaxed(self, p: _Problem, t_solve: float, raw: dict[str, str]) -> ForceSolution:
+        """The result of ``solve(..., relax=False)`` for a problem DAQP reports infeasible: no forces."""
+        nan = np.full(self.n_vars, np.nan)
+        sol = self._result(
+            p,
+            nan,
+            np.full(self.n_joints, np.nan),
+            np.full(6, np.nan),
+            "infeasible",
+            False,
+            False,
+            "daqp",
+            t_solve,
+            None,
+            np.inf,
+            raw,
+        )
+        sol.torque_excess = np.full(self.n_joints, np.nan)
         return sol
 
     # ------------------------------------------------------------------ Clarabel (exact cones, fallback)
@@ -374,8 +414,14 @@ class ForceOptimizer:
             tau = p.j.T @ f + p.tau_offset
             res = p.g @ f + p.w
             return self._result(p, f, tau, res, status, True, False, "clarabel", elapsed, iters, viol, raw)
+        return self._solve_clarabel_relaxed(p, status, elapsed, iters, raw)
+
+    def _solve_clarabel_relaxed(
+        self, p: _Problem, status: str, elapsed: float, iters: int, raw: dict[str, str]
+    ) -> ForceSolution:
+        """The least-infeasible forces (Clarabel, relaxed problem) after a solver's verdict ``status``."""
         xr, status_r, elapsed_r, iters_r = self._run_clarabel(p, relaxed=True)
-        raw["clarabel_relaxed"] = status_r
+        raw = {**raw, "clarabel_relaxed": status_r}
         f = xr[: self.n_vars]
         tau = p.j.T @ f + p.tau_offset
         viol = self._violation(p, f)

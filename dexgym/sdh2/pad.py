@@ -370,23 +370,30 @@ class PadSensor:
             np.add.at(rows, np.asarray(pad, dtype=int), share * np.asarray(force_n, dtype=float)[:, None])
         return rows[:, :, None] * self.profile[None, :, :]
 
-    def read_groups(self, groups: list[tuple[int, float, float, float, float, int]]) -> PadReading:
-        """The reading of both pads from contact groups (see :func:`group_loads`): the per-step path."""
-        rows = np.array(group_loads(groups, self.tables)) if groups else np.zeros((self.n_pads, N_ROWS))
-        return self.summarise(self.corrupt(rows[:, :, None] * self.profile[None, :, :]))
+    def read_groups(self, groups: list[tuple[int, float, float, float, float, int]], ideal: bool = False) -> PadReading:
+        """The reading of both pads from contact groups (see :func:`group_loads`): the per-step path.
 
-    def corrupt(self, taxels: np.ndarray) -> np.ndarray:
-        """The sensor model: noise, saturation, quantisation, dead texels, latency (then masked)."""
+        ``ideal``: without the random imperfections (noise, dead texels) and the latency -- the pads
+        as a noise-free sensor of the same range and resolution (the env's start uses it).
+        """
+        rows = np.array(group_loads(groups, self.tables)) if groups else np.zeros((self.n_pads, N_ROWS))
+        return self.summarise(self.corrupt(rows[:, :, None] * self.profile[None, :, :], ideal=ideal))
+
+    def corrupt(self, taxels: np.ndarray, ideal: bool = False) -> np.ndarray:
+        """The sensor model: noise, saturation, quantisation, dead texels, latency (then masked).
+
+        ``ideal``: saturation, quantisation and the mask only (no random draws, no latency buffer).
+        """
         o = self.options
-        if o.noise_std_n > 0:
+        if o.noise_std_n > 0 and not ideal:
             taxels = taxels + self._rng.normal(0.0, o.noise_std_n, size=taxels.shape)
         taxels = np.clip(taxels, 0.0, o.full_scale_n)
         if o.bits > 0:
             taxels = np.round(taxels / self._lsb) * self._lsb
-        if o.dead_fraction > 0:
+        if o.dead_fraction > 0 and not ideal:
             taxels = np.where(self._dead, 0.0, taxels)
         taxels = taxels * self._mask
-        if o.latency_steps:
+        if o.latency_steps and not ideal:
             self._history.append(taxels)
             taxels = self._history[0].copy()
         return taxels

@@ -51,7 +51,9 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from dexgym.envs.base import DIVERGENCE_WARNINGS, MUJOCO_WARNING_NAMES, DexHandEnv
+from dexgym.arguments import fail
+from dexgym.envs.base import DexHandEnv
+from dexgym.envs.episode import DIVERGENCE_WARNINGS, MUJOCO_WARNING_NAMES
 from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
 from dexgym.vector._exact import masked_add, py_square, py_sum
 from dexgym.vector.tactile import BatchTactile, SensorState, TactileBatch, fresh_buffers
@@ -430,7 +432,10 @@ class DexHandVectorEnv(VectorEnv):
                 f"call reset() before step(): environment(s) {np.flatnonzero(~self._has_reset).tolist()} "
                 "were never reset"
             )
-        a = np.array(actions, dtype=np.float64)
+        try:
+            a = np.array(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            fail("actions", actions, f"numbers of shape (num_envs, n_actuators) = {(n, self._n_act)}", type_error=True)
         if a.shape != (n, self._n_act):
             raise ValueError(f"actions has shape {a.shape}; expected (num_envs, n_actuators) = {(n, self._n_act)}")
         mode = self.autoreset_mode

@@ -251,7 +251,7 @@ class BatchTactile:
                 if any_contact[j]:
                     frame = sensor.read(taxels[j].copy(), summarise=centroids)
                 else:
-                    frame = sensor.read(np.zeros(self.shape), summarise=False)
+                    frame = sensor.read(np.zeros(self.shape), summarise=centroids)
                 st.save(sensor)
                 out.set_row(j, frame)
             return out
