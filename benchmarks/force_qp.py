@@ -18,7 +18,9 @@ For each method (``qp``, ``lp``, ``socp``, ``socp_qp``; 8-edge pyramids) and ins
 * ``solve()`` -- the whole ``ForceOptimizer.solve`` call a user pays for (argument checks, assembly,
   the certificate check, the result object),
 
-and the objective's relative gap to a reference: cvxpy (Clarabel backend at 1e-10 tolerances) when
+the time to report an infeasible instance (the same ``solve()`` call, side by side with the feasible
+ones: ``relax=False`` reports DAQP's infeasibility exit at once, the default adds the least-infeasible
+forces), and the objective's relative gap to a reference: cvxpy (Clarabel backend at 1e-10 tolerances) when
 cvxpy is installed, else the same problems built independently here and solved by Clarabel at 1e-10.
 cvxpy is not a dexgym dependency (``pip install cvxpy`` to run the comparison).
 
@@ -236,17 +238,27 @@ def main() -> None:
             row["cvxpy median us"] = float(np.median(ref_t) * us)
         rows.append(row)
         records[method] = {**row, "statuses": statuses, "n": len(instances), "fallback_reasons": fallback_reasons}
-    # Infeasible instances met while drawing: every method must say so; how long does that take?
+    # Infeasible instances met while drawing: every method must say so; how long does that take? Timed
+    # as the feasible ones (the whole solve() call), in the same run: reported (relax=False: DAQP's own
+    # infeasibility exit) and with the least-infeasible forces (the default, relax=True).
     infeasible = {}
-    for method in METHODS:
-        sols = [optimisers[(method, i["n"])].solve(i["G"], i["J"], i["w"], i["mu"], i["tau_max"]) for i in rejected]
-        t = [s.solve_time_s for s in sols]
-        infeasible[method] = {
-            "n": len(sols),
-            "reported_infeasible": int(sum(s.status == "infeasible" and not s.feasible for s in sols)),
-            "reported_optimal": int(sum(s.status == "optimal" and s.feasible for s in sols)),
-            "solver median us": float(np.median(t) * us) if t else float("nan"),
-        }
+    for method, (_, cone) in METHODS.items():
+        feasible_median = float(np.median(timings[method][1]) * us)
+        row = {"n": len(rejected), "feasible solve() median us": feasible_median}
+        for relax in (False, True) if cone == "pyramid" else (True,):
+            sols, call_t = [], []
+            for i in rejected:
+                t = time.perf_counter()
+                kw = {} if relax else {"relax": False}
+                sols.append(optimisers[(method, i["n"])].solve(i["G"], i["J"], i["w"], i["mu"], i["tau_max"], **kw))
+                call_t.append(time.perf_counter() - t)
+            tag = "relaxed" if relax else "reported"
+            row[f"{tag} infeasible"] = int(sum(s.status == "infeasible" and not s.feasible for s in sols))
+            row[f"{tag} optimal"] = int(sum(s.status == "optimal" and s.feasible for s in sols))
+            med = float(np.median(call_t) * us) if call_t else float("nan")
+            row[f"{tag} solve() median us"] = med
+            row[f"{tag} / feasible"] = med / feasible_median
+        infeasible[method] = row
     cols = [
         "method",
         "solver",
@@ -265,7 +277,9 @@ def main() -> None:
     print(format_table(rows, cols))
     print(f"\ninstances whose pyramid LP is infeasible (drawn and set aside): {len(rejected)}")
     print("(the exact cones contain the pyramids: some of these are feasible for socp / socp_qp)\n")
-    inf_cols = ["method", "n", "reported_infeasible", "reported_optimal", "solver median us"]
+    inf_cols = ["method", "n", "feasible solve() median us", "reported infeasible", "reported solve() median us"]
+    inf_cols += ["reported / feasible", "relaxed infeasible", "relaxed optimal", "relaxed solve() median us"]
+    inf_cols += ["relaxed / feasible"]
     print(format_table([{"method": m, **v} for m, v in infeasible.items()], inf_cols))
     path = write_json(
         "force_qp",
@@ -274,7 +288,13 @@ def main() -> None:
             "n_instances": len(instances),
             "n_drawn": tried,
             "n_edges": N_EDGES,
-            "targets": {"qp_median_us": 30, "qp_p95_us": 60, "lp_median_us": 45, "max_rel_gap": 1e-6},
+            "targets": {
+                "qp_median_us": 30,
+                "qp_p95_us": 60,
+                "lp_median_us": 45,
+                "max_rel_gap": 1e-6,
+                "infeasible_reported_over_feasible": 3.0,
+            },
             "results": records,
             "infeasible": infeasible,
         },

@@ -292,7 +292,9 @@ def test_per_object_preshape_offsets_turn_only_that_objects_preshape():
     np.testing.assert_array_equal(box.hand.open_pose, boxed.open_pose)
     sphere = gym.make("dexgym/Grasp-v0", hand=hand, object="sphere").unwrapped
     np.testing.assert_array_equal(sphere.hand.open_pose, base.open_pose)
-    inhand = gym.make("dexgym/Translate-v0", hand=hand, object="box").unwrapped
+    # (the in-hand tasks refuse the box: a hand with a sphere preshape shows they keep the hand's own poses)
+    spherical = dataclasses.replace(base, grasp_preshape_offsets_rad={"sphere": offsets})
+    inhand = gym.make("dexgym/Translate-v0", hand=spherical, object="sphere").unwrapped
     np.testing.assert_array_equal(inhand.hand.open_pose, base.open_pose)
     with pytest.raises(ValueError, match="unknown joint 'index_ab'"):
         dataclasses.replace(base, grasp_preshape_offsets_rad={"box": {"index_ab": 0.1}})

@@ -145,6 +145,28 @@ def test_vertical_load_without_friction_is_infeasible(method, mu):
     assert np.abs(sol.tau).max() <= 100.0 + 1e-6
 
 
+@pytest.mark.parametrize("method", ["qp", "lp"])
+def test_infeasibility_is_reported_by_daqp_without_a_second_solver(method):
+    # The torque-limited box of test_torque_limits_and_margin_bind: DAQP's own infeasibility exit is
+    # reported, with relax=False at once (no forces), by default with Clarabel's least-infeasible forces.
+    g, _ = _antipodal_box()
+    opt = ForceOptimizer(2, 6, 8, method)
+    quick = opt.solve(g, np.eye(6), GRAVITY_WRENCH, 0.4, 3.0, tau_margin=1.0, relax=False)
+    assert quick.status == "infeasible" and not quick.feasible and not quick.relaxed
+    assert quick.solver == "daqp" and quick.solver_status == {"daqp": "infeasible"}
+    assert np.all(np.isnan(quick.forces)) and quick.solve_time_s > 0
+    full = opt.solve(g, np.eye(6), GRAVITY_WRENCH, 0.4, 3.0, tau_margin=1.0)
+    assert full.status == "infeasible" and full.relaxed and full.solver == "clarabel"
+    assert set(full.solver_status) == {"daqp", "clarabel_relaxed"}  # no non-relaxed Clarabel solve
+    # the same forces as a problem that reaches the relaxation through Clarabel's own verdict
+    direct = ForceOptimizer(2, 6, 8, method)._solve_clarabel(
+        opt._validate(g, np.eye(6), GRAVITY_WRENCH, 0.4, 3.0, None, 1.0)
+    )
+    np.testing.assert_allclose(full.forces, direct.forces, atol=1e-9)
+    ok = opt.solve(g, np.eye(6), GRAVITY_WRENCH, 0.4, 3.0, tau_margin=0.5, relax=False)
+    assert ok.feasible and ok.status == "optimal"  # relax changes nothing for a feasible problem
+
+
 # ---------------------------------------------------------------------------- agreement and structure
 def _reference(g, j, w, mu, tau_max, objective: str, n_edges: int = 8) -> float:
     """The same problem built here independently and solved by Clarabel at tight tolerances."""

@@ -46,8 +46,19 @@ Common ``info`` keys:
     ``dropped``; ``action_clipped``, ``action_clipped_total``; ``reward_<term>`` for every
     reward term (the reward is exactly their sum); with ``quality_info`` (default) the grasp
     quality ``force_closure``, ``epsilon``, ``epsilon_error_bound``, ``friction_margin`` (N) of
-    :mod:`dexgym.envs.quality`; when an expert acts, ``expert_solve_time_s``, ``expert_status``
+    :mod:`dexgym.envs.quality`; ``physics_diverged`` (bool) and ``physics_warning`` (MuJoCo's warning
+    names, ``""`` when none; see below); when an expert acts, ``expert_solve_time_s``, ``expert_status``
     and its other diagnostics.
+
+Episode end: ``terminated`` by the task (e.g. a drop); ``truncated`` after ``episode_seconds`` of simulated
+time (``max_episode_steps = episode_seconds / dt``: the env keeps its own time limit, so the episode's
+length in seconds is the same for every ``frame_skip``; see :mod:`dexgym.envs.episode`), or at once when
+the physics diverged: MuJoCo found NaN/inf/huge values in the state or accelerations and reset it
+(``info["physics_diverged"] = True``, the warning's name in ``info["physics_warning"]``); the reset's
+info has both keys too (a divergence during a settled start is reported there).
+
+Arguments are checked before anything is built (:mod:`dexgym.envs.validation`): a bad value raises a
+``ValueError`` (a wrong type also a ``TypeError``) naming the argument, the value and what is valid.
 """
 
 from __future__ import annotations
@@ -114,8 +125,8 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         obs_mode: ``state``, ``tactile`` or ``state+tactile``.
         control: ``position`` or ``torque``.
         tactile: :class:`TactileOptions` or a dict of them (noise, bits, latency, ...).
-        frame_skip: physics steps (2 ms each) per control step.
-        friction: Coulomb friction coefficient of the object surface (>= 0).
+        frame_skip: physics steps (2 ms each) per control step (1-100).
+        friction: Coulomb friction coefficient of the object surface (0-5).
         flat_obs: return a flat ``Box`` observation instead of the ``Dict``.
         object_pos_noise_m: half-widths (world x, y, z) of the uniform initial position noise.
         object_yaw_noise_rad: half-width of the uniform initial yaw noise about world z.
@@ -128,7 +139,8 @@ class DexHandEnv(EpisodeSpec, gym.Env):
             off for the others).
         reward_weights: overrides of the task's reward weights (unknown keys are refused).
         render_mode: ``None`` or ``"rgb_array"``.
-        width, height: rendered image size (pixels).
+        width, height: rendered image size (pixels, up to 4096).
+        episode_seconds: the episode's duration (s); ``None``: the task's (:attr:`episode_seconds`).
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 25}

@@ -336,11 +336,7 @@ class InHandEnv(DexHandEnv):
     def _draw_command(self, options: dict | None) -> None:
         rng = self.np_random
         if options and options.get("command") is not None:
-            cmd = np.asarray(options["command"], dtype=float)
-            if cmd.shape != (6,) or not np.all(np.isfinite(cmd)):
-                raise ValueError(
-                    f"options['command'] must be 6 finite numbers (dx, dy, dz m; rx, ry, rz rad), got {cmd}"
-                )
+            cmd = Vector(6, unit="dx, dy, dz in m; rx, ry, rz in rad").check("options['command']", options["command"])
             self._family = "custom"
         else:
             fam = self.families[int(rng.integers(len(self.families)))]

@@ -103,8 +103,8 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
     sum); at reset ``grasp_action`` (the action that holds the blind grasp).
 
     **Termination**: dropped -- the object moved more than 3 cm from its grasp position, or neither
-    pad has touched it for 5 steps (after the grasp was made). Truncation at the registered episode
-    length.
+    pad has touched it for 5 steps (after the grasp was made). Truncation after ``episode_seconds``
+    (by the env itself, whatever the ``frame_skip``), or when the physics diverged.
 
     Args:
         object: ``"random"`` (a new object of a random family each reset), a family name
@@ -124,6 +124,13 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
         slip_speed_threshold: object-over-pad speed counted as slip (m/s).
         reward_weights: overrides of the task's reward weights.
         render_mode: None or ``"rgb_array"`` (the plane camera with the two pads' heat maps beneath).
+        episode_seconds: the episode's duration (s); ``None``: the task's (10 s). The env truncates its
+            episodes itself after ``episode_seconds / dt`` steps (:mod:`dexgym.envs.episode`), and at once
+            when the physics diverges (``info["physics_diverged"]``, ``info["physics_warning"]``).
+
+    Arguments are checked by :data:`dexgym.envs.validation.TWO_FINGER_SCHEMA` (``grip_force_n`` 0.5-15 N: the
+    blind grasp holds the shipped objects there). The start's blind grasp reads the pads without their
+    noise, dead texels and latency, so the start does not depend on the sensor options.
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 20}
