@@ -24,6 +24,8 @@ from __future__ import annotations
 import argparse
 import os
 import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering of the valid render_mode="rgb_array" cases
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
