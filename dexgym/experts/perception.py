@@ -130,10 +130,13 @@ class PadDenoiser:
     deviation sigma per taxel (``TactileOptions.noise_std_n``, clipped at zero by the sensor), an
     untouched taxel reads max(0, N(0, sigma)): 16 of them sum to ~6 sigma on average, a fake contact at
     the expert's usual 0.1 N threshold once sigma exceeds ~0.02 N, with a centroid at the pad's centre.
-    Here each taxel counts only above ``floor_sigmas`` sigma (by its excess over the floor, so the
-    totals of real contacts shrink by at most floor x the lit taxels), the centroid is recomputed from
-    those excesses (seed 003, eq. 9.19, on the sensor's own pad geometry) and the contact threshold is at
-    least ``floor_sigmas`` sigma.
+    Here a taxel counts only when it reads above ``floor_sigmas`` sigma, and then at its reading (an
+    untouched taxel passes 3 sigma in 0.13 % of the readings; a loaded one keeps its noise, zero on
+    average), the centroid is recomputed from those taxels (seed 003, eq. 9.19, on the sensor's own pad
+    geometry) and the contact threshold is at least ``floor_sigmas`` sigma. Counting a taxel by its excess
+    over the floor instead biases every total low and measured worse (4 episodes a cell, seeds 100-103:
+    grasp_qp at 0.1 / 0.2 N noise 1/4 and 0/4 successes against 4/4 and 3/4; hold_qp and tendon_grip on
+    HoldForce at 0.1 N 0/4 against 3/4 and 4/4).
 
     Args:
         sensor: the env's :class:`~dexgym.tactile.TactileSensor` (its options and pad geometry).
@@ -155,8 +158,8 @@ class PadDenoiser:
         """``(tactile_total (n_f,), tactile_centroid (n_f, 3))`` of an observation, denoised when noisy."""
         if not self.active or "tactile" not in obs:
             return np.asarray(obs["tactile_total"], dtype=float), np.asarray(obs["tactile_centroid"], dtype=float)
-        taxels = np.maximum(np.asarray(obs["tactile"], dtype=float) - self.floor_n, 0.0)
-        frame = self._pads.summarise(taxels)
+        raw = np.asarray(obs["tactile"], dtype=float)
+        frame = self._pads.summarise(np.where(raw > self.floor_n, raw, 0.0))
         return frame.total_n, frame.centroid_tip
 
 

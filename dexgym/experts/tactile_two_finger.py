@@ -171,9 +171,9 @@ class TactileTwoFingerExpert(ExpertBase):
         self._mask = TEXEL_MASK
         self._threshold_n = 0.005
         self._contact_n = 0.05
-        # texels count above the sensor's noise: by their excess over 3 noise standard deviations (the pads'
-        # datasheet noise, TactileOptions.noise_std_n; 0 for a noise-free sensor), so that the noise of the
-        # untouched texels neither fakes a contact nor drags the barycentre to the pad's middle
+        # texels count above the sensor's noise: only those reading over 3 noise standard deviations (the
+        # pads' datasheet noise, TactileOptions.noise_std_n; 0 for a noise-free sensor), so that the noise of
+        # the untouched texels neither fakes a contact nor drags the barycentre to the pad's middle
         self._floor_n = 3.0 * float(u.tactile_options.noise_std_n)
         self.reset()
 
@@ -244,7 +244,7 @@ class TactileTwoFingerExpert(ExpertBase):
     def contacts_from_tactile(self, tactile: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per pad: total force F_i (N), barycentre s_i of the active texels (m), in contact, saturated."""
         raw = np.where(self._mask, tactile, 0.0)
-        t = np.maximum(raw - self._floor_n, 0.0) if self._floor_n > 0 else raw
+        t = np.where(raw > self._floor_n, raw, 0.0) if self._floor_n > 0 else raw
         active = t > self._threshold_n
         f = np.where(active, t, 0.0)
         rows = f.sum(axis=2)
