@@ -248,7 +248,9 @@ class TactileForceController(ExpertBase):
         t0 = time.perf_counter()
         cascade = [(self.min_normal_n, self.mu_safety), (self.min_normal_n, 0.5 * (1.0 + self.mu_safety))]
         cascade += [(0.0, self.mu_safety), (0.0, 0.5 * (1.0 + self.mu_safety)), (0.0, 1.0)]
+        n_solves = 0
         for f_min, factor in cascade:
+            n_solves += 1
             f0 = np.zeros(3 * tc.n)
             f0[0::3] = f_min
             sol = opt.solve(
@@ -262,6 +264,7 @@ class TactileForceController(ExpertBase):
             method=self.method,
             mu_factor=factor,
             min_normal_n=f_min,
+            n_solves=n_solves,  # force problems solved this step (a machine-independent cost)
         )
         if not sol.feasible and not sol.relaxed:
             # no forces to command (and none to report): the last feasible torques, or hold where touching
