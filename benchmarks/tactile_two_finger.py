@@ -42,6 +42,8 @@ from dexgym.experts import make_expert  # noqa: E402
 from dexgym.sdh2.objects import generate_object  # noqa: E402
 
 DEG = math.pi / 180
+#: episodes of the long examples (s): 10 000 steps at 20 Hz, longer than any run (the env truncates itself)
+LONG_S = 500.0
 F_D = 5.0
 PLOTS = RESULTS_DIR / "tactile_two_finger"
 
@@ -108,7 +110,7 @@ def example5(max_steps: int) -> tuple[dict[str, Any], list]:
         ).max()
         <= 12 * DEG
     )
-    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(seed, "rounded_box"), max_episode_steps=10_000)
+    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(seed, "rounded_box"), episode_seconds=LONG_S)
     obs, info = env.reset(seed=seed, options={"gamma_d_deg": 5.0})
     expert = make_expert("tactile_two_finger", env)
     expert.reset(seed)
@@ -175,7 +177,7 @@ def random_objects(n: int, max_steps: int) -> dict[str, Any]:
 
 def sequential_example(seed: int, family: str, max_steps: int) -> tuple[list, list[int]]:
     """Examples 1-4: I_gq, then I_hc, then I_oe to 5 deg clockwise (gamma_d = -5 deg), one object."""
-    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(seed, family), max_episode_steps=10_000)
+    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(seed, family), episode_seconds=LONG_S)
     obs, info = env.reset(seed=seed, options={"gamma_d_deg": 0.0})
     expert = make_expert("tactile_two_finger", env, strategy="gq")
     expert.reset(seed)
