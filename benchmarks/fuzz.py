@@ -17,6 +17,7 @@ Usage::
                                                             # 315 extreme-action episodes, 5 expert episodes a cell
     python benchmarks/fuzz.py --constructor 100 --episodes 30 --expert-episodes 1   # a quick look
     python benchmarks/fuzz.py --workers 2
+    python benchmarks/fuzz.py --constructor 250 --episodes 75 --expert-episodes 1 --json fuzz_reduced  # ~15 min
 """
 
 from __future__ import annotations
@@ -84,6 +85,9 @@ def main() -> None:
     parser.add_argument("--expert-episodes", type=int, default=5, help="episodes per expert, id and imperfection")
     parser.add_argument("--seed", type=int, default=16)
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument(
+        "--json", default="fuzz", help="results file name under benchmarks/results/ (keep a reduced run apart)"
+    )
     args = parser.parse_args()
     for name in ("constructor", "episodes", "workers"):
         if getattr(args, name) < (1 if name == "workers" else 0):
@@ -149,7 +153,7 @@ def main() -> None:
             where = f"{r['expert']} on {r['env']} {r['tactile']} seed {r['seed']}"
             print(f"  expert {r['outcome']}: {where}: {r.get('detail')}")
     path = write_json(
-        "fuzz",
+        args.json,
         {
             "args": vars(args),
             "rows": rows,
