@@ -223,7 +223,15 @@ FAST_EXPERTS = [r for r in fz.EXPERT_ROWS if r[0] != "sensitivity_planner"]
 
 
 @pytest.mark.parametrize(("expert", "env_id", "kwargs"), FAST_EXPERTS)
-@pytest.mark.parametrize("tactile", [{"noise_std_n": 0.2}, {"dead_fraction": 0.2, "latency_steps": 2}])
+@pytest.mark.parametrize(
+    "tactile",
+    [
+        {"noise_std_n": 0.2},
+        {"dead_fraction": 0.2, "latency_steps": 2},
+        {"bits": 4, "full_scale_n": 2.0},  # coarse codes and saturation
+        {"contact_threshold_n": 1.0},  # pads that report contact late
+    ],
+)
 def test_experts_run_under_sensor_imperfections(expert, env_id, kwargs, tactile):
     result = fz.run_expert_episode(expert, env_id, {**kwargs, "max_episode_steps": 15}, tactile, seed=0)
     assert result["outcome"] == "ok", result.get("detail")
