@@ -15,6 +15,7 @@ env id/kwargs together, so :func:`load_bc_policy` rebuilds a ready policy from t
 from __future__ import annotations
 
 import json
+import pickle
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -289,8 +290,13 @@ class BCPolicy:
 
 
 def load_bc_policy(path: str | Path) -> BCPolicy:
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    if ckpt.get("format") != "dexgym-bc-v1":
+    """Load a BC checkpoint safely: tensors and plain data only (``weights_only=True``), so a ``.pt`` from
+    elsewhere cannot run code when loaded; anything else in the file is refused."""
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:
+        raise ValueError(f"{path} holds more than weights and plain data; refused (weights_only): {e}") from e
+    if not isinstance(ckpt, dict) or ckpt.get("format") != "dexgym-bc-v1":
         raise ValueError(f"{path} is not a dexgym BC checkpoint")
     return BCPolicy(ckpt)
 
