@@ -50,6 +50,8 @@ from dexgym.experts import make_expert  # noqa: E402
 from dexgym.sdh2.objects import FAMILIES, generate_object  # noqa: E402
 
 DEG = math.pi / 180
+#: episodes of the long examples (s): 10 000 steps at 20 Hz, longer than any run (the env truncates itself)
+LONG_S = 500.0
 F_D = 5.0
 SLIP_M_S = 0.005  # the environments' slip threshold
 PLOTS = RESULTS_DIR / "tactile_two_finger"
@@ -136,7 +138,7 @@ def _first_seed(family: str, test: Callable[[np.ndarray], bool]) -> int:
 
 def example5(kwargs: dict, max_steps: int) -> tuple[dict[str, Any], list]:
     seed = _first_seed("rounded_box", lambda b: b.max() <= 12 * DEG)
-    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(seed, "rounded_box"), max_episode_steps=10_000)
+    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(seed, "rounded_box"), episode_seconds=LONG_S)
     obs, info = env.reset(seed=seed, options={"gamma_d_deg": 5.0})
     expert = make_expert("tactile_two_finger", env, **kwargs)
     expert.reset(seed)
@@ -155,7 +157,7 @@ def example5(kwargs: dict, max_steps: int) -> tuple[dict[str, Any], list]:
 
 def example6(kwargs: dict, max_steps: int) -> tuple[dict[str, Any], list]:
     seed = _first_seed("lobed", lambda b: b.max() >= 8 * DEG)
-    env = gym.make("dexgym/TactileRegrasp-v0", object=generate_object(seed, "lobed"), max_episode_steps=10_000)
+    env = gym.make("dexgym/TactileRegrasp-v0", object=generate_object(seed, "lobed"), episode_seconds=LONG_S)
     obs, info = env.reset(seed=seed, options={"weights": (0.5, 0.5)})
     first = {k: info[k] for k in ("I_hc", "I_gq", "I_cq")} | {"beta_deg": np.degrees(info["beta"]).tolist()}
     expert = make_expert("tactile_two_finger", env, **kwargs)
@@ -282,7 +284,7 @@ def random_objects(n: int, experts: list[str], after_object: Callable[[dict], No
 
 def sequential_example(seed: int, family: str, max_steps: int) -> tuple[list, list[int]]:
     """Examples 1-4: I_gq, then I_hc, then I_oe to 5 deg clockwise (gamma_d = -5 deg), one object."""
-    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(seed, family), max_episode_steps=10_000)
+    env = gym.make("dexgym/TactileRotate-v0", object=generate_object(seed, family), episode_seconds=LONG_S)
     obs, info = env.reset(seed=seed, options={"gamma_d_deg": 0.0})
     expert = make_expert("tactile_two_finger", env, strategy="gq")
     expert.reset(seed)
