@@ -185,7 +185,7 @@ class DexHandEnv(gym.Env):
 
         self.obj: ObjectSpec = make_object(object, friction=float(friction))
         # the grasping tasks preshape the hand for the object (HandModel.grasp_preshape_offsets_rad)
-        self.hand: HandModel = hand.for_object(self.obj.name) if self.object_preshape else hand
+        self.hand: HandModel = self._task_hand(hand.for_object(self.obj.name) if self.object_preshape else hand)
         self.obs_mode = obs_mode
         self.control = control
         self.frame_skip = int(frame_skip)
@@ -386,6 +386,10 @@ class DexHandEnv(gym.Env):
             d["goal"] = goal
         return spaces.Dict(d)
 
+    def _task_hand(self, hand: HandModel) -> HandModel:
+        """Hook: the hand the task builds its scene with (e.g. posed for a synthesised grasp; default ``hand``)."""
+        return hand
+
     # ------------------------------------------------------------------ control mapping
     def action_to_ctrl(self, action: np.ndarray) -> np.ndarray:
         """Actuator controls (rad targets or N m) of a normalised action (through the hand's action transform)."""
@@ -439,11 +443,15 @@ class DexHandEnv(gym.Env):
         """World offset of the object's nominal centre from the hand's grasp centre (task hook)."""
         return np.zeros(3)
 
+    def _object_yaw_rad(self) -> float:
+        """Nominal yaw (rad) of the object about world z (task hook; the drawn noise is added to it)."""
+        return 0.0
+
     def _draw_object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         rng = self.np_random
         centre = self.scene.object_centre_m + self._object_offset_m()
         pos = centre + rng.uniform(-1.0, 1.0, 3) * self.object_pos_noise_m
-        yaw = rng.uniform(-1.0, 1.0) * self.object_yaw_noise_rad
+        yaw = self._object_yaw_rad() + rng.uniform(-1.0, 1.0) * self.object_yaw_noise_rad
         quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
         return pos, quat
 

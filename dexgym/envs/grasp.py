@@ -9,6 +9,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from dexgym.envs.base import DexHandEnv
+from dexgym.envs.grasp_start import check_grasp_start, start_hand
+from dexgym.hands.model import HandModel
 
 
 def _mean_square(x: np.ndarray) -> float:
@@ -46,6 +48,9 @@ class GraspEnv(DexHandEnv):
     over the trailing window, evaluated once the final-second window has begun; 0 before),
     plus everything of :class:`~dexgym.envs.base.DexHandEnv`.
 
+    ``grasp``: ``closing`` (default) or ``robust`` -- start from seed 003's synthesised robust grasp (its
+    pre-grasp, closing path and object placement; :mod:`dexgym.envs.grasp_start`).
+
     Shared kwargs (hand, object, obs_mode, control, tactile, frame_skip, friction, flat_obs,
     noise ranges, reward_weights, render_mode) are those of :class:`DexHandEnv`.
 
@@ -71,7 +76,8 @@ class GraspEnv(DexHandEnv):
     hold_tolerance_m: ClassVar[float] = 0.01
     drop_distance_m: ClassVar[float] = 0.05
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, grasp: str = "closing", **kwargs: Any) -> None:
+        self.grasp = check_grasp_start(grasp)
         super().__init__(**kwargs)
         self._window: deque[list[float]] = deque(maxlen=int(round(self.hold_window_s / self.dt)) + 1)
         self._window_motion = 0.0
@@ -80,6 +86,13 @@ class GraspEnv(DexHandEnv):
         self._prev_action = np.zeros(self.action_space.shape)
         self._tip_radii = [f.tip_radius_m for f in self.hand.fingers]
         self._hold_start_s = self.release_s + self.support_drop_s
+
+    def _task_hand(self, hand: HandModel) -> HandModel:
+        hand, self._start_yaw_rad = start_hand(hand, self.obj, self.grasp, np.array([[0.0, 0.0, -9.81]]))
+        return hand
+
+    def _object_yaw_rad(self) -> float:
+        return self._start_yaw_rad
 
     def _object_offset_m(self) -> np.ndarray:
         return self._palm_rot @ np.asarray(self.hand.object_offset_m(self.obj.name))

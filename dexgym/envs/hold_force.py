@@ -13,6 +13,8 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 
 from dexgym.envs.base import DexHandEnv
+from dexgym.envs.grasp_start import check_grasp_start, start_hand
+from dexgym.hands.model import HandModel
 
 #: Per-episode random disturbance families and the ranges their parameters are drawn from.
 DEFAULT_DISTURBANCES: dict[str, dict[str, Any]] = {
@@ -159,6 +161,9 @@ class HoldForceEnv(DexHandEnv):
     ``disturbances`` takes a list of family names (default ``("mass", "wrench", "carry")``)
     or a dict name -> parameter overrides (see ``DEFAULT_DISTURBANCES``); ``()`` for none.
 
+    ``grasp``: ``closing`` (default) or ``robust`` -- settle from seed 003's synthesised robust grasp for the
+    task's gravity directions (with ``turn``, every pose of the turn; :mod:`dexgym.envs.grasp_start`).
+
     Goal: ``obs["goal"] = [grip_target_n]`` (default 5 N, as seed 004's F_d). The *grip
     force* is half the sum of the fingertip normal forces: the squeeze of the equivalent
     two-finger grasp (seed 004's F_k = (F_1 + F_2)/2 for two fingers).
@@ -205,6 +210,7 @@ class HoldForceEnv(DexHandEnv):
         grip_target_n: float = 5.0,
         disturbances: Sequence[str] | Mapping[str, Mapping[str, Any]] = DEFAULT_ENABLED,
         start_cache: int = 0,
+        grasp: str = "closing",
         **kwargs: Any,
     ) -> None:
         if not (np.isfinite(grip_target_n) and grip_target_n > 0):
@@ -219,6 +225,7 @@ class HoldForceEnv(DexHandEnv):
         #: settled start states by index (filled on first use; see the class docstring)
         self._start_states: dict[int, SettledStart] = {}
         self.disturbance_config = self._parse_disturbances(disturbances)
+        self.grasp = check_grasp_start(grasp)
         super().__init__(**kwargs)
         self._drawn = DrawnDisturbances()
         self._grip_errors: deque[float] = deque(maxlen=int(round(1.0 / self.dt)))
@@ -252,6 +259,31 @@ class HoldForceEnv(DexHandEnv):
                 )
             out[name] = {**DEFAULT_DISTURBANCES[name], **(overrides or {})}
         return out
+
+    def _task_hand(self, hand: HandModel) -> HandModel:
+        hand, self._start_yaw_rad = start_hand(
+            hand, self.obj, self.grasp, self.task_gravity(np.asarray(hand.mount_rot, dtype=float))
+        )
+        return hand
+
+    def _object_yaw_rad(self) -> float:
+        return self._start_yaw_rad
+
+    def task_gravity(self, palm_rot: np.ndarray) -> np.ndarray:
+        """(k, 3) world gravity vectors the grasp is held under in the hand's frame: at rest, and with the
+        ``turn`` at each of its poses and at the end of its continuous turn (the robust grasp's task)."""
+        g0 = np.array([0.0, 0.0, -9.81])
+        c = self.disturbance_config.get("turn")
+        if c is None:
+            return g0[None]
+        tilt = _rotation(palm_rot @ np.asarray(c["tilt_axis_palm"], dtype=float), np.deg2rad(c["tilt_deg"]))
+        axis = tilt @ (palm_rot @ np.asarray(c["axis_palm"], dtype=float))
+        angles = list(c["angles_deg"])
+        rest = self.episode_seconds - c["tilt_s"] - len(angles) * c["dwell_s"]
+        if angles and rest > 0 and c["rate_deg_s"]:
+            angles.append(angles[-1] + c["rate_deg_s"] * rest)
+        rotations = [tilt] + [_rotation(axis, np.deg2rad(a)) @ tilt for a in angles]
+        return np.array([g0] + [r.T @ g0 for r in rotations])
 
     def _object_offset_m(self) -> np.ndarray:
         return self._palm_rot @ np.asarray(self.hand.object_offset_m(self.obj.name))
