@@ -136,4 +136,5 @@ _EXPERT_MODULES: list[str] = [
     "dexgym.experts.grasp_force",
     "dexgym.experts.tendon",
     "dexgym.experts.sensitivity_planner",
+    "dexgym.experts.robust_grasp",
 ]

@@ -1,0 +1,305 @@
+"""``robust_grasp``: seed 003's grasping scheme (section 9.4-9.5) on Grasp-v0 and HoldForce-v0.
+
+1. **Close onto the grasp.** The fingers close along the hand's closing path -- through the synthesised robust
+   grasp's contacts when the env starts from it (``grasp="robust"``, :mod:`dexgym.envs.grasp_start`) -- until the
+   tactile pads feel the object (thumb first).
+2. **Forces by the LP with the uncertainty margin** (eqs. 9.21-9.25): least summed normal force over the contacts
+   located by touch, 8-sided pyramids at the object's friction coefficient (no flat friction margin), torque
+   limits reduced by ``delta tau`` derived from the contact-position and centre-of-mass uncertainties
+   (:func:`dexgym.grasp.uncertainty.torque_margin`, seed 003's 1 cm and 3 cm by default). On HoldForce-v0 an
+   in-cone squeeze (in N(G): the object's balance unchanged) brings the grip up to the task's target; elsewhere a
+   squeeze of ``squeeze_fraction`` of the LP's grip keeps the contacts off the friction limit the LP's optimum
+   sits on.
+3. **Forces the hand applies** (:mod:`dexgym.experts.force_tracking`): the servo set-points of eq. 9.27 with the
+   identified flexible-joint stiffness, about the angles where the hold began (the stiffness holds the object's
+   position), and an inner loop that integrates each fingertip's planned-minus-sensed normal force into its
+   command, so the normal forces the object feels are the LP's.
+
+The load is the object's nominal weight under the hand's gravity (what the arm knows); ``track_load`` scales it by the
+weight the grasp is measured to carry along gravity (from the motor torques, ``J^T f = tau - g(q)``; off by
+default: on the seed-003 bottle that estimate ranged over 0.75-1.5x of a weight known to 10 %).
+
+What it reads that a real robot would not have: as ``grasp_qp`` / ``hold_qp`` (:mod:`dexgym.experts.grasp_force`):
+the hand's own model, joint angles, tactile pads, its commands, gravity in the hand's frame, the object's nominal
+mass, friction and shape, and the object's pose where the observation has it.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from dexgym.experts.base import register_expert
+from dexgym.experts.force_tracking import NormalForceTracker, identify_flexible_joints
+from dexgym.experts.grasp_force import TactileForceController
+from dexgym.experts.perception import TactileContacts, tactile_contacts
+from dexgym.grasp import contact_frames, contact_hand_jacobian, grasp_matrix
+from dexgym.grasp.closure import squeeze_force
+from dexgym.grasp.surface import ContactGeometry
+from dexgym.grasp.uncertainty import Uncertainty, contact_joint_map, torque_margin
+from dexgym.transforms import quat_to_mat
+
+
+@register_expert(
+    "robust_grasp",
+    ("dexgym/Grasp-v0", "dexgym/HoldForce-v0"),
+    "seed 003: closes onto the (robust) pre-grasp; the LP with the uncertainty torque margin; an inner loop on "
+    "the tactile normal forces",
+)
+class RobustGraspExpert(TactileForceController):
+    """See :mod:`dexgym.experts.robust_grasp`.
+
+    Args:
+        env: Grasp-v0 or HoldForce-v0 (best with ``grasp="robust"``).
+        contact_uncertainty_m: contact-position uncertainty of the torque margin (seed 003: 1 cm).
+        com_uncertainty_m: centre-of-mass uncertainty of the torque margin (seed 003: 3 cm).
+        normal_uncertainty_rad: how far a contact normal located by touch may be off (rad): the LP's friction
+            cones are narrowed by it, ``mu' = tan(atan(mu) - d)`` (the tactile contacts' normals measured within
+            1-2 deg of the simulator's on the seed-003 bottle).
+        regulate_grip: squeeze up to the task's grip target where the observation has one (HoldForce-v0).
+        squeeze_fraction: without a grip target, the squeeze added to the LP's forces, as a share of their grip.
+        track_forces: run the tactile inner loop on the normal forces.
+        tracking_gain: the inner loop's integral gain (share of the error per step).
+        stiffness_share: share of the servo stiffness kept about the hold's reference angles (position control).
+        hold_close_speed: closing speed of a finger without touch once the hold has begun (share of its path a step).
+        min_normal_n: every touching fingertip keeps at least this normal force in the plan (N).
+        track_load: scale the load by the weight the grasp is measured to carry.
+        **kwargs: :class:`~dexgym.experts.grasp_force.TactileForceController` options (``n_edges``, ``close_speed``,
+            ``contact_threshold_n``, ...).
+    """
+
+    hold_last_feasible = True
+
+    def __init__(
+        self,
+        env: gym.Env,
+        contact_uncertainty_m: float = 0.01,
+        com_uncertainty_m: float = 0.03,
+        normal_uncertainty_rad: float = np.deg2rad(1.0),
+        regulate_grip: bool = True,
+        squeeze_fraction: float = 0.03,
+        track_forces: bool = True,
+        tracking_gain: float = 0.3,
+        stiffness_share: float = 1.0,
+        hold_close_speed: float = 0.01,
+        min_normal_n: float = 0.0,
+        track_load: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        self.uncertainty = Uncertainty(contact_uncertainty_m, com_uncertainty_m)
+        if not 0 <= normal_uncertainty_rad < np.pi / 4:
+            raise ValueError(f"normal_uncertainty_rad={normal_uncertainty_rad!r} must be in [0, pi/4)")
+        self.normal_uncertainty_rad = float(normal_uncertainty_rad)
+        if not 0 <= squeeze_fraction <= 1:
+            raise ValueError(f"squeeze_fraction={squeeze_fraction!r} must be in [0, 1]")
+        if not 0 <= stiffness_share <= 1:
+            raise ValueError(f"stiffness_share={stiffness_share!r} must be in [0, 1]")
+        kwargs.setdefault("mu_safety", 1.0)
+        kwargs.setdefault("torque_margin", 0.0)
+        super().__init__(env, method="lp", load_safety=1.0, min_normal_n=min_normal_n, extra_grip_n=0.0, **kwargs)
+        self.regulate_grip = bool(regulate_grip)
+        self.squeeze_fraction = float(squeeze_fraction)
+        self.track_forces = bool(track_forces)
+        self.stiffness_share = float(stiffness_share)
+        self.hold_close_speed = float(hold_close_speed)
+        self.track_load = bool(track_load)
+        self._closing_speed = self.close_speed
+        self.mu_plan = float(np.tan(max(0.0, np.arctan(self.mu_nominal) - self.normal_uncertainty_rad)))
+        u = self.unwrapped
+        if self.control == "position":
+            model = identify_flexible_joints(u.hand, palm_rot=u.palm_pose[:3, :3])
+            self.kp = model.stiffness_nm_per_rad.copy()  # eq. 9.27 with the identified K
+            self.flexible_joints = model
+        self.tracker = NormalForceTracker(self.n_fingers, tracking_gain)
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self.close_speed = getattr(self, "_closing_speed", self.close_speed)
+        self.load_scale = 1.0
+        self._planned_grip_n = 0.0
+        self.planned_fingers = np.zeros(0, dtype=int)
+        self._last_gravity: np.ndarray | None = None
+        self._turned_at = -np.inf
+        self.last_forces: dict[tuple[int, ...], np.ndarray] = {}
+        if hasattr(self, "tracker"):
+            self.tracker.reset()
+
+    # ------------------------------------------------------------------ the step
+    def _weight_scale(self, G: np.ndarray, J: np.ndarray, g_act: np.ndarray, w: np.ndarray, obs: dict) -> None:
+        """Update the load scale from the weight the grasp carries along gravity (motor torques, least squares)."""
+        q, theta, theta_dot = self.actuated_state(obs)
+        tau_m = self.motor_torques(theta, theta_dot)
+        norm = float(np.linalg.norm(w[:3]))
+        if tau_m is None or norm == 0 or self.theta_ref is None:
+            return
+        f_est = np.linalg.lstsq(J.T, tau_m - g_act, rcond=None)[0]
+        along = float(-(G @ f_est)[:3] @ w[:3]) / norm**2
+        self.load_scale = float(np.clip(0.8 * self.load_scale + 0.2 * along, 0.7, 1.5))
+
+    def _plan(self, obs: dict[str, np.ndarray], target: float | None) -> tuple[np.ndarray | None, dict[str, Any]]:
+        q, _, _ = self.actuated_state(obs)
+        self.dyn.set_gravity(self.gravity_now())
+        tc = tactile_contacts(
+            self.kin, q, self.palm_pose, obs["tactile_centroid"], obs["tactile_total"], self.threshold
+        )
+        tc = self._with_hovering(obs, q, tc)
+        self.planned_fingers = tc.fingers
+        diag: dict[str, Any] = {"n_contacts": tc.n, "solve_time_s": 0.0, "status": "none"}
+        if tc.n < self.min_contacts or 0 not in tc.fingers.tolist():
+            if self.last_feasible is not None:
+                diag["status"] = "held"
+                return self.last_feasible[1], diag
+            return None, diag
+        frames = contact_frames(tc.normals)
+        centre = self.object_centre(obs, tc.points, tc.normals)
+        G = grasp_matrix(tc.points, frames, centre)
+        jacp, _ = self.kin.fingertip_jacobians(q, self.palm_pose, self._points_per_finger(tc))
+        J = contact_hand_jacobian(jacp[tc.fingers], frames, coupling=self.C)
+        g_act = self.C.T @ self.dyn.gravity_torques(q)
+        w = np.zeros(6)
+        w[:3] = self.mass_nominal * self.gravity_now()
+        if self.track_load:
+            self._weight_scale(G, J, g_act, w, obs)
+        w[:3] *= self.load_scale
+        key = tuple(tc.fingers.tolist())
+        opt = self.optimizer(tc.n)
+        cmap = contact_joint_map(self.C, self.act_finger, tc.fingers)
+        t0 = time.perf_counter()
+        f_prev = self.last_forces.get(key)
+        if f_prev is None:  # a first plan for these contacts gives the forces the margin is derived from
+            first = opt.solve(G, J, w, self.mu_plan, self.tau_max, tau_offset=g_act)
+            f_prev = first.forces.reshape(-1) if first.feasible else np.tile([1.0, 0.0, 0.0], tc.n)
+        # seed 003, eq. 9.24: |tau| <= tau_max - delta tau, delta tau from the uncertainties
+        delta = torque_margin(G, J, f_prev, cmap, w[:3], self.tau_max, self.uncertainty)
+        f0 = np.zeros(3 * tc.n)
+        f0[0::3] = self.min_normal_n
+        sol, used, mu_used = None, 0.0, self.mu_plan
+        # smaller margins where the full ones leave no feasible forces: the torque margin, then the cones'
+        for share, mu in ((1.0, self.mu_plan), (0.5, self.mu_plan), (0.0, self.mu_plan), (0.0, self.mu_nominal)):
+            sol = opt.solve(G, J, w + G @ f0, mu, self.tau_max - share * delta, tau_offset=g_act + J.T @ f0)
+            if sol.feasible:
+                used, mu_used = share, mu
+                break
+        diag.update(
+            solve_time_s=time.perf_counter() - t0,
+            status="ok" if sol.feasible else "infeasible",
+            method="lp",
+            delta_tau_max_nm=float((used * delta).max()),
+            margin_share=used,
+            mu_plan=mu_used,
+        )
+        if not sol.feasible and not sol.relaxed:
+            if self.last_feasible is not None:
+                return self.last_feasible[1], diag
+            return None, diag
+        # an infeasible problem: its least-infeasible forces (cones kept, the residual wrench left to the
+        # stiffness) rather than the last plan, made for another load
+        f = sol.forces.reshape(-1) + f0
+        self.last_forces[key] = f.copy()
+        grip = 0.5 * float(f[0::3].sum())
+        diag["lp_sum_normal_n"] = 2.0 * grip
+        extra = max(0.0, target - grip) if target is not None else self._squeeze_share() * grip
+        unit = squeeze_force(G, self.mu_nominal, self.n_edges)
+        if unit is None:
+            unit = self.grip_internal_force(G, tc.n)
+            unit = unit / max(0.5 * float(unit[0::3].sum()), 1e-9)
+        # The grip falls by at most ``release_rate`` a step (a squeeze fills in what the plan dropped): a new vertex
+        # of the LP can hold the object with other contacts than the last, and a sudden release lets it slip.
+        floor = (1.0 - self.release_rate) * self._planned_grip_n
+        extra = max(extra, floor - grip)
+        if extra > 0:
+            f = f + extra * unit
+        self._planned_grip_n = 0.5 * float(f[0::3].sum())
+        diag["planned_sum_normal_n"] = float(f[0::3].sum())
+        diag["mean_normal_force_n"] = float(f[0::3].mean())
+        if self.track_forces:
+            # the inner loop: the integral of planned - sensed normal force, added to the command; it starts
+            # at the sensed forces (sensed - planned), so the hand passes from the closing grip to the plan smoothly
+            f = f.copy()
+            if self.last_feasible is None:
+                self.tracker.start(tc.fingers, tc.forces_n - f[0::3])
+            f[0::3] += self.tracker.update(tc.fingers, f[0::3], tc.forces_n)
+        tau = J.T @ f + g_act
+        self.last_feasible = (key, tau)
+        return tau, diag
+
+    #: after the hand's gravity turns by more than ``turn_threshold_rad`` in a step (a pose change), the squeeze
+    #: share rises by ``transient_squeeze`` and decays back with time constant ``transient_s``
+    transient_squeeze = 0.5
+    #: share by which the planned grip (half the summed normal forces) may fall in a control step
+    release_rate = 0.15
+    transient_s = 0.15
+    turn_threshold_rad = np.deg2rad(2.0)
+
+    def _squeeze_share(self) -> float:
+        """The squeeze (share of the LP's grip) now: ``squeeze_fraction`` plus a transient after a pose change."""
+        g = self.gravity_now()
+        t = self.unwrapped.time_s
+        last = getattr(self, "_last_gravity", None)
+        if last is not None:
+            c = float(g @ last) / max(float(np.linalg.norm(g) * np.linalg.norm(last)), 1e-12)
+            if np.arccos(np.clip(c, -1.0, 1.0)) > self.turn_threshold_rad:
+                self._turned_at = t
+        self._last_gravity = g
+        since = t - getattr(self, "_turned_at", -np.inf)
+        return self.squeeze_fraction + self.transient_squeeze * float(np.exp(-since / self.transient_s))
+
+    #: a finger whose fingertip is within this of the object's surface (and that the pad does not feel) is
+    #: planned as a contact at the surface point nearest its fingertip (where the observation has the object's pose)
+    hover_gap_m = 0.003
+
+    def _with_hovering(self, obs: dict[str, np.ndarray], q: np.ndarray, tc: TactileContacts) -> TactileContacts:
+        """``tc`` plus the fingers hovering on the object (:attr:`hover_gap_m`), as contacts sensing 0 N.
+
+        The LP's least forces leave some fingers unloaded; the inner loop then holds them just on the surface,
+        where the pads feel nothing. Planned as contacts, the LP can load them again when the load turns (the
+        inner loop presses them in); otherwise the plan would have the touching fingers alone.
+        """
+        if self.hover_gap_m <= 0 or "object_pos" not in obs or "object_quat" not in obs:
+            return tc
+        rot_w = self.palm_pose[:3, :3]
+        r_wo = rot_w @ quat_to_mat(obs["object_quat"])
+        p_w = rot_w @ np.asarray(obs["object_pos"]) + self.palm_pose[:3, 3]
+        tips = self.kin.fingertip_positions(q, self.palm_pose)
+        fingers, points, normals = list(tc.fingers), list(tc.points), list(tc.normals)
+        forces = list(tc.forces_n)
+        for k in range(self.n_fingers):
+            if k in fingers:
+                continue
+            local = r_wo.T @ (tips[k] - p_w)
+            gap = float(self.obj.surface_distance(local)[0]) - self.hand.fingers[k].tip_radius_m
+            if gap > self.hover_gap_m:
+                continue
+            geo = ContactGeometry.for_points(self.obj, local[None])
+            n_out = np.asarray(geo.normal(local, 0))
+            fingers.append(k)
+            points.append(r_wo @ geo.project(local, 0) + p_w)
+            normals.append(-(r_wo @ n_out))
+            forces.append(0.0)
+        if len(fingers) == tc.n:
+            return tc
+        order = np.argsort(fingers)
+        return TactileContacts(
+            np.asarray(fingers)[order],
+            np.asarray(points)[order],
+            np.asarray(normals)[order],
+            np.asarray(forces)[order],
+        )
+
+    def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+        if self.last_feasible is not None:
+            self.close_speed = self.hold_close_speed  # a finger that lost touch closes on slowly
+        self.closing_step(obs)
+        target = None
+        if self.regulate_grip and "goal" in obs:
+            target = float(np.asarray(obs["goal"]).ravel()[0])
+        tau, diag = self._plan(obs, target)
+        self.diagnostics = diag
+        if tau is not None and diag.get("status") == "ok":
+            self.touched[self.planned_fingers] = True  # hovering fingers are commanded by the plan, not closed on
+        action = self.blended_action(obs, tau)
+        self.unwrapped.set_policy_diagnostics(diag)
+        return action
