@@ -181,6 +181,7 @@ class StageResult:
         compatibility: the compatibility index c (N^2 / (N m)^2).
         status: ipopt's return status; iterations; solve_time_s (ipopt's wall time, s).
         violation: largest constraint violation at the solution; violations: per constraint group.
+        nlp_depth: the task problem's own ``s`` (its Q depth; None for the robust problem).
     """
 
     theta: np.ndarray
@@ -196,6 +197,7 @@ class StageResult:
     solve_time_s: float
     violation: float
     violations: dict[str, float] = field(default_factory=dict)
+    nlp_depth: float | None = None
 
     @property
     def pose(self) -> np.ndarray:
@@ -489,6 +491,7 @@ class GraspSynthesis:
         self._task = {
             "solver": self._solver({"x": x, "p": mu, "f": z, "g": g}, "task_grasp", self.options.max_iter),
             "p": self.mu,
+            "s_index": n_a + 4,
             "lbx": np.concatenate([lo, [0.0], np.zeros(n_v * n_w)]),
             "ubx": np.concatenate([hi, [np.inf], np.full(n_v * n_w, np.inf)]),
             "lbg": lbg,
@@ -630,6 +633,7 @@ class GraspSynthesis:
             solve_time_s=dt,
             violation=viol,
             violations=groups,
+            nlp_depth=float(x[problem["s_index"]]) if "s_index" in problem else None,
         )
         return x, stage
 
