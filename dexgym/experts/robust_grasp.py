@@ -120,6 +120,8 @@ class RobustGraspExpert(TactileForceController):
         self.close_speed = getattr(self, "_closing_speed", self.close_speed)
         self.load_scale = 1.0
         self._planned_grip_n = 0.0
+        self._hold_centre: np.ndarray | None = None
+        self._last_centre: np.ndarray | None = None
         self.planned_fingers = np.zeros(0, dtype=int)
         self._last_gravity: np.ndarray | None = None
         self._turned_at = -np.inf
@@ -164,6 +166,9 @@ class RobustGraspExpert(TactileForceController):
         if self.track_load:
             self._weight_scale(G, J, g_act, w, obs)
         w[:3] *= self.load_scale
+        # the object's drift from where the hold began, pushed back (seed 002, eq. 4.2's K_p dp): the inner loop
+        # holds the normal forces to the plan, so the servos' stiffness alone no longer holds the object's position
+        w[:3] += self._restoring_force(obs, tc)
         key = tuple(tc.fingers.tolist())
         opt = self.optimizer(tc.n)
         cmap = contact_joint_map(self.C, self.act_finger, tc.fingers)
@@ -219,9 +224,10 @@ class RobustGraspExpert(TactileForceController):
             # the inner loop: the integral of planned - sensed normal force, added to the command; it starts
             # at the sensed forces (sensed - planned), so the hand passes from the closing grip to the plan smoothly
             f = f.copy()
+            sensed = self._sensed_normal_forces(obs, tc, J, g_act)
             if self.last_feasible is None:
-                self.tracker.start(tc.fingers, tc.forces_n - f[0::3])
-            f[0::3] += self.tracker.update(tc.fingers, f[0::3], tc.forces_n)
+                self.tracker.start(tc.fingers, sensed - f[0::3])
+            f[0::3] += self.tracker.update(tc.fingers, f[0::3], sensed)
         tau = J.T @ f + g_act
         self.last_feasible = (key, tau)
         return tau, diag
@@ -246,6 +252,52 @@ class RobustGraspExpert(TactileForceController):
         self._last_gravity = g
         since = t - getattr(self, "_turned_at", -np.inf)
         return self.squeeze_fraction + self.transient_squeeze * float(np.exp(-since / self.transient_s))
+
+    #: a pad's reading is trusted where its centroid lies within this of the pad's centre (rad); farther out part of
+    #: the contact falls off the pad, which then reads too little
+    pad_trust_rad = np.deg2rad(20.0)
+
+    def _sensed_normal_forces(
+        self, obs: dict[str, np.ndarray], tc: TactileContacts, J: np.ndarray, g_act: np.ndarray
+    ) -> np.ndarray:
+        """Each contact's normal force as sensed: the pad's total where the contact is well on the pad, else the
+        force the finger's servos exert by the flexible-joint model, ``J_i^T f_i = K (theta_cmd - q) - g(q)``
+        (eq. 9.26; the hand's own joint-torque sensing)."""
+        sensed = np.asarray(tc.forces_n, dtype=float).copy()
+        _, theta, theta_dot = self.actuated_state(obs)
+        tau_m = self.motor_torques(theta, theta_dot)
+        centroids = np.asarray(obs["tactile_centroid"], dtype=float)
+        for k, finger in enumerate(tc.fingers):
+            pad = self.hand.fingers[finger].pad
+            c = centroids[finger]
+            if pad is not None and np.linalg.norm(c) > 0:
+                angle = np.arccos(np.clip(c @ np.asarray(pad.normal_tip) / np.linalg.norm(c), -1.0, 1.0))
+                if angle <= self.pad_trust_rad:
+                    continue
+            if tau_m is None or sensed[k] <= 0:
+                continue
+            cols = self.act_finger == finger
+            jt = J[3 * k : 3 * k + 3][:, cols].T
+            f_k = np.linalg.lstsq(jt, (tau_m - g_act)[cols], rcond=None)[0]
+            sensed[k] = max(sensed[k], float(f_k[0]))
+        return sensed
+
+    #: object-position impedance: N per m of drift from the hold's start, N s per m of velocity
+    hold_stiffness_n_per_m = 60.0
+    hold_damping_ns_per_m = 3.0
+
+    def _restoring_force(self, obs: dict[str, np.ndarray], tc: TactileContacts) -> np.ndarray:
+        """A force (world, N) the contacts add to pull the object back to where the hold began (from the observed
+        object position, else the contacts' centroid: then only the drift relative to the fingers is seen)."""
+        if "object_pos" in obs:
+            centre = self.palm_pose[:3, :3] @ np.asarray(obs["object_pos"]) + self.palm_pose[:3, 3]
+        else:
+            centre = tc.points.mean(axis=0)
+        if self._hold_centre is None:
+            self._hold_centre = centre.copy()
+        velocity = np.zeros(3) if self._last_centre is None else (centre - self._last_centre) / self.unwrapped.dt
+        self._last_centre = centre
+        return self.hold_stiffness_n_per_m * (centre - self._hold_centre) + self.hold_damping_ns_per_m * velocity
 
     #: a finger whose fingertip is within this of the object's surface (and that the pad does not feel) is
     #: planned as a contact at the surface point nearest its fingertip (where the observation has the object's pose)
