@@ -1,4 +1,4 @@
-"""Two HoldForce-v0 scenarios from the seeds, run with the ``hold_qp`` expert.
+"""Two HoldForce-v0 scenarios from the seeds, run with the ``hold_qp`` expert (and seed 003's ``robust_grasp``).
 
 ``seed003`` -- the liquid-filled bottle (seed 003, section 9.5): the hand lays the bottle's axis
 horizontal (a 90 deg tilt over 0.5 s that puts the fingers under the bottle and the thumb above it),
@@ -22,11 +22,13 @@ Usage::
 
     python benchmarks/hold_scenarios.py            # both, 10 seeds each (~30 s)
     python benchmarks/hold_scenarios.py seed003 --seeds 20
+    python benchmarks/hold_scenarios.py seed003 --mass-noise 0 --configs robust_grasp lp+stiffness
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import gymnasium as gym
@@ -84,27 +86,56 @@ SEED003_EXPERTS = {
     "lp": {"impedance": False, "stiffness_share": 0.0},
     "lp+stiffness": {"impedance": False, "stiffness_share": 0.5},
     "lp+stiffness+impedance": {"impedance": True, "stiffness_share": 0.5},
+    # seed 003's scheme (issue 18): the robust grasp synthesised for the turn's gravity set (grasp="robust"), the
+    # LP with the uncertainty torque margin and the inner loop on the normal forces (dexgym.experts.robust_grasp)
+    "robust_grasp": {"expert": "robust_grasp", "grasp": "robust", "options": {"regulate_grip": False}},
 }
 
 
-def seed003(seeds: int) -> list[dict]:
-    rows = []
-    env = gym.make("dexgym/HoldForce-v0", object="bottle", disturbances=SEED003, quality_info=False)
+def friction_usage(env: gym.Env) -> float:
+    """Largest |f_t| / (mu f_n) over the fingertip contacts now (the simulator's forces; 1: on the cone)."""
     u = env.unwrapped
-    turn = SEED003["turn"]
-    dwell, tilt_s = turn["dwell_s"], turn["tilt_s"]
-    # sampled late in each pose's dwell (the liquid has settled), and at the end of the continuous turn
-    poses = [tilt_s + (k + 0.9) * dwell for k in range(len(turn["angles_deg"]))] + [u.episode_seconds - 2 * u.dt]
-    for config, options in SEED003_EXPERTS.items():
+    cs = u.contacts
+    out = 0.0
+    for i in np.nonzero(cs.is_tip & (cs.finger >= 0))[0]:
+        if cs.force[i, 0] > 1e-6:
+            out = max(out, float(np.hypot(cs.force[i, 1], cs.force[i, 2]) / (u.obj.friction * cs.force[i, 0])))
+    return out
+
+
+def seed003(seeds: int, configs: list[str] | None = None, mass_noise: float = 0.1) -> list[dict]:
+    rows = []
+    envs: dict[str, gym.Env] = {}
+    for config in configs or list(SEED003_EXPERTS):
+        options = SEED003_EXPERTS[config]
+        grasp = options.get("grasp", "closing")
+        if grasp not in envs:
+            envs[grasp] = gym.make(
+                "dexgym/HoldForce-v0",
+                object="bottle",
+                disturbances=SEED003,
+                quality_info=False,
+                grasp=grasp,
+                mass_noise=mass_noise,
+            )
+        env = envs[grasp]
+        u = env.unwrapped
+        turn = SEED003["turn"]
+        dwell, tilt_s = turn["dwell_s"], turn["tilt_s"]
+        # sampled late in each pose's dwell (the liquid has settled), and at the end of the continuous turn
+        poses = [tilt_s + (k + 0.9) * dwell for k in range(len(turn["angles_deg"]))] + [u.episode_seconds - 2 * u.dt]
         for seed in range(seeds):
             obs, info = env.reset(seed=seed)
-            expert = make_expert(
-                "hold_qp", env, method="lp", regulate_grip=False, extra_grip_n=0.0, min_normal_n=0.05, mu_safety=0.9
-            )
-            if not options["impedance"]:
-                expert.hold_stiffness_n_per_m = expert.hold_damping_ns_per_m = 0.0
-            expert.stiffness_share = options["stiffness_share"]
-            expert.close_free_fingers = False
+            if options.get("expert", "hold_qp") == "hold_qp":
+                expert = make_expert(
+                    "hold_qp", env, method="lp", regulate_grip=False, extra_grip_n=0.0, min_normal_n=0.05, mu_safety=0.9
+                )
+                if not options["impedance"]:
+                    expert.hold_stiffness_n_per_m = expert.hold_damping_ns_per_m = 0.0
+                expert.stiffness_share = options["stiffness_share"]
+                expert.close_free_fingers = False
+            else:
+                expert = make_expert(options["expert"], env, **options.get("options", {}))
             expert.reset(seed)
             done, k, slips, seed_rows = False, 0, 0, []
             while not done:
@@ -114,7 +145,9 @@ def seed003(seeds: int) -> list[dict]:
                 if k < len(poses) and u.time_s >= poses[k] - 1e-9:
                     d = expert.diagnostics
                     applied = float(info["contact_normal_force"].sum())
-                    planned = float(d.get("mean_normal_force_n", np.nan)) * int(d.get("n_contacts", 0))
+                    planned = d.get("planned_sum_normal_n")
+                    if planned is None:
+                        planned = float(d.get("mean_normal_force_n", np.nan)) * int(d.get("n_contacts", 0))
                     optimum = lp_optimum(env)
                     label = f"{np.rad2deg(info['turn_angle']):.0f} deg" if k < len(poses) - 1 else "turn end"
                     seed_rows.append(
@@ -128,6 +161,7 @@ def seed003(seeds: int) -> list[dict]:
                             "ratio": applied / optimum if optimum > 0 else float("nan"),
                             "tracking": applied / planned if planned > 0 else float("nan"),
                             "displacement_mm": 1000 * float(info["object_displacement"]),
+                            "friction_usage": friction_usage(env),
                         }
                     )
                     k += 1
@@ -142,10 +176,12 @@ def seed003(seeds: int) -> list[dict]:
 
 
 def seed003_summary(rows: list[dict]) -> list[dict]:
-    """Per expert configuration: poses within 10 % of the LP optimum, force tracking, drops, slide."""
+    """Per expert configuration: poses within 10 % of the LP optimum, force tracking, drops, slide, cones."""
     out = []
     for config in SEED003_EXPERTS:
         mine = [r for r in rows if r["expert"] == config]
+        if not mine:
+            continue
         sampled = [r for r in mine if r["pose"] != "(dropped)"]
         seeds = sorted({r["seed"] for r in mine})
         n_poses = len(SEED003["turn"]["angles_deg"]) + 1
@@ -161,6 +197,8 @@ def seed003_summary(rows: list[dict]) -> list[dict]:
                 "median_ratio": float(np.nanmedian(ratios)) if np.isfinite(ratios).any() else float("nan"),
                 "median_tracking": float(np.nanmedian(tracking)) if np.isfinite(tracking).any() else float("nan"),
                 "max_displacement_mm": max((r.get("max_displacement_mm", 0.0) for r in sampled), default=float("nan")),
+                "max_friction_usage": max((r.get("friction_usage", 0.0) for r in sampled), default=float("nan")),
+                "slip_steps_median": float(np.median([r.get("slip_steps", 0) for r in sampled])) if sampled else 0.0,
             }
         )
     return out
@@ -225,6 +263,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("which", nargs="*", help="seed003 and/or seed000 (default both)")
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument(
+        "--configs", nargs="+", default=None, help=f"seed003 configurations (default all: {list(SEED003_EXPERTS)})"
+    )
+    parser.add_argument(
+        "--mass-noise", type=float, default=0.1, help="HoldForce-v0's mass_noise for seed003 (default its own)"
+    )
     args = parser.parse_args()
     if args.seeds < 1:
         parser.error(f"--seeds {args.seeds} must be at least 1")
@@ -235,7 +279,10 @@ def main() -> None:
     out_dir = RESULTS_DIR / "hold_scenarios"
     payload = {}
     if "seed003" in args.which:
-        rows = seed003(args.seeds)
+        bad_cfg = set(args.configs or []) - set(SEED003_EXPERTS)
+        if bad_cfg:
+            parser.error(f"unknown configuration(s) {sorted(bad_cfg)}; expected some of {list(SEED003_EXPERTS)}")
+        rows = seed003(args.seeds, args.configs, args.mass_noise)
         cols = [
             "expert",
             "seed",
@@ -246,16 +293,22 @@ def main() -> None:
             "ratio",
             "tracking",
             "displacement_mm",
+            "friction_usage",
         ]
         print(format_table([r for r in rows if r["pose"] != "(dropped)"], cols))
         summary = seed003_summary(rows)
         print(format_table(summary, list(summary[0])))
-        payload["seed003"] = {"rows": rows, "summary": summary}
+        key = "seed003" if args.mass_noise == 0.1 else f"seed003_mass_noise_{args.mass_noise:g}"
+        payload[key] = {"rows": rows, "summary": summary, "mass_noise": args.mass_noise}
     if "seed000" in args.which:
         rows = seed000(args.seeds, out_dir)
         print(format_table(rows, ["seed", "success", "dropped", "forces_inside_cones", "max_displacement_mm"]))
         print(f"plot: {out_dir / 'seed000_forces.png'}")
         payload["seed000"] = {"rows": rows}
+    path = RESULTS_DIR / "hold_scenarios.json"
+    if path.exists():  # keep the scenarios this run does not redo
+        previous = json.loads(path.read_text())
+        payload = {k: v for k, v in previous.items() if k != "machine"} | payload
     print(f"wrote {write_json('hold_scenarios', payload)}")
 
 

@@ -67,6 +67,8 @@ class RobustGraspExpert(TactileForceController):
         hold_close_speed: closing speed of a finger without touch once the hold has begun (share of its path a step).
         min_normal_n: every touching fingertip keeps at least this normal force in the plan (N).
         track_load: scale the load by the weight the grasp is measured to carry.
+        object_stiffness_n_per_m / object_damping_ns_per_m: the object impedance (seed 002, eq. 4.2's ``K_p dp``):
+            the contacts push the object back to where the hold began (from its observed position).
         **kwargs: :class:`~dexgym.experts.grasp_force.TactileForceController` options (``n_edges``, ``close_speed``,
             ``contact_threshold_n``, ...).
     """
@@ -87,6 +89,8 @@ class RobustGraspExpert(TactileForceController):
         hold_close_speed: float = 0.01,
         min_normal_n: float = 0.0,
         track_load: bool = False,
+        object_stiffness_n_per_m: float = 60.0,
+        object_damping_ns_per_m: float = 3.0,
         **kwargs: Any,
     ) -> None:
         self.uncertainty = Uncertainty(contact_uncertainty_m, com_uncertainty_m)
@@ -99,6 +103,11 @@ class RobustGraspExpert(TactileForceController):
             raise ValueError(f"stiffness_share={stiffness_share!r} must be in [0, 1]")
         kwargs.setdefault("mu_safety", 1.0)
         kwargs.setdefault("torque_margin", 0.0)
+        if "tactile" not in getattr(env.unwrapped, "obs_mode", "tactile"):
+            raise ValueError(
+                f"expert 'robust_grasp' locates contacts by touch: it needs obs_mode 'tactile' or 'state+tactile', "
+                f"got {env.unwrapped.obs_mode!r}"
+            )
         super().__init__(env, method="lp", load_safety=1.0, min_normal_n=min_normal_n, extra_grip_n=0.0, **kwargs)
         self.regulate_grip = bool(regulate_grip)
         self.squeeze_fraction = float(squeeze_fraction)
@@ -106,6 +115,13 @@ class RobustGraspExpert(TactileForceController):
         self.stiffness_share = float(stiffness_share)
         self.hold_close_speed = float(hold_close_speed)
         self.track_load = bool(track_load)
+        if not (object_stiffness_n_per_m >= 0 and object_damping_ns_per_m >= 0):
+            raise ValueError(
+                f"object_stiffness_n_per_m={object_stiffness_n_per_m!r} and object_damping_ns_per_m="
+                f"{object_damping_ns_per_m!r} must be >= 0"
+            )
+        self.hold_stiffness_n_per_m = float(object_stiffness_n_per_m)
+        self.hold_damping_ns_per_m = float(object_damping_ns_per_m)
         self._closing_speed = self.close_speed
         self.mu_plan = float(np.tan(max(0.0, np.arctan(self.mu_nominal) - self.normal_uncertainty_rad)))
         u = self.unwrapped
@@ -147,7 +163,7 @@ class RobustGraspExpert(TactileForceController):
         tc = tactile_contacts(
             self.kin, q, self.palm_pose, obs["tactile_centroid"], obs["tactile_total"], self.threshold
         )
-        tc = self._with_hovering(obs, q, tc)
+        tc = self._with_hovering(obs, q, self._pad_normals_where_degenerate(q, tc))
         self.planned_fingers = tc.fingers
         diag: dict[str, Any] = {"n_contacts": tc.n, "solve_time_s": 0.0, "status": "none"}
         if tc.n < self.min_contacts or 0 not in tc.fingers.tolist():
@@ -282,10 +298,6 @@ class RobustGraspExpert(TactileForceController):
             sensed[k] = max(sensed[k], float(f_k[0]))
         return sensed
 
-    #: object-position impedance: N per m of drift from the hold's start, N s per m of velocity
-    hold_stiffness_n_per_m = 60.0
-    hold_damping_ns_per_m = 3.0
-
     def _restoring_force(self, obs: dict[str, np.ndarray], tc: TactileContacts) -> np.ndarray:
         """A force (world, N) the contacts add to pull the object back to where the hold began (from the observed
         object position, else the contacts' centroid: then only the drift relative to the fingers is seen)."""
@@ -302,6 +314,22 @@ class RobustGraspExpert(TactileForceController):
     #: a finger whose fingertip is within this of the object's surface (and that the pad does not feel) is
     #: planned as a contact at the surface point nearest its fingertip (where the observation has the object's pose)
     hover_gap_m = 0.003
+
+    def _pad_normals_where_degenerate(self, q: np.ndarray, tc: TactileContacts) -> TactileContacts:
+        """A contact whose centroid sits at the fingertip's centre (a noisy pad reading) has no direction: it is
+        taken at the pad's centre instead."""
+        bad = np.linalg.norm(tc.normals, axis=1) < 0.5
+        if not bad.any():
+            return tc
+        poses = self.kin.fingertip_poses(q, self.palm_pose)
+        normals, points = tc.normals.copy(), tc.points.copy()
+        for k in np.nonzero(bad)[0]:
+            finger = tc.fingers[k]
+            pad = self.hand.fingers[finger].pad
+            n_tip = np.asarray(pad.normal_tip if pad is not None else (1.0, 0.0, 0.0), dtype=float)
+            normals[k] = poses[finger, :3, :3] @ n_tip
+            points[k] = poses[finger, :3, 3] + self.hand.fingers[finger].tip_radius_m * normals[k]
+        return TactileContacts(tc.fingers, points, normals, tc.forces_n)
 
     def _with_hovering(self, obs: dict[str, np.ndarray], q: np.ndarray, tc: TactileContacts) -> TactileContacts:
         """``tc`` plus the fingers hovering on the object (:attr:`hover_gap_m`), as contacts sensing 0 N.

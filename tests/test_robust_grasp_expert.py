@@ -1,0 +1,64 @@
+"""The ``robust_grasp`` expert (seed 003's scheme) on Grasp-v0 and HoldForce-v0."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from conftest import run_episode
+
+import dexgym  # noqa: F401
+from dexgym.experts import expert_names, make_expert
+
+
+def test_registered_for_both_tasks():
+    assert "robust_grasp" in expert_names()
+    env = gym.make("dexgym/Grasp-v0", object="cylinder", quality_info=False)
+    assert make_expert("robust_grasp", env).name == "robust_grasp"
+
+
+def test_grasps_and_holds_the_cylinder():
+    env = gym.make("dexgym/Grasp-v0", object="cylinder", quality_info=False)
+    info = run_episode(env, make_expert("robust_grasp", env), seed=5)
+    assert info["is_success"] and not info["dropped"]
+
+
+def test_holdforce_normal_forces_track_the_plan():
+    env = gym.make("dexgym/HoldForce-v0", object="cylinder", quality_info=False, disturbances=())
+    expert = make_expert("robust_grasp", env)
+    obs, info = env.reset(seed=2)
+    expert.reset(2)
+    done, applied, planned = False, [], []
+    while not done:
+        obs, _, term, trunc, info = env.step(expert.act(obs, info))
+        done = term or trunc
+        applied.append(float(info["contact_normal_force"].sum()))
+        planned.append(expert.diagnostics.get("planned_sum_normal_n", np.nan))
+    assert info["is_success"]
+    # the inner loop: the fingertips' summed normal force is the plan's (the grip target, 2 x 5 N) at the end
+    assert applied[-1] == pytest.approx(planned[-1], rel=0.05)
+    assert planned[-1] == pytest.approx(2 * env.unwrapped.grip_target_n, rel=0.02)
+
+
+def test_degrades_under_tactile_noise_and_refuses_no_touch():
+    env = gym.make("dexgym/Grasp-v0", object="cylinder", quality_info=False, tactile={"noise_std_n": 0.05})
+    expert = make_expert("robust_grasp", env)
+    obs, info = env.reset(seed=1)
+    expert.reset(1)
+    for _ in range(20):
+        action = expert.act(obs, info)
+        assert env.action_space.contains(action.astype(np.float32))
+        obs, _, _, _, info = env.step(action)
+        assert info["expert_status"] in ("ok", "none", "held", "infeasible")
+    with pytest.raises(ValueError, match="obs_mode"):
+        make_expert("robust_grasp", gym.make("dexgym/Grasp-v0", obs_mode="state", quality_info=False))
+    with pytest.raises(ValueError, match="squeeze_fraction"):
+        make_expert("robust_grasp", env, squeeze_fraction=2.0)
+
+
+@pytest.mark.expensive
+def test_holds_the_cylinder_from_the_robust_grasp():
+    env = gym.make("dexgym/HoldForce-v0", object="cylinder", grasp="robust", quality_info=False)
+    info = run_episode(env, make_expert("robust_grasp", env), seed=1000)
+    assert info["is_success"]
+    assert abs(info["grip_force"] - env.unwrapped.grip_target_n) < 0.5
