@@ -21,7 +21,8 @@ def test_task_polytope_vertices():
     v = task.vertices(0.02)
     assert v.shape == (2 + 12, 6)
     assert np.linalg.norm(v[:2], axis=1) == pytest.approx([1.0, 1.0])
-    assert np.abs(v[2:]).max() == pytest.approx(0.25)
+    assert np.abs(v[2:, :3]).max() == pytest.approx(0.25)
+    assert np.abs(v[2:, 3:]).max() == pytest.approx(task.moment_robustness)
     moment = TaskWrenches(np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 0.01]]), 0.3).vertices(0.02)
     assert moment[0, 5] == pytest.approx(1.0)  # moments divided by the length, then normalised
 

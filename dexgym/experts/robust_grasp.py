@@ -3,25 +3,27 @@
 1. **Close onto the grasp.** The fingers close along the hand's closing path -- through the synthesised robust
    grasp's contacts when the env starts from it (``grasp="robust"``, :mod:`dexgym.envs.grasp_start`) -- until the
    tactile pads feel the object (thumb first).
-2. **Forces by the LP with the uncertainty margin** (eqs. 9.21-9.25): least summed normal force over the contacts
-   located by touch, 8-sided pyramids at the object's friction coefficient (no flat friction margin), torque
+2. **Forces by the LP with the uncertainty margins** (eqs. 9.21-9.25): least summed normal force over the contacts
+   located by touch (seed 003, steps 4-8) and the fingers hovering within 3 mm of the object (where the observation
+   has its pose: planned at the nearest surface point, so the LP may load them again), 8-sided pyramids, torque
    limits reduced by ``delta tau`` derived from the contact-position and centre-of-mass uncertainties
-   (:func:`dexgym.grasp.uncertainty.torque_margin`, seed 003's 1 cm and 3 cm by default). On HoldForce-v0 an
-   in-cone squeeze (in N(G): the object's balance unchanged) brings the grip up to the task's target; elsewhere a
-   squeeze of ``squeeze_fraction`` of the LP's grip keeps the contacts off the friction limit the LP's optimum
-   sits on.
+   (:func:`dexgym.grasp.uncertainty.torque_margin`, seed 003's 1 cm and 3 cm by default), cones narrowed by the
+   contact-normal uncertainty of touch (1 deg: ``mu' = tan(atan mu - 1 deg)``) -- in place of a flat friction
+   margin. The load: the object's nominal weight under the hand's gravity, plus an object impedance (seed 002,
+   eq. 4.2's ``K_p dp``) pulling it back to where the hold began. On HoldForce-v0 an in-cone squeeze (in N(G): the
+   object's balance unchanged) brings the grip to the task's target; elsewhere a squeeze of ``squeeze_fraction``
+   of the LP's grip, raised for a moment after the hand's gravity turns (a pose change), and the grip is let go by
+   at most ``release_rate`` a step (a new LP vertex may hold the object with other contacts).
 3. **Forces the hand applies** (:mod:`dexgym.experts.force_tracking`): the servo set-points of eq. 9.27 with the
-   identified flexible-joint stiffness, about the angles where the hold began (the stiffness holds the object's
-   position), and an inner loop that integrates each fingertip's planned-minus-sensed normal force into its
-   command, so the normal forces the object feels are the LP's.
-
-The load is the object's nominal weight under the hand's gravity (what the arm knows); ``track_load`` scales it by the
-weight the grasp is measured to carry along gravity (from the motor torques, ``J^T f = tau - g(q)``; off by
-default: on the seed-003 bottle that estimate ranged over 0.75-1.5x of a weight known to 10 %).
+   flexible-joint stiffness identified from the simulated servos, about the angles where the hold began (the
+   servos' stiffness holds the fingers), and an inner loop integrating each fingertip's planned-minus-sensed
+   normal force into its command -- sensed by the pad where the contact is well on it, else by the flexible-joint
+   model (``J_i^T f_i = K (theta - q) - g``) -- so the normal forces the object feels are the plan's.
 
 What it reads that a real robot would not have: as ``grasp_qp`` / ``hold_qp`` (:mod:`dexgym.experts.grasp_force`):
 the hand's own model, joint angles, tactile pads, its commands, gravity in the hand's frame, the object's nominal
-mass, friction and shape, and the object's pose where the observation has it.
+mass, friction and shape, and the object's pose where the observation has it (``obs_mode="tactile"``: no hovering
+contacts, the impedance sees the contacts' centroid). It needs the pads: an observation without them is refused.
 """
 
 from __future__ import annotations

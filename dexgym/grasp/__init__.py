@@ -16,7 +16,11 @@ contact frames), :mod:`~dexgym.grasp.jacobians` (point Jacobians from MuJoCo and
 closure), :mod:`~dexgym.grasp.quality` (epsilon, Q distance, manipulability, joint range,
 transmission/compatibility), :mod:`~dexgym.grasp.state` (from a ContactSet),
 :mod:`~dexgym.grasp.monitor` (per-step quality), :mod:`~dexgym.grasp.force_optimizer` (QP/LP/SOCP),
-:mod:`~dexgym.grasp.grip_margin` (most friction margin at a grip, least grip for a margin).
+:mod:`~dexgym.grasp.grip_margin` (most friction margin at a grip, least grip for a margin); seed 003's robust
+grasping: :mod:`~dexgym.grasp.surface` (sampled and analytic object surfaces), :mod:`~dexgym.grasp.icr`
+(independent contact regions), :mod:`~dexgym.grasp.synthesis` (the grasp-synthesis NLPs, eqs. 9.10-9.18),
+:mod:`~dexgym.grasp.robust_pregrasp` (a start from it), :mod:`~dexgym.grasp.uncertainty` (the LP's torque margin,
+eq. 9.24).
 """
 
 from dexgym.grasp.closure import ForceClosureResult, force_closure, internal_forces_controllable

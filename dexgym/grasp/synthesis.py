@@ -63,23 +63,28 @@ class TaskWrenches:
     Attributes:
         wrenches: (k, 6) ``[force (N); moment about the object's centre (N m)]`` the contacts must apply
             (minus the disturbances: for a weight ``m g``, ``-m g``).
-        robustness: scale of the cross-polytope added to Q (relative to the unit task directions), so that Q
-            holds the origin inside and the grasp also resists every other direction a little.
+        robustness: half-width of the cross-polytope's force directions added to Q (relative to the unit task
+            directions), so that Q holds the origin inside and the grasp also resists every other force a little;
+        moment_robustness: the same for the moments (scaled by ``1 / L``). Kept small: a grasp on a cylinder's
+            lateral surface resists at most ``mu R / L`` of axial moment per newton of normal force whatever its
+            contacts, so a large moment share would cap every grasp's Q depth at the same value.
         name: a label.
     """
 
     wrenches: np.ndarray
     robustness: float = 0.3
+    moment_robustness: float = 0.05
     name: str = "task"
 
     def vertices(self, torque_scale_m: float) -> np.ndarray:
         """(v, 6) vertices of Q in the scaled wrench space ``(f, m / L)``: the unit task directions, then the
-        cross-polytope of radius ``robustness``."""
+        cross-polytope of half-widths ``robustness`` (forces) and ``moment_robustness`` (moments)."""
         w = np.atleast_2d(np.asarray(self.wrenches, dtype=float)).copy()
         w[:, 3:] /= torque_scale_m
         norms = np.linalg.norm(w, axis=1)
         w = w[norms > 1e-12] / norms[norms > 1e-12, None]
-        cross = self.robustness * np.vstack([np.eye(6), -np.eye(6)])
+        scale = np.r_[np.full(3, self.robustness), np.full(3, self.moment_robustness)]
+        cross = scale * np.vstack([np.eye(6), -np.eye(6)])
         return np.vstack([w, cross])
 
 
@@ -94,7 +99,7 @@ def gravity_task(
     g = np.atleast_2d(np.asarray(gravity_obj, dtype=float))
     w = np.zeros((len(g), 6))
     w[:, :3] = -load_factor * obj.total_mass_kg * g
-    return TaskWrenches(w, robustness, name)
+    return TaskWrenches(w, robustness=robustness, name=name)
 
 
 @dataclass(frozen=True)
@@ -126,6 +131,7 @@ class SynthesisOptions:
         joint_range_weight: weight of the joint-range index (seed 002, eq. 4.7) regularising both problems.
         compatibility_weight_floor: directions whose ``u^T J J^T u`` falls below this (m^2) are capped, so the
             compatibility index stays finite at singular postures.
+        mean_depth_weight: weight of the mean per-direction depth next to the Q depth in (9.10) (module docstring).
         homotopy_mu: where the start has no force closure, the task problem is solved first at this friction
             coefficient, then at the object's.
         max_iter: ipopt iterations of the task problem; robust_max_iter: of each robust solve (an infeasible
@@ -151,9 +157,10 @@ class SynthesisOptions:
     search_fraction: float = 0.2
     joint_range_weight: float = 0.02
     compatibility_weight_floor: float = 1e-6
+    mean_depth_weight: float = 0.1
     homotopy_mu: float = 1.0
     max_iter: int = 600
-    robust_max_iter: int = 200
+    robust_max_iter: int = 300
     ipopt: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -464,10 +471,11 @@ class GraspSynthesis:
         n_a, n_c, n_e = self.n_a, self.n_f, self.options.n_edges
         n_v = len(self.q_vertices)
         n_w = n_c * n_e
-        x = ca.SX.sym("x", n_a + 4 + 1 + n_v * n_w)
+        x = ca.SX.sym("x", n_a + 4 + 1 + n_v + n_v * n_w)
         mu = ca.SX.sym("mu")  # a parameter: the friction homotopy of task_grasp
         theta, pose, s = x[:n_a], x[n_a : n_a + 4], x[n_a + 4]
-        alpha = ca.reshape(x[n_a + 5 :], n_w, n_v)
+        s_v = x[n_a + 5 : n_a + 5 + n_v]
+        alpha = ca.reshape(x[n_a + 5 + n_v :], n_w, n_v)
         geo = self._contacts(theta, pose)
         rz = geo["rz"]  # the wrenches in world axes at the object's centre, where the task's Q is given
         w = ca.horzcat(
@@ -481,19 +489,23 @@ class GraspSynthesis:
         )  # 6 x n_w
         rows = self._rhc(theta, geo)
         for v in range(n_v):
-            # seed 003, eq. 9.10: s q_v in co(W) (unit total normal force per task wrench)
-            res = ca.mtimes(w, alpha[:, v]) - s * ca.DM(self.q_vertices[v])
+            # seed 003, eq. 9.10: s_v q_v in co(W) (unit total normal force per task wrench), s <= s_v
+            res = ca.mtimes(w, alpha[:, v]) - s_v[v] * ca.DM(self.q_vertices[v])
             rows += [(res[k], 0.0, 0.0, "q_distance") for k in range(6)]
             rows.append((ca.sum1(alpha[:, v]), -ca.inf, 1.0, "q_distance"))
+            rows.append((s_v[v] - s, 0.0, ca.inf, "q_distance"))
         g, lbg, ubg, labels = self._pack(rows)
-        z = -s + self.options.joint_range_weight * self._joint_range_index(theta) + 1e-4 * ca.sumsqr(alpha)
+        # -d_Q = s = min_v s_v first; the mean of the s_v second: where one direction caps every grasp alike (an
+        # upright object's weight, carried by friction alone: s <= mu), the others still choose among them
+        z = -s - self.options.mean_depth_weight * ca.sum1(s_v) / n_v
+        z += self.options.joint_range_weight * self._joint_range_index(theta) + 1e-4 * ca.sumsqr(alpha)
         lo, hi = self._bounds()
         self._task = {
             "solver": self._solver({"x": x, "p": mu, "f": z, "g": g}, "task_grasp", self.options.max_iter),
             "p": self.mu,
             "s_index": n_a + 4,
-            "lbx": np.concatenate([lo, [0.0], np.zeros(n_v * n_w)]),
-            "ubx": np.concatenate([hi, [np.inf], np.full(n_v * n_w, np.inf)]),
+            "lbx": np.concatenate([lo, [0.0], np.zeros(n_v), np.zeros(n_v * n_w)]),
+            "ubx": np.concatenate([hi, [np.inf], np.full(n_v, np.inf), np.full(n_v * n_w, np.inf)]),
             "lbg": lbg,
             "ubg": ubg,
             "labels": labels,
@@ -645,10 +657,11 @@ class GraspSynthesis:
         p = np.r_[self.p0, 0.0] if pose0 is None else np.asarray(pose0, dtype=float)
         lo, hi = self._bounds()
         start = np.clip(np.concatenate([th, p]), lo, hi)
-        n_alpha = len(self._task["lbx"]) - len(start) - 1
+        n_v = len(self.q_vertices)
+        n_alpha = len(self._task["lbx"]) - len(start) - 1 - n_v
         # alpha starts uniform (each task wrench's weights summing to 1), not at 0: the equilibrium rows then pull
         # the contacts towards opposing each other even where the start has no force closure
-        x0 = np.concatenate([start, [0.0], np.full(n_alpha, len(self.q_vertices) / n_alpha)])
+        x0 = np.concatenate([start, [0.0], np.zeros(n_v), np.full(n_alpha, n_v / n_alpha)])
         homotopy = self.q_depth(*self.contacts_numeric(start[: self.n_a], start[self.n_a :]), float(start[-1])) <= 0
         time_s, iterations = 0.0, 0
         if homotopy:
@@ -746,8 +759,13 @@ class GraspSynthesis:
             icr = self.regions(task, fraction)
             # the narrowest region keeps room for its contact to move in
             deviation = min(self.options.deviation_m, self.guaranteed_deviation(icr) - self.options.disc_room_m)
-            if deviation > 0:
+            for _ in range(3):  # where ipopt finds no grasp with these discs, half the deviation gives more room
+                if deviation <= 0:
+                    break
                 robust = self.robust_grasp(task, icr, deviation)
+                if robust is not None and robust.success:
+                    break
+                deviation *= 0.5
         solve_time = time.perf_counter() - t0
         ok = robust is not None and robust.success
         chosen = robust if ok else task
