@@ -165,7 +165,8 @@ class RobustGraspExpert(TactileForceController):
         tc = tactile_contacts(
             self.kin, q, self.palm_pose, obs["tactile_centroid"], obs["tactile_total"], self.threshold
         )
-        tc = self._with_hovering(obs, q, self._pad_normals_where_degenerate(q, tc))
+        tc = self._pad_normals_where_degenerate(q, tc)
+        tc = self._with_hovering(obs, q, self._geometric_where_off_pad(obs, q, tc))
         self.planned_fingers = tc.fingers
         diag: dict[str, Any] = {"n_contacts": tc.n, "solve_time_s": 0.0, "status": "none"}
         if tc.n < self.min_contacts or 0 not in tc.fingers.tolist():
@@ -286,12 +287,8 @@ class RobustGraspExpert(TactileForceController):
         tau_m = self.motor_torques(theta, theta_dot)
         centroids = np.asarray(obs["tactile_centroid"], dtype=float)
         for k, finger in enumerate(tc.fingers):
-            pad = self.hand.fingers[finger].pad
-            c = centroids[finger]
-            if pad is not None and np.linalg.norm(c) > 0:
-                angle = np.arccos(np.clip(c @ np.asarray(pad.normal_tip) / np.linalg.norm(c), -1.0, 1.0))
-                if angle <= self.pad_trust_rad:
-                    continue
+            if not self._off_pad(finger, centroids[finger]) and np.linalg.norm(centroids[finger]) > 0:
+                continue
             if tau_m is None or sensed[k] <= 0:
                 continue
             cols = self.act_finger == finger
@@ -332,6 +329,46 @@ class RobustGraspExpert(TactileForceController):
             normals[k] = poses[finger, :3, :3] @ n_tip
             points[k] = poses[finger, :3, 3] + self.hand.fingers[finger].tip_radius_m * normals[k]
         return TactileContacts(tc.fingers, points, normals, tc.forces_n)
+
+    def _object_frame(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(world <- object rotation, object centre (world))`` from the observation, None where it has no pose."""
+        if "object_pos" not in obs or "object_quat" not in obs:
+            return None
+        rot_w = self.palm_pose[:3, :3]
+        return rot_w @ quat_to_mat(obs["object_quat"]), rot_w @ np.asarray(obs["object_pos"]) + self.palm_pose[:3, 3]
+
+    def _surface_contact(self, r_wo: np.ndarray, p_w: np.ndarray, tip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The object's surface point nearest a fingertip centre and the inward normal there (world)."""
+        local = r_wo.T @ (tip - p_w)
+        geo = ContactGeometry.for_points(self.obj, local[None])
+        return r_wo @ geo.project(local, 0) + p_w, -(r_wo @ np.asarray(geo.normal(local, 0)))
+
+    def _geometric_where_off_pad(
+        self, obs: dict[str, np.ndarray], q: np.ndarray, tc: TactileContacts
+    ) -> TactileContacts:
+        """Contacts whose pad centroid lies beyond :attr:`pad_trust_rad` from the pad's centre: the pad sees only
+        part of them and its centroid is pulled to its rim, so where the observation has the object's pose the
+        contact is taken where the fingertip meets the object's surface instead."""
+        frame = self._object_frame(obs)
+        if frame is None or tc.n == 0:
+            return tc
+        centroids = np.asarray(obs["tactile_centroid"], dtype=float)
+        tips = self.kin.fingertip_positions(q, self.palm_pose)
+        points, normals, changed = tc.points.copy(), tc.normals.copy(), False
+        for k, finger in enumerate(tc.fingers):
+            if not self._off_pad(finger, centroids[finger]):
+                continue
+            points[k], normals[k] = self._surface_contact(*frame, tips[finger])
+            changed = True
+        return TactileContacts(tc.fingers, points, normals, tc.forces_n) if changed else tc
+
+    def _off_pad(self, finger: int, centroid: np.ndarray) -> bool:
+        pad = self.hand.fingers[finger].pad
+        norm = float(np.linalg.norm(centroid))
+        if pad is None or norm == 0:
+            return False
+        c = float(centroid @ np.asarray(pad.normal_tip)) / norm
+        return bool(np.arccos(np.clip(c, -1.0, 1.0)) > self.pad_trust_rad)
 
     def _with_hovering(self, obs: dict[str, np.ndarray], q: np.ndarray, tc: TactileContacts) -> TactileContacts:
         """``tc`` plus the fingers hovering on the object (:attr:`hover_gap_m`), as contacts sensing 0 N.
