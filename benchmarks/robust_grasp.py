@@ -295,7 +295,7 @@ def main() -> None:
     unknown = set(args.objects) - set(OBJECTS)
     if unknown:
         parser.error(f"unknown object(s) {sorted(unknown)}; expected some of {list(OBJECTS)}")
-    payload: dict = {"args": vars(args)}
+    payload: dict = {"args": {part: vars(args) for part in which}}  # the sizes each part was last run at
     grasps = None
     if "synthesis" in which or "robustness" in which:
         rows, icr_rows, grasps = synthesis(args.objects, args.repeats if "synthesis" in which else 1, args.seed)
@@ -319,7 +319,11 @@ def main() -> None:
     path = RESULTS_DIR / "robust_grasp.json"
     if path.exists():  # keep the parts this run does not redo
         previous = json.loads(path.read_text())
-        payload = {k: v for k, v in previous.items() if k != "machine"} | payload
+        args_by_part = {p: previous["args"] for p in ("synthesis", "robustness", "hold") if p in previous}
+        if isinstance(previous.get("args"), dict) and "which" not in previous["args"]:
+            args_by_part = previous["args"]
+        payload["args"] = args_by_part | payload["args"]
+        payload = {k: v for k, v in previous.items() if k not in ("machine", "args")} | payload
     print(f"wrote {write_json('robust_grasp', payload)}")
 
 
