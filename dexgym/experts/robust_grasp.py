@@ -1,0 +1,424 @@
+"""``robust_grasp``: seed 003's grasping scheme (section 9.4-9.5) on Grasp-v0 and HoldForce-v0.
+
+1. **Close onto the grasp.** The fingers close along the hand's closing path -- through the synthesised robust
+   grasp's contacts when the env starts from it (``grasp="robust"``, :mod:`dexgym.envs.grasp_start`) -- until the
+   tactile pads feel the object (thumb first).
+2. **Forces by the LP with the uncertainty margins** (eqs. 9.21-9.25): least summed normal force over the contacts
+   located by touch (seed 003, steps 4-8) and the fingers hovering within 3 mm of the object (where the observation
+   has its pose: planned at the nearest surface point, so the LP may load them again), 8-sided pyramids, torque
+   limits reduced by ``delta tau`` derived from the contact-position and centre-of-mass uncertainties
+   (:func:`dexgym.grasp.uncertainty.torque_margin`, seed 003's 1 cm and 3 cm by default), cones narrowed by the
+   contact-normal uncertainty of touch (1 deg: ``mu' = tan(atan mu - 1 deg)``) -- in place of a flat friction
+   margin. The load: the object's nominal weight under the hand's gravity, plus an object impedance (seed 002,
+   eq. 4.2's ``K_p dp``) pulling it back to where the hold began. On HoldForce-v0 an in-cone squeeze (in N(G): the
+   object's balance unchanged) brings the grip to the task's target; elsewhere a squeeze of ``squeeze_fraction``
+   of the LP's grip, raised for a moment after the hand's gravity turns (a pose change), and the grip is let go by
+   at most ``release_rate`` a step (a new LP vertex may hold the object with other contacts).
+3. **Forces the hand applies** (:mod:`dexgym.experts.force_tracking`): the servo set-points of eq. 9.27 with the
+   flexible-joint stiffness identified from the simulated servos, about the angles where the hold began (the
+   servos' stiffness holds the fingers), and an inner loop integrating each fingertip's planned-minus-sensed
+   normal force into its command -- sensed by the pad where the contact is well on it, else by the flexible-joint
+   model (``J_i^T f_i = K (theta - q) - g``) -- so the normal forces the object feels are the plan's.
+
+What it reads that a real robot would not have: as ``grasp_qp`` / ``hold_qp`` (:mod:`dexgym.experts.grasp_force`):
+the hand's own model, joint angles, tactile pads, its commands, gravity in the hand's frame, the object's nominal
+mass, friction and shape, and the object's pose where the observation has it (``obs_mode="tactile"``: no hovering
+contacts, the impedance sees the contacts' centroid). It needs the pads: an observation without them is refused.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from dexgym.experts.base import register_expert
+from dexgym.experts.force_tracking import NormalForceTracker, identify_flexible_joints
+from dexgym.experts.grasp_force import TactileForceController
+from dexgym.experts.perception import TactileContacts, tactile_contacts
+from dexgym.grasp import contact_frames, contact_hand_jacobian, grasp_matrix
+from dexgym.grasp.closure import squeeze_force
+from dexgym.grasp.surface import ContactGeometry
+from dexgym.grasp.uncertainty import Uncertainty, contact_joint_map, torque_margin
+from dexgym.transforms import quat_to_mat
+
+
+@register_expert(
+    "robust_grasp",
+    ("dexgym/Grasp-v0", "dexgym/HoldForce-v0"),
+    "seed 003: closes onto the (robust) pre-grasp; the LP with the uncertainty torque margin; an inner loop on "
+    "the tactile normal forces",
+)
+class RobustGraspExpert(TactileForceController):
+    """See :mod:`dexgym.experts.robust_grasp`.
+
+    Args:
+        env: Grasp-v0 or HoldForce-v0 (best with ``grasp="robust"``).
+        contact_uncertainty_m: contact-position uncertainty of the torque margin (seed 003: 1 cm).
+        com_uncertainty_m: centre-of-mass uncertainty of the torque margin (seed 003: 3 cm).
+        normal_uncertainty_rad: how far a contact normal located by touch may be off (rad): the LP's friction
+            cones are narrowed by it, ``mu' = tan(atan(mu) - d)`` (the tactile contacts' normals measured within
+            1-2 deg of the simulator's on the seed-003 bottle).
+        regulate_grip: squeeze up to the task's grip target where the observation has one (HoldForce-v0).
+        squeeze_fraction: without a grip target, the squeeze added to the LP's forces, as a share of their grip.
+        track_forces: run the tactile inner loop on the normal forces.
+        tracking_gain: the inner loop's integral gain (share of the error per step).
+        stiffness_share: share of the servo stiffness kept about the hold's reference angles (position control).
+        hold_close_speed: closing speed of a finger without touch once the hold has begun (share of its path a step).
+        min_normal_n: every touching fingertip keeps at least this normal force in the plan (N).
+        track_load: scale the load by the weight the grasp is measured to carry.
+        object_stiffness_n_per_m / object_damping_ns_per_m: the object impedance (seed 002, eq. 4.2's ``K_p dp``):
+            the contacts push the object back to where the hold began (from its observed position).
+        **kwargs: :class:`~dexgym.experts.grasp_force.TactileForceController` options (``n_edges``, ``close_speed``,
+            ``contact_threshold_n``, ...).
+    """
+
+    hold_last_feasible = True
+
+    def __init__(
+        self,
+        env: gym.Env,
+        contact_uncertainty_m: float = 0.01,
+        com_uncertainty_m: float = 0.03,
+        normal_uncertainty_rad: float = np.deg2rad(1.0),
+        regulate_grip: bool = True,
+        squeeze_fraction: float = 0.03,
+        track_forces: bool = True,
+        tracking_gain: float = 0.3,
+        stiffness_share: float = 1.0,
+        hold_close_speed: float = 0.01,
+        min_normal_n: float = 0.0,
+        track_load: bool = False,
+        object_stiffness_n_per_m: float = 60.0,
+        object_damping_ns_per_m: float = 3.0,
+        **kwargs: Any,
+    ) -> None:
+        self.uncertainty = Uncertainty(contact_uncertainty_m, com_uncertainty_m)
+        if not 0 <= normal_uncertainty_rad < np.pi / 4:
+            raise ValueError(f"normal_uncertainty_rad={normal_uncertainty_rad!r} must be in [0, pi/4)")
+        self.normal_uncertainty_rad = float(normal_uncertainty_rad)
+        if not 0 <= squeeze_fraction <= 1:
+            raise ValueError(f"squeeze_fraction={squeeze_fraction!r} must be in [0, 1]")
+        if not 0 <= stiffness_share <= 1:
+            raise ValueError(f"stiffness_share={stiffness_share!r} must be in [0, 1]")
+        kwargs.setdefault("mu_safety", 1.0)
+        kwargs.setdefault("torque_margin", 0.0)
+        if "tactile" not in getattr(env.unwrapped, "obs_mode", "tactile"):
+            raise ValueError(
+                f"expert 'robust_grasp' locates contacts by touch: it needs obs_mode 'tactile' or 'state+tactile', "
+                f"got {env.unwrapped.obs_mode!r}"
+            )
+        super().__init__(env, method="lp", load_safety=1.0, min_normal_n=min_normal_n, extra_grip_n=0.0, **kwargs)
+        self.regulate_grip = bool(regulate_grip)
+        self.squeeze_fraction = float(squeeze_fraction)
+        self.track_forces = bool(track_forces)
+        self.stiffness_share = float(stiffness_share)
+        self.hold_close_speed = float(hold_close_speed)
+        self.track_load = bool(track_load)
+        if not (object_stiffness_n_per_m >= 0 and object_damping_ns_per_m >= 0):
+            raise ValueError(
+                f"object_stiffness_n_per_m={object_stiffness_n_per_m!r} and object_damping_ns_per_m="
+                f"{object_damping_ns_per_m!r} must be >= 0"
+            )
+        self.hold_stiffness_n_per_m = float(object_stiffness_n_per_m)
+        self.hold_damping_ns_per_m = float(object_damping_ns_per_m)
+        self._closing_speed = self.close_speed
+        self.mu_plan = float(np.tan(max(0.0, np.arctan(self.mu_nominal) - self.normal_uncertainty_rad)))
+        u = self.unwrapped
+        if self.control == "position":
+            model = identify_flexible_joints(u.hand, palm_rot=u.palm_pose[:3, :3])
+            self.kp = model.stiffness_nm_per_rad.copy()  # eq. 9.27 with the identified K
+            self.flexible_joints = model
+        self.tracker = NormalForceTracker(self.n_fingers, tracking_gain)
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self.close_speed = getattr(self, "_closing_speed", self.close_speed)
+        self.load_scale = 1.0
+        self._planned_grip_n = 0.0
+        self._hold_centre: np.ndarray | None = None
+        self._last_centre: np.ndarray | None = None
+        self.planned_fingers = np.zeros(0, dtype=int)
+        self._last_gravity: np.ndarray | None = None
+        self._turned_at = -np.inf
+        self.last_forces: dict[tuple[int, ...], np.ndarray] = {}
+        if hasattr(self, "tracker"):
+            self.tracker.reset()
+
+    # ------------------------------------------------------------------ the step
+    def _weight_scale(self, G: np.ndarray, J: np.ndarray, g_act: np.ndarray, w: np.ndarray, obs: dict) -> None:
+        """Update the load scale from the weight the grasp carries along gravity (motor torques, least squares)."""
+        q, theta, theta_dot = self.actuated_state(obs)
+        tau_m = self.motor_torques(theta, theta_dot)
+        norm = float(np.linalg.norm(w[:3]))
+        if tau_m is None or norm == 0 or self.theta_ref is None:
+            return
+        f_est = np.linalg.lstsq(J.T, tau_m - g_act, rcond=None)[0]
+        along = float(-(G @ f_est)[:3] @ w[:3]) / norm**2
+        self.load_scale = float(np.clip(0.8 * self.load_scale + 0.2 * along, 0.7, 1.5))
+
+    def _plan(self, obs: dict[str, np.ndarray], target: float | None) -> tuple[np.ndarray | None, dict[str, Any]]:
+        q, _, _ = self.actuated_state(obs)
+        self.dyn.set_gravity(self.gravity_now())
+        tc = tactile_contacts(
+            self.kin, q, self.palm_pose, obs["tactile_centroid"], obs["tactile_total"], self.threshold
+        )
+        tc = self._pad_normals_where_degenerate(q, tc)
+        tc = self._with_hovering(obs, q, self._geometric_where_off_pad(obs, q, tc))
+        self.planned_fingers = tc.fingers
+        diag: dict[str, Any] = {"n_contacts": tc.n, "solve_time_s": 0.0, "status": "none"}
+        if tc.n < self.min_contacts or 0 not in tc.fingers.tolist():
+            if self.last_feasible is not None:
+                diag["status"] = "held"
+                return self.last_feasible[1], diag
+            return None, diag
+        frames = contact_frames(tc.normals)
+        centre = self.object_centre(obs, tc.points, tc.normals)
+        G = grasp_matrix(tc.points, frames, centre)
+        jacp, _ = self.kin.fingertip_jacobians(q, self.palm_pose, self._points_per_finger(tc))
+        J = contact_hand_jacobian(jacp[tc.fingers], frames, coupling=self.C)
+        g_act = self.C.T @ self.dyn.gravity_torques(q)
+        w = np.zeros(6)
+        w[:3] = self.mass_nominal * self.gravity_now()
+        if self.track_load:
+            self._weight_scale(G, J, g_act, w, obs)
+        w[:3] *= self.load_scale
+        # the object's drift from where the hold began, pushed back (seed 002, eq. 4.2's K_p dp): the inner loop
+        # holds the normal forces to the plan, so the servos' stiffness alone no longer holds the object's position
+        w[:3] += self._restoring_force(obs, tc)
+        key = tuple(tc.fingers.tolist())
+        opt = self.optimizer(tc.n)
+        cmap = contact_joint_map(self.C, self.act_finger, tc.fingers)
+        t0 = time.perf_counter()
+        f_prev = self.last_forces.get(key)
+        if f_prev is None:  # a first plan for these contacts gives the forces the margin is derived from
+            first = opt.solve(G, J, w, self.mu_plan, self.tau_max, tau_offset=g_act)
+            f_prev = first.forces.reshape(-1) if first.feasible else np.tile([1.0, 0.0, 0.0], tc.n)
+        # seed 003, eq. 9.24: |tau| <= tau_max - delta tau, delta tau from the uncertainties
+        delta = torque_margin(G, J, f_prev, cmap, w[:3], self.tau_max, self.uncertainty)
+        f0 = np.zeros(3 * tc.n)
+        f0[0::3] = self.min_normal_n
+        sol, used, mu_used = None, 0.0, self.mu_plan
+        # smaller margins where the full ones leave no feasible forces: the torque margin, then the cones'
+        for share, mu in ((1.0, self.mu_plan), (0.5, self.mu_plan), (0.0, self.mu_plan), (0.0, self.mu_nominal)):
+            sol = opt.solve(G, J, w + G @ f0, mu, self.tau_max - share * delta, tau_offset=g_act + J.T @ f0)
+            if sol.feasible:
+                used, mu_used = share, mu
+                break
+        diag.update(
+            solve_time_s=time.perf_counter() - t0,
+            status="ok" if sol.feasible else "infeasible",
+            method="lp",
+            delta_tau_max_nm=float((used * delta).max()),
+            margin_share=used,
+            mu_plan=mu_used,
+        )
+        if not sol.feasible and not sol.relaxed:
+            if self.last_feasible is not None:
+                return self.last_feasible[1], diag
+            return None, diag
+        # an infeasible problem: its least-infeasible forces (cones kept, the residual wrench left to the
+        # stiffness) rather than the last plan, made for another load
+        f = sol.forces.reshape(-1) + f0
+        self.last_forces[key] = f.copy()
+        grip = 0.5 * float(f[0::3].sum())
+        diag["lp_sum_normal_n"] = 2.0 * grip
+        extra = max(0.0, target - grip) if target is not None else self._squeeze_share() * grip
+        unit = squeeze_force(G, self.mu_nominal, self.n_edges)
+        if unit is None:
+            unit = self.grip_internal_force(G, tc.n)
+            unit = unit / max(0.5 * float(unit[0::3].sum()), 1e-9)
+        # The grip falls by at most ``release_rate`` a step (a squeeze fills in what the plan dropped): a new vertex
+        # of the LP can hold the object with other contacts than the last, and a sudden release lets it slip.
+        floor = (1.0 - self.release_rate) * self._planned_grip_n
+        extra = max(extra, floor - grip)
+        if extra > 0:
+            f = f + extra * unit
+        self._planned_grip_n = 0.5 * float(f[0::3].sum())
+        diag["planned_sum_normal_n"] = float(f[0::3].sum())
+        diag["mean_normal_force_n"] = float(f[0::3].mean())
+        if self.track_forces:
+            # the inner loop: the integral of planned - sensed normal force, added to the command; it starts
+            # at the sensed forces (sensed - planned), so the hand passes from the closing grip to the plan smoothly
+            f = f.copy()
+            sensed = self._sensed_normal_forces(obs, tc, J, g_act)
+            if self.last_feasible is None:
+                self.tracker.start(tc.fingers, sensed - f[0::3])
+            f[0::3] += self.tracker.update(tc.fingers, f[0::3], sensed)
+        tau = J.T @ f + g_act
+        self.last_feasible = (key, tau)
+        return tau, diag
+
+    #: after the hand's gravity turns by more than ``turn_threshold_rad`` in a step (a pose change), the squeeze
+    #: share rises by ``transient_squeeze`` and decays back with time constant ``transient_s``
+    transient_squeeze = 0.5
+    #: share by which the planned grip (half the summed normal forces) may fall in a control step
+    release_rate = 0.15
+    transient_s = 0.15
+    turn_threshold_rad = np.deg2rad(2.0)
+
+    def _squeeze_share(self) -> float:
+        """The squeeze (share of the LP's grip) now: ``squeeze_fraction`` plus a transient after a pose change."""
+        g = self.gravity_now()
+        t = self.unwrapped.time_s
+        last = getattr(self, "_last_gravity", None)
+        if last is not None:
+            c = float(g @ last) / max(float(np.linalg.norm(g) * np.linalg.norm(last)), 1e-12)
+            if np.arccos(np.clip(c, -1.0, 1.0)) > self.turn_threshold_rad:
+                self._turned_at = t
+        self._last_gravity = g
+        since = t - getattr(self, "_turned_at", -np.inf)
+        return self.squeeze_fraction + self.transient_squeeze * float(np.exp(-since / self.transient_s))
+
+    #: a pad's reading is trusted where its centroid lies within this of the pad's centre (rad); farther out part of
+    #: the contact falls off the pad, which then reads too little
+    pad_trust_rad = np.deg2rad(20.0)
+
+    def _sensed_normal_forces(
+        self, obs: dict[str, np.ndarray], tc: TactileContacts, J: np.ndarray, g_act: np.ndarray
+    ) -> np.ndarray:
+        """Each contact's normal force as sensed: the pad's total where the contact is well on the pad, else the
+        force the finger's servos exert by the flexible-joint model, ``J_i^T f_i = K (theta_cmd - q) - g(q)``
+        (eq. 9.26; the hand's own joint-torque sensing)."""
+        sensed = np.asarray(tc.forces_n, dtype=float).copy()
+        _, theta, theta_dot = self.actuated_state(obs)
+        tau_m = self.motor_torques(theta, theta_dot)
+        centroids = np.asarray(obs["tactile_centroid"], dtype=float)
+        for k, finger in enumerate(tc.fingers):
+            if not self._off_pad(finger, centroids[finger]) and np.linalg.norm(centroids[finger]) > 0:
+                continue
+            if tau_m is None or sensed[k] <= 0:
+                continue
+            cols = self.act_finger == finger
+            jt = J[3 * k : 3 * k + 3][:, cols].T
+            f_k = np.linalg.lstsq(jt, (tau_m - g_act)[cols], rcond=None)[0]
+            sensed[k] = max(sensed[k], float(f_k[0]))
+        return sensed
+
+    def _restoring_force(self, obs: dict[str, np.ndarray], tc: TactileContacts) -> np.ndarray:
+        """A force (world, N) the contacts add to pull the object back to where the hold began (from the observed
+        object position, else the contacts' centroid: then only the drift relative to the fingers is seen)."""
+        if "object_pos" in obs:
+            centre = self.palm_pose[:3, :3] @ np.asarray(obs["object_pos"]) + self.palm_pose[:3, 3]
+        else:
+            centre = tc.points.mean(axis=0)
+        if self._hold_centre is None:
+            self._hold_centre = centre.copy()
+        velocity = np.zeros(3) if self._last_centre is None else (centre - self._last_centre) / self.unwrapped.dt
+        self._last_centre = centre
+        return self.hold_stiffness_n_per_m * (centre - self._hold_centre) + self.hold_damping_ns_per_m * velocity
+
+    #: a finger whose fingertip is within this of the object's surface (and that the pad does not feel) is
+    #: planned as a contact at the surface point nearest its fingertip (where the observation has the object's pose)
+    hover_gap_m = 0.003
+
+    def _pad_normals_where_degenerate(self, q: np.ndarray, tc: TactileContacts) -> TactileContacts:
+        """A contact whose centroid sits at the fingertip's centre (a noisy pad reading) has no direction: it is
+        taken at the pad's centre instead."""
+        bad = np.linalg.norm(tc.normals, axis=1) < 0.5
+        if not bad.any():
+            return tc
+        poses = self.kin.fingertip_poses(q, self.palm_pose)
+        normals, points = tc.normals.copy(), tc.points.copy()
+        for k in np.nonzero(bad)[0]:
+            finger = tc.fingers[k]
+            pad = self.hand.fingers[finger].pad
+            n_tip = np.asarray(pad.normal_tip if pad is not None else (1.0, 0.0, 0.0), dtype=float)
+            normals[k] = poses[finger, :3, :3] @ n_tip
+            points[k] = poses[finger, :3, 3] + self.hand.fingers[finger].tip_radius_m * normals[k]
+        return TactileContacts(tc.fingers, points, normals, tc.forces_n)
+
+    def _object_frame(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(world <- object rotation, object centre (world))`` from the observation, None where it has no pose."""
+        if "object_pos" not in obs or "object_quat" not in obs:
+            return None
+        rot_w = self.palm_pose[:3, :3]
+        return rot_w @ quat_to_mat(obs["object_quat"]), rot_w @ np.asarray(obs["object_pos"]) + self.palm_pose[:3, 3]
+
+    def _surface_contact(self, r_wo: np.ndarray, p_w: np.ndarray, tip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The object's surface point nearest a fingertip centre and the inward normal there (world)."""
+        local = r_wo.T @ (tip - p_w)
+        geo = ContactGeometry.for_points(self.obj, local[None])
+        return r_wo @ geo.project(local, 0) + p_w, -(r_wo @ np.asarray(geo.normal(local, 0)))
+
+    def _geometric_where_off_pad(
+        self, obs: dict[str, np.ndarray], q: np.ndarray, tc: TactileContacts
+    ) -> TactileContacts:
+        """Contacts whose pad centroid lies beyond :attr:`pad_trust_rad` from the pad's centre: the pad sees only
+        part of them and its centroid is pulled to its rim, so where the observation has the object's pose the
+        contact is taken where the fingertip meets the object's surface instead."""
+        frame = self._object_frame(obs)
+        if frame is None or tc.n == 0:
+            return tc
+        centroids = np.asarray(obs["tactile_centroid"], dtype=float)
+        tips = self.kin.fingertip_positions(q, self.palm_pose)
+        points, normals, changed = tc.points.copy(), tc.normals.copy(), False
+        for k, finger in enumerate(tc.fingers):
+            if not self._off_pad(finger, centroids[finger]):
+                continue
+            points[k], normals[k] = self._surface_contact(*frame, tips[finger])
+            changed = True
+        return TactileContacts(tc.fingers, points, normals, tc.forces_n) if changed else tc
+
+    def _off_pad(self, finger: int, centroid: np.ndarray) -> bool:
+        pad = self.hand.fingers[finger].pad
+        norm = float(np.linalg.norm(centroid))
+        if pad is None or norm == 0:
+            return False
+        c = float(centroid @ np.asarray(pad.normal_tip)) / norm
+        return bool(np.arccos(np.clip(c, -1.0, 1.0)) > self.pad_trust_rad)
+
+    def _with_hovering(self, obs: dict[str, np.ndarray], q: np.ndarray, tc: TactileContacts) -> TactileContacts:
+        """``tc`` plus the fingers hovering on the object (:attr:`hover_gap_m`), as contacts sensing 0 N.
+
+        The LP's least forces leave some fingers unloaded; the inner loop then holds them just on the surface,
+        where the pads feel nothing. Planned as contacts, the LP can load them again when the load turns (the
+        inner loop presses them in); otherwise the plan would have the touching fingers alone.
+        """
+        if self.hover_gap_m <= 0 or "object_pos" not in obs or "object_quat" not in obs:
+            return tc
+        rot_w = self.palm_pose[:3, :3]
+        r_wo = rot_w @ quat_to_mat(obs["object_quat"])
+        p_w = rot_w @ np.asarray(obs["object_pos"]) + self.palm_pose[:3, 3]
+        tips = self.kin.fingertip_positions(q, self.palm_pose)
+        fingers, points, normals = list(tc.fingers), list(tc.points), list(tc.normals)
+        forces = list(tc.forces_n)
+        for k in range(self.n_fingers):
+            if k in fingers:
+                continue
+            local = r_wo.T @ (tips[k] - p_w)
+            gap = float(self.obj.surface_distance(local)[0]) - self.hand.fingers[k].tip_radius_m
+            if gap > self.hover_gap_m:
+                continue
+            geo = ContactGeometry.for_points(self.obj, local[None])
+            n_out = np.asarray(geo.normal(local, 0))
+            fingers.append(k)
+            points.append(r_wo @ geo.project(local, 0) + p_w)
+            normals.append(-(r_wo @ n_out))
+            forces.append(0.0)
+        if len(fingers) == tc.n:
+            return tc
+        order = np.argsort(fingers)
+        return TactileContacts(
+            np.asarray(fingers)[order],
+            np.asarray(points)[order],
+            np.asarray(normals)[order],
+            np.asarray(forces)[order],
+        )
+
+    def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+        if self.last_feasible is not None:
+            self.close_speed = self.hold_close_speed  # a finger that lost touch closes on slowly
+        self.closing_step(obs)
+        target = None
+        if self.regulate_grip and "goal" in obs:
+            target = float(np.asarray(obs["goal"]).ravel()[0])
+        tau, diag = self._plan(obs, target)
+        self.diagnostics = diag
+        if tau is not None and diag.get("status") == "ok":
+            self.touched[self.planned_fingers] = True  # hovering fingers are commanded by the plan, not closed on
+        action = self.blended_action(obs, tau)
+        self.unwrapped.set_policy_diagnostics(diag)
+        return action
