@@ -46,8 +46,13 @@ Common ``info`` keys:
     ``dropped``; ``action_clipped``, ``action_clipped_total``; ``reward_<term>`` for every
     reward term (the reward is exactly their sum); with ``quality_info`` (default) the grasp
     quality ``force_closure``, ``epsilon``, ``epsilon_error_bound``, ``friction_margin`` (N) of
-    :mod:`dexgym.envs.quality`; when an expert acts, ``expert_solve_time_s``, ``expert_status``
-    and its other diagnostics.
+    :mod:`dexgym.envs.quality`; ``expert_solve_time_s`` (s) and ``expert_status`` of the expert
+    that chose the step's action (NaN and ``"none"`` when no expert reported; its other diagnostics
+    are in ``expert.diagnostics``).
+
+    Every key a step returns is also in the ``info`` of ``reset`` (``reward_<term>`` 0.0 there, the
+    expert keys NaN / ``"none"``), and reset's keys are in every step's, so the keys never change
+    within an episode (Minari's ``DataCollector(record_infos=True)`` needs that).
 """
 
 from __future__ import annotations
@@ -99,6 +104,23 @@ def _action_transform(
     if not (np.all(np.isfinite(offset)) and np.all(np.isfinite(matrix))):
         raise ValueError(f"hand {hand.name!r}: action_transform returned non-finite values")
     return offset, matrix, np.linalg.pinv(matrix)
+
+
+#: The expert keys of every ``info`` (reset and step), when no expert reported: solve time (s), status.
+EXPERT_INFO_DEFAULTS: dict[str, Any] = {"expert_solve_time_s": math.nan, "expert_status": "none"}
+
+
+def expert_info(diagnostics: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``info`` keys of an expert's diagnostics: ``expert_solve_time_s`` and ``expert_status`` only.
+
+    Experts report other diagnostics only on some steps; keeping them out of ``info`` keeps its keys fixed.
+    """
+    out = dict(EXPERT_INFO_DEFAULTS)
+    if "solve_time_s" in diagnostics:
+        out["expert_solve_time_s"] = float(diagnostics["solve_time_s"])
+    if "status" in diagnostics:
+        out["expert_status"] = str(diagnostics["status"])
+    return out
 
 
 class DexHandEnv(gym.Env):
@@ -478,7 +500,7 @@ class DexHandEnv(gym.Env):
         self._ref_object_list = self._ref_object_pos.tolist()
         self._update_contacts()
         self._after_reset()
-        return self._observation(), self._info(reward_terms={}, clipped=0)
+        return self._observation(), self._info(reward_terms=dict.fromkeys(self.reward_weights, 0.0), clipped=0)
 
     def _start_episode(self, options: dict | None) -> None:
         """The episode's initial state, drawn from ``np_random``: mass, object pose, open hand, tactile
@@ -539,8 +561,7 @@ class DexHandEnv(gym.Env):
         terminated = bool(self._terminated())
         info = self._info(reward_terms=terms, clipped=n_clipped)
         if self._policy_diagnostics:
-            for k, v in self._policy_diagnostics.items():
-                info[f"expert_{k}"] = v
+            info.update(expert_info(self._policy_diagnostics))
             self._policy_diagnostics = {}
         return self._observation(), reward, terminated, False, info
 
@@ -649,6 +670,7 @@ class DexHandEnv(gym.Env):
             "dropped": self._dropped,
             "action_clipped": clipped,
             "action_clipped_total": self._clipped_total,
+            **EXPERT_INFO_DEFAULTS,
         }
         if self._quality is not None:
             info.update(self._quality(self.data.sensordata, self.data.xipos[self.scene.object_body]))

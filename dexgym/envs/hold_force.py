@@ -134,7 +134,7 @@ class HoldForceEnv(DexHandEnv):
     ``grasp_qp`` expert closes on it from the hand's preshape for the object (``HandModel.for_object``)
     (tactile closing, thumb first, then the seed-000 force QP
     with an in-cone squeeze) for 1 s; the support then drops away and the grasp holds alone for
-    0.2 s. ``info["settle_action"]`` (at reset) is the action the settle ended with. Should a
+    0.2 s. ``info["settle_action"]`` (every step of the episode) is the action the settle ended with. Should a
     drawn pose not settle (the object moves over 1 cm or fewer than two fingertips hold it), another is
     drawn (up to ``settle_attempts``). The settle simulates 1.3 s (60-70 ms of CPU a reset here); for
     reinforcement learning, ``start_cache=K`` reuses K settled starts instead: a reset draws an
@@ -172,7 +172,7 @@ class HoldForceEnv(DexHandEnv):
     ``action_rate`` = -w * mean squared action change.
 
     Extra info: ``grip_target``, ``grip_error``, ``mass_factor``, ``external_force`` (world, N),
-    ``carry_offset`` (world, m), ``turn_angle`` (rad), ``settle_action`` (at reset).
+    ``carry_offset`` (world, m), ``turn_angle`` (rad), ``settle_action`` (the reset's settle action, in every ``info``).
 
     Physics: the scene runs MuJoCo's no-slip pass (``noslip``; :data:`dexgym.scene.NOSLIP_ITERATIONS`),
     so a grasp inside its friction cones holds still and ``slip`` means a cone was exceeded: MuJoCo's
@@ -505,7 +505,6 @@ class HoldForceEnv(DexHandEnv):
             "carry_offset": dr.carry_offset(t),
             "turn_angle": dr.turn_angle_at(t),
             "max_displacement": self._max_displacement,
+            "settle_action": self._settle_action.copy(),
         }
-        if self._step_count == 0:
-            info["settle_action"] = self._settle_action.copy()
         return info

@@ -61,7 +61,8 @@ class InHandEnv(DexHandEnv):
     ``settle_s`` = 0.25 s under gravity. A synergy hand (``hand="dlr_hit2_synergy"``) is settled by the
     NLP restricted to its synergy subspace, so its first action already holds. Should the grasp not
     hold (the object moves over 5 mm or the thumb and two fingers do not all touch) another pose is
-    drawn (up to ``settle_attempts``). ``info["settle_action"]`` (at reset) is the action that holds it.
+    drawn (up to ``settle_attempts``). ``info["settle_action"]`` (in every ``info`` of the episode) is
+    the action that holds it.
 
     **Command** (``obs["goal"]``, palm = wrist frame, relative to the settled pose):
     ``goal[0:3]`` the displacement (m), ``goal[3:6]`` rotation angles (rad) about the palm x, y, z axes
@@ -370,10 +371,9 @@ class InHandEnv(DexHandEnv):
             "slip_distance_m": self._slip_distance,
             "n_tip_contacts": self._n_tips,
             "thumb_contact": self._thumb,
+            "settle_action": self._settle_action.astype(np.float32).copy(),
+            "settle_attempts": self._settle_tries,
         }
-        if self._step_count == 0:
-            info["settle_action"] = self._settle_action.astype(np.float32).copy()
-            info["settle_attempts"] = self._settle_tries
         return info
 
     def __getstate__(self) -> dict:

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from dexgym.envs.base import EXPERT_INFO_DEFAULTS
 from dexgym.hands.builder import CONTROL_MODES
 from dexgym.sdh2.hand import DEG, two_finger_view
 from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
@@ -90,7 +91,9 @@ class TactileTwoFingerEnv(gym.Env):
     drift); the true values come from the solver's contacts, the expert's from the tactile pads; ``grasped``
     (both pads touch); ``object_displacement`` (m); ``dropped``; ``action_clipped``,
     ``action_clipped_total``; ``object_family``; ``time_s``; ``reward_<term>`` (the reward is their
-    sum); at reset ``grasp_action`` (the action that holds the blind grasp).
+    sum); ``grasp_action`` (the action that holds the blind grasp); ``expert_solve_time_s`` (NaN) and
+    ``expert_status`` (``"none"``), as in the five-finger envs. Reset's ``info`` has the same keys
+    (``reward_<term>`` 0.0), so they never change within an episode.
 
     **Termination**: dropped -- the object moved more than 3 cm from its grasp position, or neither
     pad has touched it for 5 steps (after the grasp was made). Truncation at the registered episode
@@ -495,9 +498,7 @@ class TactileTwoFingerEnv(gym.Env):
         self.tactile.reset(self.np_random)  # the latency buffer starts from the grasp
         self._update()
         self._reset_task(options)
-        info = self._info({}, 0)
-        info["grasp_action"] = self._grasp_action.copy()
-        return self._observation(), info
+        return self._observation(), self._info(dict.fromkeys(self.reward_weights, 0.0), 0)
 
     def _set_references(self) -> None:
         sc, d = self.scene, self.data
@@ -632,6 +633,8 @@ class TactileTwoFingerEnv(gym.Env):
             "action_clipped_total": self._clipped_total,
             "object_family": self.object.family if self.object is not None else "",
             "time_s": self.time_s,
+            "grasp_action": self._grasp_action.copy(),
+            **EXPERT_INFO_DEFAULTS,
         }
         for k, v in reward_terms.items():
             info[f"reward_{k}"] = v
