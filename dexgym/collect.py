@@ -3,12 +3,16 @@
     python -m dexgym.collect --env dexgym/Grasp-v0 --expert grasp_qp --episodes 100 --out datasets/grasp_qp
 
 ``--episodes`` is the number of episodes the dataset should hold: an existing dataset of the
-same env and kwargs at ``--out`` is resumed and topped up (a folder holding anything else is
-refused). Every finished episode is on disk and readable by ``LeRobotDataset`` the moment it
-ends, so a killed collection loses at most the episode in progress (with ``--num-envs N``, the up
-to N episodes in progress); run the same command again to continue. ``--only-success`` keeps
+same env, kwargs and expert at ``--out`` is resumed and topped up (a folder holding anything else
+is refused). Every finished episode is on disk and readable by ``LeRobotDataset`` the moment it
+ends, and it is saved exactly once: a collection killed at any point -- also while it saves --
+loses at most the episode(s) in progress and never keeps one twice (:mod:`dexgym.data.journal`);
+run the same command again to continue (or ``--recover`` to only repair the folder). Ctrl-C stops
+after the episode in progress (a second Ctrl-C stops at once). ``--only-success`` keeps
 successful episodes only (at most ``--max-attempts`` episodes are tried). Env kwargs:
 ``--set object=bottle --set control=torque`` (values parsed as JSON when possible).
+``--camera NAME`` (repeatable) adds ``observation.images.NAME`` rendered by MuJoCo (``MUJOCO_GL=egl``
+when headless; ``--image-size H W``).
 
 ``--num-envs N`` (N > 1) collects N episodes at once through the native vector env
 (:mod:`dexgym.vector`: one ``mujoco.batch`` for the N simulations, N expert instances): the
@@ -25,8 +29,12 @@ expert, running alongside, labels its states). BC trains on ``action.expert``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import signal
 import sys
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +74,9 @@ def collect(
     action_noise: float = 0.0,
     action_noise_rho: float = 0.9,
     executor: str | Path | None = None,
+    cameras: tuple[str, ...] | list[str] = (),
+    image_size: tuple[int, int] = (96, 96),
+    stop: threading.Event | None = None,
 ) -> dict[str, Any]:
     """Run ``expert`` on ``env_id`` until the dataset at ``out`` holds ``episodes`` episodes.
 
@@ -84,7 +95,11 @@ def collect(
     (The expert's own state -- closing progress, filters -- evolves on those observations, as when it
     acts.) With ``action_noise`` the noise is added to the executor's action.
 
-    Returns a summary: episodes saved, attempts, successes, dataset path.
+    ``cameras``: MuJoCo cameras recorded as ``observation.images.<camera>`` of ``image_size``
+    (height, width) pixels. ``stop``: an event that, once set, ends the collection after the
+    episode in progress (the CLI sets it on Ctrl-C).
+
+    Returns a summary: episodes saved, attempts, successes, dataset path, whether it was stopped.
     """
     from dexgym.data.recorder import RecordEpisodes
 
@@ -101,9 +116,12 @@ def collect(
     noise = _ActionNoise(action_noise, action_noise_rho) if action_noise > 0 else None
     if executor is not None and num_envs > 1:
         raise ValueError(f"executor={str(executor)!r} needs num_envs=1 (got {num_envs}): DAgger runs one env")
+    if cameras and num_envs > 1:
+        raise ValueError(f"cameras={list(cameras)} need num_envs=1 (got {num_envs}): the vector env does not render")
+    stop = stop or threading.Event()
     if num_envs > 1:
         args = (env_id, expert, episodes, out, env_kwargs, expert_config, seed, only_success, max_attempts, progress)
-        return _collect_vector(*args, num_envs, noise)
+        return _collect_vector(*args, num_envs, noise, stop)
     env = gym.make(env_id, **(env_kwargs or {}))
     policy = make_expert(expert, env, **(expert_config or {}))
     learner = None
@@ -121,6 +139,8 @@ def collect(
         diagnostics=lambda: policy.diagnostics,
         only_success=only_success,
         base_seed=seed,
+        cameras=tuple(cameras),
+        image_size=image_size,
     )
     start = rec.num_episodes
     todo = max(0, episodes - start)
@@ -131,7 +151,7 @@ def collect(
 
         bar = tqdm(total=episodes, initial=start, desc=f"{expert} on {env_id}", unit="ep")
     attempts = successes = 0
-    while rec.num_episodes < episodes and attempts < limit:
+    while rec.num_episodes < episodes and attempts < limit and not stop.is_set():
         obs, info = rec.reset()
         policy.reset(rec._seed)
         if noise is not None:
@@ -161,15 +181,45 @@ def collect(
             bar.refresh()
     if bar is not None:
         bar.close()
-    env.close()
+    rec.close()
+    return _summary(out, rec.num_episodes, start, attempts, successes, stop)
+
+
+def _summary(out: str | Path, saved: int, start: int, attempts: int, successes: int, stop: threading.Event) -> dict:
     return {
         "dataset": str(Path(out)),
-        "episodes": rec.num_episodes,
-        "new_episodes": rec.num_episodes - start,
+        "episodes": saved,
+        "new_episodes": saved - start,
         "attempts": attempts,
         "successes": successes,
         "success_rate": successes / attempts if attempts else float("nan"),
+        "stopped": stop.is_set(),
     }
+
+
+@contextlib.contextmanager
+def stop_on_sigint(stop: threading.Event) -> Iterator[None]:
+    """Ctrl-C sets ``stop`` (the collection ends after the episode in progress); a second one interrupts."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        if stop.is_set():
+            raise KeyboardInterrupt
+        stop.set()
+        print(
+            "\nCtrl-C: stopping after the episode in progress (every finished episode is saved); "
+            "press Ctrl-C again to stop now",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 class _ActionNoise:
@@ -215,8 +265,10 @@ def _collect_vector(
     progress: bool,
     num_envs: int,
     noise: _ActionNoise | None = None,
+    stop: threading.Event | None = None,
 ) -> dict[str, Any]:
     """:func:`collect` with ``num_envs`` simulations in one native vector env."""
+    stop = stop or threading.Event()
     from dexgym.envs import VECTOR_ENTRY_POINTS
     from dexgym.vector.experts import BatchedExpert
     from dexgym.vector.record import RecordVectorEpisodes
@@ -251,7 +303,7 @@ def _collect_vector(
     attempts = successes = started = 0
 
     def wanted() -> int:  # recorded episodes still to start
-        if rec.num_episodes >= episodes:
+        if rec.num_episodes >= episodes or stop.is_set():
             return 0
         return max(0, min(episodes - rec.num_episodes - int(rec.recording.sum()), limit - started))
 
@@ -298,21 +350,14 @@ def _collect_vector(
     if bar is not None:
         bar.close()
     venv.close()
-    env.close()
-    return {
-        "dataset": str(Path(out)),
-        "episodes": rec.num_episodes,
-        "new_episodes": rec.num_episodes - start,
-        "attempts": attempts,
-        "successes": successes,
-        "success_rate": successes / attempts if attempts else float("nan"),
-    }
+    rec.writer.close()
+    return _summary(out, rec.num_episodes, start, attempts, successes, stop)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--env", required=True, help=f"env id, one of {sorted(dexgym.ENV_SPECS)}")
-    parser.add_argument("--expert", required=True, help="expert name (see dexgym.experts.expert_names())")
+    parser.add_argument("--env", help=f"env id, one of {sorted(dexgym.ENV_SPECS)}")
+    parser.add_argument("--expert", help="expert name (see dexgym.experts.expert_names())")
     parser.add_argument("--episodes", type=int, default=100, help="episodes the dataset should hold")
     parser.add_argument("--out", required=True, help="dataset folder (created, or resumed if it holds this dataset)")
     parser.add_argument("--seed", type=int, default=0, help="episode k is reset with seed + k")
@@ -335,33 +380,72 @@ def main(argv: list[str] | None = None) -> int:
         "--executor",
         default=None,
         metavar="MODEL",
-        help="DAgger collection: this BC (.pt) or SB3 (.zip) policy acts, the expert labels (action.expert)",
+        help="DAgger collection: this BC (.pt) or SB3 (.zip) policy acts, the expert labels (action)",
+    )
+    parser.add_argument(
+        "--camera", action="append", default=[], metavar="NAME", help="record observation.images.NAME (MuJoCo camera)"
+    )
+    parser.add_argument("--image-size", type=int, nargs=2, default=(96, 96), metavar=("H", "W"), help="camera pixels")
+    parser.add_argument(
+        "--recover", action="store_true", help="only repair --out after a killed collection (no --env/--expert needed)"
     )
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
+    if args.recover:
+        from dexgym.data.recorder import recover
+
+        try:
+            print(f"{args.out}: {recover(args.out, log=None)}")
+        except (ValueError, OSError) as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+        return 0
+    if not args.env or not args.expert:
+        parser.error("--env and --expert are required (except with --recover)")
+    stop = threading.Event()
     try:
         if args.expert not in expert_names():
             raise ValueError(f"--expert {args.expert!r} is not a known expert; expected one of {expert_names()}")
-        summary = collect(
-            args.env,
-            args.expert,
-            args.episodes,
-            args.out,
-            env_kwargs=parse_assignments(args.set),
-            expert_config=parse_assignments(args.expert_set, "--expert-set"),
-            seed=args.seed,
-            only_success=args.only_success,
-            max_attempts=args.max_attempts,
-            progress=not args.no_progress,
-            num_envs=args.num_envs,
-            action_noise=args.action_noise,
-            action_noise_rho=args.action_noise_rho,
-            executor=args.executor,
-        )
+        with stop_on_sigint(stop):
+            summary = collect(
+                args.env,
+                args.expert,
+                args.episodes,
+                args.out,
+                env_kwargs=parse_assignments(args.set),
+                expert_config=parse_assignments(args.expert_set, "--expert-set"),
+                seed=args.seed,
+                only_success=args.only_success,
+                max_attempts=args.max_attempts,
+                progress=not args.no_progress,
+                num_envs=args.num_envs,
+                action_noise=args.action_noise,
+                action_noise_rho=args.action_noise_rho,
+                executor=args.executor,
+                cameras=tuple(args.camera),
+                image_size=tuple(args.image_size),
+                stop=stop,
+            )
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # e.g. the disk filled up or the folder vanished while writing
+        print(f"error: writing {args.out} failed: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(
+            f"interrupted: the episode in progress was dropped; every finished episode is in {args.out} "
+            "(run the same command to continue)",
+            file=sys.stderr,
+        )
+        return 130
     print(json.dumps(summary, indent=2))
+    if summary["stopped"]:
+        print(
+            f"stopped by Ctrl-C after {summary['episodes']} episodes (run the same command to continue)",
+            file=sys.stderr,
+        )
+        return 130
     return 0
 
 

@@ -9,7 +9,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from dexgym.data.features import TACTILE_KEY, flatten_state
+from dexgym.data.features import OBS_ENV_STATE, OBS_STATE, TACTILE_KEY, DatasetLayout
 from dexgym.data.recorder import VIDEO_BACKEND, read_metadata
 
 
@@ -20,8 +20,9 @@ class ReplayReport:
     Attributes:
         episode: episode index.
         n_frames: frames replayed.
-        max_state_error: largest |recorded - replayed| over ``observation.state``.
-        max_tactile_error: the same over ``observation.tactile`` (N).
+        max_state_error: largest |recorded - replayed| over ``observation.state`` and
+            ``observation.environment_state``.
+        max_tactile_error: the same over the ``observation.tactile.<finger>`` taxels (N).
         max_qpos_error: the same over the simulator positions.
         initial_state_matched: the reset with the recorded seed reproduced frame 0's state
             (if not, the recorded state was set and the replay went on from it).
@@ -47,7 +48,11 @@ def _episode_frames(dataset: Any, episode: int) -> dict[str, np.ndarray]:
     if idx.size == 0:
         raise ValueError(f"episode={episode} is not in the dataset (it has {dataset.num_episodes} episodes)")
     rows = hf.select(idx.tolist()).with_format("numpy")
-    cols = [c for c in rows.column_names if c.startswith(("observation.", "action", "sim.", "next.", "episode_seed"))]
+    cols = [
+        c
+        for c in rows.column_names
+        if c.startswith(("observation.", "action", "sim.", "next.", "episode_seed")) and ".images." not in c
+    ]
     return {c: np.asarray(rows[c]) for c in cols}
 
 
@@ -56,7 +61,7 @@ def replay(dataset: str | Path | Any, episode: int) -> ReplayReport:
 
     The environment is rebuilt from ``meta/dexgym.json`` (id and kwargs), reset with the
     episode's recorded seed (which redraws the same randomisation), checked against the recorded
-    initial simulator state, and stepped with the recorded actions.
+    initial simulator state, and stepped with the executed actions (``sim.action``).
 
     Args:
         dataset: a dataset folder or a loaded ``LeRobotDataset``.
@@ -71,7 +76,9 @@ def replay(dataset: str | Path | Any, episode: int) -> ReplayReport:
     else:
         root = Path(dataset.root)
         meta = read_metadata(root)
+    layout = DatasetLayout.from_metadata(meta)
     frames = _episode_frames(dataset, episode)
+    recorded = layout.observation_dict(frames)
     env = gym.make(meta["env_id"], **meta["env_kwargs"])
     seed = int(frames["episode_seed"][0].ravel()[0])
     obs, _ = env.reset(seed=seed)
@@ -87,17 +94,19 @@ def replay(dataset: str | Path | Any, episode: int) -> ReplayReport:
         import mujoco
 
         mujoco.mj_forward(u.model, u.data)
-    n = len(frames["action"])
+    executed = frames["sim.action"]
+    n = len(executed)
     err_state = err_tactile = err_qpos = err_reward = 0.0
     per_frame = []
     for t in range(n):
-        e = float(np.max(np.abs(flatten_state(env, obs) - frames["observation.state"][t])))
-        if TACTILE_KEY in obs and "observation.tactile" in frames:
-            err_tactile = max(err_tactile, float(np.max(np.abs(obs[TACTILE_KEY] - frames["observation.tactile"][t]))))
+        now = layout.observation_frame(obs)
+        e = max(float(np.max(np.abs(now[k] - frames[k][t]))) for k in (OBS_STATE, OBS_ENV_STATE))
+        if layout.fingers:
+            err_tactile = max(err_tactile, float(np.max(np.abs(obs[TACTILE_KEY] - recorded[TACTILE_KEY][t]))))
         err_qpos = max(err_qpos, float(np.max(np.abs(u.data.qpos - frames["sim.qpos"][t]))))
         err_state = max(err_state, e)
         per_frame.append(e)
-        obs, reward, term, trunc, _ = env.step(frames["action"][t])
+        obs, reward, term, trunc, _ = env.step(executed[t])
         err_reward = max(err_reward, abs(float(reward) - float(frames["next.reward"][t].ravel()[0])))
         if (term or trunc) and t < n - 1:
             break
