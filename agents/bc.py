@@ -1,15 +1,17 @@
 """Behaviour cloning from a dexgym LeRobot dataset: an MLP policy with observation normalisation.
 
-Inputs: ``observation.state`` normalised per dimension with the dataset's own statistics
-(``meta/stats.json``, LeRobot's mean/std), and optionally ``observation.tactile`` flattened and
-divided by one scale (LeRobot's stats treat the last tactile axis as channels, so a single
-robust scale -- the 99th percentile of the training readings -- keeps the taxels comparable).
-Output: the normalised action in [-1, 1] (tanh head), trained with mean squared error against the
-expert's own action (``action.expert``; with DART-collected data, ``--action-noise``, the states
-follow the noisy executed actions while the label stays the expert's).
+Inputs: ``observation.state`` and ``observation.environment_state`` (one vector) normalised per
+dimension with the training frames' mean/std, and optionally the taxels of every
+``observation.tactile.<finger>`` (the (fingers, rows, cols) grid, flattened) divided by one scale
+(a single robust scale -- the 99th percentile of the training readings -- keeps the taxels
+comparable and silent taxels at zero). Output: the normalised action in [-1, 1] (tanh head), trained
+with mean squared error against the dataset's ``action`` -- the expert's own action (with
+DART-collected data, ``--action-noise``, the states follow the noisy executed actions, ``sim.action``,
+while the label stays the expert's).
 
 The checkpoint (``policy.pt``) holds the weights, the model config, the normalisation and the
-env id/kwargs together, so :func:`load_bc_policy` rebuilds a ready policy from the file alone.
+env id/kwargs together -- tensors and plain data only, so :func:`load_bc_policy` rebuilds a ready
+policy from the file alone with ``torch.load(weights_only=True)`` (an untrusted file cannot run code).
 """
 
 from __future__ import annotations
@@ -25,7 +27,10 @@ import torch
 from torch import nn
 
 from agents.config import BcConfig, BcModelConfig
+from dexgym.data.features import OBS_ENV_STATE, OBS_STATE, TACTILE_KEY, DatasetLayout
 from dexgym.data.recorder import VIDEO_BACKEND, read_metadata
+
+CHECKPOINT_FORMATS = ("dexgym-bc-v1", "dexgym-bc-v2")
 
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 
@@ -74,9 +79,15 @@ class MlpPolicyNet(nn.Module):
 def load_frames(root: str | Path | list[str | Path], only_success: bool) -> dict[str, Any]:
     """All frames of a dexgym dataset as numpy arrays (optionally successful episodes only).
 
-    ``root`` may list several datasets of the same env and state layout (e.g. clean and DART-collected
-    demonstrations): their frames are concatenated, episode indices offset so they stay distinct, and
-    the state statistics pooled over all of them.
+    Returns ``policy_input`` (N, n): ``observation.state`` then ``observation.environment_state``;
+    ``obs``: every observation key of the env, (N, *shape); ``observation.tactile`` (N, fingers, rows,
+    cols) if the dataset has taxels; ``label`` (the dataset's ``action``: the expert's), ``action``
+    (executed, ``sim.action``), ``episode_index``, ``next.reward``, ``next.terminated``; ``stats``
+    (mean/std of ``policy_input`` over the kept frames), ``meta`` and ``episodes`` (kept indices).
+
+    ``root`` may list several datasets of the same env and observation layout (e.g. clean and
+    DART-collected demonstrations): their frames are concatenated, episode indices offset so they stay
+    distinct, and the statistics pooled over all of them.
     """
     if isinstance(root, list | tuple):
         if not root:
@@ -85,53 +96,69 @@ def load_frames(root: str | Path | list[str | Path], only_success: bool) -> dict
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     meta = read_metadata(root)
-    ds = LeRobotDataset("dexgym/local", root=root, video_backend=VIDEO_BACKEND)
+    layout = DatasetLayout.from_metadata(meta)
+    ds = LeRobotDataset(meta.get("repo_id", "dexgym/local"), root=root, video_backend=VIDEO_BACKEND)
     hf = ds.hf_dataset.with_format("numpy")
-    cols = {
-        c: np.asarray(hf[c]) for c in ("observation.state", "action", "episode_index", "next.reward", "next.terminated")
-    }
-    # The label to clone: the expert's own action. Datasets collected with --action-noise (DART)
-    # executed a perturbed action; ``action.expert`` holds the noise-free one (older datasets: ``action``).
-    if "action.expert" in hf.column_names:
-        cols["label"] = np.asarray(hf["action.expert"])
-    else:
-        cols["label"] = cols["action"]
-    if "observation.tactile" in hf.column_names:
-        cols["observation.tactile"] = np.asarray(hf["observation.tactile"], dtype=np.float32)
+    names = [OBS_STATE, OBS_ENV_STATE, *layout.tactile_features, "action", "sim.action"]
+    names += ["episode_index", "next.reward", "next.terminated"]
+    raw = {c: np.asarray(hf[c]) for c in names}
     keep_eps = np.array([e["index"] for e in meta["episodes"] if (e["success"] or not only_success)], dtype=np.int64)
-    mask = np.isin(cols["episode_index"].ravel(), keep_eps)
-    out = {k: v[mask] for k, v in cols.items()}
-    out["stats"] = ds.meta.stats
+    mask = np.isin(raw["episode_index"].ravel(), keep_eps)
+    raw = {k: v[mask] for k, v in raw.items()}
+    obs = layout.observation_dict(raw)
+    out: dict[str, Any] = {
+        "policy_input": np.concatenate([raw[OBS_STATE], raw[OBS_ENV_STATE]], axis=1).astype(np.float32),
+        "label": raw["action"].astype(np.float32),
+        "action": raw["sim.action"].astype(np.float32),
+        "episode_index": raw["episode_index"],
+        "next.reward": raw["next.reward"],
+        "next.terminated": raw["next.terminated"],
+    }
+    if TACTILE_KEY in obs:
+        out["observation.tactile"] = obs[TACTILE_KEY].astype(np.float32)
+    out["obs"] = obs
+    out["stats"] = _input_stats(out["policy_input"])
     out["meta"] = meta
+    out["input_keys"] = [*layout.state_keys, *layout.env_state_keys]
     out["episodes"] = keep_eps
     return out
 
 
+def _input_stats(x: np.ndarray) -> dict[str, np.ndarray]:
+    x = x.astype(np.float64)
+    if not len(x):
+        return {"mean": np.zeros(x.shape[1]), "std": np.ones(x.shape[1])}
+    return {"mean": x.mean(axis=0), "std": x.std(axis=0)}
+
+
 def _merge(parts: list[dict[str, Any]], roots: list[str]) -> dict[str, Any]:
-    """Concatenate :func:`load_frames` results of several datasets of one env and state layout."""
+    """Concatenate :func:`load_frames` results of several datasets of one env and observation layout."""
     first = parts[0]["meta"]
     for part, root in zip(parts[1:], roots[1:], strict=True):
         m = part["meta"]
-        for key in ("env_id", "state_keys", "state_names"):
+        for key in ("env_id", "observation_layout"):
             if m.get(key) != first.get(key):
                 raise ValueError(
                     f"dataset {root}: {key} = {m.get(key)!r} differs from {roots[0]}'s {first.get(key)!r}; "
                     "datasets trained on together must share the env and its observation layout"
                 )
     arrays = [k for k, v in parts[0].items() if isinstance(v, np.ndarray) and k != "episodes"]
-    common = [k for k in arrays if all(k in p for p in parts)]
     out: dict[str, Any] = {}
     offset = 0
-    episodes, chunks = [], {k: [] for k in common}
+    episodes, chunks = [], {k: [] for k in arrays}
+    obs_chunks: dict[str, list[np.ndarray]] = {k: [] for k in parts[0]["obs"]}
     for part in parts:
-        for k in common:
+        for k in arrays:
             chunks[k].append(part[k] + offset if k == "episode_index" else part[k])
+        for k in obs_chunks:
+            obs_chunks[k].append(part["obs"][k])
         episodes.append(part["episodes"] + offset)
         offset += int(max(part["episode_index"].max(initial=-1), part["episodes"].max(initial=-1))) + 1
     out = {k: np.concatenate(v) for k, v in chunks.items()}
-    state = out["observation.state"].astype(np.float64)
-    out["stats"] = {"observation.state": {"mean": state.mean(axis=0), "std": state.std(axis=0)}}
+    out["obs"] = {k: np.concatenate(v) for k, v in obs_chunks.items()}
+    out["stats"] = _input_stats(out["policy_input"])
     out["meta"] = first
+    out["input_keys"] = parts[0]["input_keys"]
     out["episodes"] = np.concatenate(episodes)
     return out
 
@@ -165,15 +192,15 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
     val_eps = set(eps[:n_val].tolist())
     ep_idx = data["episode_index"].ravel()
     val_mask = np.isin(ep_idx, list(val_eps))
-    state = data["observation.state"].astype(np.float32)
-    action = data["label"].astype(np.float32)
+    state = data["policy_input"]
+    action = data["label"]
     n_state = state.shape[1]
     if cfg.model.use_prev_action:
         state = np.concatenate([state, previous_actions(action, ep_idx)], axis=1)
     use_tactile = cfg.model.use_tactile and "observation.tactile" in data
     tactile = data["observation.tactile"] if use_tactile else np.zeros((len(state), 0), np.float32)
     n_tactile = int(np.prod(tactile.shape[1:])) if use_tactile else 0
-    stats = data["stats"]["observation.state"]
+    stats = data["stats"]
     train_tac = tactile[~val_mask]
     tactile_scale = float(np.quantile(train_tac, 0.99)) if use_tactile and train_tac.size else 1.0
     net = MlpPolicyNet(
@@ -216,14 +243,14 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
             log(f"epoch {epoch + 1:4d}/{cfg.training.epochs}  train mse {total / n:.5f}  val mse {val:.5f}")
     meta = data["meta"]
     checkpoint = {
-        "format": "dexgym-bc-v1",
+        "format": "dexgym-bc-v2",
         "state_dict": net.state_dict(),
         "model": asdict(cfg.model),
         "n_state": int(n_state),
         "n_tactile": n_tactile,
         "n_action": int(action.shape[1]),
         "tactile_scale": tactile_scale,
-        "state_keys": meta["state_keys"],
+        "state_keys": list(data["input_keys"]),
         "env_id": meta["env_id"],
         "env_kwargs": {**meta["env_kwargs"], **cfg.env},
         "dataset": cfg.dataset if isinstance(cfg.dataset, str) else [str(d) for d in cfg.dataset],
@@ -289,9 +316,26 @@ class BCPolicy:
 
 
 def load_bc_policy(path: str | Path) -> BCPolicy:
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    if ckpt.get("format") != "dexgym-bc-v1":
-        raise ValueError(f"{path} is not a dexgym BC checkpoint")
+    """A :class:`BCPolicy` from a checkpoint, loaded with ``weights_only=True`` (tensors and plain data only).
+
+    Raises:
+        ValueError: the file is not a dexgym BC checkpoint, or it holds objects beyond tensors and plain
+            data (refused unread: unpickling them could run code).
+    """
+    import pickle
+
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ValueError(
+            f"{path}: refused -- it holds objects beyond tensors and plain data, which torch.load(weights_only=True) "
+            f"will not unpickle ({first}); a dexgym BC checkpoint never does"
+        ) from None
+    except (RuntimeError, EOFError, OSError) as err:
+        raise ValueError(f"{path} is not a torch checkpoint ({err})") from None
+    if not isinstance(ckpt, dict) or ckpt.get("format") not in CHECKPOINT_FORMATS:
+        raise ValueError(f"{path} is not a dexgym BC checkpoint (expected format {CHECKPOINT_FORMATS})")
     return BCPolicy(ckpt)
 
 

@@ -125,28 +125,19 @@ def demonstration_arrays(dataset: str, env: gym.Env) -> dict[str, np.ndarray]:
     from agents.bc import load_frames
 
     data = load_frames(dataset, only_success=False)
-    meta = data["meta"]
-    u = env.unwrapped
-    space = u.dict_observation_space
-    sizes = {k: int(np.prod(space[k].shape)) for k in space.keys()}
-    state = data["observation.state"]
-    parts: dict[str, np.ndarray] = {}
-    start = 0
-    for k in meta["state_keys"]:
-        parts[k] = state[:, start : start + sizes[k]]
-        start += sizes[k]
-    if "tactile" in space.keys():
-        parts["tactile"] = data["observation.tactile"].reshape(len(state), -1)
-    missing = set(space.keys()) - set(parts)
+    space = env.unwrapped.dict_observation_space
+    obs = data["obs"]
+    missing = set(space.keys()) - set(obs)
     if missing:
         raise ValueError(f"dataset {dataset} lacks observation keys {sorted(missing)} that the env observes")
-    flat = np.concatenate([parts[k] for k in space.keys()], axis=1).astype(np.float32)
+    n = len(data["action"])
+    flat = np.concatenate([obs[k].reshape(n, -1) for k in space.keys()], axis=1).astype(np.float32)
     ep = data["episode_index"].ravel()
     same_next = np.append(ep[1:] == ep[:-1], False)
     return {
         "obs": flat,
-        "action": data["action"].astype(np.float32),  # executed: the transitions' action
-        "label": data["label"].astype(np.float32),  # the expert's own action: the actor's BC target
+        "action": data["action"],  # executed: the transitions' action
+        "label": data["label"],  # the expert's own action: the actor's BC target
         "reward": data["next.reward"].astype(np.float32).ravel(),
         "terminated": data["next.terminated"].astype(bool).ravel(),
         "episode": ep,

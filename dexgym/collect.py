@@ -21,9 +21,10 @@ episodes are the same (the same seeds, frames and actions) as a one-at-a-time co
 the order they finish. Ids without a native vector env refuse it.
 
 Data for behaviour cloning beyond clean demonstrations: ``--action-noise SIGMA`` (DART: the env
-executes the expert's action plus correlated noise, the dataset's ``action.expert`` keeps the
-expert's own action as the label) and ``--executor MODEL`` (DAgger: a trained policy acts and the
-expert, running alongside, labels its states). BC trains on ``action.expert``.
+executes the expert's action plus correlated noise, recorded as ``sim.action``; the dataset's
+``action`` keeps the expert's own action as the label) and ``--executor MODEL`` (DAgger: a trained
+policy acts and the expert, running alongside, labels its states). BC and LeRobot's policies train
+on ``action``.
 """
 
 from __future__ import annotations
@@ -86,12 +87,12 @@ def collect(
     ``clip(expert + n_t, -1, 1)`` with AR(1) noise ``n_t = rho n_{t-1} + sqrt(1 - rho^2) sigma eps_t``
     (``rho = action_noise_rho``, stationary standard deviation sigma, in normalised action units),
     so the states drift off the expert's path the way a learned policy's do, while the dataset's
-    ``action.expert`` keeps the expert's own (noise-free) action there as the label to clone.
-    ``action`` is what was executed, so replay stays exact. The noise is seeded by the episode seed.
+    ``action`` keeps the expert's own (noise-free) action there as the label to clone.
+    ``sim.action`` is what was executed, so replay stays exact. The noise is seeded by the episode seed.
 
     ``executor`` (a BC checkpoint ``.pt`` or an SB3 model ``.zip``) collects DAgger data (Ross et
     al., 2011): the trained policy acts, the expert runs alongside on the same observations and its
-    action is recorded as ``action.expert`` -- the expert's labels on the states the learner visits.
+    action is recorded as ``action`` -- the expert's labels on the states the learner visits.
     (The expert's own state -- closing progress, filters -- evolves on those observations, as when it
     acts.) With ``action_noise`` the noise is added to the executor's action.
 

@@ -130,7 +130,7 @@ class RecordVectorEpisodes:
             diagnostics: per simulation the policy's diagnostics for this action (``solve_time_s``,
                 ``status``), also passed to the env's ``info`` as ``expert_<key>``.
             expert_actions: (N, n_actuators) the policy's own actions when ``actions`` add noise to
-                them (recorded as ``action.expert``); default: ``actions``.
+                them (recorded as ``action``, the executed ones as ``sim.action``); default: ``actions``.
 
         Returns:
             (observations, rewards, terminated, truncated, info, finished) where ``finished`` lists
