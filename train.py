@@ -3,8 +3,11 @@
     python train.py configs/bc/grasp.yaml
     python train.py configs/sb3/ppo_grasp.yaml --set training.total_timesteps=50000
 
-The config is validated before any work starts (an unknown key or a wrong type names the key
-and the file). The resolved config, the command and a metrics JSON are saved beside the model.
+The config is validated before any work starts and before anything is written: keys, types,
+finite numbers and ranges from the file (:mod:`agents.config`), then the env id and kwargs (the env
+is built once), SB3 hyperparameter types, dataset folders and BC's validation split
+(:mod:`agents.checks`). An error is one line naming the key and the file. The resolved config, the
+command and a metrics JSON are saved beside the model.
 """
 
 from __future__ import annotations
@@ -24,6 +27,9 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         cfg = load_config(args.config, args.set)
+        from agents.checks import check_before_training
+
+        check_before_training(cfg, args.config)
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -31,7 +37,9 @@ def main(argv: list[str] | None = None) -> int:
         from agents.bc import run_bc
 
         metrics = run_bc(cfg, args.config)
-        print(f"BC: {metrics['episodes']} episodes, val mse {metrics['final_val_mse']:.5f}")
+        val = metrics["final_val_mse"]
+        shown = f"val mse {val:.5f}" if val == val else "no validation set (val_fraction: 0)"
+        print(f"BC: {metrics['episodes']} episodes, {shown}")
     elif cfg.kind == "force_net":
         from agents.force_net import run_force_net
 

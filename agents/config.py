@@ -1,15 +1,18 @@
 """Typed, validated YAML configs for ``train.py``.
 
-Every config is a tree of dataclasses. Loading checks every key and every value's type
-*before any work starts*; an unknown key or a wrong type raises :class:`ConfigError` naming
-the key, what was expected and the file. ``--set a.b=value`` overrides are applied first and
-checked the same way. Each field's comment is its documentation (CleanRL/LeRobot style).
+Every config is a tree of dataclasses. Loading checks every key, every value's type, that every
+number is finite and in its range *before any work starts*; a problem raises :class:`ConfigError`
+(one line) naming the key, what was expected and the file. ``--set a.b=value`` overrides are applied
+first and checked the same way. What needs more than the file (the env accepts its kwargs, datasets
+exist, SB3 hyperparameter types) is :func:`agents.checks.check_before_training`. Each field's comment
+is its documentation (CleanRL/LeRobot style).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import types
 import typing
 from dataclasses import dataclass, field
@@ -158,6 +161,8 @@ def _convert(value: Any, tp: Any, key: str, source: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{source}: key {key!r} must be a number, got {type(value).__name__} {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{source}: key {key!r} = {value!r} must be a finite number")
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -191,12 +196,25 @@ def _build(cls: type, raw: dict[str, Any], prefix: str, source: str) -> Any:
     return cls(**kwargs)
 
 
+def _yaml_problem(err: yaml.YAMLError) -> str:
+    """A one-line description of a YAML error."""
+    problem = getattr(err, "problem", None) or str(err).strip().splitlines()[0]
+    mark = getattr(err, "problem_mark", None)
+    return f"{problem} (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else str(problem)
+
+
 def parse_override(item: str) -> tuple[list[str], Any]:
     """``a.b.c=value`` -> (["a", "b", "c"], value); values parsed as YAML (numbers, lists, bools)."""
     if "=" not in item:
         raise ConfigError(f"--set {item!r}: expected key=value")
     key, value = item.split("=", 1)
-    return key.split("."), yaml.safe_load(value)
+    if not key or any(not part for part in key.split(".")):
+        raise ConfigError(f"--set {item!r}: {key!r} is not a key (expected e.g. training.seed=1)")
+    try:
+        parsed = yaml.safe_load(value)
+    except yaml.YAMLError as err:
+        raise ConfigError(f"--set {item!r}: the value {value!r} is not valid YAML: {_yaml_problem(err)}") from None
+    return key.split("."), parsed
 
 
 def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
@@ -221,7 +239,7 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> Sb3Conf
     try:
         raw = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as err:
-        raise ConfigError(f"{source}: not valid YAML ({err})") from err
+        raise ConfigError(f"{source}: not valid YAML: {_yaml_problem(err)}") from None
     if not isinstance(raw, dict):
         raise ConfigError(f"{source}: the top level must be a mapping")
     raw = apply_overrides(raw, overrides or [])
@@ -254,8 +272,16 @@ def validate_semantics(cfg: Any, source: str) -> None:
             )
         if cfg.warm_start.dataset and cfg.warm_start.mode == "replay_buffer" and cfg.algo == "ppo":
             raise ConfigError(f"{source}: warm_start.mode 'replay_buffer' needs an off-policy algo (sac, td3), not ppo")
-        if cfg.training.total_timesteps < 1:
-            raise ConfigError(f"{source}: key 'training.total_timesteps' must be positive")
+        t = cfg.training
+        _at_least(source, "training.total_timesteps", t.total_timesteps, 1)
+        for key in ("eval_every_steps", "eval_episodes", "checkpoint_every_steps"):
+            _at_least(source, f"training.{key}", getattr(t, key), 0)
+        if t.target_success_rate > 1.0:
+            raise ConfigError(
+                f"{source}: key 'training.target_success_rate' = {t.target_success_rate} must be <= 1 (< 0: never stop)"
+            )
+        _at_least(source, "warm_start.bc_epochs", cfg.warm_start.bc_epochs, 1)
+        _positive(source, "warm_start.bc_lr", cfg.warm_start.bc_lr)
     elif isinstance(cfg, ForceNetConfig):
         for key, least in (("episodes", 3), ("hidden", 1), ("max_iter", 1)):
             if getattr(cfg, key) < least:
@@ -269,12 +295,29 @@ def validate_semantics(cfg: Any, source: str) -> None:
             raise ConfigError(f"{source}: key 'training.val_fraction' must be in [0, 1)")
         if cfg.training.epochs < 1 or cfg.training.batch_size < 1:
             raise ConfigError(f"{source}: keys 'training.epochs' and 'training.batch_size' must be positive")
+        _positive(source, "training.lr", cfg.training.lr)
+        _at_least(source, "training.weight_decay", cfg.training.weight_decay, 0.0)
+        if not 0.0 <= cfg.model.dropout < 1.0:
+            raise ConfigError(f"{source}: key 'model.dropout' = {cfg.model.dropout} must be in [0, 1)")
+        for i, width in enumerate(cfg.model.hidden):
+            _at_least(source, f"model.hidden[{i}]", width, 1)
+        _at_least(source, "eval.episodes", cfg.eval.episodes, 0)
         folders = [cfg.dataset] if isinstance(cfg.dataset, str) else cfg.dataset
         if not folders:
             raise ConfigError(f"{source}: key 'dataset' is an empty list; expected one or more dataset folders")
         for folder in folders:
             if not Path(folder).exists():
                 raise ConfigError(f"{source}: key 'dataset' = {folder!r}: no such dataset folder")
+
+
+def _at_least(source: str, key: str, value: float, least: float) -> None:
+    if value < least:
+        raise ConfigError(f"{source}: key {key!r} = {value} must be at least {least}")
+
+
+def _positive(source: str, key: str, value: float) -> None:
+    if not value > 0:
+        raise ConfigError(f"{source}: key {key!r} = {value} must be positive")
 
 
 def config_to_dict(cfg: Any) -> dict[str, Any]:

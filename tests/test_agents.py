@@ -36,7 +36,7 @@ def demo_dataset(tmp_path_factory) -> Path:
 def test_bc_from_config(tmp_path, demo_dataset):
     cfg = yaml.safe_load((ROOT / "configs/bc/hold_force.yaml").read_text())
     cfg["dataset"] = str(demo_dataset)
-    cfg["training"].update(epochs=3, output_dir=str(tmp_path / "bc"), only_success=False)
+    cfg["training"].update(epochs=3, output_dir=str(tmp_path / "bc"), only_success=False, val_fraction=0.34)
     cfg["eval"]["episodes"] = 1
     path = tmp_path / "bc.yaml"
     path.write_text(yaml.safe_dump(cfg))
@@ -47,6 +47,7 @@ def test_bc_from_config(tmp_path, demo_dataset):
         assert (out / name).exists(), name
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["episodes"] == 3 and "evaluation" in metrics
+    assert metrics["val_frames"] > 0 and np.isfinite(metrics["final_val_mse"])
     # the checkpoint alone is enough to evaluate
     from agents.loading import load_policy
 
@@ -72,7 +73,7 @@ def test_several_datasets_concatenate_with_distinct_episodes(demo_dataset):
     n = len(one["action"])
     assert len(two["action"]) == 2 * n and len(two["episodes"]) == 2 * len(one["episodes"])
     assert len(np.unique(two["episode_index"])) == 2 * len(np.unique(one["episode_index"]))
-    np.testing.assert_allclose(two["stats"]["observation.state"]["mean"], one["observation.state"].mean(0), rtol=1e-5)
+    np.testing.assert_allclose(two["stats"]["mean"], one["policy_input"].mean(0), rtol=1e-5, atol=1e-7)
 
 
 def _train_prev_action_bc(tmp_path: Path, dataset: Path, epochs: int, eval_episodes: int) -> Path:
@@ -82,7 +83,7 @@ def _train_prev_action_bc(tmp_path: Path, dataset: Path, epochs: int, eval_episo
     cfg = yaml.safe_load((ROOT / "configs/bc/hold_force.yaml").read_text())
     cfg["dataset"] = str(dataset)
     cfg["model"]["use_prev_action"] = True
-    cfg["training"].update(epochs=epochs, output_dir=str(tmp_path / "bc"), only_success=False)
+    cfg["training"].update(epochs=epochs, output_dir=str(tmp_path / "bc"), only_success=False, val_fraction=0.34)
     cfg["eval"]["episodes"] = eval_episodes
     path = tmp_path / "bc.yaml"
     path.write_text(yaml.safe_dump(cfg))
@@ -204,7 +205,7 @@ def test_dagger_collection_executes_the_learner_and_records_expert_labels(tmp_pa
     kw = {"disturbances": [], "max_episode_steps": 15}
     collect("dexgym/HoldForce-v0", "hold_settle", 1, root, seed=4, progress=False, env_kwargs=kw, executor=ckpt)
     hf = LeRobotDataset("dexgym/local", root=root, video_backend="pyav").hf_dataset.with_format("numpy")
-    executed, label = np.asarray(hf["action"]), np.asarray(hf["action.expert"])
+    executed, label = np.asarray(hf["sim.action"]), np.asarray(hf["action"])
     # The learner's actions, fed back its own previous action, are what the env executed.
     import gymnasium as gym
 
@@ -220,3 +221,82 @@ def test_dagger_collection_executes_the_learner_and_records_expert_labels(tmp_pa
     assert not np.allclose(executed, label)  # the labels are the expert's, not the learner's
     assert read_metadata(root)["policy_config"]["executor"] == str(ckpt)
     assert replay(root, 0).ok(atol=1e-5)
+
+
+def _bad_sb3(tmp_path: Path, dataset: Path, change: str) -> list[str]:
+    out = tmp_path / "run"
+    sets = {
+        "id": ["env.id=dexgym/Nope-v0"],
+        "kwargs": ["env.kwargs={frictoin: 0.3}"],
+        "eval_kwargs": ["env.eval_kwargs={friction: -1}"],
+        "n_steps": ["hyperparams.n_steps=many"],
+        "gamma": ["hyperparams.gamma=1.5"],
+        "lr_nan": ["hyperparams.learning_rate=.nan"],
+        "warm_missing": [f"warm_start.dataset={tmp_path / 'missing'}"],
+        "warm_foreign": [f"warm_start.dataset={tmp_path}"],
+        "warm_other_env": [f"warm_start.dataset={dataset}"],  # a HoldForce dataset for a Grasp run
+        "device": ["training.device=cuda:7"],
+        "target": ["training.target_success_rate=2"],
+        "unclosed": ["hyperparams=[unclosed"],
+    }[change]
+    return ["configs/sb3/ppo_grasp.yaml", "--set", f"training.output_dir={out}", *_sets(sets)]
+
+
+def _bad_bc(tmp_path: Path, dataset: Path, change: str) -> list[str]:
+    out = tmp_path / "run"
+    sets = {
+        "lr_nan": [f"dataset={dataset}", "training.lr=.nan"],
+        "dropout": [f"dataset={dataset}", "model.dropout=1.5"],
+        "not_dataset": [f"dataset={tmp_path}"],
+        "env": [f"dataset={dataset}", "env={friction: -1}"],
+        "val_empty": [f"dataset={dataset}", "training.val_fraction=0.1"],  # 3 episodes: 0.3 rounds to 0
+        "val_all": [f"dataset={dataset}", "training.val_fraction=0.9"],
+        "unclosed": ["dataset=[unclosed"],
+    }[change]
+    return ["configs/bc/hold_force.yaml", "--set", f"training.output_dir={out}", *_sets(sets)]
+
+
+def _sets(items: list[str]) -> list[str]:
+    return [a for item in items for a in ("--set", item)]
+
+
+BAD_SB3 = ["id", "kwargs", "eval_kwargs", "n_steps", "gamma", "lr_nan", "warm_missing", "warm_foreign",
+           "warm_other_env", "device", "target", "unclosed"]  # fmt: skip
+BAD_BC = ["lr_nan", "dropout", "not_dataset", "env", "val_empty", "val_all", "unclosed"]
+
+
+@pytest.mark.parametrize(("kind", "change"), [("sb3", c) for c in BAD_SB3] + [("bc", c) for c in BAD_BC])
+def test_bad_configs_fail_before_anything_is_written(tmp_path, demo_dataset, kind, change, capsys):
+    import train
+
+    (tmp_path / "notes.txt").write_text("not a dataset")
+    args = (_bad_sb3 if kind == "sb3" else _bad_bc)(tmp_path, demo_dataset, change)
+    assert train.main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and len(err.splitlines()) == 1, err  # one line, no traceback
+    assert not (tmp_path / "run").exists()
+
+
+def test_bc_checkpoint_loads_with_weights_only_and_refuses_pickled_code(tmp_path, demo_dataset):
+    import torch
+
+    from agents.bc import load_bc_policy
+
+    ckpt = _train_prev_action_bc(tmp_path, demo_dataset, epochs=1, eval_episodes=0)
+    plain = torch.load(ckpt, map_location="cpu", weights_only=True)  # tensors and plain data only
+    assert plain["format"] == "dexgym-bc-v2" and isinstance(plain["env_kwargs"], dict)
+    evil = tmp_path / "evil.pt"
+    torch.save({**plain, "payload": _Payload(tmp_path / "pwned")}, evil)
+    with pytest.raises(ValueError, match="refused"):
+        load_bc_policy(evil)
+    assert not (tmp_path / "pwned").exists()
+
+
+class _Payload:
+    """An object whose unpickling would run code (here: create a file)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self):
+        return (Path.touch, (self.path,))
