@@ -254,20 +254,15 @@ class RecordEpisodes(gym.Wrapper):
     def _render_cameras(self) -> dict[str, np.ndarray]:
         if not self.layout.cameras:
             return {}
-        import mujoco
-
-        from dexgym.data.video import import_triton_first
+        from dexgym.data.video import SceneRenderer
 
         u = self.env.unwrapped
         if self._renderer is None:
-            import_triton_first()
-            h, w = self.layout.image_size
-            self._renderer = mujoco.Renderer(u.model, h, w)
-        out = {}
-        for cam, key in zip(self.layout.cameras, self.layout.image_features, strict=True):
-            self._renderer.update_scene(u.data, camera=cam)
-            out[key] = self._renderer.render().copy()
-        return out
+            self._renderer = SceneRenderer(u.model, *self.layout.image_size)
+        return {
+            key: self._renderer.render(u.data, cam)
+            for cam, key in zip(self.layout.cameras, self.layout.image_features, strict=True)
+        }
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if seed is None:

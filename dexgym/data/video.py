@@ -40,6 +40,40 @@ def import_triton_first() -> None:
         gl_context.GLContext = GLContext
 
 
+class SceneRenderer:
+    """MuJoCo's offscreen renderer without shadows, reflections or multisampling, for datasets and videos.
+
+    On a software OpenGL (Mesa llvmpipe, what ``MUJOCO_GL=egl`` gets without a GPU) the 4096-pixel shadow
+    map costs ~0.9 s a 320x240 frame; without it, reflections and 4x multisampling a frame takes ~0.06 s
+    (measured here under load). Every image dexgym renders for a dataset camera, an evaluation video or
+    ``lerobot-eval``'s view goes through this class, so a policy sees the same pictures in training and
+    in evaluation. The model's own settings are restored (``env.render()`` is unchanged).
+    """
+
+    def __init__(self, model, height: int, width: int) -> None:
+        import mujoco
+
+        import_triton_first()
+        q = model.vis.quality
+        saved = (q.offsamples, q.shadowsize)
+        q.offsamples, q.shadowsize = 0, 0
+        try:
+            self._renderer = mujoco.Renderer(model, int(height), int(width))
+        finally:
+            q.offsamples, q.shadowsize = saved
+        self._flags = (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION)
+
+    def render(self, data, camera: str | int) -> np.ndarray:
+        """RGB uint8 (height, width, 3) of ``camera`` at ``data``'s state."""
+        self._renderer.update_scene(data, camera=camera)
+        for flag in self._flags:
+            self._renderer.scene.flags[flag] = False
+        return self._renderer.render().copy()
+
+    def close(self) -> None:
+        self._renderer.close()
+
+
 def tactile_column(
     taxels: np.ndarray,
     height: int,
