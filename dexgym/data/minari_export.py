@@ -34,23 +34,17 @@ from dexgym.data.features import OBS_ENV_STATE, OBS_STATE, TACTILE_PREFIX, Datas
 from dexgym.data.recorder import VIDEO_BACKEND, read_metadata
 
 
-class _ExpertActionInfo(gym.Wrapper):
-    """Adds ``info["expert_action"]``: the label set by :meth:`label` for the next step (NaN at reset)."""
+def _label_callback(minari: Any, label: list[np.ndarray]) -> type:
+    """A Minari ``StepDataCallback`` adding ``info["expert_action"]``: ``label[0]`` at a step, NaN at reset."""
 
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        self._label = np.full(env.action_space.shape, np.nan, dtype=np.float32)
+    class ExpertActionInfo(minari.StepDataCallback):
+        def __call__(self, env, obs, info, action=None, **kwargs):
+            data = super().__call__(env, obs=obs, info=info, action=action, **kwargs)
+            nan = np.full(env.action_space.shape, np.nan, dtype=np.float32)
+            data["info"] = {**data["info"], "expert_action": nan if action is None else label[0].copy()}
+            return data
 
-    def label(self, action: np.ndarray) -> None:
-        self._label = np.asarray(action, dtype=np.float32)
-
-    def reset(self, **kwargs):
-        obs, info = self.env.reset(**kwargs)
-        return obs, {**info, "expert_action": np.full(self.action_space.shape, np.nan, dtype=np.float32)}
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        return obs, reward, terminated, truncated, {**info, "expert_action": self._label.copy()}
+    return ExpertActionInfo
 
 
 def _require_minari():
@@ -96,8 +90,12 @@ def to_minari(
     layout = DatasetLayout.from_metadata(meta)
     ds = LeRobotDataset(meta.get("repo_id", "dexgym/local"), root=root, video_backend=VIDEO_BACKEND)
     todo = list(range(ds.num_episodes)) if episodes is None else [int(e) for e in episodes]
-    labelled = _ExpertActionInfo(gym.make(meta["env_id"], **meta["env_kwargs"]))
-    env = minari.DataCollector(labelled, record_infos=True)
+    label = [np.zeros(0, dtype=np.float32)]
+    env = minari.DataCollector(
+        gym.make(meta["env_id"], **meta["env_kwargs"]),
+        step_data_callback=_label_callback(minari, label),
+        record_infos=True,
+    )
     keys = [OBS_STATE, OBS_ENV_STATE, *(TACTILE_PREFIX + f for f in layout.fingers)]
     it = todo
     if progress:
@@ -116,7 +114,7 @@ def to_minari(
                     f"episode {ep} of {root} does not replay: frame {t} differs from the stored one by {err:.3g} "
                     f"(> atol={atol}); was it recorded with another MuJoCo or dexgym version?"
                 )
-            labelled.label(frames["action"][t])
+            label[0] = np.asarray(frames["action"][t], dtype=np.float32)
             obs, _, terminated, truncated, _ = env.step(frames["sim.action"][t])
         if not (terminated or truncated):  # a recorded episode always ended; the replay must too
             env.close()

@@ -81,10 +81,17 @@ def recover(root: str | Path, log: Callable[[str], None] | None = print) -> str:
 
 
 def env_identity(env: gym.Env) -> tuple[str, dict[str, Any]]:
-    """(env id, kwargs) of a ``gym.make``-created environment."""
+    """(env id, kwargs) of a ``gym.make``-created environment: ``gym.make(id, **kwargs)`` makes it again.
+
+    ``max_episode_steps`` is ``gym.make``'s own argument, not in ``env.spec.kwargs``; it is added when
+    it is not the registered one.
+    """
     if env.spec is None:
         raise ValueError("RecordEpisodes needs an environment created with gym.make (env.spec is None)")
-    return env.spec.id, _plain(dict(env.spec.kwargs))
+    kwargs = dict(env.spec.kwargs)
+    if env.spec.max_episode_steps != gym.spec(env.spec.id).max_episode_steps:
+        kwargs["max_episode_steps"] = env.spec.max_episode_steps
+    return env.spec.id, _plain(kwargs)
 
 
 def prepare_out(root: Path) -> None:
