@@ -6,8 +6,10 @@ from pathlib import Path
 from typing import Any
 
 
-def load_policy(path: str | Path, env_id: str | None = None) -> tuple[Any, dict[str, Any]]:
+def load_policy(path: str | Path, env_id: str | None = None, algo: str | None = None) -> tuple[Any, dict[str, Any]]:
     """(policy with ``predict``, env kwargs it expects) from a checkpoint file.
+
+    ``algo`` names the SB3 algorithm of a ``.zip`` that has no ``train.py`` config beside it.
 
     Raises:
         ValueError: unknown file type, or a policy trained for another env than ``env_id``.
@@ -25,5 +27,5 @@ def load_policy(path: str | Path, env_id: str | None = None) -> tuple[Any, dict[
     if path.suffix == ".zip":
         from agents.sb3 import load_sb3_policy
 
-        return load_sb3_policy(path)
+        return load_sb3_policy(path, algo)
     raise ValueError(f"--model {path}: expected a BC checkpoint (.pt) or an SB3 model (.zip)")

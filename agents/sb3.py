@@ -253,13 +253,50 @@ def train_sb3(cfg: Sb3Config, config_path: str = "", log=print) -> dict[str, Any
     return metrics
 
 
-def load_sb3_policy(path: str | Path) -> tuple[Any, dict[str, Any]]:
-    """An SB3 model and the env kwargs to evaluate it with (its run's config.yaml: kwargs + eval_kwargs)."""
+def sb3_algorithms() -> dict[str, type]:
+    """Every SB3 algorithm by its rl_zoo3 name (``ppo``, ``sac``, ..., and sb3_contrib's when installed)."""
+    import stable_baselines3 as sb3
+
+    algos = {name.lower(): getattr(sb3, name) for name in ("A2C", "DDPG", "DQN", "PPO", "SAC", "TD3")}
+    try:
+        import sb3_contrib as contrib
+    except ImportError:
+        return algos
+    for name, attr in (("ars", "ARS"), ("crossq", "CrossQ"), ("qrdqn", "QRDQN"), ("tqc", "TQC"), ("trpo", "TRPO")):
+        if hasattr(contrib, attr):
+            algos[name] = getattr(contrib, attr)
+    if hasattr(contrib, "RecurrentPPO"):
+        algos["ppo_lstm"] = contrib.RecurrentPPO
+    return algos
+
+
+def load_sb3_policy(path: str | Path, algo: str | None = None) -> tuple[Any, dict[str, Any]]:
+    """An SB3 model and the env kwargs to evaluate it with.
+
+    A model trained by ``train.py`` has its run's ``config.yaml`` beside it (the algorithm, the env's
+    kwargs and eval_kwargs). Any other SB3 ``.zip`` (rl_zoo3's, your own) needs ``algo``; its env kwargs
+    are then the defaults (give others to the evaluator, e.g. ``--set flat_obs=true``).
+    """
     path = Path(path)
+    algos = sb3_algorithms()
+    if algo is not None and algo not in algos:
+        raise ValueError(f"--algo {algo!r} is not an SB3 algorithm; expected one of {sorted(algos)}")
     cfg_path = path.parent / "config.yaml"
-    if not cfg_path.exists():
-        raise ValueError(f"{path}: no config.yaml beside the model (was it trained by train.py?)")
-    cfg = load_config(cfg_path)
-    if not isinstance(cfg, Sb3Config):
-        raise ValueError(f"{cfg_path}: kind {cfg.kind!r} is not an SB3 run's config")
-    return ALGORITHMS[cfg.algo].load(path, device="cpu"), cfg.env.evaluation_kwargs()
+    if cfg_path.exists():
+        try:
+            cfg = load_config(cfg_path)
+        except ConfigError:
+            cfg = None  # another tool's config.yaml: not a train.py run
+        if isinstance(cfg, Sb3Config):
+            if algo is not None and algo != cfg.algo:
+                raise ValueError(f"--algo {algo!r}, but {cfg_path} says the model is {cfg.algo}")
+            return ALGORITHMS[cfg.algo].load(path, device="cpu"), cfg.env.evaluation_kwargs()
+    if algo is None:
+        raise ValueError(
+            f"{path}: no train.py config.yaml beside the model, so the algorithm is unknown; "
+            f"pass --algo (one of {sorted(algos)})"
+        )
+    try:
+        return algos[algo].load(path, device="cpu"), {}
+    except (ValueError, KeyError, RuntimeError) as err:
+        raise ValueError(f"{path} does not load as an SB3 {algo} model ({err})") from None

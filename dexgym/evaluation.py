@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -61,6 +62,13 @@ class EvaluationResult:
         )
 
 
+def _space(space: gym.spaces.Space) -> str:
+    """A short description of an observation space: ``Box(154,)`` or ``Dict(joint_pos: (20,), ...)``."""
+    if isinstance(space, gym.spaces.Dict):
+        return "Dict(" + ", ".join(f"{k}: {v.shape}" for k, v in space.spaces.items()) + ")"
+    return f"{type(space).__name__}{space.shape}"
+
+
 def _is_expert(policy: Any) -> bool:
     return hasattr(policy, "act") and hasattr(policy, "reset")
 
@@ -73,6 +81,8 @@ def evaluate(
     deterministic: bool = True,
     progress: bool = False,
     policy_name: str | None = None,
+    video_dir: str | Path | None = None,
+    video_episodes: int = 3,
     **env_kwargs: Any,
 ) -> EvaluationResult:
     """Evaluate a policy on ``n_episodes`` episodes seeded ``seed, seed + 1, ...``.
@@ -85,11 +95,28 @@ def evaluate(
         deterministic: passed to ``predict``.
         progress: show a progress bar (needs tqdm).
         policy_name: label in the result (default: the expert name or class name).
+        video_dir: write MP4s of the first ``video_episodes`` episodes here (the scene with the
+            tactile heat maps beside it, ``<policy>_seed<seed>.mp4``; headless through ``MUJOCO_GL=egl``).
+        video_episodes: how many episodes to film.
         **env_kwargs: environment kwargs (e.g. ``flat_obs=True`` for MLP policies).
     """
     if n_episodes < 1:
         raise ValueError(f"n_episodes={n_episodes} must be at least 1")
+    if video_episodes < 0:
+        raise ValueError(f"video_episodes={video_episodes} must be >= 0")
     env = gym.make(env_id, **env_kwargs)
+    wanted = getattr(policy, "observation_space", None)
+    if isinstance(wanted, gym.spaces.Space) and wanted != env.observation_space:
+        env.close()
+        hint = ""
+        if isinstance(wanted, gym.spaces.Box) and isinstance(env.observation_space, gym.spaces.Dict):
+            hint = " (a flat observation: evaluate with flat_obs=True, e.g. --set flat_obs=true)"
+        elif isinstance(wanted, gym.spaces.Dict) and isinstance(env.observation_space, gym.spaces.Box):
+            hint = " (a Dict observation: evaluate without flat_obs)"
+        raise ValueError(
+            f"the policy observes {_space(wanted)}, but {env_id} with {env_kwargs} gives "
+            f"{_space(env.observation_space)}{hint}"
+        )
     if isinstance(policy, str):
         from dexgym.experts import make_expert
 
@@ -101,8 +128,15 @@ def evaluate(
         from tqdm.auto import tqdm
 
         it = tqdm(it, desc=f"evaluate {name}", unit="ep")
+    fps = 1.0 / env.unwrapped.dt
     for k in it:
         obs, info = env.reset(seed=seed + k)
+        film = None
+        if video_dir is not None and k < video_episodes:
+            from dexgym.data.video import EnvFilm
+
+            film = EnvFilm(env)
+            film.capture()
         if _is_expert(policy):
             policy.reset(seed + k)
         done, ret, length, t_inf = False, 0.0, 0, 0.0
@@ -120,6 +154,8 @@ def evaluate(
             t_inf += time.perf_counter() - t0
             episode_start = np.zeros((1,), dtype=bool)
             obs, reward, terminated, truncated, info = env.step(action)
+            if film is not None:
+                film.capture()
             ret += float(reward)
             length += 1
             done = terminated or truncated
@@ -127,9 +163,14 @@ def evaluate(
             if "grip_error" in info:
                 grip_errors.append(abs(float(info["grip_error"])))
             slips += int(np.any(info.get("slip", False)))
+        video = None
+        if film is not None:
+            safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in str(name))
+            video = str(film.save(Path(video_dir) / f"{safe}_seed{seed + k}.mp4", fps))
         episodes.append(
             {
                 "seed": seed + k,
+                "video": video,
                 "success": bool(info.get("is_success", False)),
                 "return": ret,
                 "length": length,

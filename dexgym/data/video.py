@@ -95,7 +95,7 @@ def tactile_column(
     scale = full_scale_n or max(1.0, float(taxels.max()))
     gap, label_h = 4, 12
     cell = max(2, (height - gap * (n_f + 1) - label_h * n_f - 14) // (n_f * rows))
-    width = max(cell * cols + 2 * gap, 64)
+    width = max(cell * cols + 2 * gap, 100)
     img = np.full((height, width, 3), 30, dtype=np.uint8)
     rgb = colormap(taxels / scale)
     y = gap
@@ -145,3 +145,37 @@ def write_mp4(path: str | Path, frames: Iterable[np.ndarray], fps: float) -> Pat
         for packet in stream.encode():
             container.mux(packet)
     return path
+
+
+def live_taxels(env) -> np.ndarray | None:
+    """The (fingers, rows, cols) taxel forces a dexgym env reads now (N), or None without tactile pads."""
+    u = env.unwrapped
+    frame = getattr(u, "tactile_frame", None)
+    if frame is not None:
+        return np.asarray(frame.taxels)
+    reading = getattr(u, "reading", None)
+    return None if reading is None else np.asarray(reading.texels)
+
+
+class EnvFilm:
+    """Frames of a live env for an evaluation video: its first camera, the tactile heat maps beside it."""
+
+    def __init__(self, env, height: int = 360, camera: str | None = None) -> None:
+        import mujoco
+
+        self.env = env
+        u = env.unwrapped
+        m = u.model
+        self.camera = camera or mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_CAMERA, 0)
+        self.fingers = list(u.hand.finger_names)
+        self.renderer = SceneRenderer(m, height, height * 4 // 3)
+        self.frames: list[np.ndarray] = []
+
+    def capture(self) -> None:
+        """Add a frame of the env's current state."""
+        scene = self.renderer.render(self.env.unwrapped.data, self.camera)
+        self.frames.append(side_by_side(scene, live_taxels(self.env), self.fingers))
+
+    def save(self, path: str | Path, fps: float) -> Path:
+        self.renderer.close()
+        return write_mp4(path, self.frames, fps)
