@@ -302,3 +302,19 @@ def test_dart_noise_is_the_same_in_the_vector_collection(tmp_path):
     assert sorted(a) == sorted(b) == [7, 8]
     for s in a:
         np.testing.assert_array_equal(a[s], b[s])
+
+
+def test_console_scripts_resolve_and_run(capsys):
+    """Every [project.scripts] entry imports and answers --help (they run the installed package anywhere)."""
+    import importlib
+    import tomllib
+
+    scripts = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"]["scripts"]
+    assert {"dexgym-collect", "dexgym-evaluate", "dexgym-train", "dexgym-demo"} <= set(scripts)
+    for name, target in scripts.items():
+        module, func = target.split(":")
+        main_fn = getattr(importlib.import_module(module), func)
+        with pytest.raises(SystemExit) as exit_info:
+            main_fn(["--help"])
+        assert exit_info.value.code == 0, name
+    assert "usage" in capsys.readouterr().out

@@ -1,4 +1,4 @@
-# rl-baselines3-zoo hyperparameters for PPO on dexgym (rl_zoo3 >= 2.9; `pip install -e ".[zoo]"`).
+# rl-baselines3-zoo hyperparameters for PPO on dexgym (rl_zoo3 >= 2.9, in the learn extra).
 #   python -m rl_zoo3.train --algo ppo --env dexgym/Grasp-v0 --gym-packages dexgym --conf-file configs/zoo/ppo.yml
 #   python -m dexgym.evaluate --env dexgym/Grasp-v0 --model logs/ppo/dexgym-Grasp-v0_1/dexgym-Grasp-v0.zip --algo ppo \
 #       --set quality_info=false

@@ -1,4 +1,4 @@
-# rl-baselines3-zoo hyperparameters for SAC on dexgym (rl_zoo3 >= 2.9; `pip install -e ".[zoo]"`).
+# rl-baselines3-zoo hyperparameters for SAC on dexgym (rl_zoo3 >= 2.9, in the learn extra).
 #   python -m rl_zoo3.train --algo sac --env dexgym/Grasp-v0 --gym-packages dexgym --conf-file configs/zoo/sac.yml
 # Dict observations -> MultiInputPolicy (see ppo.yml). The same hyperparameters as configs/sb3/sac_grasp.yaml.
 dexgym/Grasp-v0:
