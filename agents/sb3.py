@@ -34,6 +34,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 import dexgym  # noqa: F401 - registers the environments
 from agents.config import ConfigError, Sb3Config, config_to_dict, load_config
 from dexgym.evaluation import evaluate
+from dexgym.vector.sb3 import make_sb3_vec_env  # noqa: F401 - re-exported: the native vector env for SB3
 
 ALGORITHMS = {"ppo": PPO, "sac": SAC, "td3": TD3}
 
@@ -66,18 +67,9 @@ def make_vec_env(cfg: Sb3Config, seed: int) -> VecEnv:
     e = cfg.env
     mode = e.vectorization
     if mode == "native" or (mode == "auto" and e.n_envs > 1):
-        try:
-            from dexgym.vector.sb3 import make_sb3_vec_env
-
-            return make_sb3_vec_env(e.id, e.n_envs, seed=seed, **e.kwargs)
-        except ImportError:
-            if mode == "native":
-                raise
-            mode = "subproc"
+        return make_sb3_vec_env(e.id, e.n_envs, seed=seed, **e.kwargs)  # Subproc for ids without a native one
     thunks = [make_env(e.id, e.kwargs, seed + i) for i in range(e.n_envs)]
-    if mode == "subproc" or (mode == "auto" and e.n_envs > 1):
-        return SubprocVecEnv(thunks)
-    return DummyVecEnv(thunks)
+    return SubprocVecEnv(thunks) if mode == "subproc" else DummyVecEnv(thunks)
 
 
 class CommonEvalCallback(BaseCallback):

@@ -13,6 +13,13 @@ Runs the three user journeys end to end, each as its one command:
 plus the seed-000 force network (``python train.py configs/force_net/seed000.yaml``).
 Writes ``benchmarks/results/learning.json`` and PNG plots under ``benchmarks/results/learning/``.
 
+``--part lerobot`` (Grasp-v0): LeRobot's own policies on a dataset from ``collect``, as written --
+``lerobot-train`` with ACT and with diffusion on the DART demonstrations the DART-only clone learns
+from (200 episodes, sigma 0.02, seed 5000), then ``lerobot-eval`` in the dexgym env
+(``--env.type=dexgym``, 50 episodes from seed 1000, the seeds of every other row); beside them the
+expert, the DART-only BC clone retrained on the same dataset, and the dataset's mean action played
+open loop (how much of the task a constant posture solves). Target: ACT >= 0.8 x the expert.
+
 Behaviour cloning is run twice: plain BC on the expert's 200 episodes (the issue's measure), and
 the recipe that works for these closed-loop tasks -- DART (``collect --action-noise``: the env runs
 the expert's action plus AR(1) noise, the dataset keeps the expert's own action as the label) with
@@ -28,6 +35,8 @@ few-minute smoke version of the same pipeline (written to ``learning_quick.json`
     python benchmarks/learning.py --dart-only --algos --dagger-rounds 0   # the DART clone on 200 episodes alone
     python benchmarks/learning.py --tasks hold_force --skip-bc --algos ppo --rl-warm-start without --rl-steps 983040
     python benchmarks/learning.py --quick
+    python benchmarks/learning.py --part lerobot                      # ACT, diffusion, the clone, the baselines
+    python benchmarks/learning.py --part lerobot --lerobot-steps 200 --eval-episodes 5   # a smoke run
 """
 
 from __future__ import annotations
@@ -46,7 +55,28 @@ except ImportError:  # pragma: no cover
 
 ROOT = Path(__file__).resolve().parents[1]
 TASKS = {"grasp": ("dexgym/Grasp-v0", "grasp_qp"), "hold_force": ("dexgym/HoldForce-v0", "hold_qp")}
-POLICY_ORDER = ("grasp_qp", "hold_qp", "bc", "bc, DART only", "bc, DART", "ppo", "sac")
+POLICY_ORDER = (
+    "grasp_qp",
+    "hold_qp",
+    "mean action",
+    "bc",
+    "bc, DART only",
+    "bc, DART",
+    "act",
+    "diffusion",
+    "ppo",
+    "sac",
+)
+#: lerobot-train arguments of each LeRobot policy (sized for a 2-core CPU: ~2 s a step under load; the
+#: rest is LeRobot's defaults). ACT: chunks of 20 steps (0.8 s), 10 executed before it re-plans.
+#: Diffusion: 2 observations, 16-step horizon, 8 executed; DDIM with 10 denoising steps at inference.
+LEROBOT_POLICIES: dict[str, list[str]] = {
+    "act": ["--policy.chunk_size=20", "--policy.n_action_steps=10", "--policy.dim_model=128",
+            "--policy.dim_feedforward=512", "--policy.n_heads=4", "--policy.n_encoder_layers=1",
+            "--policy.n_decoder_layers=1", "--policy.n_vae_encoder_layers=1", "--policy.optimizer_lr=1e-4"],
+    "diffusion": ["--policy.horizon=16", "--policy.n_action_steps=8", "--policy.down_dims=[64,128,256]",
+                  "--policy.noise_scheduler_type=DDIM", "--policy.num_inference_steps=10"],
+}  # fmt: skip
 
 
 def sh(args: list[str], log: Path) -> float:
@@ -113,6 +143,101 @@ def plot_bars(rows: list[dict], out: Path) -> None:
     plt.close(fig)
 
 
+def lerobot_cli(name: str) -> str:
+    """The path of one of LeRobot's console scripts beside this interpreter."""
+    return str(Path(sys.executable).with_name(name))
+
+
+def run_cli(args: list[str], log: Path) -> float:
+    """Run a console script from the repository root (torch pinned to one thread), log it; wall time (s)."""
+    import os
+
+    t0 = time.time()
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    with log.open("w") as f:
+        proc = subprocess.run(args, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT, env=env)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)} failed; see {log}")
+    return time.time() - t0
+
+
+def mean_action_row(dataset: Path, env_id: str, episodes: int) -> dict:
+    """The dataset's mean action, played open loop: what a constant posture achieves."""
+    import numpy as np
+
+    from dexgym.evaluation import evaluate
+
+    mean = np.asarray(json.loads((dataset / "meta" / "stats.json").read_text())["action"]["mean"], dtype=np.float32)
+
+    class MeanAction:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return mean, state
+
+    res = evaluate(MeanAction(), env_id, episodes, seed=1000, policy_name="mean action")
+    return {"success": res.success_rate, "ci95": list(res.success_ci95), "return": res.mean_return}
+
+
+def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save) -> None:
+    """``--part lerobot``: ACT and diffusion trained by ``lerobot-train``, scored by ``lerobot-eval`` (Grasp-v0)."""
+    from dexgym.evaluation import wilson_interval
+
+    task, (env_id, expert) = "grasp", TASKS["grasp"]
+    n_eval, n_demo = args.eval_episodes, args.episodes
+    table: list[dict] = []
+    runs: dict[str, dict] = {}
+    timings: dict[str, float] = {}
+
+    def commit() -> None:
+        save(tasks={task: {"table": table, "runs": runs, "timings_s": timings}})
+
+    dart = data_dir / f"{expert}_dart"
+    collect = [sys.executable, "-m", "dexgym.collect", "--env", env_id, "--expert", expert, "--no-progress",
+               "--episodes", str(n_demo), "--seed", "5000", "--action-noise", str(args.dart_sigma),
+               "--num-envs", "8", "--out", str(dart)]  # fmt: skip
+    timings["collect_dart"] = run_cli(collect, out / f"collect_{task}_dart.log")
+    ex = evaluate_expert(env_id, expert, n_eval)
+    table.append({"task": task, "policy": expert, **ex})
+    table.append({"task": task, "policy": "mean action", **mean_action_row(dart, env_id, n_eval), "episodes": n_demo})
+    commit()
+    if not args.skip_bc:
+        bc_out = runs_dir / f"bc_{task}_dartonly"
+        sets = ["--set", f"dataset=[{dart}]", "--set", "model.use_prev_action=true",
+                "--set", "training.only_success=false", "--set", f"training.output_dir={bc_out}",
+                "--set", f"eval.episodes={n_eval}"]  # fmt: skip
+        timings["bc_dartonly"] = sh(["train.py", f"configs/bc/{task}.yaml", *sets], out / f"bc_{task}_dartonly.log")
+        table.append(bc_row(task, "bc, DART only", bc_out / "metrics.json", ex["success"], episodes=n_demo))
+        commit()
+    for policy in args.lerobot_policies:
+        train_out = runs_dir / f"lerobot_{policy}_{task}"
+        if train_out.exists():  # lerobot-train refuses an existing output folder (unless resuming)
+            import shutil
+
+            shutil.rmtree(train_out)
+        train = [lerobot_cli("lerobot-train"), f"--policy.type={policy}", "--dataset.repo_id=dexgym/local",
+                 f"--dataset.root={dart}", "--policy.device=cpu", "--policy.push_to_hub=false",
+                 f"--steps={args.lerobot_steps}", f"--batch_size={args.lerobot_batch}", "--num_workers=0",
+                 f"--save_freq={args.lerobot_steps}", "--log_freq=100", "--trackio.enable=false", "--seed=0",
+                 f"--output_dir={train_out}", *LEROBOT_POLICIES[policy]]  # fmt: skip
+        timings[f"train_{policy}"] = run_cli(train, out / f"lerobot_train_{policy}.log")
+        eval_out = runs_dir / f"lerobot_{policy}_{task}_eval"
+        evaluation = [lerobot_cli("lerobot-eval"), "--env.discover_packages_path=dexgym.data", "--env.type=dexgym",
+                      "--env.task=Grasp-v0", f"--env.dataset={dart}", "--env.view_height=120",
+                      f"--policy.path={train_out / 'checkpoints' / 'last' / 'pretrained_model'}",
+                      "--policy.device=cpu", f"--eval.n_episodes={n_eval}", "--eval.batch_size=5",
+                      "--eval.use_async_envs=false", "--seed=1000", f"--output_dir={eval_out}"]  # fmt: skip
+        timings[f"eval_{policy}"] = run_cli(evaluation, out / f"lerobot_eval_{policy}.log")
+        overall = json.loads((eval_out / "eval_info.json").read_text())["overall"]
+        k, n = int(overall["n_success"]), int(overall["n_episodes"])
+        rate = k / n
+        table.append({"task": task, "policy": policy, "episodes": n_demo, "success": rate,
+                      "ci95": list(wilson_interval(k, n)), "return": overall["avg_sum_reward"],
+                      "vs_expert": rate / max(ex["success"], 1e-9), "steps": args.lerobot_steps,
+                      "train_min": timings[f"train_{policy}"] / 60,
+                      "command": " ".join(Path(a).name if i == 0 else a for i, a in enumerate(train))})  # fmt: skip
+        commit()
+    print(format_table(table, ["task", "policy", "episodes", "success", "ci95", "return", "vs_expert", "steps"]))
+
+
 def bc_row(task: str, policy: str, metrics_path: Path, expert_success: float, **extra) -> dict:
     bc = json.loads(metrics_path.read_text())["evaluation"]
     ratio = bc["success_rate"] / max(expert_success, 1e-9)
@@ -123,6 +248,13 @@ def bc_row(task: str, policy: str, metrics_path: Path, expert_success: float, **
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="a few-minute smoke run of the same pipeline")
+    parser.add_argument(
+        "--part", choices=["journeys", "lerobot"], default="journeys", help="the three journeys, or LeRobot's policies"
+    )
+    parser.add_argument("--lerobot-policies", nargs="+", choices=list(LEROBOT_POLICIES), default=list(LEROBOT_POLICIES))
+    parser.add_argument("--lerobot-steps", type=int, default=4000, help="lerobot-train --steps")
+    parser.add_argument("--lerobot-batch", type=int, default=32, help="lerobot-train --batch_size")
+    parser.add_argument("--eval-episodes", type=int, default=50, help="evaluation episodes (--part lerobot)")
     parser.add_argument("--episodes", type=int, default=200, help="expert episodes per task")
     parser.add_argument("--rl-steps", type=int, default=None, help="override every RL run's budget")
     parser.add_argument("--tasks", nargs="+", choices=list(TASKS), default=list(TASKS), help="tasks to run")
@@ -179,6 +311,9 @@ def main() -> None:
             }
         return write_json(f"learning{tag}", {**current, **fields, "tasks": tasks}), tasks
 
+    if args.part == "lerobot":
+        run_lerobot_part(args, data_dir, runs_dir, out, save)
+        return
     for task in args.tasks:
         env_id, expert = TASKS[task]
         table: list[dict] = []
