@@ -300,3 +300,41 @@ class _Payload:
 
     def __reduce__(self):
         return (Path.touch, (self.path,))
+
+
+def test_evaluate_any_sb3_zip_with_algo(tmp_path):
+    """A PPO model trained outside train.py (no config.yaml beside it), as rl_zoo3 leaves one."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from agents.loading import load_policy
+
+    env = gym.make("dexgym/HoldForce-v0", disturbances=[], max_episode_steps=8)
+    model = PPO("MultiInputPolicy", env, n_steps=16, batch_size=16, n_epochs=1, seed=0)
+    model.learn(16)
+    model.save(tmp_path / "zoo_model.zip")
+    with pytest.raises(ValueError, match="pass --algo"):
+        load_policy(tmp_path / "zoo_model.zip", "dexgym/HoldForce-v0")
+    with pytest.raises(ValueError, match="not an SB3 algorithm"):
+        load_policy(tmp_path / "zoo_model.zip", "dexgym/HoldForce-v0", algo="nope")
+    policy, kwargs = load_policy(tmp_path / "zoo_model.zip", "dexgym/HoldForce-v0", algo="ppo")
+    assert kwargs == {}
+    res = evaluate(policy, "dexgym/HoldForce-v0", 1, disturbances=[], max_episode_steps=8)
+    assert res.n_episodes == 1
+    with pytest.raises(ValueError, match="flat_obs"):  # a Dict-observation model on flat observations
+        evaluate(policy, "dexgym/HoldForce-v0", 1, disturbances=[], max_episode_steps=8, flat_obs=True)
+
+
+@pytest.mark.expensive
+def test_rl_zoo3_trains_with_the_shipped_config(tmp_path):
+    pytest.importorskip("rl_zoo3")
+    args = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "dexgym/Grasp-v0", "--gym-packages",
+            "dexgym", "--conf-file", str(ROOT / "configs/zoo/ppo.yml"), "-n", "512", "--log-folder",
+            str(tmp_path / "logs"), "--eval-freq", "-1", "--hyperparams", "n_steps:256", "batch_size:64"]  # fmt: skip
+    proc = subprocess.run(args, capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    (model,) = (tmp_path / "logs" / "ppo").glob("dexgym-Grasp-v0_*/dexgym-Grasp-v0.zip")
+    from agents.loading import load_policy
+
+    policy, _ = load_policy(model, "dexgym/Grasp-v0", algo="ppo")
+    assert evaluate(policy, "dexgym/Grasp-v0", 1, quality_info=False).n_episodes == 1

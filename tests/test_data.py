@@ -318,3 +318,25 @@ def test_console_scripts_resolve_and_run(capsys):
             main_fn(["--help"])
         assert exit_info.value.code == 0, name
     assert "usage" in capsys.readouterr().out
+
+
+def test_evaluate_video_and_render_episode(small_dataset, tmp_path):
+    import av
+
+    from dexgym.data.render_episode import render_episode
+
+    res = evaluate(
+        "hold_settle", "dexgym/HoldForce-v0", 2, seed=0, video_dir=tmp_path, video_episodes=1,
+        disturbances=[], max_episode_steps=6,
+    )  # fmt: skip
+    videos = [e["video"] for e in res.episodes]
+    assert videos[1] is None and Path(videos[0]).exists()
+    with av.open(videos[0]) as c:
+        frames = [f.to_ndarray(format="rgb24") for f in c.decode(video=0)]
+    assert len(frames) == 7  # the reset and 6 steps
+    n = read_metadata(small_dataset)["episodes"][0]["length"]
+    path = render_episode(small_dataset, 0, tmp_path / "ep0.mp4", height=120)
+    with av.open(str(path)) as c:
+        frames = [f.to_ndarray(format="rgb24") for f in c.decode(video=0)]
+    assert len(frames) == n and frames[0].shape[0] == 120 and frames[0].shape[1] > 160  # the tactile column
+    assert frames[-1][:, :160].std() > 5  # a scene, not a blank

@@ -113,8 +113,8 @@ class LeRobotView(gym.Env):
         return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_CAMERA, 0)
 
     def _view_shape(self) -> tuple[int, int, int]:
-        h = self.view_height
-        return self._view(np.zeros(self.env.unwrapped.dict_observation_space[TACTILE_KEY].shape), h).shape
+        shape = self.env.unwrapped.dict_observation_space.get(TACTILE_KEY)
+        return self._view(None if shape is None else np.zeros(shape.shape), self.view_height).shape
 
     def _render(self, camera: str, h: int, w: int) -> np.ndarray:
         from dexgym.data.video import SceneRenderer
