@@ -195,10 +195,15 @@ def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save) -> N
                "--episodes", str(n_demo), "--seed", "5000", "--action-noise", str(args.dart_sigma),
                "--num-envs", "8", "--out", str(dart)]  # fmt: skip
     timings["collect_dart"] = run_cli(collect, out / f"collect_{task}_dart.log")
-    ex = evaluate_expert(env_id, expert, n_eval)
-    table.append({"task": task, "policy": expert, **ex})
-    table.append({"task": task, "policy": "mean action", **mean_action_row(dart, env_id, n_eval), "episodes": n_demo})
-    commit()
+    if args.skip_baselines:  # another process scores them: read the expert's rate from the results file
+        done = json.loads((RESULTS_DIR / "learning.json").read_text())["tasks"][task]["table"]
+        ex = next(r for r in done if r["policy"] == expert)
+    else:
+        ex = evaluate_expert(env_id, expert, n_eval)
+        table.append({"task": task, "policy": expert, **ex})
+        mean_row = mean_action_row(dart, env_id, n_eval)
+        table.append({"task": task, "policy": "mean action", **mean_row, "episodes": n_demo})
+        commit()
     if not args.skip_bc:
         bc_out = runs_dir / f"bc_{task}_dartonly"
         sets = ["--set", f"dataset=[{dart}]", "--set", "model.use_prev_action=true",
@@ -255,6 +260,9 @@ def main() -> None:
     parser.add_argument("--lerobot-steps", type=int, default=4000, help="lerobot-train --steps")
     parser.add_argument("--lerobot-batch", type=int, default=32, help="lerobot-train --batch_size")
     parser.add_argument("--eval-episodes", type=int, default=50, help="evaluation episodes (--part lerobot)")
+    parser.add_argument(
+        "--skip-baselines", action="store_true", help="--part lerobot: skip the expert and mean-action rows"
+    )
     parser.add_argument("--episodes", type=int, default=200, help="expert episodes per task")
     parser.add_argument("--rl-steps", type=int, default=None, help="override every RL run's budget")
     parser.add_argument("--tasks", nargs="+", choices=list(TASKS), default=list(TASKS), help="tasks to run")
