@@ -177,12 +177,12 @@ def mean_action_row(dataset: Path, env_id: str, episodes: int) -> dict:
     return {"success": res.success_rate, "ci95": list(res.success_ci95), "return": res.mean_return}
 
 
-def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save) -> None:
+def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save, tag: str) -> None:
     """``--part lerobot``: ACT and diffusion trained by ``lerobot-train``, scored by ``lerobot-eval`` (Grasp-v0)."""
     from dexgym.evaluation import wilson_interval
 
     task, (env_id, expert) = "grasp", TASKS["grasp"]
-    n_eval, n_demo = args.eval_episodes, args.episodes
+    n_eval, n_demo = (min(args.eval_episodes, 5), 6) if args.quick else (args.eval_episodes, args.episodes)
     table: list[dict] = []
     runs: dict[str, dict] = {}
     timings: dict[str, float] = {}
@@ -190,13 +190,13 @@ def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save) -> N
     def commit() -> None:
         save(tasks={task: {"table": table, "runs": runs, "timings_s": timings}})
 
-    dart = data_dir / f"{expert}_dart"
+    dart = data_dir / f"{expert}_dart{tag}"
     collect = [sys.executable, "-m", "dexgym.collect", "--env", env_id, "--expert", expert, "--no-progress",
                "--episodes", str(n_demo), "--seed", "5000", "--action-noise", str(args.dart_sigma),
                "--num-envs", "8", "--out", str(dart)]  # fmt: skip
     timings["collect_dart"] = run_cli(collect, out / f"collect_{task}_dart.log")
     if args.skip_baselines:  # another process scores them: read the expert's rate from the results file
-        done = json.loads((RESULTS_DIR / "learning.json").read_text())["tasks"][task]["table"]
+        done = json.loads((RESULTS_DIR / f"learning{tag}.json").read_text())["tasks"][task]["table"]
         ex = next(r for r in done if r["policy"] == expert)
     else:
         ex = evaluate_expert(env_id, expert, n_eval)
@@ -205,15 +205,16 @@ def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save) -> N
         table.append({"task": task, "policy": "mean action", **mean_row, "episodes": n_demo})
         commit()
     if not args.skip_bc:
-        bc_out = runs_dir / f"bc_{task}_dartonly"
+        bc_out = runs_dir / f"bc_{task}_dartonly{tag}"
         sets = ["--set", f"dataset=[{dart}]", "--set", "model.use_prev_action=true",
                 "--set", "training.only_success=false", "--set", f"training.output_dir={bc_out}",
                 "--set", f"eval.episodes={n_eval}"]  # fmt: skip
+        sets += ["--set", "training.epochs=3", "--set", "training.val_fraction=0.2"] if args.quick else []
         timings["bc_dartonly"] = sh(["train.py", f"configs/bc/{task}.yaml", *sets], out / f"bc_{task}_dartonly.log")
         table.append(bc_row(task, "bc, DART only", bc_out / "metrics.json", ex["success"], episodes=n_demo))
         commit()
     for policy in args.lerobot_policies:
-        train_out = runs_dir / f"lerobot_{policy}_{task}"
+        train_out = runs_dir / f"lerobot_{policy}_{task}{tag}"
         if train_out.exists():  # lerobot-train refuses an existing output folder (unless resuming)
             import shutil
 
@@ -224,7 +225,7 @@ def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save) -> N
                  f"--save_freq={args.lerobot_steps}", "--log_freq=100", "--trackio.enable=false", "--seed=0",
                  f"--output_dir={train_out}", *LEROBOT_POLICIES[policy]]  # fmt: skip
         timings[f"train_{policy}"] = run_cli(train, out / f"lerobot_train_{policy}.log")
-        eval_out = runs_dir / f"lerobot_{policy}_{task}_eval"
+        eval_out = runs_dir / f"lerobot_{policy}_{task}{tag}_eval"
         evaluation = [lerobot_cli("lerobot-eval"), "--env.discover_packages_path=dexgym.data", "--env.type=dexgym",
                       "--env.task=Grasp-v0", f"--env.dataset={dart}", "--env.view_height=120",
                       f"--policy.path={train_out / 'checkpoints' / 'last' / 'pretrained_model'}",
@@ -320,7 +321,7 @@ def main() -> None:
         return write_json(f"learning{tag}", {**current, **fields, "tasks": tasks}), tasks
 
     if args.part == "lerobot":
-        run_lerobot_part(args, data_dir, runs_dir, out, save)
+        run_lerobot_part(args, data_dir, runs_dir, out, save, tag)
         return
     for task in args.tasks:
         env_id, expert = TASKS[task]
