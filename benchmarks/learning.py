@@ -215,7 +215,7 @@ def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save, tag:
         commit()
     for policy in args.lerobot_policies:
         train_out = runs_dir / f"lerobot_{policy}_{task}{tag}"
-        if train_out.exists():  # lerobot-train refuses an existing output folder (unless resuming)
+        if train_out.exists() and not args.lerobot_eval_only:  # lerobot-train refuses an existing output folder
             import shutil
 
             shutil.rmtree(train_out)
@@ -224,10 +224,11 @@ def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save, tag:
                  f"--steps={args.lerobot_steps}", f"--batch_size={args.lerobot_batch}", "--num_workers=0",
                  f"--save_freq={args.lerobot_steps}", "--log_freq=100", "--trackio.enable=false", "--seed=0",
                  f"--output_dir={train_out}", *LEROBOT_POLICIES[policy]]  # fmt: skip
-        timings[f"train_{policy}"] = run_cli(train, out / f"lerobot_train_{policy}.log")
+        if not args.lerobot_eval_only:  # else: score the checkpoint an earlier run of the same command trained
+            timings[f"train_{policy}"] = run_cli(train, out / f"lerobot_train_{policy}.log")
         eval_out = runs_dir / f"lerobot_{policy}_{task}{tag}_eval"
         evaluation = [lerobot_cli("lerobot-eval"), "--env.discover_packages_path=dexgym.data", "--env.type=dexgym",
-                      "--env.task=Grasp-v0", f"--env.dataset={dart}", "--env.view_height=120",
+                      "--env.task=Grasp-v0", f"--env.dataset={dart}", f"--env.view_height={args.lerobot_view_height}",
                       f"--policy.path={train_out / 'checkpoints' / 'last' / 'pretrained_model'}",
                       "--policy.device=cpu", f"--eval.n_episodes={n_eval}", "--eval.batch_size=5",
                       "--eval.use_async_envs=false", "--seed=1000", f"--output_dir={eval_out}"]  # fmt: skip
@@ -238,7 +239,7 @@ def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save, tag:
         table.append({"task": task, "policy": policy, "episodes": n_demo, "success": rate,
                       "ci95": list(wilson_interval(k, n)), "return": overall["avg_sum_reward"],
                       "vs_expert": rate / max(ex["success"], 1e-9), "steps": args.lerobot_steps,
-                      "train_min": timings[f"train_{policy}"] / 60,
+                      "train_min": timings[f"train_{policy}"] / 60 if f"train_{policy}" in timings else None,
                       "command": " ".join(Path(a).name if i == 0 else a for i, a in enumerate(train))})  # fmt: skip
         commit()
     print(format_table(table, ["task", "policy", "episodes", "success", "ci95", "return", "vs_expert", "steps"]))
@@ -260,6 +261,12 @@ def main() -> None:
     parser.add_argument("--lerobot-policies", nargs="+", choices=list(LEROBOT_POLICIES), default=list(LEROBOT_POLICIES))
     parser.add_argument("--lerobot-steps", type=int, default=4000, help="lerobot-train --steps")
     parser.add_argument("--lerobot-batch", type=int, default=32, help="lerobot-train --batch_size")
+    parser.add_argument(
+        "--lerobot-view-height", type=int, default=120, help="lerobot-eval's filmed view height (px; 10 episodes)"
+    )
+    parser.add_argument(
+        "--lerobot-eval-only", action="store_true", help="evaluate the checkpoints a previous run trained (no training)"
+    )
     parser.add_argument("--eval-episodes", type=int, default=50, help="evaluation episodes (--part lerobot)")
     parser.add_argument(
         "--skip-baselines", action="store_true", help="--part lerobot: skip the expert and mean-action rows"
