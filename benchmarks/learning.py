@@ -161,7 +161,10 @@ def run_cli(args: list[str], log: Path) -> float:
     import os
 
     t0 = time.time()
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    # PYTHONPATH: a console script's sys.path starts at its own folder, so without it lerobot-eval's
+    # --env.discover_packages_path would import the installed dexgym, not this checkout's
+    path = os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONPATH": path}
     with log.open("w") as f:
         proc = subprocess.run(args, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT, env=env)
     if proc.returncode != 0:
