@@ -47,11 +47,12 @@ Common ``info`` keys:
     reward term (the reward is exactly their sum); with ``quality_info`` (default) the grasp
     quality ``force_closure``, ``epsilon``, ``epsilon_error_bound``, ``friction_margin`` (N) of
     :mod:`dexgym.envs.quality`; ``expert_solve_time_s`` (s) and ``expert_status`` of the expert
-    that chose the step's action (NaN and ``"none"`` when no expert reported; its other diagnostics
+    that chose the step's action (0.0 and ``"none"`` when no expert reported -- not NaN, which would
+    make two identical infos compare unequal in Gymnasium's ``check_env``; its other diagnostics
     are in ``expert.diagnostics``).
 
     Every key a step returns is also in the ``info`` of ``reset`` (``reward_<term>`` 0.0 there, the
-    expert keys NaN / ``"none"``), and reset's keys are in every step's, so the keys never change
+    expert keys 0.0 / ``"none"``), and reset's keys are in every step's, so the keys never change
     within an episode (Minari's ``DataCollector(record_infos=True)`` needs that).
 """
 
@@ -107,7 +108,7 @@ def _action_transform(
 
 
 #: The expert keys of every ``info`` (reset and step), when no expert reported: solve time (s), status.
-EXPERT_INFO_DEFAULTS: dict[str, Any] = {"expert_solve_time_s": math.nan, "expert_status": "none"}
+EXPERT_INFO_DEFAULTS: dict[str, Any] = {"expert_solve_time_s": 0.0, "expert_status": "none"}
 
 
 def expert_info(diagnostics: Mapping[str, Any]) -> dict[str, Any]:

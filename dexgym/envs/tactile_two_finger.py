@@ -91,7 +91,7 @@ class TactileTwoFingerEnv(gym.Env):
     drift); the true values come from the solver's contacts, the expert's from the tactile pads; ``grasped``
     (both pads touch); ``object_displacement`` (m); ``dropped``; ``action_clipped``,
     ``action_clipped_total``; ``object_family``; ``time_s``; ``reward_<term>`` (the reward is their
-    sum); ``grasp_action`` (the action that holds the blind grasp); ``expert_solve_time_s`` (NaN) and
+    sum); ``grasp_action`` (the action that holds the blind grasp); ``expert_solve_time_s`` (0.0) and
     ``expert_status`` (``"none"``), as in the five-finger envs. Reset's ``info`` has the same keys
     (``reward_<term>`` 0.0), so they never change within an episode.
 
