@@ -34,6 +34,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 import dexgym  # noqa: F401 - registers the environments
 from agents.config import ConfigError, Sb3Config, config_to_dict, load_config
 from dexgym.evaluation import evaluate
+from dexgym.vector.sb3 import make_sb3_vec_env  # noqa: F401 - re-exported: the native vector env for SB3
 
 ALGORITHMS = {"ppo": PPO, "sac": SAC, "td3": TD3}
 
@@ -66,18 +67,9 @@ def make_vec_env(cfg: Sb3Config, seed: int) -> VecEnv:
     e = cfg.env
     mode = e.vectorization
     if mode == "native" or (mode == "auto" and e.n_envs > 1):
-        try:
-            from dexgym.vector.sb3 import make_sb3_vec_env
-
-            return make_sb3_vec_env(e.id, e.n_envs, seed=seed, **e.kwargs)
-        except ImportError:
-            if mode == "native":
-                raise
-            mode = "subproc"
+        return make_sb3_vec_env(e.id, e.n_envs, seed=seed, **e.kwargs)  # Subproc for ids without a native one
     thunks = [make_env(e.id, e.kwargs, seed + i) for i in range(e.n_envs)]
-    if mode == "subproc" or (mode == "auto" and e.n_envs > 1):
-        return SubprocVecEnv(thunks)
-    return DummyVecEnv(thunks)
+    return SubprocVecEnv(thunks) if mode == "subproc" else DummyVecEnv(thunks)
 
 
 class CommonEvalCallback(BaseCallback):
@@ -125,28 +117,19 @@ def demonstration_arrays(dataset: str, env: gym.Env) -> dict[str, np.ndarray]:
     from agents.bc import load_frames
 
     data = load_frames(dataset, only_success=False)
-    meta = data["meta"]
-    u = env.unwrapped
-    space = u.dict_observation_space
-    sizes = {k: int(np.prod(space[k].shape)) for k in space.keys()}
-    state = data["observation.state"]
-    parts: dict[str, np.ndarray] = {}
-    start = 0
-    for k in meta["state_keys"]:
-        parts[k] = state[:, start : start + sizes[k]]
-        start += sizes[k]
-    if "tactile" in space.keys():
-        parts["tactile"] = data["observation.tactile"].reshape(len(state), -1)
-    missing = set(space.keys()) - set(parts)
+    space = env.unwrapped.dict_observation_space
+    obs = data["obs"]
+    missing = set(space.keys()) - set(obs)
     if missing:
         raise ValueError(f"dataset {dataset} lacks observation keys {sorted(missing)} that the env observes")
-    flat = np.concatenate([parts[k] for k in space.keys()], axis=1).astype(np.float32)
+    n = len(data["action"])
+    flat = np.concatenate([obs[k].reshape(n, -1) for k in space.keys()], axis=1).astype(np.float32)
     ep = data["episode_index"].ravel()
     same_next = np.append(ep[1:] == ep[:-1], False)
     return {
         "obs": flat,
-        "action": data["action"].astype(np.float32),  # executed: the transitions' action
-        "label": data["label"].astype(np.float32),  # the expert's own action: the actor's BC target
+        "action": data["action"],  # executed: the transitions' action
+        "label": data["label"],  # the expert's own action: the actor's BC target
         "reward": data["next.reward"].astype(np.float32).ravel(),
         "terminated": data["next.terminated"].astype(bool).ravel(),
         "episode": ep,
@@ -262,13 +245,50 @@ def train_sb3(cfg: Sb3Config, config_path: str = "", log=print) -> dict[str, Any
     return metrics
 
 
-def load_sb3_policy(path: str | Path) -> tuple[Any, dict[str, Any]]:
-    """An SB3 model and the env kwargs to evaluate it with (its run's config.yaml: kwargs + eval_kwargs)."""
+def sb3_algorithms() -> dict[str, type]:
+    """Every SB3 algorithm by its rl_zoo3 name (``ppo``, ``sac``, ..., and sb3_contrib's when installed)."""
+    import stable_baselines3 as sb3
+
+    algos = {name.lower(): getattr(sb3, name) for name in ("A2C", "DDPG", "DQN", "PPO", "SAC", "TD3")}
+    try:
+        import sb3_contrib as contrib
+    except ImportError:
+        return algos
+    for name, attr in (("ars", "ARS"), ("crossq", "CrossQ"), ("qrdqn", "QRDQN"), ("tqc", "TQC"), ("trpo", "TRPO")):
+        if hasattr(contrib, attr):
+            algos[name] = getattr(contrib, attr)
+    if hasattr(contrib, "RecurrentPPO"):
+        algos["ppo_lstm"] = contrib.RecurrentPPO
+    return algos
+
+
+def load_sb3_policy(path: str | Path, algo: str | None = None) -> tuple[Any, dict[str, Any]]:
+    """An SB3 model and the env kwargs to evaluate it with.
+
+    A model trained by ``train.py`` has its run's ``config.yaml`` beside it (the algorithm, the env's
+    kwargs and eval_kwargs). Any other SB3 ``.zip`` (rl_zoo3's, your own) needs ``algo``; its env kwargs
+    are then the defaults (give others to the evaluator, e.g. ``--set flat_obs=true``).
+    """
     path = Path(path)
+    algos = sb3_algorithms()
+    if algo is not None and algo not in algos:
+        raise ValueError(f"--algo {algo!r} is not an SB3 algorithm; expected one of {sorted(algos)}")
     cfg_path = path.parent / "config.yaml"
-    if not cfg_path.exists():
-        raise ValueError(f"{path}: no config.yaml beside the model (was it trained by train.py?)")
-    cfg = load_config(cfg_path)
-    if not isinstance(cfg, Sb3Config):
-        raise ValueError(f"{cfg_path}: kind {cfg.kind!r} is not an SB3 run's config")
-    return ALGORITHMS[cfg.algo].load(path, device="cpu"), cfg.env.evaluation_kwargs()
+    if cfg_path.exists():
+        try:
+            cfg = load_config(cfg_path)
+        except ConfigError:
+            cfg = None  # another tool's config.yaml: not a train.py run
+        if isinstance(cfg, Sb3Config):
+            if algo is not None and algo != cfg.algo:
+                raise ValueError(f"--algo {algo!r}, but {cfg_path} says the model is {cfg.algo}")
+            return ALGORITHMS[cfg.algo].load(path, device="cpu"), cfg.env.evaluation_kwargs()
+    if algo is None:
+        raise ValueError(
+            f"{path}: no train.py config.yaml beside the model, so the algorithm is unknown; "
+            f"pass --algo (one of {sorted(algos)})"
+        )
+    try:
+        return algos[algo].load(path, device="cpu"), {}
+    except (ValueError, KeyError, RuntimeError) as err:
+        raise ValueError(f"{path} does not load as an SB3 {algo} model ({err})") from None

@@ -64,7 +64,7 @@ def run_episodes(job: tuple[str, list[int]]) -> list[dict[str, Any]]:
             "position_error_m": float(info["position_error_m"]),
             "rotation_error_rad": float(info["rotation_error_rad"]),
             "slip_distance_m": float(info["slip_distance_m"]),
-            "plan_progress": float(info["expert_plan_progress"]),
+            "plan_progress": float(expert.diagnostics["plan_progress"]),
             "planned": "infeasible" not in statuses,
             "expert_statuses": statuses,
             "wall_s": time.perf_counter() - t0,

@@ -233,7 +233,7 @@ def run_trials(job: tuple[str, str, str, list[int]]) -> list[dict[str, Any]]:
             "position_error_m": float(info["position_error_m"]),
             "rotation_error_rad": float(info["rotation_error_rad"]),
             "slip_distance_m": float(info["slip_distance_m"]),
-            "plan_progress": float(info["expert_plan_progress"]),
+            "plan_progress": float(expert.diagnostics["plan_progress"]),
             "expert_statuses": statuses,
             "planned": planned,
             "planned_free": planned_free,

@@ -47,8 +47,14 @@ Common ``info`` keys:
     reward term (the reward is exactly their sum); with ``quality_info`` (default) the grasp
     quality ``force_closure``, ``epsilon``, ``epsilon_error_bound``, ``friction_margin`` (N) of
     :mod:`dexgym.envs.quality`; ``physics_diverged`` (bool) and ``physics_warning`` (MuJoCo's warning
-    names, ``""`` when none; see below); when an expert acts, ``expert_solve_time_s``, ``expert_status``
-    and its other diagnostics.
+    names, ``""`` when none; see below); ``expert_solve_time_s`` (s) and ``expert_status`` of the expert
+    that chose the step's action (0.0 and ``"none"`` when no expert reported -- not NaN, which would
+    make two identical infos compare unequal in Gymnasium's ``check_env``; its other diagnostics
+    are in ``expert.diagnostics``).
+
+    Every key a step returns is also in the ``info`` of ``reset`` (``reward_<term>`` 0.0 there, the
+    expert keys 0.0 / ``"none"``), and reset's keys are in every step's, so the keys never change
+    within an episode (Minari's ``DataCollector(record_infos=True)`` needs that).
 
 Episode end: ``terminated`` by the task (e.g. a drop); ``truncated`` after ``episode_seconds`` of simulated
 time (``max_episode_steps = episode_seconds / dt``: the env keeps its own time limit, so the episode's
@@ -114,6 +120,23 @@ def _action_transform(
     if not (np.all(np.isfinite(offset)) and np.all(np.isfinite(matrix))):
         raise ValueError(f"hand {hand.name!r}: action_transform returned non-finite values")
     return offset, matrix, np.linalg.pinv(matrix)
+
+
+#: The expert keys of every ``info`` (reset and step), when no expert reported: solve time (s), status.
+EXPERT_INFO_DEFAULTS: dict[str, Any] = {"expert_solve_time_s": 0.0, "expert_status": "none"}
+
+
+def expert_info(diagnostics: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``info`` keys of an expert's diagnostics: ``expert_solve_time_s`` and ``expert_status`` only.
+
+    Experts report other diagnostics only on some steps; keeping them out of ``info`` keeps its keys fixed.
+    """
+    out = dict(EXPERT_INFO_DEFAULTS)
+    if "solve_time_s" in diagnostics:
+        out["expert_solve_time_s"] = float(diagnostics["solve_time_s"])
+    if "status" in diagnostics:
+        out["expert_status"] = str(diagnostics["status"])
+    return out
 
 
 class DexHandEnv(EpisodeSpec, gym.Env):
@@ -519,7 +542,7 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         self._ref_object_list = self._ref_object_pos.tolist()
         self._update_contacts()
         self._after_reset()
-        return self._observation(), self._info(reward_terms={}, clipped=0)
+        return self._observation(), self._info(reward_terms=dict.fromkeys(self.reward_weights, 0.0), clipped=0)
 
     def _start_episode(self, options: dict | None) -> None:
         """The episode's initial state, drawn from ``np_random``: mass, object pose, open hand, tactile
@@ -584,8 +607,7 @@ class DexHandEnv(EpisodeSpec, gym.Env):
             terminated, truncated = False, True
         info = self._info(reward_terms=terms, clipped=n_clipped)
         if self._policy_diagnostics:
-            for k, v in self._policy_diagnostics.items():
-                info[f"expert_{k}"] = v
+            info.update(expert_info(self._policy_diagnostics))
             self._policy_diagnostics = {}
         return self._observation(), reward, terminated, truncated, info
 
@@ -697,6 +719,7 @@ class DexHandEnv(EpisodeSpec, gym.Env):
             "action_clipped_total": self._clipped_total,
             "physics_diverged": diverged,
             "physics_warning": self._physics_warning,
+            **EXPERT_INFO_DEFAULTS,
         }
         if self._quality is not None:
             info.update(self._quality(self.data.sensordata, self.data.xipos[self.scene.object_body]))

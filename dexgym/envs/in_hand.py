@@ -98,9 +98,10 @@ class InHandEnv(DexHandEnv):
     grasp is placed kinematically, its contact forces are commanded through the servo set-points
     (``theta + tau / kp``, seed 003 eq. 9.27; torque mode ``tau + g(q)``) and the hand settles for ``settle_s`` =
     0.25 s under gravity. Should it not hold (the object moves over 5 mm, or the thumb and two holding fingers do
-    not touch) another pose is drawn (up to ``settle_attempts``). ``info["settle_action"]`` (at reset) is the
-    action that holds it; ``info["start_status"]`` is ``ok``, ``out_of_reach`` (no start on the command's line
-    reaches its target: the episode is a miss for any policy that keeps the grasp) or ``reference_failed``.
+    not touch) another pose is drawn (up to ``settle_attempts``). ``info["settle_action"]`` is the action that
+    holds it; ``info["start_status"]`` is ``ok``, ``out_of_reach`` (no start on the command's line reaches its
+    target: the episode is a miss for any policy that keeps the grasp) or ``reference_failed`` (both in every
+    ``info`` of the episode).
 
     **Physics**: MuJoCo's no-slip pass is on (``noslip=True`` by default, :data:`dexgym.scene.NOSLIP_ITERATIONS`):
     contacts stick inside their friction cones, as the planner's rolling contacts assume; without it the soft
@@ -136,8 +137,8 @@ class InHandEnv(DexHandEnv):
     speed / (1 cm/s), ``drop`` = -w once, ``action_rate`` = -w mean squared action change.
 
     **Extra info**: ``command`` (6), ``family``, ``position_error_m``, ``rotation_error_rad``,
-    ``slip_distance_m``, ``n_tip_contacts``, ``thumb_contact``, ``settle_action`` (at reset),
-    ``settle_attempts``.
+    ``slip_distance_m``, ``n_tip_contacts``, ``thumb_contact``, ``settle_action``,
+    ``settle_attempts``, ``start_status`` (the same keys at reset and at every step).
 
     **Workspace** (``benchmarks/manipulation_table.py``, ``benchmarks/in_hand_workspace.py``): the seed-002 cylinder
     (6 cm across) spans about the largest opening of the DLR/HIT II's thumb and fingers; which commands the hand
@@ -427,11 +428,10 @@ class InHandEnv(DexHandEnv):
             "slip_distance_m": self._slip_distance,
             "n_tip_contacts": self._n_tips,
             "thumb_contact": self._thumb,
+            "settle_action": self._settle_action.astype(np.float32).copy(),
+            "settle_attempts": self._settle_tries,
+            "start_status": self._start_status,
         }
-        if self._step_count == 0:
-            info["settle_action"] = self._settle_action.astype(np.float32).copy()
-            info["settle_attempts"] = self._settle_tries
-            info["start_status"] = self._start_status
         return info
 
     def __getstate__(self) -> dict:

@@ -18,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.arguments import Interval, Real, Vector
+from dexgym.envs.base import EXPERT_INFO_DEFAULTS
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.validation import (
     TWO_FINGER_SCHEMA,
@@ -103,7 +104,9 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
     drift); the true values come from the solver's contacts, the expert's from the tactile pads; ``grasped``
     (both pads touch); ``object_displacement`` (m); ``dropped``; ``action_clipped``,
     ``action_clipped_total``; ``object_family``; ``time_s``; ``reward_<term>`` (the reward is their
-    sum); at reset ``grasp_action`` (the action that holds the blind grasp).
+    sum); ``grasp_action`` (the action that holds the blind grasp); ``expert_solve_time_s`` (0.0) and
+    ``expert_status`` (``"none"``), as in the five-finger envs. Reset's ``info`` has the same keys
+    (``reward_<term>`` 0.0), so they never change within an episode.
 
     **Termination**: dropped -- the object moved more than 3 cm from its grasp position, or neither
     pad has touched it for 5 steps (after the grasp was made). Truncation after ``episode_seconds``
@@ -520,9 +523,7 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
         self.tactile.reset(self.np_random)  # the latency buffer starts from the grasp
         self._update()
         self._reset_task(options)
-        info = self._info({}, 0)
-        info["grasp_action"] = self._grasp_action.copy()
-        return self._observation(), info
+        return self._observation(), self._info(dict.fromkeys(self.reward_weights, 0.0), 0)
 
     def _set_references(self) -> None:
         sc, d = self.scene, self.data
@@ -684,6 +685,8 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
             "time_s": self.time_s,
             "physics_diverged": bool(self._physics_warning),
             "physics_warning": self._physics_warning,
+            "grasp_action": self._grasp_action.copy(),
+            **EXPERT_INFO_DEFAULTS,
         }
         for k, v in reward_terms.items():
             info[f"reward_{k}"] = v

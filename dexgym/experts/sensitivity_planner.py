@@ -19,7 +19,7 @@ For ``dexgym/Translate-v0``, ``dexgym/Rotate-v0`` and ``dexgym/TranslateRotate-v
 3. **Feedback**: where the observation has the object pose (``obs_mode`` with ``state``), an integral term on
    the pose error shifts the planned pose (``a_plan = a_ref + K_i sum (a_ref - a_measured)``), so the object
    converges to the target despite the servos' compliance. The integral is bounded (``integral_limit_*``); when
-   a bound holds it, ``info["expert_integral_saturated"]`` says so. With ``obs_mode="tactile"`` the plan runs
+   a bound holds it, ``expert.diagnostics["integral_saturated"]`` says so. With ``obs_mode="tactile"`` the plan runs
    open loop.
 4. **Execution** -- the planned joint angles plus the torques of the contact forces, through the servo set-points
    ``theta_cmd = theta_plan + (J^T f + g(q)) / kp`` (seed 003, eq. 9.27). ``f``: the plan's own forces
@@ -30,8 +30,9 @@ For ``dexgym/Translate-v0``, ``dexgym/Rotate-v0`` and ``dexgym/TranslateRotate-v
    subspace balances the forces through the servos' compliance). Fingers that do not hold the object are kept
    at their parked pose.
 
-Diagnostics (``info["expert_<key>"]``): ``status`` (``planned``/``corrected``/``resolved``, ``infeasible``,
-``stopped``), ``solve_time_s``, ``plan_violation``, ``plan_objective``, ``plan_progress`` (0..1),
+Diagnostics (``expert.diagnostics``; ``status`` and ``solve_time_s`` also in ``info`` as ``expert_<key>``):
+``status`` (``planned``/``corrected``/``resolved``, ``infeasible``, ``stopped``), ``solve_time_s``,
+``plan_violation``, ``plan_objective``, ``plan_progress`` (0..1),
 ``integral_saturated``, ``force_status``.
 
 What it reads that a real robot would not have: with ``state`` observations the object pose (a vision
