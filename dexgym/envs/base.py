@@ -582,7 +582,8 @@ class DexHandEnv(EpisodeSpec, gym.Env):
     def set_policy_diagnostics(self, diagnostics: dict[str, Any]) -> None:
         """Let the acting policy (an expert) report its solve time and status for the next ``info``.
 
-        They appear as ``info["expert_<key>"]`` of the step that applies the action.
+        Its ``solve_time_s`` and ``status`` appear as ``info["expert_solve_time_s"]`` and ``info["expert_status"]``
+        of the step that applies the action (:func:`expert_info`); the rest stays in ``expert.diagnostics``.
         """
         self._policy_diagnostics = diagnostics
 
