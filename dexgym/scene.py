@@ -162,6 +162,10 @@ def _add_sensors(spec: mujoco.MjSpec, hand: HandModel) -> None:
         )  # fmt: skip
 
 
+#: the scene's sensors, for scenes assembled elsewhere (:mod:`dexgym.arms.scene`)
+add_sensors = _add_sensors
+
+
 @dataclass
 class ContactSet:
     """Hand-object contacts of one instant (arrays over the contacts).
@@ -214,7 +218,7 @@ class Scene:
     ) -> None:
         self.hand, self.obj, self.control = hand, obj, control
         self._build_args = (hand, obj, control, object_pos_m, palm_rot, timestep_s, support, noslip)
-        spec, self.hand_names, self.object_names = build_scene(*self._build_args)
+        spec, self.hand_names, self.object_names = self._build()
         self._spec: mujoco.MjSpec | None = spec
         self.model = spec.compile()
         m = self.model
@@ -264,11 +268,15 @@ class Scene:
         self.actuated_ranges = hand.actuated_ranges
         self.torque_limits = hand.torque_limits
 
+    def _build(self) -> tuple[mujoco.MjSpec, HandNames, ObjectNames]:
+        """Assemble the spec (a hook: a scene with other surroundings, e.g. :mod:`dexgym.arms`, overrides it)."""
+        return build_scene(*self._build_args)
+
     @property
     def spec(self) -> mujoco.MjSpec:
         """The MjSpec the model was compiled from (rebuilt after unpickling)."""
         if self._spec is None:
-            self._spec = build_scene(*self._build_args)[0]
+            self._spec = self._build()[0]
         return self._spec
 
     def __getstate__(self) -> dict:

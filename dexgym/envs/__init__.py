@@ -13,6 +13,8 @@ ENV_SPECS: dict[str, tuple[str, int]] = {
     "dexgym/Translate-v0": ("dexgym.envs.in_hand:TranslateEnv", 100),
     "dexgym/Rotate-v0": ("dexgym.envs.in_hand:RotateEnv", 100),
     "dexgym/TranslateRotate-v0": ("dexgym.envs.in_hand:TranslateRotateEnv", 100),
+    # an arm reaches, grasps by touch and lifts (seed 003, sections 9.2-9.3)
+    "dexgym/ReachGrasp-v0": ("dexgym.envs.reach_grasp:ReachGraspEnv", 200),
 }
 
 #: id -> native vector entry point (``gym.make_vec``; batched ``mujoco.batch`` simulation, see
@@ -20,6 +22,7 @@ ENV_SPECS: dict[str, tuple[str, int]] = {
 VECTOR_ENTRY_POINTS: dict[str, str] = {
     "dexgym/Grasp-v0": "dexgym.vector.tasks:GraspVectorEnv",
     "dexgym/HoldForce-v0": "dexgym.vector.tasks:HoldForceVectorEnv",
+    "dexgym/ReachGrasp-v0": "dexgym.vector.reach_grasp:ReachGraspVectorEnv",
 }
 
 

@@ -137,6 +137,8 @@ class DexHandEnv(gym.Env):
     default_noslip: ClassVar[bool] = False
     #: whether the hand's per-object preshape offsets apply (the Grasp and HoldForce tasks)
     object_preshape: ClassVar[bool] = False
+    #: the ``control`` modes the task accepts
+    control_modes: ClassVar[tuple[str, ...]] = CONTROL_MODES
 
     def __init__(
         self,
@@ -169,7 +171,7 @@ class DexHandEnv(gym.Env):
         if not (isinstance(friction, int | float) and np.isfinite(friction) and friction >= 0):
             raise ValueError(f"friction={friction!r} is invalid; expected a non-negative finite coefficient")
         _check_choice("obs_mode", obs_mode, OBS_MODES)
-        _check_choice("control", control, CONTROL_MODES)
+        _check_choice("control", control, self.control_modes)
         if render_mode is not None:
             _check_choice("render_mode", render_mode, self.metadata["render_modes"])
         if not (isinstance(frame_skip, int | np.integer) and frame_skip >= 1):
@@ -210,9 +212,7 @@ class DexHandEnv(gym.Env):
         if noslip is not None and not isinstance(noslip, bool | np.bool_):
             raise ValueError(f"noslip={noslip!r} must be True, False or None (the task's default)")
         self.noslip = self.default_noslip if noslip is None else bool(noslip)
-        self.scene = Scene(
-            self.hand, self.obj, control, DEFAULT_OBJECT_CENTRE_M, support=self._uses_support(), noslip=self.noslip
-        )
+        self.scene = self._make_scene()
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.tactile_options = TactileOptions.from_kwargs(tactile)
@@ -229,7 +229,6 @@ class DexHandEnv(gym.Env):
         self.palm_pose = np.eye(4)
         self.palm_pose[:3, :3], self.palm_pose[:3, 3] = self._palm_rot, self._palm_pos
 
-        n_act = self.hand.n_actuators
         # The action maps affinely onto each actuator's control range (the model's ctrlrange):
         # actuated joint range in position mode, +- peak torque in torque mode.
         lo, hi = self.model.actuator_ctrlrange[self.scene.actuator_id].T
@@ -237,7 +236,7 @@ class DexHandEnv(gym.Env):
         self._ctrl_half = 0.5 * (hi - lo)
         # ... unless the hand has its own action transform (e.g. synergies): ctrl = offset + matrix @ a.
         self._action_offset, self._action_matrix, self._action_pinv = _action_transform(self.hand, control, lo, hi)
-        n_in = n_act if self._action_matrix is None else self._action_matrix.shape[1]
+        n_in = len(lo) if self._action_matrix is None else self._action_matrix.shape[1]
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_in,), dtype=np.float32)
         self.dict_observation_space = self._make_dict_space()
         dict_space = self.dict_observation_space
@@ -330,6 +329,13 @@ class DexHandEnv(gym.Env):
     task_template: ClassVar[str] = "Manipulate the {object} with the {hand} hand."
 
     # ------------------------------------------------------------------ task hooks
+    def _make_scene(self) -> Scene:
+        """The compiled scene of the task (the hand fixed in space, the object before it; a task with
+        other surroundings, e.g. an arm, builds its own)."""
+        return Scene(
+            self.hand, self.obj, self.control, DEFAULT_OBJECT_CENTRE_M, support=self._uses_support(), noslip=self.noslip
+        )
+
     def _uses_support(self) -> bool:
         return True
 

@@ -1,6 +1,6 @@
 """Hands as data (:class:`HandModel`), the shipped hands and the MjSpec builder."""
 
-from dexgym.hands.builder import CONTROL_MODES, HandNames, add_hand, build_hand_spec
+from dexgym.hands.builder import CONTROL_MODES, HandNames, add_chain, add_hand, build_hand_spec
 from dexgym.hands.library import HANDS, make_hand
 from dexgym.hands.model import ActuatorSpec, BoxGeom, DHRow, FingerSpec, HandModel, JointSpec, PadSpec
 
@@ -15,6 +15,7 @@ __all__ = [
     "HandNames",
     "JointSpec",
     "PadSpec",
+    "add_chain",
     "add_hand",
     "build_hand_spec",
     "make_hand",

@@ -58,6 +58,15 @@ def _add_hand_geom(body, **kwargs) -> None:
     geom.group = 1
 
 
+def add_chain(parent: mujoco.MjsBody, chain: FingerSpec, density: float) -> tuple[str, ...]:
+    """Add a serial chain of DH rows under ``parent``: a finger of a hand, or an arm (:mod:`dexgym.arms`).
+
+    One body per joint (named ``<chain>_<joint>``), a capsule from each joint to the next, a site
+    ``<chain>_tip`` at the tip frame and a sphere ``<chain>_tip_geom`` there. Returns the geom names.
+    """
+    return _add_finger(parent, chain, density)
+
+
 def _add_finger(palm, finger: FingerSpec, density: float) -> tuple[str, ...]:
     geoms: list[str] = []
     parent_t = finger.base_matrix
@@ -139,16 +148,19 @@ def add_hand(
     control: str = "position",
     palm_pos_m: np.ndarray = (0.0, 0.0, 0.0),
     palm_rot: np.ndarray | None = None,
+    parent: mujoco.MjsBody | None = None,
 ) -> HandNames:
-    """Add ``hand`` to ``spec`` with its palm fixed at a world pose.
+    """Add ``hand`` to ``spec`` with its palm fixed at a pose in its parent body.
 
     Args:
-        spec: the MjSpec to add to (its world body is the parent).
+        spec: the MjSpec to add to.
         hand: the hand description.
         control: ``"position"`` (PD servos on joint angle targets, force-limited to the motor
             torque) or ``"torque"`` (direct motor torques).
-        palm_pos_m: world position of the palm frame (m).
-        palm_rot: 3x3 world <- palm rotation (default ``hand.mount_rot``).
+        palm_pos_m: position of the palm frame in the parent's frame (m).
+        palm_rot: 3x3 parent <- palm rotation (default ``hand.mount_rot``).
+        parent: the body the palm is fixed to (default the world body; an arm's flange for
+            :mod:`dexgym.arms`).
 
     Returns:
         The names of what was created.
@@ -156,7 +168,8 @@ def add_hand(
     if control not in CONTROL_MODES:
         raise ValueError(f"control={control!r} is not a control mode; expected one of {list(CONTROL_MODES)}")
     rot = np.asarray(hand.mount_rot if palm_rot is None else palm_rot, dtype=float)
-    palm = spec.worldbody.add_body(name="palm", pos=np.asarray(palm_pos_m, dtype=float), quat=mat_to_quat(rot))
+    parent = spec.worldbody if parent is None else parent
+    palm = parent.add_body(name="palm", pos=np.asarray(palm_pos_m, dtype=float), quat=mat_to_quat(rot))
     palm.mass = hand.palm_mass_kg
     palm.explicitinertial = True
     palm.ipos = [0.0, 0.0, 0.0]  # inertial frame at the palm frame (not the body's world pose)
