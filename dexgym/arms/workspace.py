@@ -28,7 +28,7 @@ y to the left, z up.
 * **The start**: the arm at ``home_arm_rad`` -- the palm 0.25 m above the table at the right, fingers
   forward, the elbow out (found with the anthropomorphic mapping of
   :mod:`dexgym.planner.anthropomorphic`; ``tests/test_arm.py`` re-derives it) -- and the hand relaxed
-  (the mean posture of the shipped DLR/HIT II synergy fit).
+  (a quarter along its closing path).
 """
 
 from __future__ import annotations
@@ -82,9 +82,12 @@ class ReachGraspLayout:
     #: the grasp centre's height above the object's centre, per object (m): tall objects are held
     #: above their middle, so the lowest finger clears the stand
     grasp_above_centre_m: dict[str, float] = field(
-        default_factory=lambda: {"cylinder": 0.02, "bottle": 0.02, "box": 0.015, "sphere": 0.0}
+        default_factory=lambda: {"cylinder": 0.02, "bottle": 0.02, "box": 0.0, "sphere": -0.015}
     )
     approach_yaw_offset_rad: float = 30 * DEG
+    #: turn the hand half a turn about its fingers from its own mount (thumb up, palm to the right of
+    #: the object) -- False keeps the hand's mount (thumb down, palm to the left), as in Grasp-v0
+    thumb_up: bool = True
     #: the arm's start posture (rad): palm at (0.25, -0.30, 0.25) m, fingers 10 deg left of forward,
     #: thumb up, elbow 60 deg out from its lowest point
     home_arm_rad: tuple[float, ...] = (0.6236, 0.8534, 0.9702, -2.0010, -0.6545, -0.4452, -0.2651)
@@ -93,6 +96,10 @@ class ReachGraspLayout:
     #: the human elbow's swivel (rad) out from its lowest point, and the side "out" is
     elbow_swivel_rad: float = 60 * DEG
     elbow_lateral: tuple[float, float, float] = (0.0, -1.0, 0.0)
+    #: half-width (rad) of the uniform noise on the arm's start joints (the episodes' and the demonstrations')
+    start_noise_rad: float = 0.05
+    #: the hand's start: this far along its closing path (open pose -> closed pose), a relaxed hand
+    hand_rest_closure: float = 0.25
 
     # ------------------------------------------------------------------ the arm
     def base_pose(self) -> np.ndarray:
@@ -129,14 +136,14 @@ class ReachGraspLayout:
         return self.object_centre_height(obj) - obj.half_height_m
 
     # ------------------------------------------------------------------ grasps
-    @staticmethod
-    def palm_rotation(hand: HandModel, yaw_rad: float) -> np.ndarray:
+    def palm_rotation(self, hand: HandModel, yaw_rad: float) -> np.ndarray:
         """World <- palm rotation of the side grasp turned ``yaw_rad`` about the vertical.
 
         The hand's own mount (``HandModel.mount_rot``: fingers along x, object axis along the palm's y)
         turned half a turn about the finger direction (thumb up), then ``yaw_rad`` about z.
         """
-        return rot_z(yaw_rad) @ rot_x(np.pi) @ np.asarray(hand.mount_rot, dtype=float)
+        flip = rot_x(np.pi) if self.thumb_up else np.eye(3)
+        return rot_z(yaw_rad) @ flip @ np.asarray(hand.mount_rot, dtype=float)
 
     def grasp_yaw(self, obj: ObjectSpec, position_m: np.ndarray, object_yaw_rad: float) -> float:
         """Heading (rad) of the fingers for a grasp of ``obj`` at ``position_m``, yaw ``object_yaw_rad``.
@@ -163,6 +170,12 @@ class ReachGraspLayout:
         pose[:3, :3] = rot
         pose[:3, 3] = grasp_point - rot @ centre
         return pose
+
+    def hand_rest_theta(self, hand: HandModel) -> np.ndarray:
+        """The hand's relaxed start (actuated coordinates, rad): ``hand_rest_closure`` along its closing path."""
+        pinv = np.linalg.pinv(hand.coupling_matrix())
+        theta_open, theta_close = pinv @ hand.open_pose, pinv @ hand.close_pose
+        return theta_open + self.hand_rest_closure * (theta_close - theta_open)
 
     def home_palm_pose(self, hand: HandModel) -> np.ndarray:
         """4x4 world <- palm pose of the start posture's palm (what ``home_arm_rad`` reaches)."""

@@ -106,7 +106,7 @@ class ReachGraspEnv(DexHandEnv):
             :data:`~dexgym.arms.workspace.OUTER_REGION`.
         object_yaw_range_rad: half-width of the object's uniform yaw.
         object_pose_noise: (m, rad) standard deviations of the vision estimate.
-        start_noise_rad: half-width of the uniform noise on the arm's start joints.
+        start_noise_rad: half-width of the uniform noise on the arm's start joints (default the layout's, 0.05).
 
     The object's placement has its own kwargs; the fixed-hand envs' ``object_pos_noise_m`` and
     ``object_yaw_noise_rad`` are refused here.
@@ -135,8 +135,6 @@ class ReachGraspEnv(DexHandEnv):
     fall_back_m: ClassVar[float] = 0.05
     fall_back_after_m: ClassVar[float] = 0.03
     pushed_m: ClassVar[float] = 0.20
-    #: the hand's start: this far along its closing path (open pose -> closed pose)
-    rest_closure: ClassVar[float] = 0.25
 
     def __init__(
         self,
@@ -144,7 +142,7 @@ class ReachGraspEnv(DexHandEnv):
         workspace: tuple[float, float, float, float] = DEMO_REGION,
         object_yaw_range_rad: float = math.pi,
         object_pose_noise: tuple[float, float] = (0.002, 0.02),
-        start_noise_rad: float = 0.05,
+        start_noise_rad: float | None = None,
         hand: str | HandModel = "dlr_hit2",
         quality_info: bool = False,
         layout: ReachGraspLayout = DEFAULT_LAYOUT,
@@ -164,6 +162,7 @@ class ReachGraspEnv(DexHandEnv):
         noise = np.asarray(object_pose_noise, dtype=float)
         if noise.shape != (2,) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
             raise ValueError(f"object_pose_noise={object_pose_noise!r} must be (m, rad): two non-negative deviations")
+        start_noise_rad = layout.start_noise_rad if start_noise_rad is None else start_noise_rad
         for key, value in (("object_yaw_range_rad", object_yaw_range_rad), ("start_noise_rad", start_noise_rad)):
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{key}={value!r} must be a non-negative angle (rad)")
@@ -178,9 +177,7 @@ class ReachGraspEnv(DexHandEnv):
         sc: ArmHandScene = self.scene  # type: ignore[assignment]
         self._n_arm = sc.n_arm
         self._hand_coupling_pinv = np.linalg.pinv(sc.hand_coupling)
-        theta_open = self._hand_coupling_pinv @ self.hand.open_pose
-        theta_close = self._hand_coupling_pinv @ self.hand.close_pose
-        self.hand_rest_theta = theta_open + self.rest_closure * (theta_close - theta_open)
+        self.hand_rest_theta = layout.hand_rest_theta(self.hand)
         self._act_adr = self.model.actuator_actadr[sc.actuator_id].copy() if self.control == "velocity" else None
         self._prev_action = np.zeros(self.action_space.shape)
         self._z0 = 0.0

@@ -136,4 +136,6 @@ _EXPERT_MODULES: list[str] = [
     "dexgym.experts.grasp_force",
     "dexgym.experts.tendon",
     "dexgym.experts.sensitivity_planner",
+    "dexgym.experts.reach_grasp",
+    "dexgym.experts.nf_reach_grasp",
 ]
