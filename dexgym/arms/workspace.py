@@ -24,7 +24,9 @@ y to the left, z up.
   the palm faces the object from the right (:meth:`ReachGraspLayout.palm_rotation`), with the fingers
   pointing ``approach_yaw_offset_rad`` = 30 deg left of the shoulder-object bearing; a box's grasp
   yaw is the nearest one that faces its sides. The hand reaches it moving along its fingers (the open
-  hand is a "C" open towards its fingertips, thumb and fingers 1 cm clear of the object's sides).
+  hand is a "C" open towards its fingertips, thumb and fingers 1 cm clear of the object's sides): a
+  reach ends at the *pre-grasp*, ``approach_m`` = 10 cm back along the fingers, and the approach from
+  there is a straight line along them.
 * **The start**: the arm at ``home_arm_rad`` -- the palm 0.25 m above the table at the right, fingers
   forward, the elbow out (found with the anthropomorphic mapping of
   :mod:`dexgym.planner.anthropomorphic`; ``tests/test_arm.py`` re-derives it) -- and the hand relaxed
@@ -85,6 +87,9 @@ class ReachGraspLayout:
         default_factory=lambda: {"cylinder": 0.02, "bottle": 0.02, "box": 0.0, "sphere": -0.015}
     )
     approach_yaw_offset_rad: float = 30 * DEG
+    #: the pre-grasp: the grasp pose this far back along the fingers (m); the last stretch of a reach
+    #: is the approach from it, along the fingers
+    approach_m: float = 0.10
     #: turn the hand half a turn about its fingers from its own mount (thumb up, palm to the right of
     #: the object) -- False keeps the hand's mount (thumb down, palm to the left), as in Grasp-v0
     thumb_up: bool = True
@@ -176,6 +181,14 @@ class ReachGraspLayout:
         pinv = np.linalg.pinv(hand.coupling_matrix())
         theta_open, theta_close = pinv @ hand.open_pose, pinv @ hand.close_pose
         return theta_open + self.hand_rest_closure * (theta_close - theta_open)
+
+    def palm_pregrasp_pose(
+        self, hand: HandModel, obj: ObjectSpec, position_m: np.ndarray, object_yaw_rad: float
+    ) -> np.ndarray:
+        """The grasp pose ``approach_m`` back along the fingers: where the reach ends and the approach begins."""
+        pose = self.palm_grasp_pose(hand, obj, position_m, object_yaw_rad)
+        pose[:3, 3] -= self.approach_m * pose[:3, 2]
+        return pose
 
     def home_palm_pose(self, hand: HandModel) -> np.ndarray:
         """4x4 world <- palm pose of the start posture's palm (what ``home_arm_rad`` reaches)."""

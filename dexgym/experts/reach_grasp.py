@@ -4,16 +4,20 @@ Every expert here runs seed 003's closed-loop scheme (section 9.5, steps 1-8):
 
 1. **vision** -- the object's pose from the observation (``object_pos``/``object_quat``, the noisy
    estimate of the env's vision system), averaged over the reach (the object stands still);
-2. **reach** -- to the goal configuration x_d: the arm at the grasp pose by the anthropomorphic mapping
-   (eqs. 9.5-9.7, the human elbow's swivel), the hand at the pre-contact preshape. *How* it gets there
-   is what the experts differ in: ``nf_reach_grasp`` follows the navigation-function model of the
-   object (:mod:`dexgym.experts.nf_reach_grasp`), ``reach_grasp_demo`` plays a generated human-like
-   demonstration (:mod:`dexgym.planner.demonstrations`; the expert that records the demonstration
-   datasets), ``reach_grasp_linear`` interpolates the joints on a straight line (minimum-jerk timing):
-   the baseline of the humanlikeness measure. The goal is re-solved when the averaged pose moves by
-   more than 2 mm. The reach has converged when the commanded configuration is within 0.01 (rad, in
-   every coordinate) of x_d, and the palm (forward kinematics of the measured joints) within 5 mm of
-   its grasp pose;
+2. **reach** -- to the goal configuration x_d: the arm at the *pre-grasp* pose (the grasp pose 10 cm
+   back along the fingers, :mod:`dexgym.arms.workspace`) by the anthropomorphic mapping (eqs. 9.5-9.7,
+   the human elbow's swivel), the hand at the pre-contact preshape. *How* it gets there is what the
+   experts differ in: ``nf_reach_grasp`` follows the navigation-function model of the object
+   (:mod:`dexgym.experts.nf_reach_grasp`), ``reach_grasp_linear`` interpolates the joints on a straight
+   line (minimum-jerk timing): the baseline of the humanlikeness measure; ``reach_grasp_demo`` plays a
+   generated human-like demonstration (:mod:`dexgym.planner.demonstrations`, approach included: the
+   expert that records the demonstration datasets). The goal is re-solved when the averaged pose moves
+   by more than 2 mm. The reach has converged when the commanded configuration is within 0.01 (rad,
+   in every coordinate) of x_d, and the palm (forward kinematics of the measured joints) within 5 mm of
+   the goal's;
+2b. **approach** -- the palm along its fingers from the pre-grasp to the grasp pose, a straight line with
+   a minimum-jerk time law in ``approach_s`` (0.8 s), by resolved-rate inverse kinematics of the arm's
+   own DH rows (the straight last stretch of the demonstrations);
 3. **grasp** -- the fingers close until the pads feel the object (steps 4-7: tactile centroids mapped
    onto the fingertips, forward kinematics to contact points) and the contact forces are optimised
    (step 8): the grasp-force LP of seed 003 (eqs. 9.21-9.25: least summed normal force, 8-sided
@@ -127,6 +131,7 @@ class ReachGraspExpert(ExpertBase):
         env: a ReachGrasp-v0 environment.
         lift_m: how far the palm is lifted (m).
         lift_s: in how long (s).
+        approach_s: the approach's duration (s).
         settle_steps: control steps the force solution must hold before the lift.
         converge_tol: the reach's convergence tolerance on the commanded configuration (rad).
         palm_tol_m: ... and on the palm's position (m).
@@ -138,6 +143,7 @@ class ReachGraspExpert(ExpertBase):
         env: gym.Env,
         lift_m: float = 0.12,
         lift_s: float = 1.2,
+        approach_s: float = 0.8,
         settle_steps: int = 5,
         converge_tol: float = 0.01,
         palm_tol_m: float = 0.005,
@@ -163,14 +169,14 @@ class ReachGraspExpert(ExpertBase):
         self.kp = np.array([a.kp_nm_per_rad for a in (*self.arm.actuators, *self.hand.actuators)])
         self.tau_max = sc.torque_limits.copy()
         self.kd_arm = self._arm_damping()
-        self.lift_m, self.lift_s = float(lift_m), float(lift_s)
+        self.lift_m, self.lift_s, self.approach_s = float(lift_m), float(lift_s), float(approach_s)
         self.settle_steps = int(settle_steps)
         self.converge_tol, self.palm_tol_m = float(converge_tol), float(palm_tol_m)
         self.g_world = np.array(u.model.opt.gravity, dtype=float)
         self.reset()
 
     def _arm_damping(self) -> np.ndarray:
-        """Critical damping 2 sqrt(kp M_jj) of the arm's joints at home (torque mode's PD), from the robot's own model."""
+        """Critical damping 2 sqrt(kp M_jj) of the arm joints at home (torque mode PD), from the robot model."""
         model = build_arm_hand_spec(self.arm, self.hand, "torque").compile()
         data = mujoco.MjData(model)
         data.qpos[: self.n_arm] = self.arm.home_pose
@@ -186,14 +192,18 @@ class ReachGraspExpert(ExpertBase):
         self.x_ref: np.ndarray | None = None  # the commanded reference (actuated coordinates)
         self.goal: np.ndarray | None = None
         self.goal_pose: np.ndarray | None = None  # the object pose (x, y, z, yaw) the goal was solved for
+        self.grasp_palm: np.ndarray | None = None  # the palm's grasp pose (world) for that estimate
         self.pose_sum = np.zeros(3)
         self.yaw_sum = np.zeros(2)
         self.n_pose = 0
         self.step_count = 0
+        self.blind_steps = 0
         self.reach_steps = 0
         self.settled = 0
         self.lift_t = 0.0
         self.lift_start: np.ndarray | None = None
+        self.approach_t = 0.0
+        self.approach_start: np.ndarray | None = None
         self.trajectory: list[np.ndarray] = []  # the measured actuated coordinates during the reach
         self.grasp_ctrl.reset(seed)
         self.status = "start"
@@ -223,9 +233,15 @@ class ReachGraspExpert(ExpertBase):
             if moved < 0.002 and turned < math.radians(2.0):
                 return False
         guess = x_now[: self.n_arm] if self.goal is None else self.goal[: self.n_arm]
-        self.goal, _ = self.generator.grasp_configuration(self.obj, self.hand, centre, yaw, guess, self.goal_style())
+        self.goal, _ = self.generator.grasp_configuration(
+            self.obj, self.hand, centre, yaw, guess, self.goal_style(), pregrasp=self.reach_to_pregrasp
+        )
         self.goal_pose = pose
+        self.grasp_palm = self.layout.palm_grasp_pose(self.hand, self.obj, centre, yaw)
         return True
+
+    #: the reach ends at the pre-grasp and the approach follows (False: the reach ends at the grasp)
+    reach_to_pregrasp = True
 
     def goal_style(self) -> DemoStyle:
         """The style whose elbow swivel and preshape the goal configuration takes (nominal)."""
@@ -315,6 +331,7 @@ class ReachGraspExpert(ExpertBase):
         return action
 
     def _act(self, obs: dict[str, np.ndarray], x_now: np.ndarray, diag: dict[str, Any]) -> np.ndarray:
+        n = self.n_arm
         if self.phase in ("start", "reach"):
             centre, yaw = self.object_estimate(obs)
             if self.update_goal(centre, yaw, x_now):
@@ -327,27 +344,42 @@ class ReachGraspExpert(ExpertBase):
             self.status = "reaching"
             action = self.command(target, obs)
             if self.reach_converged(obs):
+                if self.reach_to_pregrasp:
+                    self.phase, self.approach_t = "approach", 0.0
+                    self.approach_start = self.kin.palm_pose(self.x_ref[:n])
+                else:
+                    self.phase = "grasp"
+            return action
+        if self.phase == "approach":
+            self.approach_t += self.dt
+            s = float(minimum_jerk(self.approach_t / self.approach_s))
+            goal = self.grasp_palm.copy()
+            goal[:3, 3] = (1 - s) * self.approach_start[:3, 3] + s * self.grasp_palm[:3, 3]
+            arm = self.palm_ik(self.x_ref[:n], goal)
+            self.status = "approaching"
+            action = self.command(np.concatenate([arm, self.goal[n:]]), obs)
+            if self.approach_t >= self.approach_s:
                 self.phase = "grasp"
             return action
-        palm = self.kin.palm_pose(np.asarray(obs["joint_pos"])[: self.n_arm])
+        palm = self.kin.palm_pose(np.asarray(obs["joint_pos"])[:n])
         accel = np.zeros(3)
-        arm_target = self.goal[: self.n_arm]
+        arm_target = self.x_ref[:n]
         if self.phase == "lift":
             self.lift_t += self.dt
             tau = min(1.0, self.lift_t / self.lift_s)
-            s = float(minimum_jerk(tau))
+            goal = self.lift_start.copy()
+            goal[2, 3] += float(minimum_jerk(tau)) * self.lift_m
             accel[2] = self.lift_m * (60 * tau - 180 * tau**2 + 120 * tau**3) / self.lift_s**2 if tau < 1 else 0.0
-            arm_target = self.lift_ik(self.x_ref[: self.n_arm], s)
+            arm_target = self.palm_ik(self.x_ref[:n], goal)
             if tau >= 1.0:
                 self.phase = "hold"
-        elif self.phase == "hold":
-            arm_target = self.x_ref[: self.n_arm]
         self.view.gravity_palm = palm[:3, :3].T @ (self.g_world - accel)
-        target = np.concatenate([arm_target, self.goal[self.n_arm :]])
+        target = np.concatenate([arm_target, self.goal[n:]])
         if "tactile_total" not in obs:  # no pads: close blind, lift after a second
             self.status = "blind"
-            target[self.n_arm :] = self.grasp_ctrl.theta_close
-            if self.phase == "grasp" and self.step_count - self.reach_steps > round(1.0 / self.dt):
+            target[n:] = self.grasp_ctrl.theta_close
+            self.blind_steps += 1
+            if self.phase == "grasp" and self.blind_steps > round(1.0 / self.dt):
                 self._start_lift()
             return self.command(target, obs)
         hand_ctrl, hdiag = self.grasp_ctrl.step(self.palm_obs(obs, palm))
@@ -365,10 +397,8 @@ class ReachGraspExpert(ExpertBase):
         self.lift_t = 0.0
         self.lift_start = self.kin.palm_pose(self.x_ref[: self.n_arm])
 
-    def lift_ik(self, q_arm: np.ndarray, s: float) -> np.ndarray:
-        """Arm joints with the palm ``s`` of the way up the lift, its orientation kept (damped least squares)."""
-        goal = self.lift_start.copy()
-        goal[2, 3] += s * self.lift_m
+    def palm_ik(self, q_arm: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Arm joints near ``q_arm`` putting the palm at the pose ``goal`` (damped least squares, 3 steps)."""
         q = q_arm.copy()
         for _ in range(3):
             pose = self.kin.palm_pose(q)
@@ -397,6 +427,8 @@ class DemoReachExpert(ReachGraspExpert):
     goal is the demonstration's own last configuration. It does not re-plan when the estimate moves
     (the hand then corrects on the last samples' way to the updated goal).
     """
+
+    reach_to_pregrasp = False
 
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)

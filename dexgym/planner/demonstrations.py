@@ -6,24 +6,29 @@ of section 9.3.2. There is no human motion data here, so the *human* side is gen
 three regularities human reaching is known for, and then mapped exactly as seed 003 maps it:
 
 1. **Wrist path**: a minimum-jerk time law (Flash & Hogan 1985: ``s = 10 tau^3 - 15 tau^4 + 6 tau^5``,
-   a bell-shaped speed) along a gently curved path -- a quadratic Bezier curve from the start palm
-   pose to the grasp pose whose last tangent is the approach direction (the open hand slides on
-   along its fingers, as people close in on an object); the palm's orientation turns with the same
-   time law (slerp), completed by ``orient_by`` of the movement.
+   a bell-shaped speed) along the path's arc length: a gently curved *transport* -- a quadratic Bezier
+   curve from the start palm pose to the pre-grasp (the grasp pose ``layout.approach_m`` back along
+   the fingers) whose last tangent is the approach direction -- then the straight *approach* along
+   the fingers to the grasp (people close in on an object along the grasp's axis, in the movement's
+   deceleration); the palm's orientation turns with the same time law (slerp), completed by
+   ``orient_by`` of the transport.
 2. **Elbow posture**: the person's elbow for every wrist position, from
    :func:`~dexgym.planner.anthropomorphic.human_elbow` (the elbow hangs, turned out by the swivel
    angle), which the mapping NLP (eqs. 9.5-9.7) then pulls the robot's elbow towards.
-3. **Hand**: the grasp aperture opens during the transport and peaks at ``aperture_peak`` (about 60-70 %
-   of the movement, Jeannerod 1984), then the hand closes *along the synergy* -- the principal
+3. **Hand**: the grasp aperture opens during the transport and peaks at ``aperture_peak`` of it (about
+   60-70 % of the movement, Jeannerod 1984), then the hand closes *along the synergy* -- the principal
    component of the shipped DLR/HIT II synergy fit (:mod:`dexgym.hands.synergy`) most aligned with the
-   hand's closing path -- to the pre-contact preshape, ``preshape_closure`` along it. The tactile grasp
-   (closing until the pads feel the object) starts from there; it is not part of the reach.
+   hand's closing path -- to the pre-contact preshape, ``preshape_closure`` along it, reached at the
+   pre-grasp and kept through the approach. The tactile grasp (closing until the pads feel the
+   object) starts at the grasp; it is not part of the reach.
 
 Each demonstration draws its own *style* (:class:`DemoStyle`): duration, elbow swivel, path
 curvature, aperture timing and preshape -- the variability between a person's trials and between
 people. The output is the robot's trajectory of actuated coordinates (the arm's 7 joints, then the
-hand's actuated joints), sampled at the control period: the data the navigation-function models of
-:mod:`dexgym.planner.navigation` are trained on. ``dexgym.collect`` records their execution in the
+hand's actuated joints), sampled at the control period; its part up to the pre-grasp
+(:attr:`Demonstration.x_reach`) is the data the navigation-function models of
+:mod:`dexgym.planner.navigation` are trained on (they reach the pre-grasp; the approach is a straight
+line in both). ``dexgym.collect`` records their execution in the
 simulator like any dataset (the ``reach_grasp_demo`` expert plays them back, then grasps and lifts).
 """
 
@@ -70,16 +75,16 @@ class DemoStyle:
     Attributes:
         duration_s: reach time (s).
         swivel_rad: the elbow's swivel out from its lowest point.
-        approach_m: how far before the grasp the path's last tangent starts (the Bezier control point's
-            distance back along the approach direction, m): the path's curvature.
-        orient_by: fraction of the movement by which the palm has turned to its grasp orientation.
-        aperture_peak: fraction of the movement at which the hand is open widest.
+        curvature_m: the transport's curvature: the Bezier control point's distance back from the
+            pre-grasp along the approach direction (m).
+        orient_by: fraction of the transport by which the palm has turned to its grasp orientation.
+        aperture_peak: fraction of the transport at which the hand is open widest.
         preshape_closure: the preshape, along the closing synergy (fraction of the closing path's length).
     """
 
     duration_s: float = 2.0
     swivel_rad: float = 60 * np.pi / 180
-    approach_m: float = 0.15
+    curvature_m: float = 0.15
     orient_by: float = 0.8
     aperture_peak: float = 0.62
     preshape_closure: float = 0.02
@@ -91,7 +96,7 @@ def draw_style(rng: np.random.Generator, nominal: DemoStyle | None = None) -> De
     return DemoStyle(
         duration_s=float(n.duration_s * rng.uniform(0.85, 1.15)),
         swivel_rad=float(n.swivel_rad + rng.normal(0.0, 6 * np.pi / 180)),
-        approach_m=float(n.approach_m * rng.uniform(0.7, 1.3)),
+        curvature_m=float(n.curvature_m * rng.uniform(0.7, 1.3)),
         orient_by=float(np.clip(n.orient_by + rng.normal(0.0, 0.05), 0.6, 1.0)),
         aperture_peak=float(np.clip(n.aperture_peak + rng.normal(0.0, 0.04), 0.45, 0.8)),
         preshape_closure=float(np.clip(n.preshape_closure + rng.normal(0.0, 0.005), 0.0, 0.03)),
@@ -106,6 +111,7 @@ class Demonstration:
         object_name: the object reached for.
         object_pos_m, object_yaw_rad: its pose.
         time_s: (n,) sample times from 0 to the duration.
+        pregrasp_index: the sample at which the pre-grasp is reached (the approach follows).
         q_arm: (n, 7) arm joints (rad).
         theta_hand: (n, n_hand_actuators) the hand's actuated coordinates (rad).
         palm: (n, 4, 4) the palm poses the mapping was asked for.
@@ -117,6 +123,7 @@ class Demonstration:
     object_pos_m: np.ndarray
     object_yaw_rad: float
     time_s: np.ndarray
+    pregrasp_index: int
     q_arm: np.ndarray
     theta_hand: np.ndarray
     palm: np.ndarray
@@ -125,14 +132,20 @@ class Demonstration:
 
     @property
     def x(self) -> np.ndarray:
-        """(n, 7 + n_hand_actuators) the system's actuated coordinates: the NF models' data."""
+        """(n, 7 + n_hand_actuators) the system's actuated coordinates."""
         return np.concatenate([self.q_arm, self.theta_hand], axis=1)
+
+    @property
+    def x_reach(self) -> np.ndarray:
+        """The reach up to the pre-grasp (the NF models' data; its last row is their goal)."""
+        return self.x[: self.pregrasp_index + 1]
 
     def as_arrays(self) -> dict[str, np.ndarray]:
         return {
             "object_pos_m": self.object_pos_m,
             "object_yaw_rad": np.array(self.object_yaw_rad),
             "time_s": self.time_s,
+            "pregrasp_index": np.array(self.pregrasp_index),
             "q_arm": self.q_arm,
             "theta_hand": self.theta_hand,
             **{f"style_{k}": np.array(v) for k, v in asdict(self.style).items()},
@@ -211,15 +224,17 @@ class DemoGenerator:
         q_arm_guess: np.ndarray,
         style: DemoStyle | None = None,
         continuation_steps: int = 6,
+        pregrasp: bool = False,
     ) -> tuple[np.ndarray, float]:
         """The goal configuration x_d (arm by eq. 9.6 at the grasp pose, hand at the preshape) and its palm error (m).
 
         From a guess whose palm is far (> 5 cm) from the grasp, the mapping is continued along a straight
         palm path in ``continuation_steps`` (each solve warm-started from the last): the posture stays
-        on the branch of the guess's, as along a demonstration.
+        on the branch of the guess's, as along a demonstration. ``pregrasp``: at the pre-grasp pose instead.
         """
         style = style or DemoStyle()
-        goal = self.layout.palm_grasp_pose(hand, obj, position_m, object_yaw_rad)
+        pose_of = self.layout.palm_pregrasp_pose if pregrasp else self.layout.palm_grasp_pose
+        goal = pose_of(hand, obj, position_m, object_yaw_rad)
         q = np.asarray(q_arm_guess, dtype=float)
         start = self.kin.palm_pose(q)
         steps = continuation_steps if np.linalg.norm(start[:3, 3] - goal[:3, 3]) > 0.05 else 1
@@ -251,21 +266,33 @@ class DemoGenerator:
         q0 = np.asarray(q_arm_start, dtype=float)
         p0 = self.kin.palm_pose(q0)
         goal = self.layout.palm_grasp_pose(hand, obj, position_m, object_yaw_rad)
-        control = goal[:3, 3] - style.approach_m * goal[:3, 2]  # the hand arrives along its fingers
+        axis = goal[:3, 2]  # the approach: along the fingers
+        pre = goal[:3, 3] - self.layout.approach_m * axis
+        control = pre - style.curvature_m * axis
+        # the path by arc length: the Bezier transport (tabulated), then the straight approach
+        u = np.linspace(0.0, 1.0, 401)[:, None]
+        bez = (1 - u) ** 2 * p0[:3, 3] + 2 * u * (1 - u) * control + u**2 * pre
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(bez, axis=0), axis=1))])
+        transport = float(arc[-1])
+        total = transport + self.layout.approach_m
         n = max(2, int(round(style.duration_s / self.dt_s)) + 1)
         times = np.linspace(0.0, style.duration_s, n)
         tau = times / style.duration_s
-        s = minimum_jerk(tau)
-        s_rot = minimum_jerk(tau / style.orient_by)
+        sigma = minimum_jerk(tau) * total
         q_arm = np.zeros((n, self.kin.n_arm))
         palms = np.zeros((n, 4, 4))
         elbow_err = np.zeros(n)
         q = q0.copy()
+        pregrasp_index = n - 1
         for i in range(n):
-            si = s[i]
             pose = np.eye(4)
-            pose[:3, 3] = (1 - si) ** 2 * p0[:3, 3] + 2 * si * (1 - si) * control + si**2 * goal[:3, 3]
-            pose[:3, :3] = slerp_matrix(p0[:3, :3], goal[:3, :3], float(s_rot[i]))
+            if sigma[i] <= transport:
+                pose[:3, 3] = [np.interp(sigma[i], arc, bez[:, j]) for j in range(3)]
+            else:
+                pregrasp_index = min(pregrasp_index, i - 1 if i > 0 else 0)
+                pose[:3, 3] = pre + (sigma[i] - transport) * axis
+            turn = float(minimum_jerk(sigma[i] / (style.orient_by * max(transport, 1e-9))))
+            pose[:3, :3] = slerp_matrix(p0[:3, :3], goal[:3, :3], turn)
             if i == 0:
                 q_arm[i], palms[i] = q0, p0
                 continue
@@ -275,9 +302,10 @@ class DemoGenerator:
         theta_pre = self.preshape(hand, style.preshape_closure)
         pinv = np.linalg.pinv(hand.coupling_matrix())
         theta_open = pinv @ hand.open_pose
-        t_a = style.aperture_peak
+        tau_pre = max(tau[pregrasp_index], 1e-9)  # the hand's profile runs over the transport
+        t_a = style.aperture_peak * tau_pre
         opening = minimum_jerk(tau / t_a)[:, None]
-        closing = minimum_jerk((tau - t_a) / (1.0 - t_a))[:, None]
+        closing = minimum_jerk((tau - t_a) / (tau_pre - t_a))[:, None]
         th0 = np.asarray(theta_hand_start, dtype=float)
         theta = np.where(
             tau[:, None] <= t_a, th0 + opening * (theta_open - th0), theta_open + closing * (theta_pre - theta_open)
@@ -287,6 +315,7 @@ class DemoGenerator:
             object_pos_m=np.asarray(position_m, dtype=float),
             object_yaw_rad=float(object_yaw_rad),
             time_s=times,
+            pregrasp_index=int(pregrasp_index),
             q_arm=q_arm,
             theta_hand=theta,
             palm=palms,

@@ -6,7 +6,8 @@ Training (:func:`train_object`): ``n_demos`` human-like demonstrations (:mod:`de
 towards the object at uniform positions in the demonstrations' region
 (:data:`~dexgym.arms.workspace.DEMO_REGION`) and uniform yaws, from the episodes' start distribution
 (the arm's home posture with its uniform joint noise, the relaxed hand), each with its own drawn style;
-then :func:`~dexgym.planner.navigation.fit_nf_model` (PCA, 3 components; the B-spline obstacle
+then :func:`~dexgym.planner.navigation.fit_nf_model` on their reach to the pre-grasp
+(:attr:`~dexgym.planner.demonstrations.Demonstration.x_reach`: PCA, 3 components; the B-spline obstacle
 function); then a check that the learned flow brings every training start to its goal
 (:func:`~dexgym.planner.navigation.integrate_reach`). The models ship as
 ``dexgym/planner/data/nf_reach_grasp_<object>.npz`` (a few kB each): nothing is trained at run time.
@@ -90,13 +91,15 @@ def train_object(object_name: str, n_demos: int = 40, seed: int = 0, log=print) 
     t0 = time.time()
     demos = generate_demonstrations(object_name, n_demos, seed)
     t_gen = time.time() - t0
-    model = fit_nf_model([d.x for d in demos], object_name, durations_s=[d.style.duration_s for d in demos])
+    model = fit_nf_model(
+        [d.x_reach for d in demos], object_name, durations_s=[float(d.time_s[d.pregrasp_index]) for d in demos]
+    )
     from dexgym.arms.builder import HAND_VELOCITY_LIMIT_RAD_S
 
     arm = DEFAULT_LAYOUT.make_arm()
     n_hand = demos[0].theta_hand.shape[1]
     limits = np.concatenate([arm.velocity_limits, np.full(n_hand, HAND_VELOCITY_LIMIT_RAD_S)])
-    converged = [integrate_reach(model, d.x[0], d.x[-1], joint_speed_limits=limits)[1] for d in demos]
+    converged = [integrate_reach(model, d.x[0], d.x_reach[-1], joint_speed_limits=limits)[1] for d in demos]
     model.info.update(
         {
             "seed": int(seed),
