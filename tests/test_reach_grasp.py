@@ -20,7 +20,8 @@ ENV = "dexgym/ReachGrasp-v0"
 
 
 def test_spaces_and_start_state():
-    env = gym.make(ENV).unwrapped
+    wrapped = gym.make(ENV)
+    env = wrapped.unwrapped
     obs, info = env.reset(seed=0)
     assert env.action_space.shape == (22,)
     assert list(obs) == ["joint_pos", "joint_vel", "time", "object_pos", "object_quat", "tactile"] + [
@@ -28,7 +29,7 @@ def test_spaces_and_start_state():
         "tactile_centroid",
     ]
     assert obs["joint_pos"].shape == (27,)
-    assert env.spec.max_episode_steps == env.max_episode_steps == 200
+    assert wrapped.spec.max_episode_steps == env.max_episode_steps == 200
     assert region_contains(DEMO_REGION, env.object_pos)
     assert np.max(np.abs(env.arm_joint_pos - env.arm.home_pose)) <= DEFAULT_LAYOUT.start_noise_rad + 1e-12
     stand = env.data.mocap_pos[env.scene.stand_mocap]

@@ -54,8 +54,7 @@ def build_arm_scene(
     arm_names, hand_names = add_arm_hand(spec, arm, hand, control)
     # the grasp centre (with the object's offset), a site on the palm
     palm = spec.body(hand_names.palm_body)
-    centre = np.asarray(hand.grasp_centre_m) + np.asarray(hand.object_offset_m(obj.name))
-    palm.add_site(name="grasp_centre", pos=centre, size=[0.004, 0, 0], group=3)
+    palm.add_site(name="grasp_centre", pos=layout.grasp_centre_in_palm(hand, obj), size=[0.004, 0, 0], group=3)
     z_obj = layout.object_centre_height(obj)
     object_names = add_object(spec, obj, np.array([0.6, 0.0, z_obj]))
     world = spec.worldbody

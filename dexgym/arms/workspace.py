@@ -87,6 +87,20 @@ class ReachGraspLayout:
         default_factory=lambda: {"cylinder": 0.02, "bottle": 0.02, "box": 0.0, "sphere": -0.015}
     )
     approach_yaw_offset_rad: float = 30 * DEG
+    #: where the object sits in the hand for this approach (palm frame, m, added to the hand's own
+    #: per-object offset): the sphere and the box towards the thumb (-x) and the fingertips (+z), so
+    #: that the open hand slides on along its fingers with 6-8 mm to spare (the fixed-hand offsets leave
+    #: the sphere overlapping the middle fingertip by 4 mm, the box 0.9 mm clear); the cylinder 2.5 mm
+    #: (2.7 mm clear; moved as far as the box, the thumb strikes the tall cylinder first and topples it
+    #: off its stand: linear-reach expert 2/12 vs 12/12 at 2.5 mm), the bottle stays (2.8 mm clear)
+    reach_object_offsets_m: dict[str, tuple[float, float, float]] = field(
+        default_factory=lambda: {
+            "cylinder": (-0.0025, 0.0, 0.0),
+            "bottle": (0.0, 0.0, 0.0),
+            "sphere": (-0.01, 0.0, 0.005),
+            "box": (-0.0075, 0.0, 0.005),
+        }
+    )
     #: the pre-grasp: the grasp pose this far back along the fingers (m); the last stretch of a reach
     #: is the approach from it, along the fingers
     approach_m: float = 0.10
@@ -167,7 +181,7 @@ class ReachGraspLayout:
     ) -> np.ndarray:
         """4x4 world <- palm pose of the grasp of ``obj`` (centre ``position_m``, yaw ``object_yaw_rad``)."""
         rot = self.palm_rotation(hand, self.grasp_yaw(obj, position_m, object_yaw_rad))
-        centre = np.asarray(hand.grasp_centre_m) + np.asarray(hand.object_offset_m(obj.name))
+        centre = self.grasp_centre_in_palm(hand, obj)
         grasp_point = np.asarray(position_m, dtype=float) + np.array(
             [0.0, 0.0, self.grasp_above_centre_m.get(obj.shape, 0.0)]
         )
@@ -181,6 +195,11 @@ class ReachGraspLayout:
         pinv = np.linalg.pinv(hand.coupling_matrix())
         theta_open, theta_close = pinv @ hand.open_pose, pinv @ hand.close_pose
         return theta_open + self.hand_rest_closure * (theta_close - theta_open)
+
+    def grasp_centre_in_palm(self, hand: HandModel, obj: ObjectSpec) -> np.ndarray:
+        """Where the object's grasp point sits in the palm frame (m): the hand's grasp centre and offsets."""
+        extra = np.asarray(self.reach_object_offsets_m.get(obj.name, (0.0, 0.0, 0.0)), dtype=float)
+        return np.asarray(hand.grasp_centre_m) + np.asarray(hand.object_offset_m(obj.name)) + extra
 
     def palm_pregrasp_pose(
         self, hand: HandModel, obj: ObjectSpec, position_m: np.ndarray, object_yaw_rad: float
