@@ -13,7 +13,14 @@ from dexgym.arms.builder import ARM_CONTROL_MODES
 from dexgym.arms.library import ARMS
 from dexgym.arms.model import ArmModel
 from dexgym.arms.scene import ArmHandScene
-from dexgym.arms.workspace import DEFAULT_LAYOUT, DEMO_REGION, ReachGraspLayout, check_region
+from dexgym.arms.workspace import (
+    DEFAULT_LAYOUT,
+    DEMO_REGION,
+    OUTER_REGION,
+    ReachGraspLayout,
+    check_region,
+    region_contains,
+)
 from dexgym.envs.base import DexHandEnv, _check_choice
 from dexgym.hands.model import HandModel
 from dexgym.scene import Scene
@@ -30,14 +37,28 @@ def vision_estimate(
     rng: np.random.Generator, pos: np.ndarray, quat: np.ndarray, sigma_pos_m: float, sigma_rot_rad: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """The object pose a vision system reports: Gaussian position noise (m, per axis) and a rotation by a
-    Gaussian rotation vector (rad, per axis, in the object frame). Draws 6 normals from ``rng`` (in that order)."""
-    noise = rng.normal(0.0, 1.0, 6)
-    p = pos + sigma_pos_m * noise[:3]
-    w = sigma_rot_rad * noise[3:]
-    dq = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(dq, w / max(np.linalg.norm(w), 1e-300), float(np.linalg.norm(w)))
-    q = np.zeros(4)
-    mujoco.mju_mulQuat(q, np.asarray(quat, dtype=float), dq)
+    Gaussian rotation vector (rad, per axis, in the object frame). Draws 6 normals from ``rng`` (in that order).
+
+    Plain Python floats on the per-step path (a handful of numbers, where numpy's per-call cost would dominate).
+    """
+    n0, n1, n2, r0, r1, r2 = rng.standard_normal(6).tolist()
+    px, py, pz = pos.tolist()
+    p = np.array([px + sigma_pos_m * n0, py + sigma_pos_m * n1, pz + sigma_pos_m * n2])
+    wx, wy, wz = sigma_rot_rad * r0, sigma_rot_rad * r1, sigma_rot_rad * r2
+    angle = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if angle < 1e-300:
+        return p, np.array(quat, dtype=float)
+    c, k = math.cos(0.5 * angle), math.sin(0.5 * angle) / angle
+    bx, by, bz = k * wx, k * wy, k * wz  # dq = (c, bx, by, bz): rotation by w
+    aw, ax, ay, az = quat.tolist()
+    q = np.array(
+        [
+            aw * c - ax * bx - ay * by - az * bz,
+            aw * bx + ax * c + ay * bz - az * by,
+            aw * by - ax * bz + ay * c + az * bx,
+            aw * bz + ax * by - ay * bx + az * c,
+        ]
+    )
     return p, q
 
 
@@ -109,7 +130,8 @@ class ReachGraspEnv(DexHandEnv):
         start_noise_rad: half-width of the uniform noise on the arm's start joints (default the layout's, 0.05).
 
     The object's placement has its own kwargs; the fixed-hand envs' ``object_pos_noise_m`` and
-    ``object_yaw_noise_rad`` are refused here.
+    ``object_yaw_noise_rad`` are refused here. ``reset(options={"object_pose": (x, y, yaw)})`` places the
+    object (m, m, rad; anywhere in :data:`~dexgym.arms.workspace.OUTER_REGION`) instead of drawing it.
 
     Version history: v0 -- initial release.
     """
@@ -188,6 +210,7 @@ class ReachGraspEnv(DexHandEnv):
         self._hold_steps_needed = int(round(self.hold_seconds / self.dt))
         self._hold_steps = 0
         self._table_contact = False
+        self._distance = 0.0
 
     # ------------------------------------------------------------------ hooks of the base
     def _make_scene(self) -> Scene:
@@ -230,8 +253,24 @@ class ReachGraspEnv(DexHandEnv):
         x0, x1, y0, y1 = self.workspace
         xy = rng.uniform([x0, y0], [x1, y1])
         yaw = rng.uniform(-1.0, 1.0) * self.object_yaw_range_rad
+        return self._object_pose(xy, float(yaw))
+
+    def _object_pose(self, xy: np.ndarray, yaw: float) -> tuple[np.ndarray, np.ndarray]:
         pos = np.array([xy[0], xy[1], self.layout.object_centre_height(self.obj)])
         return pos, np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+
+    def _placed_pose(self, options: dict | None) -> tuple[np.ndarray, np.ndarray] | None:
+        """The reset option ``object_pose = (x, y, yaw)`` (m, m, rad): the object placed there (drawn otherwise)."""
+        if not options or "object_pose" not in options:
+            return None
+        pose = np.asarray(options["object_pose"], dtype=float)
+        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+            raise ValueError(f"options['object_pose']={options['object_pose']!r} must be (x_m, y_m, yaw_rad)")
+        if not region_contains(OUTER_REGION, pose[:2]):
+            raise ValueError(
+                f"options['object_pose']={options['object_pose']!r} is off the reachable area {OUTER_REGION}"
+            )
+        return self._object_pose(pose[:2], float(pose[2]))
 
     def _start_episode(self, options: dict | None) -> None:
         m, d, sc = self.model, self.data, self.scene
@@ -239,6 +278,9 @@ class ReachGraspEnv(DexHandEnv):
         m.opt.gravity[:] = self._gravity0
         self._set_object_mass(1.0 + self.np_random.uniform(-1.0, 1.0) * self.mass_noise)
         pos, quat = self._draw_object_pose()
+        placed = self._placed_pose(options)
+        if placed is not None:  # drawn all the same: the episode's other randomness does not depend on it
+            pos, quat = placed
         d.qpos[sc.object_qpos[:3]] = pos
         d.qpos[sc.object_qpos[3:]] = quat
         d.mocap_pos[sc.stand_mocap] = [pos[0], pos[1], 0.0]
@@ -266,6 +308,7 @@ class ReachGraspEnv(DexHandEnv):
         self._hold_steps = 0
         self._succeeded = False
         self._table_contact = self._touches_table()
+        self._distance = self._grasp_distance()
         self._prev_action = np.zeros(self.action_space.shape)
         self._update_palm_pose()
 
@@ -297,7 +340,7 @@ class ReachGraspEnv(DexHandEnv):
         if not self._dropped and self._hold_steps >= self._hold_steps_needed:
             self._succeeded = True
         self._table_contact = self._touches_table()
-        self._update_palm_pose()
+        self._distance = self._grasp_distance()
 
     def _grasp_distance(self) -> float:
         gx, gy, gz = self.data.sensordata[self.scene.sensor_grasp_centre].tolist()
@@ -308,7 +351,7 @@ class ReachGraspEnv(DexHandEnv):
         touching = self.tactile_frame.in_contact
         lifted = self._hold_steps > 0
         terms = {
-            "reach": -w["reach"] * self._grasp_distance(),
+            "reach": -w["reach"] * self._distance,
             "contact": w["contact"] * float(touching.sum()) / len(touching),
             "lift": w["lift"] * min(1.0, max(0.0, self._lift / self.lift_height_m)),
             "hold": w["hold"] if lifted else 0.0,
@@ -330,7 +373,7 @@ class ReachGraspEnv(DexHandEnv):
             "time_s": self.time_s,
             "lift_m": self._lift,
             "hold_time_s": self._hold_steps * self.dt,
-            "grasp_distance_m": self._grasp_distance(),
+            "grasp_distance_m": self._distance,
             "table_contact": self._table_contact,
         }
 

@@ -32,6 +32,7 @@ class ReachGraspVectorEnv(DexHandVectorEnv):
         self._hold_steps = np.zeros(n, dtype=np.int64)
         self._succeeded = np.zeros(n, dtype=bool)
         self._table = np.zeros(n, dtype=bool)
+        self._distance = np.zeros(n)
         self._prev_action = np.zeros((n, self._n_act))
         self._grasp_slice = w.scene.sensor_grasp_centre
         self._table_adr = w.scene.sensor_table_contact
@@ -46,6 +47,7 @@ class ReachGraspVectorEnv(DexHandVectorEnv):
         self._hold_steps[i] = w._hold_steps
         self._succeeded[i] = w._succeeded
         self._table[i] = w._table_contact
+        self._distance[i] = w._distance
         self._prev_action[i] = w._prev_action
 
     def _after_physics(self) -> None:
@@ -64,6 +66,7 @@ class ReachGraspVectorEnv(DexHandVectorEnv):
         self._dropped |= drop
         self._succeeded |= ~self._dropped & (self._hold_steps >= w._hold_steps_needed)
         self._table = self._sensordata[:, self._table_adr] > 0.0
+        self._distance = self._grasp_distance()
 
     def _grasp_distance(self) -> np.ndarray:
         g = self._sensordata[:, self._grasp_slice]
@@ -73,7 +76,7 @@ class ReachGraspVectorEnv(DexHandVectorEnv):
         w, wt = self.worker, self.reward_weights
         touching = self._tac.in_contact
         terms = {
-            "reach": -wt["reach"] * self._grasp_distance(),
+            "reach": -wt["reach"] * self._distance,
             "contact": wt["contact"] * touching.sum(axis=1).astype(np.float64) / self.n_fingers,
             "lift": wt["lift"] * np.minimum(1.0, np.maximum(0.0, self._lift / w.lift_height_m)),
             "hold": np.where(self._hold_steps > 0, wt["hold"], 0.0),
@@ -95,7 +98,7 @@ class ReachGraspVectorEnv(DexHandVectorEnv):
             "time_s": self._time.copy(),
             "lift_m": self._lift.copy(),
             "hold_time_s": self._hold_steps * self.dt,
-            "grasp_distance_m": self._grasp_distance(),
+            "grasp_distance_m": self._distance.copy(),
             "table_contact": self._table.copy(),
         }
 

@@ -1,0 +1,350 @@
+"""Reach-to-grasp with an arm: does seed 003's navigation-function controller reach, grasp, lift -- humanly?
+
+One script, five parts (``--parts``), each merged into ``benchmarks/results/reach_grasp.json`` as it
+finishes (a killed run keeps what it finished):
+
+* ``expert`` -- ``nf_reach_grasp`` on default ``gym.make("dexgym/ReachGrasp-v0", object=...)``, ``--episodes``
+  seeded episodes per object (seeds 0..N-1; the objects in the demonstrations' region): success (lifted
+  10 cm, held 1 s, no drop) with 95 % Wilson intervals, drops, *convergence* (the reach ended at its
+  goal configuration: every commanded coordinate within 0.01 rad of x_d, the palm within 5 mm), the
+  share of starts in the trained region (the start's synergy coordinates inside the training data's
+  box, the object in the demonstrations' region) and the convergence among those; the baselines
+  ``reach_grasp_linear`` (straight-line joint interpolation, minimum-jerk timing) and
+  ``reach_grasp_demo`` (playing a generated human-like demonstration) on the same seeds.
+* ``humanlike`` -- the mean distance in the object's synergy space (its NF model's 3 principal
+  components) between the executed reach (measured joints, start to pre-grasp) and a *held-out*
+  human-like demonstration generated for the same start and object pose (a style drawn from a seed
+  never trained on), both resampled to 50 points by arc length; for ``nf_reach_grasp``, for the
+  straight-line baseline, and for a second held-out demonstration (the demonstrations' own spread).
+  ``--humanlike-episodes`` per object.
+* ``generalisation`` -- ``nf_reach_grasp`` with the object placed (``reset(options={"object_pose": ...})``)
+  uniformly in the ring between the demonstrations' region (x 0.50-0.70, y -0.15-0.15 m) and the outer
+  reachable region (x 0.42-0.78, y -0.24-0.24 m): success and convergence, reported separately.
+* ``throughput`` -- env step cost against the bare ``mj_step`` of the same states (the measurement of
+  ``benchmarks/env_throughput.py``, its ``_paired_timing``) on default ``gym.make``, under random actions and
+  under the expert (target: overhead <= 1.10).
+* ``learning`` -- a BC clone of ``nf_reach_grasp`` (``dexgym.collect`` then ``train.py configs/bc/reach_grasp.yaml``,
+  evaluated with the common evaluator; target >= 0.8 x the expert) and PPO from
+  ``configs/sb3/ppo_reach_grasp_native.yaml`` (reported as measured), on the cylinder.
+
+Usage (the issue's sizes are the defaults; ~6 h on 2 shared cores)::
+
+    python benchmarks/reach_grasp.py
+    python benchmarks/reach_grasp.py --parts expert humanlike --episodes 20   # a smaller run
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import dexgym  # noqa: F401 - registers the environments
+
+try:
+    from benchmarks._common import RESULTS_DIR, format_table, write_json
+    from benchmarks.env_throughput import _paired_timing
+except ImportError:  # pragma: no cover
+    from _common import RESULTS_DIR, format_table, write_json
+    from env_throughput import _paired_timing
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = "dexgym/ReachGrasp-v0"
+OBJECTS = ("cylinder", "bottle", "sphere", "box")
+RESULT = "reach_grasp"
+
+
+def wilson(k: int, n: int) -> list[float]:
+    from dexgym.evaluation import wilson_interval
+
+    return list(wilson_interval(k, n))
+
+
+def run_expert_episode(env: gym.Env, expert, seed: int, options: dict | None = None) -> dict:
+    """One episode; the expert's record of it (success, convergence, the executed reach)."""
+    from dexgym.planner.nf_models import load_nf_model
+
+    u = env.unwrapped
+    obs, info = env.reset(seed=seed, options=options)
+    expert.reset(seed)
+    x0 = expert.actuated(obs)
+    model = load_nf_model(u.obj.name)
+    from dexgym.arms.workspace import DEMO_REGION, region_contains
+
+    trained = bool(model.in_trained_region(x0, margin=0.0) and region_contains(DEMO_REGION, u.object_pos))
+    pose = (*u.object_pos.tolist(), float(2 * np.arctan2(u.object_quat[3], u.object_quat[0])))
+    done, steps, reach_steps = False, 0, None
+    t_expert = 0.0
+    while not done:
+        t0 = time.perf_counter()
+        a = expert.act(obs, info)
+        t_expert += time.perf_counter() - t0
+        obs, _, term, trunc, info = env.step(a)
+        steps += 1
+        if reach_steps is None and expert.phase not in ("start", "reach"):
+            reach_steps = steps
+        done = term or trunc
+    return {
+        "seed": seed,
+        "success": bool(info["is_success"]),
+        "dropped": bool(info["dropped"]),
+        "converged": reach_steps is not None,
+        "trained_region": trained,
+        "reach_s": (reach_steps or steps) * u.dt,
+        "steps": steps,
+        "expert_ms_per_step": 1e3 * t_expert / steps,
+        "object_pose": pose,
+        "x0": x0.tolist(),
+        "reach": np.array(expert.trajectory).tolist(),
+    }
+
+
+def summarise(policy: str, obj: str, eps: list[dict], region: str) -> dict:
+    n = len(eps)
+    k = sum(e["success"] for e in eps)
+    conv = sum(e["converged"] for e in eps)
+    tr = [e for e in eps if e["trained_region"]]
+    return {
+        "policy": policy,
+        "object": obj,
+        "region": region,
+        "episodes": n,
+        "success": k / n,
+        "ci95": wilson(k, n),
+        "drops": sum(e["dropped"] for e in eps),
+        "converged": conv / n,
+        "in_trained_region": len(tr),
+        "converged_in_trained": (sum(e["converged"] for e in tr) / len(tr)) if tr else float("nan"),
+        "mean_reach_s": float(np.mean([e["reach_s"] for e in eps])),
+        "mean_steps": float(np.mean([e["steps"] for e in eps])),
+        "expert_ms_per_step": float(np.mean([e["expert_ms_per_step"] for e in eps])),
+    }
+
+
+def part_expert(n: int, policies: tuple[str, ...], log) -> tuple[list[dict], dict]:
+    from dexgym.experts import make_expert
+
+    rows, episodes = [], {}
+    for obj in OBJECTS:
+        env = gym.make(ENV, object=obj)
+        for name in policies:
+            ex = make_expert(name, env)
+            t0 = time.time()
+            eps = [run_expert_episode(env, ex, s) for s in range(n)]
+            row = summarise(name, obj, eps, "demonstrations'")
+            row["wall_s"] = time.time() - t0
+            rows.append(row)
+            episodes[f"{name}/{obj}"] = eps
+            log(f"{name} {obj}: success {row['success']:.3f} {row['ci95']}, converged {row['converged']:.3f}")
+        env.close()
+    return rows, episodes
+
+
+def _resample(path: np.ndarray, k: int = 50) -> np.ndarray:
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s = s / max(s[-1], 1e-12)
+    return np.stack([np.interp(np.linspace(0.0, 1.0, k), s, path[:, j]) for j in range(path.shape[1])], axis=1)
+
+
+def path_distance(model, a: np.ndarray, b: np.ndarray) -> float:
+    """Mean distance (synergy units) between two configuration paths, projected and resampled by arc length."""
+    return float(np.mean(np.linalg.norm(_resample(model.project(a)) - _resample(model.project(b)), axis=1)))
+
+
+def part_humanlike(n: int, episodes: dict, log) -> list[dict]:
+    from dexgym.experts import make_expert
+    from dexgym.planner.demonstrations import DemoGenerator, draw_style
+    from dexgym.planner.nf_models import load_nf_model
+
+    rows = []
+    for obj in OBJECTS:
+        env = gym.make(ENV, object=obj)
+        u = env.unwrapped
+        model = load_nf_model(obj)
+        gen = DemoGenerator(u.layout, u.arm, u.hand, u.dt)
+        runs = {}
+        for name in ("nf_reach_grasp", "reach_grasp_linear"):
+            key = f"{name}/{obj}"
+            eps = episodes.get(key, [])[:n]
+            if len(eps) < n:
+                ex = make_expert(name, env)
+                eps = [run_expert_episode(env, ex, s) for s in range(n)]
+            runs[name] = eps
+        d_nf, d_lin, d_demo = [], [], []
+        for e_nf, e_lin in zip(runs["nf_reach_grasp"], runs["reach_grasp_linear"], strict=True):
+            x, y, z, yaw = e_nf["object_pose"]
+            x0 = np.asarray(e_nf["x0"])
+            styles = [draw_style(np.random.default_rng([777, e_nf["seed"], k])) for k in (0, 1)]
+            held = [
+                gen.generate(u.obj, u.hand, np.array([x, y, z]), yaw, x0[:7], x0[7:], st).x_reach for st in styles
+            ]
+            d_nf.append(path_distance(model, np.asarray(e_nf["reach"]), held[0]))
+            d_lin.append(path_distance(model, np.asarray(e_lin["reach"]), held[0]))
+            d_demo.append(path_distance(model, held[1], held[0]))
+        row = {
+            "object": obj,
+            "episodes": n,
+            "nf_reach_grasp": float(np.mean(d_nf)),
+            "reach_grasp_linear": float(np.mean(d_lin)),
+            "demo_vs_demo": float(np.mean(d_demo)),
+            "nf_lower_in": float(np.mean(np.array(d_nf) < np.array(d_lin))),
+        }
+        rows.append(row)
+        log(f"humanlike {obj}: NF {row['nf_reach_grasp']:.3f}, linear {row['reach_grasp_linear']:.3f}")
+        env.close()
+    return rows
+
+
+def part_generalisation(n: int, log) -> list[dict]:
+    from dexgym.arms.workspace import DEMO_REGION, OUTER_REGION, region_contains
+    from dexgym.experts import make_expert
+
+    rows = []
+    for obj in OBJECTS:
+        env = gym.make(ENV, object=obj)
+        ex = make_expert("nf_reach_grasp", env)
+        rng = np.random.default_rng(2024)
+        eps = []
+        for s in range(n):
+            while True:
+                xy = rng.uniform([OUTER_REGION[0], OUTER_REGION[2]], [OUTER_REGION[1], OUTER_REGION[3]])
+                if not region_contains(DEMO_REGION, xy):
+                    break
+            yaw = float(rng.uniform(-np.pi, np.pi))
+            eps.append(run_expert_episode(env, ex, 10_000 + s, options={"object_pose": (*xy, yaw)}))
+        row = summarise("nf_reach_grasp", obj, eps, "outside")
+        rows.append(row)
+        log(f"generalisation {obj}: success {row['success']:.3f} {row['ci95']}, converged {row['converged']:.3f}")
+        env.close()
+    return rows
+
+
+def part_throughput(steps: int, log) -> list[dict]:
+    from dexgym.experts import make_expert
+
+    rows = []
+    for policy in ("random", "nf_reach_grasp"):
+        env = gym.make(ENV)
+        if policy == "random":
+            env.action_space.seed(0)
+
+            def act(obs, info, env=env):
+                return env.action_space.sample()
+        else:
+            ex = make_expert("nf_reach_grasp", env)
+            ex.reset(0)
+
+            def act(obs, info, ex=ex):
+                return ex.act(obs, info)
+
+        r = _paired_timing(env, act, steps, seed=0)
+        rows.append({"env": ENV, "policy": policy, **r})
+        log(f"throughput {policy}: overhead {r['overhead_ratio']:.3f}")
+        env.close()
+    return rows
+
+
+def sh(args: list[str], log_path: Path) -> float:
+    t0 = time.time()
+    with log_path.open("w") as f:
+        proc = subprocess.run([sys.executable, *args], cwd=ROOT, stdout=f, stderr=subprocess.STDOUT)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)} failed; see {log_path}")
+    return time.time() - t0
+
+
+def part_learning(n_demos: int, n_eval: int, ppo_steps: int, expert_success: float | None, log) -> list[dict]:
+    out = RESULTS_DIR / "reach_grasp"
+    out.mkdir(parents=True, exist_ok=True)
+    ds = ROOT / "datasets" / "nf_reach_grasp"
+    runs = ROOT / "runs" / "reach_grasp"
+    rows = []
+    collect = ["-m", "dexgym.collect", "--env", ENV, "--expert", "nf_reach_grasp", "--no-progress"]
+    t_collect = sh([*collect, "--episodes", str(n_demos), "--out", str(ds)], out / "collect.log")
+    bc_out = runs / "bc"
+    sets = ["--set", f"dataset={ds}", "--set", f"training.output_dir={bc_out}", "--set", f"eval.episodes={n_eval}"]
+    t_bc = sh(["train.py", "configs/bc/reach_grasp.yaml", *sets], out / "bc.log")
+    bc = json.loads((bc_out / "metrics.json").read_text())["evaluation"]
+    ratio = bc["success_rate"] / expert_success if expert_success else float("nan")
+    rows.append(
+        {"policy": "bc (nf_reach_grasp demos)", "object": "cylinder", "episodes": n_eval, "success": bc["success_rate"],
+         "ci95": bc["success_ci95"], "vs_expert": ratio, "demos": n_demos, "collect_min": t_collect / 60,
+         "train_min": t_bc / 60}
+    )  # fmt: skip
+    log(f"bc: success {bc['success_rate']:.3f} ({ratio:.2f} x expert)")
+    ppo_out = runs / "ppo"
+    sets = ["--set", f"training.output_dir={ppo_out}", "--set", "training.progress_bar=false"]
+    sets += ["--set", f"training.total_timesteps={ppo_steps}", "--set", f"training.eval_episodes={n_eval}"]
+    t_ppo = sh(["train.py", "configs/sb3/ppo_reach_grasp_native.yaml", *sets], out / "ppo.log")
+    m = json.loads((ppo_out / "metrics.json").read_text())
+    final = m["final"]
+    rows.append(
+        {"policy": "ppo", "object": "cylinder", "episodes": n_eval, "success": final["success_rate"],
+         "ci95": final["success_ci95"], "steps": m["timesteps"], "train_min": t_ppo / 60,
+         "curve": [(e["timesteps"], e["success_rate"]) for e in m.get("evaluations", [])]}
+    )  # fmt: skip
+    log(f"ppo: success {final['success_rate']:.3f} after {m['timesteps']} steps")
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parts = ("expert", "humanlike", "generalisation", "throughput", "learning")
+    parser.add_argument("--parts", nargs="+", choices=parts, default=list(parts))
+    parser.add_argument("--episodes", type=int, default=200, help="seeded episodes per object and policy")
+    parser.add_argument("--baselines", nargs="*", default=["reach_grasp_linear"])
+    parser.add_argument("--humanlike-episodes", type=int, default=50)
+    parser.add_argument("--generalisation-episodes", type=int, default=200)
+    parser.add_argument("--throughput-steps", type=int, default=600)
+    parser.add_argument("--bc-demos", type=int, default=200)
+    parser.add_argument("--eval-episodes", type=int, default=100)
+    parser.add_argument("--ppo-steps", type=int, default=500_000)
+    args = parser.parse_args()
+    path = RESULTS_DIR / f"{RESULT}.json"
+    current = json.loads(path.read_text()) if path.exists() else {}
+    current.pop("machine", None)
+
+    def log(msg: str) -> None:
+        print(msg, flush=True)
+
+    def commit(key: str, value) -> None:
+        current[key] = value
+        current.setdefault("commands", {})[key] = " ".join(sys.argv)
+        write_json(RESULT, current)
+
+    episodes: dict = {}
+    if "expert" in args.parts:
+        rows, episodes = part_expert(args.episodes, ("nf_reach_grasp", *args.baselines), log)
+        commit("expert", rows)
+    if "humanlike" in args.parts:
+        commit("humanlike", part_humanlike(args.humanlike_episodes, episodes, log))
+    if "generalisation" in args.parts:
+        commit("generalisation", part_generalisation(args.generalisation_episodes, log))
+    if "throughput" in args.parts:
+        commit("throughput", part_throughput(args.throughput_steps, log))
+    if "learning" in args.parts:
+        expert = [r for r in current.get("expert", []) if r["policy"] == "nf_reach_grasp" and r["object"] == "cylinder"]
+        ok = expert[0]["success"] if expert else None
+        commit("learning", part_learning(args.bc_demos, args.eval_episodes, args.ppo_steps, ok, log))
+    cols = ["policy", "object", "region", "episodes", "success", "ci95", "drops", "converged"]
+    cols += ["in_trained_region", "converged_in_trained", "mean_reach_s"]
+    print(format_table(current.get("expert", []) + current.get("generalisation", []), cols))
+    if current.get("humanlike"):
+        print(format_table(current["humanlike"], ["object", "episodes", "nf_reach_grasp", "reach_grasp_linear",
+                                                   "demo_vs_demo", "nf_lower_in"]))  # fmt: skip
+    if current.get("throughput"):
+        print(format_table(current["throughput"], ["policy", "env_step_us", "bare_mj_step_us", "overhead_ratio"]))
+    if current.get("learning"):
+        print(format_table(current["learning"], ["policy", "object", "episodes", "success", "ci95", "vs_expert"]))
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

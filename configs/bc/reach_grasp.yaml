@@ -1,0 +1,19 @@
+# Behaviour cloning of the nf_reach_grasp expert on ReachGrasp-v0 (default kwargs: the cylinder, position control).
+# Collect first:  python -m dexgym.collect --env dexgym/ReachGrasp-v0 --expert nf_reach_grasp --episodes 200 --out datasets/nf_reach_grasp
+kind: bc
+dataset: datasets/nf_reach_grasp
+model:
+  hidden: [512, 512]
+  activation: relu
+  use_tactile: true
+  use_prev_action: true
+training:
+  epochs: 80
+  batch_size: 256
+  lr: 1.0e-3
+  val_fraction: 0.1
+  seed: 0
+  output_dir: runs/bc_reach_grasp
+eval:
+  episodes: 50
+  seed: 1000
