@@ -33,7 +33,12 @@ Every expert here runs seed 003's closed-loop scheme (section 9.5, steps 1-8):
 Commands per env ``control``: ``position`` -- the reference configuration as servo targets;
 ``velocity`` -- the reference's rate (the expert integrates the same reference the env's servos do,
 clamped to the joint ranges); ``torque`` -- a joint PD on the arm about the reference (the env
-compensates the arm's weight), the hand controller's torques.
+compensates the arm's weight; critically damped at 10 rad/s with integral action, the reference's rate
+and the weight of the fingers and of the lifted object fed forward from the robot's own model: the
+servos' own stiffness would be unstable sampled at the 25 Hz control rate), the hand controller's
+torques. *Measured*: in torque mode this 25 Hz emulation of the servos reaches, but its grasps fail
+(0/3 cylinder episodes: the arm yields to the closing fingers' push, or the weakened fingers do not
+close); position and velocity control are the modes these experts solve the task in.
 
 What they read that a real robot would not have: nothing beyond the observation (joints, tactile
 pads, the vision estimate of the object's pose), the robot's own model (DH rows, link masses for
@@ -168,22 +173,51 @@ class ReachGraspExpert(ExpertBase):
         self.vmax = sc.velocity_limits.copy()
         self.kp = np.array([a.kp_nm_per_rad for a in (*self.arm.actuators, *self.hand.actuators)])
         self.tau_max = sc.torque_limits.copy()
-        self.kd_arm = self._arm_damping()
+        inertia = self._inertia()
+        w = self.torque_bandwidth_rad_s
+        self.kp_torque, self.kd_torque = w * w * inertia, 2.0 * w * inertia
         self.lift_m, self.lift_s, self.approach_s = float(lift_m), float(lift_s), float(approach_s)
         self.settle_steps = int(settle_steps)
         self.converge_tol, self.palm_tol_m = float(converge_tol), float(palm_tol_m)
         self.g_world = np.array(u.model.opt.gravity, dtype=float)
         self.reset()
 
-    def _arm_damping(self) -> np.ndarray:
-        """Critical damping 2 sqrt(kp M_jj) of the arm joints at home (torque mode PD), from the robot model."""
-        model = build_arm_hand_spec(self.arm, self.hand, "torque").compile()
-        data = mujoco.MjData(model)
+    #: torque mode: the joint PD (run at the control rate) is critically damped at this bandwidth -- the
+    #: servos' own 30-60 rad/s would be unstable sampled at 25 Hz
+    torque_bandwidth_rad_s = 10.0
+    #: ... with integral action at this rate (1/s)
+    torque_integral_rate = 4.0
+
+    def _inertia(self) -> np.ndarray:
+        """The actuated coordinates' inertia (kg m^2; the arm's M_jj, the hand's diag(C^T M C)) at home, from
+        the robot's own model (torque mode's PD)."""
+        self._dyn_model = build_arm_hand_spec(self.arm, self.hand, "torque", gravity=True).compile()
+        self._dyn_data = mujoco.MjData(self._dyn_model)
+        data = self._dyn_data
         data.qpos[: self.n_arm] = self.arm.home_pose
-        mujoco.mj_forward(model, data)
-        full = np.zeros((model.nv, model.nv))
-        mujoco.mj_fullM(model, data, full)
-        return 2.0 * np.sqrt(self.kp[: self.n_arm] * np.diag(full)[: self.n_arm])
+        mujoco.mj_forward(self._dyn_model, data)
+        full = np.zeros((self._dyn_model.nv, self._dyn_model.nv))
+        mujoco.mj_fullM(self._dyn_model, data, full)
+        n = self.n_arm
+        hand = np.diag(self.c_hand.T @ full[n:, n:] @ self.c_hand)
+        return np.concatenate([np.diag(full)[:n], hand])
+
+    def load_torques(self, q: np.ndarray, palm: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Torque mode's feedforward (N m): on the arm's joints the share of the weight its controller does not
+        compensate (the fingers'), and, once the object is lifted (``palm`` given), its nominal weight; on the
+        hand's actuated coordinates the fingers' own weight, C^T g(q)."""
+        m, d = self._dyn_model, self._dyn_data
+        d.qpos[:] = q
+        d.qvel[:] = 0.0
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+        bias = d.qfrc_bias - d.qfrc_gravcomp
+        tau = bias[: self.n_arm].copy()
+        if palm is not None:
+            centre = palm[:3, :3] @ self.layout.grasp_centre_in_palm(self.hand, self.obj) + palm[:3, 3]
+            jp, _ = self.kin.palm_jacobian(q[: self.n_arm], centre)
+            tau -= jp.T @ (self.obj.total_mass_kg * self.g_world)
+        return tau, self.c_hand.T @ bias[self.n_arm :]
 
     # ------------------------------------------------------------------ episode state
     def reset(self, seed: int | None = None) -> None:
@@ -197,6 +231,7 @@ class ReachGraspExpert(ExpertBase):
         self.yaw_sum = np.zeros(2)
         self.n_pose = 0
         self.step_count = 0
+        self.err_integral = np.zeros(self.n_arm)
         self.blind_steps = 0
         self.reach_steps = 0
         self.settled = 0
@@ -262,7 +297,7 @@ class ReachGraspExpert(ExpertBase):
             v = np.clip((goal - self.x_ref) / self.dt, -self.vmax, self.vmax)
             self.x_ref = np.clip(self.x_ref + v * self.dt, self.lo, self.hi)
             return (v / self.vmax).astype(np.float32)
-        self.x_ref = target
+        previous, self.x_ref = self.x_ref, target
         if self.control == "position":
             ctrl = target.copy()
             if hand_ctrl is not None:
@@ -271,12 +306,20 @@ class ReachGraspExpert(ExpertBase):
         q = np.asarray(obs["joint_pos"], dtype=float)
         qd = np.asarray(obs["joint_vel"], dtype=float)
         ctrl = np.zeros(len(target))
-        ctrl[:n] = self.kp[:n] * (target[:n] - q[:n]) - self.kd_arm * qd[:n]
+        ref_rate = (target[:n] - previous[:n]) / self.dt  # the reference's rate: a velocity feedforward
+        palm = self.kin.palm_pose(q[:n]) if self.phase in ("lift", "hold") else None
+        tau_arm, tau_hand = self.load_torques(q, palm)
+        kp, kd = self.kp_torque, self.kd_torque
+        err = target[:n] - q[:n]
+        # integral action (rate torque_integral_rate / s): contact and unmodelled loads leave no steady error
+        self.err_integral = np.clip(self.err_integral + err * self.dt, -0.05, 0.05)
+        ctrl[:n] = kp[:n] * (err + self.torque_integral_rate * self.err_integral) + kd[:n] * (ref_rate - qd[:n])
+        ctrl[:n] += tau_arm
         if hand_ctrl is not None:
             ctrl[n:] = hand_ctrl
-        else:  # a PD on the hand's actuated joints
+        else:  # the same PD on the hand's actuated coordinates, with g(q)
             th, thd = self.c_hand_pinv @ q[n:], self.c_hand_pinv @ qd[n:]
-            ctrl[n:] = self.kp[n:] * (target[n:] - th) - 0.05 * thd
+            ctrl[n:] = kp[n:] * (target[n:] - th) - kd[n:] * thd + tau_hand
         return u.ctrl_to_action(np.clip(ctrl, -self.tau_max, self.tau_max)).clip(-1.0, 1.0)
 
     def palm_obs(self, obs: dict[str, np.ndarray], palm: np.ndarray) -> dict[str, np.ndarray]:
