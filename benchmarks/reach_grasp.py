@@ -22,7 +22,9 @@ finishes (a killed run keeps what it finished):
   reachable region (x 0.42-0.78, y -0.24-0.24 m): success and convergence, reported separately.
 * ``throughput`` -- env step cost against the bare ``mj_step`` of the same states (the measurement of
   ``benchmarks/env_throughput.py``, its ``_paired_timing``) on default ``gym.make``, under random actions and
-  under the expert (target: overhead <= 1.10).
+  under the expert (target: overhead <= 1.10); and the same ratio with each bare step timed right after
+  its env step (``interleaved``: on a shared machine the load changes between the two halves of the
+  paired measurement).
 * ``learning`` -- a BC clone of ``nf_reach_grasp`` (``dexgym.collect`` then ``train.py configs/bc/reach_grasp.yaml``,
   evaluated with the common evaluator; target >= 0.8 x the expert) and PPO from
   ``configs/sb3/ppo_reach_grasp_native.yaml`` (reported as measured), on the cylinder.
@@ -182,9 +184,7 @@ def part_humanlike(n: int, episodes: dict, log) -> list[dict]:
             x, y, z, yaw = e_nf["object_pose"]
             x0 = np.asarray(e_nf["x0"])
             styles = [draw_style(np.random.default_rng([777, e_nf["seed"], k])) for k in (0, 1)]
-            held = [
-                gen.generate(u.obj, u.hand, np.array([x, y, z]), yaw, x0[:7], x0[7:], st).x_reach for st in styles
-            ]
+            held = [gen.generate(u.obj, u.hand, np.array([x, y, z]), yaw, x0[:7], x0[7:], st).x_reach for st in styles]
             d_nf.append(path_distance(model, np.asarray(e_nf["reach"]), held[0]))
             d_lin.append(path_distance(model, np.asarray(e_lin["reach"]), held[0]))
             d_demo.append(path_distance(model, held[1], held[0]))
@@ -226,6 +226,35 @@ def part_generalisation(n: int, log) -> list[dict]:
     return rows
 
 
+def interleaved_timing(env: gym.Env, policy, steps: int, seed: int) -> dict[str, float]:
+    """``_paired_timing``'s ratio with each bare ``mj_step`` timed right after its env step (same load)."""
+    import mujoco
+
+    u = env.unwrapped
+    model, data = u.model, u.data
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    ctrl_adr = mujoco.mj_stateSize(model, int(mujoco.mjtState.mjSTATE_CTRL) - 1)
+    scratch = mujoco.MjData(model)
+    obs, info = env.reset(seed=seed)
+    t_env = t_bare = 0.0
+    pc = time.perf_counter
+    for _ in range(steps):
+        action = policy(obs, info)
+        mujoco.mj_getState(model, data, state, spec)
+        t0 = pc()
+        obs, _, term, trunc, info = env.step(action)
+        t_env += pc() - t0
+        state[ctrl_adr : ctrl_adr + model.nu] = data.ctrl
+        mujoco.mj_setState(model, scratch, state, spec)
+        t0 = pc()
+        mujoco.mj_step(model, scratch, nstep=u.frame_skip)
+        t_bare += pc() - t0
+        if term or trunc:
+            obs, info = env.reset()
+    return {"interleaved_overhead_ratio": t_env / t_bare}
+
+
 def part_throughput(steps: int, log) -> list[dict]:
     from dexgym.experts import make_expert
 
@@ -245,8 +274,12 @@ def part_throughput(steps: int, log) -> list[dict]:
                 return ex.act(obs, info)
 
         r = _paired_timing(env, act, steps, seed=0)
+        if policy != "random":
+            ex.reset(0)
+        r.update(interleaved_timing(env, act, steps, seed=0))
         rows.append({"env": ENV, "policy": policy, **r})
-        log(f"throughput {policy}: overhead {r['overhead_ratio']:.3f}")
+        ratio, inter = r["overhead_ratio"], r["interleaved_overhead_ratio"]
+        log(f"throughput {policy}: overhead {ratio:.3f} (interleaved {inter:.3f})")
         env.close()
     return rows
 
@@ -315,9 +348,14 @@ def main() -> None:
         print(msg, flush=True)
 
     def commit(key: str, value) -> None:
-        current[key] = value
-        current.setdefault("commands", {})[key] = " ".join(sys.argv)
-        write_json(RESULT, current)
+        """Merge into the results file as it is now (another part may be running in another process)."""
+        latest = json.loads(path.read_text()) if path.exists() else {}
+        latest.pop("machine", None)
+        latest[key] = value
+        latest.setdefault("commands", {})[key] = " ".join(sys.argv)
+        current.clear()
+        current.update(latest)
+        write_json(RESULT, latest)
 
     episodes: dict = {}
     if "expert" in args.parts:
@@ -340,7 +378,8 @@ def main() -> None:
         print(format_table(current["humanlike"], ["object", "episodes", "nf_reach_grasp", "reach_grasp_linear",
                                                    "demo_vs_demo", "nf_lower_in"]))  # fmt: skip
     if current.get("throughput"):
-        print(format_table(current["throughput"], ["policy", "env_step_us", "bare_mj_step_us", "overhead_ratio"]))
+        cols = ["policy", "env_step_us", "bare_mj_step_us", "overhead_ratio", "interleaved_overhead_ratio"]
+        print(format_table(current["throughput"], cols))
     if current.get("learning"):
         print(format_table(current["learning"], ["policy", "object", "episodes", "success", "ci95", "vs_expert"]))
     print(f"wrote {path}")

@@ -232,19 +232,29 @@ class ReachGraspEnv(DexHandEnv):
         return spaces.Dict(d)
 
     def _observation(self) -> dict[str, np.ndarray] | np.ndarray:
-        flat, self.flat_obs = self.flat_obs, False
-        try:
-            obs = super()._observation()
-        finally:
-            self.flat_obs = flat
+        # the base's observation with the object's *world* pose as vision reports it (no twist): written
+        # out here rather than patched after the base's, as this runs every step
+        d = self.data
+        obs: dict[str, np.ndarray] = {
+            "joint_pos": d.qpos[self._jq].copy(),
+            "joint_vel": d.qvel[self._jv].copy(),
+            "time": np.array([min(1.0, self._step_count / self._episode_steps)]),
+        }
         if self._observe_state:
-            obs.pop("object_vel", None)
+            so = d.sensordata[self.scene.sensor_object]
             sp, sr = self.object_pose_noise
             if sp > 0 or sr > 0:
-                obs["object_pos"], obs["object_quat"] = vision_estimate(
-                    self.np_random, obs["object_pos"], obs["object_quat"], sp, sr
-                )
-        if flat:
+                obs["object_pos"], obs["object_quat"] = vision_estimate(self.np_random, so[0:3], so[3:7], sp, sr)
+            else:
+                obs["object_pos"], obs["object_quat"] = so[0:3].copy(), so[3:7].copy()
+        if self._observe_tactile:
+            tf = self._tactile_frame
+            obs["tactile"] = tf.taxels
+            obs["tactile_total"] = tf.total_n
+            obs["tactile_centroid"] = tf.centroid_tip
+            if self.tactile.tangential:
+                obs["tactile_tangential"] = self._tangential
+        if self.flat_obs:
             return np.concatenate([obs[k].ravel() for k in self._obs_keys])
         return obs
 
