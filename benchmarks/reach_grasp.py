@@ -9,8 +9,9 @@ finishes (a killed run keeps what it finished):
   goal configuration: every commanded coordinate within 0.01 rad of x_d, the palm within 5 mm), the
   share of starts in the trained region (the start's synergy coordinates inside the training data's
   box, the object in the demonstrations' region) and the convergence among those; the baselines
-  ``reach_grasp_linear`` (straight-line joint interpolation, minimum-jerk timing) and
-  ``reach_grasp_demo`` (playing a generated human-like demonstration) on the same seeds.
+  ``reach_grasp_linear`` (straight-line joint interpolation, minimum-jerk timing; ``--baselines`` adds
+  ``reach_grasp_demo``, playing a generated human-like demonstration) on the first ``--baseline-episodes``
+  of the same seeds.
 * ``humanlike`` -- the mean distance in the object's synergy space (its NF model's 3 principal
   components) between the executed reach (measured joints, start to pre-grasp) and a *held-out*
   human-like demonstration generated for the same start and object pose (a style drawn from a seed
@@ -25,11 +26,14 @@ finishes (a killed run keeps what it finished):
   under the expert (target: overhead <= 1.10); and the same ratio with each bare step timed right after
   its env step (``interleaved``: on a shared machine the load changes between the two halves of the
   paired measurement).
-* ``learning`` -- a BC clone of ``nf_reach_grasp`` (``dexgym.collect`` then ``train.py configs/bc/reach_grasp.yaml``,
-  evaluated with the common evaluator; target >= 0.8 x the expert) and PPO from
-  ``configs/sb3/ppo_reach_grasp_native.yaml`` (reported as measured), on the cylinder.
+* ``learning`` -- BC clones of ``nf_reach_grasp`` (``dexgym.collect`` then ``train.py configs/bc/reach_grasp.yaml``,
+  evaluated with the common evaluator on seeds 1000+; target >= 0.8 x the expert): plain BC on ``--bc-demos``
+  episodes, and the recipe ``benchmarks/learning.py`` found for closed-loop tasks (as many DART episodes --
+  the env executes the expert's action plus AR(1) noise, the label stays the expert's -- added, the previous
+  action as an input); and PPO from ``configs/sb3/ppo_reach_grasp_native.yaml`` (reported as measured); on
+  the cylinder (the default object).
 
-Usage (the issue's sizes are the defaults; ~6 h on 2 shared cores)::
+Usage (the issue's sizes are the defaults; 8-12 h on 2 heavily shared cores)::
 
     python benchmarks/reach_grasp.py
     python benchmarks/reach_grasp.py --parts expert humanlike --episodes 20   # a smaller run
@@ -129,23 +133,52 @@ def summarise(policy: str, obj: str, eps: list[dict], region: str) -> dict:
     }
 
 
-def part_expert(n: int, policies: tuple[str, ...], log) -> tuple[list[dict], dict]:
+TRAJ_DIR = ROOT / "runs" / "reach_grasp" / "trajectories"
+
+
+def save_reaches(name: str, obj: str, eps: list[dict], keep: int) -> None:
+    """The first ``keep`` episodes' executed reaches (for the humanlikeness part, maybe in another process)."""
+    TRAJ_DIR.mkdir(parents=True, exist_ok=True)
+    rows = eps[:keep]
+    np.savez_compressed(
+        TRAJ_DIR / f"{name}_{obj}.npz",
+        seeds=np.array([e["seed"] for e in rows]),
+        poses=np.array([e["object_pose"] for e in rows]),
+        x0=np.array([e["x0"] for e in rows]),
+        lengths=np.array([len(e["reach"]) for e in rows]),
+        reach=np.concatenate([np.asarray(e["reach"]) for e in rows]),
+    )
+
+
+def load_reaches(name: str, obj: str) -> list[dict]:
+    path = TRAJ_DIR / f"{name}_{obj}.npz"
+    if not path.exists():
+        return []
+    with np.load(path) as d:
+        splits = np.cumsum(d["lengths"])[:-1]
+        reaches = np.split(d["reach"], splits)
+        return [
+            {"seed": int(s), "object_pose": p.tolist(), "x0": x.tolist(), "reach": r}
+            for s, p, x, r in zip(d["seeds"], d["poses"], d["x0"], reaches, strict=True)
+        ]
+
+
+def part_expert(plan: list[tuple[str, int]], keep: int, commit_row, log) -> None:
+    """``plan``: (policy, episodes) pairs; each (policy, object) row is committed as soon as it is done."""
     from dexgym.experts import make_expert
 
-    rows, episodes = [], {}
-    for obj in OBJECTS:
-        env = gym.make(ENV, object=obj)
-        for name in policies:
+    for name, n in plan:
+        for obj in OBJECTS:
+            env = gym.make(ENV, object=obj)
             ex = make_expert(name, env)
             t0 = time.time()
             eps = [run_expert_episode(env, ex, s) for s in range(n)]
             row = summarise(name, obj, eps, "demonstrations'")
             row["wall_s"] = time.time() - t0
-            rows.append(row)
-            episodes[f"{name}/{obj}"] = eps
+            save_reaches(name, obj, eps, keep)
+            commit_row("expert", row)
             log(f"{name} {obj}: success {row['success']:.3f} {row['ci95']}, converged {row['converged']:.3f}")
-        env.close()
-    return rows, episodes
+            env.close()
 
 
 def _resample(path: np.ndarray, k: int = 50) -> np.ndarray:
@@ -160,7 +193,7 @@ def path_distance(model, a: np.ndarray, b: np.ndarray) -> float:
     return float(np.mean(np.linalg.norm(_resample(model.project(a)) - _resample(model.project(b)), axis=1)))
 
 
-def part_humanlike(n: int, episodes: dict, log) -> list[dict]:
+def part_humanlike(n: int, log) -> list[dict]:
     from dexgym.experts import make_expert
     from dexgym.planner.demonstrations import DemoGenerator, draw_style
     from dexgym.planner.nf_models import load_nf_model
@@ -173,8 +206,7 @@ def part_humanlike(n: int, episodes: dict, log) -> list[dict]:
         gen = DemoGenerator(u.layout, u.arm, u.hand, u.dt)
         runs = {}
         for name in ("nf_reach_grasp", "reach_grasp_linear"):
-            key = f"{name}/{obj}"
-            eps = episodes.get(key, [])[:n]
+            eps = load_reaches(name, obj)[:n]
             if len(eps) < n:
                 ex = make_expert(name, env)
                 eps = [run_expert_episode(env, ex, s) for s in range(n)]
@@ -285,33 +317,58 @@ def part_throughput(steps: int, log) -> list[dict]:
 
 
 def sh(args: list[str], log_path: Path) -> float:
+    """Run a command from the repository root (torch pinned to one thread: it runs beside simulations)."""
+    import os
+
     t0 = time.time()
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     with log_path.open("w") as f:
-        proc = subprocess.run([sys.executable, *args], cwd=ROOT, stdout=f, stderr=subprocess.STDOUT)
+        proc = subprocess.run([sys.executable, *args], cwd=ROOT, stdout=f, stderr=subprocess.STDOUT, env=env)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(args)} failed; see {log_path}")
     return time.time() - t0
 
 
-def part_learning(n_demos: int, n_eval: int, ppo_steps: int, expert_success: float | None, log) -> list[dict]:
+def part_learning(
+    n_demos: int, n_eval: int, ppo_steps: int, expert_success: float | None, dart_sigma: float, log
+) -> list[dict]:
+    """BC clones of nf_reach_grasp (plain, and the DART recipe of ``benchmarks/learning.py``) and PPO."""
     out = RESULTS_DIR / "reach_grasp"
     out.mkdir(parents=True, exist_ok=True)
-    ds = ROOT / "datasets" / "nf_reach_grasp"
+    data = ROOT / "datasets"
     runs = ROOT / "runs" / "reach_grasp"
     rows = []
     collect = ["-m", "dexgym.collect", "--env", ENV, "--expert", "nf_reach_grasp", "--no-progress"]
+    ds, dart = data / "nf_reach_grasp", data / "nf_reach_grasp_dart"
     t_collect = sh([*collect, "--episodes", str(n_demos), "--out", str(ds)], out / "collect.log")
-    bc_out = runs / "bc"
-    sets = ["--set", f"dataset={ds}", "--set", f"training.output_dir={bc_out}", "--set", f"eval.episodes={n_eval}"]
-    t_bc = sh(["train.py", "configs/bc/reach_grasp.yaml", *sets], out / "bc.log")
-    bc = json.loads((bc_out / "metrics.json").read_text())["evaluation"]
-    ratio = bc["success_rate"] / expert_success if expert_success else float("nan")
-    rows.append(
-        {"policy": "bc (nf_reach_grasp demos)", "object": "cylinder", "episodes": n_eval, "success": bc["success_rate"],
-         "ci95": bc["success_ci95"], "vs_expert": ratio, "demos": n_demos, "collect_min": t_collect / 60,
-         "train_min": t_bc / 60}
-    )  # fmt: skip
-    log(f"bc: success {bc['success_rate']:.3f} ({ratio:.2f} x expert)")
+    t_dart = sh(
+        [*collect, "--episodes", str(n_demos), "--seed", "5000", "--action-noise", str(dart_sigma), "--out", str(dart)],
+        out / "collect_dart.log",
+    )
+    recipes = [
+        ("bc", [f"dataset={ds}"], n_demos, t_collect),
+        (
+            "bc, DART",
+            [f"dataset=[{ds}, {dart}]", "model.use_prev_action=true", "training.only_success=false"],
+            2 * n_demos,
+            t_collect + t_dart,
+        ),
+    ]
+    for label, sets_, n_eps, t_data in recipes:
+        bc_out = runs / label.replace(", ", "_").replace(" ", "_")
+        sets = [f"training.output_dir={bc_out}", f"eval.episodes={n_eval}", *sets_]
+        t_bc = sh(
+            ["train.py", "configs/bc/reach_grasp.yaml", *[x for kv in sets for x in ("--set", kv)]],
+            out / f"{bc_out.name}.log",
+        )
+        bc = json.loads((bc_out / "metrics.json").read_text())["evaluation"]
+        ratio = bc["success_rate"] / expert_success if expert_success else float("nan")
+        rows.append(
+            {"policy": label, "object": "cylinder", "episodes": n_eval, "success": bc["success_rate"],
+             "ci95": bc["success_ci95"], "vs_expert": ratio, "demos": n_eps, "collect_min": t_data / 60,
+             "train_min": t_bc / 60}
+        )  # fmt: skip
+        log(f"{label}: success {bc['success_rate']:.3f} ({ratio:.2f} x expert)")
     ppo_out = runs / "ppo"
     sets = ["--set", f"training.output_dir={ppo_out}", "--set", "training.progress_bar=false"]
     sets += ["--set", f"training.total_timesteps={ppo_steps}", "--set", f"training.eval_episodes={n_eval}"]
@@ -333,12 +390,14 @@ def main() -> None:
     parser.add_argument("--parts", nargs="+", choices=parts, default=list(parts))
     parser.add_argument("--episodes", type=int, default=200, help="seeded episodes per object and policy")
     parser.add_argument("--baselines", nargs="*", default=["reach_grasp_linear"])
+    parser.add_argument("--baseline-episodes", type=int, default=50, help="seeded episodes per object and baseline")
     parser.add_argument("--humanlike-episodes", type=int, default=50)
     parser.add_argument("--generalisation-episodes", type=int, default=200)
     parser.add_argument("--throughput-steps", type=int, default=600)
     parser.add_argument("--bc-demos", type=int, default=200)
     parser.add_argument("--eval-episodes", type=int, default=100)
-    parser.add_argument("--ppo-steps", type=int, default=500_000)
+    parser.add_argument("--ppo-steps", type=int, default=65_536)
+    parser.add_argument("--dart-sigma", type=float, default=0.02, help="DART action-noise std (normalised units)")
     args = parser.parse_args()
     path = RESULTS_DIR / f"{RESULT}.json"
     current = json.loads(path.read_text()) if path.exists() else {}
@@ -357,12 +416,18 @@ def main() -> None:
         current.update(latest)
         write_json(RESULT, latest)
 
-    episodes: dict = {}
+    def commit_row(key: str, row: dict) -> None:
+        """Add ``row`` to the list ``key``, replacing a row of the same policy, object and region."""
+        latest = json.loads(path.read_text()) if path.exists() else {}
+        same = ("policy", "object", "region")
+        rows = [r for r in latest.get(key, []) if tuple(r.get(k) for k in same) != tuple(row.get(k) for k in same)]
+        commit(key, [*rows, row])
+
     if "expert" in args.parts:
-        rows, episodes = part_expert(args.episodes, ("nf_reach_grasp", *args.baselines), log)
-        commit("expert", rows)
+        plan = [("nf_reach_grasp", args.episodes), *((b, args.baseline_episodes) for b in args.baselines)]
+        part_expert(plan, args.humanlike_episodes, commit_row, log)
     if "humanlike" in args.parts:
-        commit("humanlike", part_humanlike(args.humanlike_episodes, episodes, log))
+        commit("humanlike", part_humanlike(args.humanlike_episodes, log))
     if "generalisation" in args.parts:
         commit("generalisation", part_generalisation(args.generalisation_episodes, log))
     if "throughput" in args.parts:
@@ -370,7 +435,7 @@ def main() -> None:
     if "learning" in args.parts:
         expert = [r for r in current.get("expert", []) if r["policy"] == "nf_reach_grasp" and r["object"] == "cylinder"]
         ok = expert[0]["success"] if expert else None
-        commit("learning", part_learning(args.bc_demos, args.eval_episodes, args.ppo_steps, ok, log))
+        commit("learning", part_learning(args.bc_demos, args.eval_episodes, args.ppo_steps, ok, args.dart_sigma, log))
     cols = ["policy", "object", "region", "episodes", "success", "ci95", "drops", "converged"]
     cols += ["in_trained_region", "converged_in_trained", "mean_reach_s"]
     print(format_table(current.get("expert", []) + current.get("generalisation", []), cols))
