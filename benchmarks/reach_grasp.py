@@ -387,7 +387,7 @@ def part_learning(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parts = ("expert", "humanlike", "generalisation", "throughput", "learning")
-    parser.add_argument("--parts", nargs="+", choices=parts, default=list(parts))
+    parser.add_argument("--parts", nargs="*", choices=parts, default=list(parts), help="none: print the tables")
     parser.add_argument("--episodes", type=int, default=200, help="seeded episodes per object and policy")
     parser.add_argument("--baselines", nargs="*", default=["reach_grasp_linear"])
     parser.add_argument("--baseline-episodes", type=int, default=50, help="seeded episodes per object and baseline")
@@ -447,7 +447,7 @@ def main() -> None:
         print(format_table(current["throughput"], cols))
     if current.get("learning"):
         print(format_table(current["learning"], ["policy", "object", "episodes", "success", "ci95", "vs_expert"]))
-    print(f"wrote {path}")
+    print(f"results: {path}")
 
 
 if __name__ == "__main__":
