@@ -32,13 +32,17 @@ Every expert here runs seed 003's closed-loop scheme (section 9.5, steps 1-8):
 
 Commands per env ``control``: ``position`` -- the reference configuration as servo targets;
 ``velocity`` -- the reference's rate (the expert integrates the same reference the env's servos do,
-clamped to the joint ranges); ``torque`` -- a joint PD on the arm about the reference (the env
-compensates the arm's weight; critically damped at 10 rad/s with integral action, the reference's rate
-and the weight of the fingers and of the lifted object fed forward from the robot's own model: the
-servos' own stiffness would be unstable sampled at the 25 Hz control rate), the hand controller's
-torques. *Measured*: in torque mode this 25 Hz emulation of the servos reaches, but its grasps fail
-(0/3 cylinder episodes: the arm yields to the closing fingers' push, or the weakened fingers do not
-close); position and velocity control are the modes these experts solve the task in.
+clamped to the joint ranges); ``torque`` -- computed torque on the arm about the reference (the env
+compensates the arm's weight): M(q) (the arm's full joint-space inertia block from the robot's own
+model, so the joints' coupling is fed forward) times the reference's acceleration plus a critically
+damped PD at 10 rad/s with integral action, the reference's rate and the weight of the fingers and of
+the lifted object fed forward (the servos' own stiffness would be unstable sampled at the 25 Hz
+control rate); the hand controller's torques. *Measured* (diagnostic runs, cylinder, seeds 0-2): with
+the diagonal inertia at home the palm lagged the reference by up to 27 mm and the palm knocked the
+object off its stand during the approach; with M(q) the palm stays within ~9 mm of the reference in
+the reach and approach and within 1.5 mm while grasping, but the grasps still fail: the fingers'
+tactile closing in torque mode makes and loses contact and pushes the object off the stand. Position
+and velocity control are the modes these experts solve the task in.
 
 What they read that a real robot would not have: nothing beyond the observation (joints, tactile
 pads, the vision estimate of the object's pose), the robot's own model (DH rows, link masses for
@@ -219,6 +223,15 @@ class ReachGraspExpert(ExpertBase):
             tau -= jp.T @ (self.obj.total_mass_kg * self.g_world)
         return tau, self.c_hand.T @ bias[self.n_arm :]
 
+    def arm_inertia(self) -> np.ndarray:
+        """The arm's joint-space inertia block M_aa(q) (kg m^2) at the configuration the last
+        :meth:`load_torques` set (the robot's own model: the arm's and the hand's links; the object not
+        included)."""
+        m, d = self._dyn_model, self._dyn_data
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, full)
+        return full[: self.n_arm, : self.n_arm]
+
     # ------------------------------------------------------------------ episode state
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)
@@ -232,6 +245,7 @@ class ReachGraspExpert(ExpertBase):
         self.n_pose = 0
         self.step_count = 0
         self.err_integral = np.zeros(self.n_arm)
+        self.ref_rate: np.ndarray | None = None  # torque mode: the reference's last rate (rad/s)
         self.blind_steps = 0
         self.reach_steps = 0
         self.settled = 0
@@ -307,14 +321,20 @@ class ReachGraspExpert(ExpertBase):
         qd = np.asarray(obs["joint_vel"], dtype=float)
         ctrl = np.zeros(len(target))
         ref_rate = (target[:n] - previous[:n]) / self.dt  # the reference's rate: a velocity feedforward
+        ref_accel = (ref_rate - self.ref_rate) / self.dt if self.ref_rate is not None else np.zeros(n)
+        self.ref_rate = ref_rate
         palm = self.kin.palm_pose(q[:n]) if self.phase in ("lift", "hold") else None
         tau_arm, tau_hand = self.load_torques(q, palm)
-        kp, kd = self.kp_torque, self.kd_torque
+        w = self.torque_bandwidth_rad_s
         err = target[:n] - q[:n]
         # integral action (rate torque_integral_rate / s): contact and unmodelled loads leave no steady error
         self.err_integral = np.clip(self.err_integral + err * self.dt, -0.05, 0.05)
-        ctrl[:n] = kp[:n] * (err + self.torque_integral_rate * self.err_integral) + kd[:n] * (ref_rate - qd[:n])
-        ctrl[:n] += tau_arm
+        # computed torque: the arm's own inertia M(q) (its full block, the joints' coupling included) times the
+        # reference's acceleration plus a critically damped PD at bandwidth w on the tracking error
+        pd = w * w * (err + self.torque_integral_rate * self.err_integral) + 2.0 * w * (ref_rate - qd[:n])
+        accel = ref_accel + pd
+        ctrl[:n] = self.arm_inertia() @ accel + tau_arm
+        kp, kd = self.kp_torque, self.kd_torque
         if hand_ctrl is not None:
             ctrl[n:] = hand_ctrl
         else:  # the same PD on the hand's actuated coordinates, with g(q)
