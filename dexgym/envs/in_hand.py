@@ -16,15 +16,14 @@ from gymnasium import spaces
 
 from dexgym.envs.base import DexHandEnv
 from dexgym.objects import ObjectSpec
-from dexgym.transforms import mat_to_quat, quat_to_mat
+from dexgym.transforms import mat_to_quat, quat_to_mat, rot_x, rot_y, rot_z
 
 DEG = np.pi / 180.0
 AXES = "xyz"
 
-#: A slimmer cylinder (r = 1.5 cm, the seed-002 cylinder's height and density) that the DLR/HIT II can move
-#: in hand, and the start offset (palm frame) where its grasp keeps every joint clear of its limits.
+#: A slimmer cylinder (r = 1.5 cm, the seed-002 cylinder's height and density); where the hand holds it for the
+#: in-hand tasks is the hand's data (``HandModel.in_hand_starts["slim_cylinder"]``).
 SLIM_CYLINDER = ObjectSpec("slim_cylinder", "cylinder", (0.015, 0.065), 0.0375)
-SLIM_START_OFFSET_M = (0.0, 0.0, -0.01)
 
 #: task -> families; a family names the commanded axes: "x" translate along x, "rx" rotate about x,
 #: "xy" translate along x and y, "rxrz" rotate about x and z, "z+rx" translate along z and rotate about x.
@@ -52,16 +51,26 @@ def family_axes(family: str) -> tuple[list[int], list[int]]:
 class InHandEnv(DexHandEnv):
     """Move a grasped object by a commanded displacement and/or rotation, keeping the grasp.
 
-    **Initial state** -- a *settled grasp* of the object (default the seed-002 cylinder, r = 3 cm,
-    h = 13 cm, 150 g, mu = 0.3) at the hand's grasp centre (seed 002: (-0.06, 0, 0.20) m in the
-    wrist frame) plus the base env's pose/mass noise: the grasp of seed 002's NLP (eqs. 4.8-4.14,
-    :class:`dexgym.planner.GraspNLP`, solved by ipopt for the drawn pose) is placed kinematically
-    (fingertips on the surface), its contact forces are commanded (position mode: servo set-points
-    ``theta + tau / kp``, seed 003 eq. 9.27; torque mode: ``tau + g(q)``) and the hand settles for
-    ``settle_s`` = 0.25 s under gravity. A synergy hand (``hand="dlr_hit2_synergy"``) is settled by the
-    NLP restricted to its synergy subspace, so its first action already holds. Should the grasp not
-    hold (the object moves over 5 mm or the thumb and two fingers do not all touch) another pose is
-    drawn (up to ``settle_attempts``). ``info["settle_action"]`` (at reset) is the action that holds it.
+    **Initial state** -- a *settled grasp* of the object (default the seed-002 cylinder, r = 3 cm, h = 13 cm,
+    150 g, mu = 0.3) chosen for the episode's command (:mod:`dexgym.starts.in_hand`): the object is placed where
+    the hand holds it with the most room to move (``HandModel.in_hand_start``: for the DLR/HIT II and the seed-002
+    cylinder 7.7 mm nearer the fingers' side, tilted 50 deg about the wrist x axis, the grasp keeping every joint
+    >= 6 deg inside its limits -- upright at the seed-002 centre every grasp has the proximal flexions at their
+    limits), plus the pose noise (``object_pos_noise_m`` default 2 mm per axis, ``object_yaw_noise_rad`` 3 deg)
+    and the mass noise; the seed-002 grasp NLP (eqs. 4.8-4.14, :class:`dexgym.planner.GraspNLP`) gives the
+    reference grasp there, and the start is that grasp rolled back along the command so that the commanded
+    motion fits between what the hand reaches forwards and backwards (contacts rolling without slipping). The
+    grasp is placed kinematically, its contact forces are commanded through the servo set-points
+    (``theta + tau / kp``, seed 003 eq. 9.27; torque mode ``tau + g(q)``) and the hand settles for ``settle_s`` =
+    0.25 s under gravity. Should it not hold (the object moves over 5 mm, or the thumb and two holding fingers do
+    not touch) another pose is drawn (up to ``settle_attempts``). ``info["settle_action"]`` (at reset) is the
+    action that holds it; ``info["start_status"]`` is ``ok``, ``out_of_reach`` (no start on the command's line
+    reaches its target: the episode is a miss for any policy that keeps the grasp) or ``reference_failed``.
+
+    **Physics**: MuJoCo's no-slip pass is on (``noslip=True`` by default, :data:`dexgym.scene.NOSLIP_ITERATIONS`):
+    contacts stick inside their friction cones, as the planner's rolling contacts assume; without it the soft
+    friction creeps (``benchmarks/friction_creep.py``). Elliptic cones, implicitfast, 2 ms steps
+    (:func:`dexgym.scene.set_solver_options`); condim-3 fingertip contacts (no rolling resistance).
 
     **Command** (``obs["goal"]``, palm = wrist frame, relative to the settled pose):
     ``goal[0:3]`` the displacement (m), ``goal[3:6]`` rotation angles (rad) about the palm x, y, z axes
@@ -95,17 +104,16 @@ class InHandEnv(DexHandEnv):
     ``slip_distance_m``, ``n_tip_contacts``, ``thumb_contact``, ``settle_action`` (at reset),
     ``settle_attempts``.
 
-    **Workspace** (measured with the planner's NLP, see ``benchmarks/manipulation_table.py``): the seed-002
-    cylinder (6 cm across) spans about the largest opening of the DLR/HIT II's thumb and fingers. Every
-    five-fingertip grasp of it at the seed-002 centre has the four fingers' proximal flexion at its 5 deg limit
-    and the thumb's a/a near its -15 deg limit (no grasp exists with the flexions 3 deg inside their limits), so
-    with contacts that stick -- as they must to carry the object -- only a few of the commanded directions are
-    open (lowering it, -y; moving it along the fingers, +z). ``object=SLIM_CYLINDER,
-    start_offset_m=SLIM_START_OFFSET_M`` (r = 1.5 cm, 1 cm lower) is a set-up where the hand has room.
+    **Workspace** (``benchmarks/manipulation_table.py``, ``benchmarks/in_hand_workspace.py``): the seed-002 cylinder
+    (6 cm across) spans about the largest opening of the DLR/HIT II's thumb and fingers; which commands the hand
+    reaches by rolling is measured there, and a command it cannot reach is reported (``start_status``), not
+    dropped from the draw.
 
     Episode: ``episode_seconds`` = 4 s (100 steps at 25 Hz). Shared kwargs: see :class:`DexHandEnv`.
 
-    Version history: v0 -- initial release.
+    Version history: v0 -- initial release; revised before any release (2026-12-17): the start is the placement's
+    grasp fitted to the command (was: the grasp at the seed-002 centre), the no-slip pass on, smaller pose noise,
+    ``info["start_status"]``.
 
     Args:
         task: ``translate``, ``rotate`` or ``combined``.
@@ -113,7 +121,7 @@ class InHandEnv(DexHandEnv):
             above is accepted, whatever the task.
         translation_range_m: (low, high) magnitude of a commanded translation per axis (m).
         rotation_range_rad: (low, high) magnitude of a commanded rotation per axis (rad).
-        start_offset_m: offset (palm frame, m) of the object's start from the hand's grasp centre.
+        start_offset_m: offset (palm frame, m) of the object's reference pose from the hand's in-hand placement.
         **kwargs: :class:`DexHandEnv` kwargs (hand, object, obs_mode, control, ...).
     """
 
@@ -135,6 +143,14 @@ class InHandEnv(DexHandEnv):
     lost_contact_steps: ClassVar[int] = 5
     settle_s: ClassVar[float] = 0.25
     settle_attempts: ClassVar[int] = 4
+    #: the in-hand tasks run MuJoCo's no-slip pass: contacts stick inside their cones, as the planner plans them
+    default_noslip: ClassVar[bool] = True
+    #: the pose noise defaults of the in-hand tasks (smaller than the grasping tasks': the start is a measured
+    #: placement, see :meth:`dexgym.hands.HandModel.in_hand_start`)
+    default_pose_noise: ClassVar[dict[str, Any]] = {
+        "object_pos_noise_m": (0.002, 0.002, 0.002),
+        "object_yaw_noise_rad": 3.0 * DEG,
+    }
 
     def __init__(
         self,
@@ -175,9 +191,11 @@ class InHandEnv(DexHandEnv):
         self.families = fams
         self.translation_range_m = tuple(float(v) for v in translation_range_m)
         self.rotation_range_rad = tuple(float(v) for v in rotation_range_rad)
+        for key, value in self.default_pose_noise.items():
+            kwargs.setdefault(key, value)
         super().__init__(**kwargs)
-        self._planner_nlp = None
-        self._nominal = None
+        self._starts = None
+        self._start_status = ""
         self._command = np.zeros(6)
         self._family = fams[0]
         self._start_pos = np.zeros(3)
@@ -209,16 +227,13 @@ class InHandEnv(DexHandEnv):
         return np.concatenate([self._command, self._target_pos, mat_to_quat(self._target_rot)])
 
     # ------------------------------------------------------------------ the settled grasp
-    def grasp_nlp(self):
-        """The seed-002 grasp NLP the reset settles with (built on first use)."""
-        if self._planner_nlp is None:
-            from dexgym.hands.synergy import synergy_actuation
-            from dexgym.planner import GraspNLP, NLPOptions
+    def starts(self):
+        """The start grasps of this hand and object (:class:`dexgym.starts.in_hand.InHandStarts`; built once)."""
+        if self._starts is None:
+            from dexgym.starts.in_hand import InHandStarts
 
-            # Margins for a grasp that holds in simulation: friction cones at 0.7 mu, >= 0.5 N per contact.
-            options = NLPOptions(mu_safety=0.7, min_normal_n=0.5, joint_margin_rad=0.5 * DEG)
-            self._planner_nlp = GraspNLP(self.hand, self.obj, options=options, synergy=synergy_actuation(self.hand))
-        return self._planner_nlp
+            self._starts = InHandStarts(self.hand, self.obj)
+        return self._starts
 
     def _object_pose_palm(self) -> tuple[np.ndarray, np.ndarray]:
         """Object centre (m) and orientation in the palm frame."""
@@ -227,46 +242,47 @@ class InHandEnv(DexHandEnv):
         rot_w = quat_to_mat(d.qpos[sc.object_qpos[3:]])
         return self._palm_rot_t @ (pos_w - self._palm_pos), self._palm_rot_t @ rot_w
 
-    def _nominal_solution(self):
-        """The NLP's grasp at the nominal pose, from a fixed posture: the start of every reset's solve."""
-        if self._nominal is None:
-            nlp = self.grasp_nlp()
-            pos = self._palm_rot_t @ (self.scene.object_centre_m - self._palm_pos) + self.start_offset_m
-            rot0 = self._palm_rot_t  # the object's nominal world orientation is the identity
-            p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot0, mass_kg=self.obj.total_mass_kg)
-            sol = nlp.solve(p, nlp.initial_guess(nlp.nominal_posture(), p))
-            self._nominal = sol
-        return self._nominal
+    def _draw_object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The hand's in-hand placement (:meth:`HandModel.in_hand_start`) plus ``start_offset_m`` and the pose noise
+        (world position noise, a turn about the world's vertical), in world coordinates."""
+        rng = self.np_random
+        pos_palm, rot_palm = self.starts().reference_pose(self._palm_rot_t)
+        pos = self._palm_pos + self._palm_rot @ (pos_palm + self.start_offset_m)
+        pos = pos + rng.uniform(-1.0, 1.0, 3) * self.object_pos_noise_m
+        yaw = rng.uniform(-1.0, 1.0) * self.object_yaw_noise_rad
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        turn = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+        return pos, mat_to_quat(turn @ self._palm_rot @ rot_palm)
 
     def _settle_once(self) -> bool:
-        """Place the NLP's grasp for the current object pose, command its forces, settle; True if it holds."""
+        """Place the start grasp for the current object pose and command, command its forces, settle; True if it
+        holds."""
         m, d, sc = self.model, self.data, self.scene
-        d.qpos[sc.object_qpos[:3]] += self._palm_rot @ self.start_offset_m
-        nlp = self.grasp_nlp()
-        nominal = self._nominal_solution()
         pos, rot = self._object_pose_palm()
-        p = nlp.parameters(np.concatenate([pos, np.zeros(3)]), rot, mass_kg=self.object_mass_kg())
-        sol = nlp.solve(p, nominal.x, max_iter=100)  # from the nominal grasp: ~10 iterations, ~10 ms
-        if not sol.success or sol.violation > 1e-5:
+        start = self.starts().grasp(pos, rot, self._command, self._palm_rot_t, mass_kg=self.object_mass_kg())
+        self._start_status = start.status
+        if start.status == "reference_failed":
             return False
-        theta = nlp.split(sol.x)["theta"]
-        details = nlp.details(sol.x, p)
-        q = sc.coupling @ theta
-        d.qpos[sc.joint_qpos] = q
+        nlp, sol = self.starts().holding.nlp, start.solution
+        pos_s, rot_s = nlp.planned_pose(sol.x, sol.p)[:3], nlp.object_rotation(sol.p, sol.x)
+        d.qpos[sc.object_qpos[:3]] = self._palm_pos + self._palm_rot @ pos_s
+        d.qpos[sc.object_qpos[3:]] = mat_to_quat(self._palm_rot @ rot_s)
+        d.qpos[sc.joint_qpos] = sc.coupling @ start.theta
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
         if self.control == "position":
-            ctrl = details["theta_cmd"]
+            ctrl = start.theta_cmd
         else:
-            ctrl = details["tau"] + sc.coupling.T @ d.qfrc_bias[sc.joint_dof]
+            ctrl = start.tau + sc.coupling.T @ d.qfrc_bias[sc.joint_dof]
         # realisable controls only (a synergy hand's action space): through the action and back
         self._settle_action = np.clip(self.ctrl_to_action(ctrl), -1.0, 1.0)
         d.ctrl[:] = self.action_to_ctrl(self._settle_action)
-        start = d.qpos[sc.object_qpos[:3]].copy()
+        placed = d.qpos[sc.object_qpos[:3]].copy()
         mujoco.mj_step(m, d, nstep=int(round(self.settle_s / m.opt.timestep)))
-        moved = float(np.linalg.norm(d.qpos[sc.object_qpos[:3]] - start))
+        moved = float(np.linalg.norm(d.qpos[sc.object_qpos[:3]] - placed))
         touching = self._touching_now()
-        return moved < 0.005 and bool(touching[0]) and int(touching[1:].sum()) >= 2
+        holding = touching[[self.hand.finger_names.index(n) for n in start.holding]]
+        return moved < 0.005 and bool(touching[0]) and int(holding.sum()) >= min(3, holding.size)
 
     def _touching_now(self) -> np.ndarray:
         sc = self.scene
@@ -275,6 +291,7 @@ class InHandEnv(DexHandEnv):
 
     def _reset_task(self, options: dict | None) -> None:
         m, d, sc = self.model, self.data, self.scene
+        self._draw_command(options)  # first: the start grasp is centred on the commanded motion
         for attempt in range(self.settle_attempts):
             if attempt:  # draw another pose (deterministic under the seed)
                 mujoco.mj_resetData(m, d)
@@ -286,7 +303,9 @@ class InHandEnv(DexHandEnv):
                 break
         d.time = 0.0
         self._start_pos, self._start_rot = self._object_pose_palm()
-        self._draw_command(options)
+        self._target_pos = self._start_pos + self._command[:3]
+        rx, ry, rz = self._command[3:]  # Rz Ry Rx, as dexgym.planner.pose.rotation
+        self._target_rot = rot_z(rz) @ rot_y(ry) @ rot_x(rx) @ self._start_rot
 
     def _draw_command(self, options: dict | None) -> None:
         rng = self.np_random
@@ -307,10 +326,6 @@ class InHandEnv(DexHandEnv):
                 cmd[3 + k] = rng.choice((-1.0, 1.0)) * rng.uniform(*self.rotation_range_rad)
             self._family = fam
         self._command = cmd
-        from dexgym.planner.pose import rotation
-
-        self._target_pos = self._start_pos + cmd[:3]
-        self._target_rot = rotation(cmd[3:]) @ self._start_rot
 
     def _after_reset(self) -> None:
         self._slip_distance = 0.0
@@ -374,12 +389,12 @@ class InHandEnv(DexHandEnv):
         if self._step_count == 0:
             info["settle_action"] = self._settle_action.astype(np.float32).copy()
             info["settle_attempts"] = self._settle_tries
+            info["start_status"] = self._start_status
         return info
 
     def __getstate__(self) -> dict:
         state = super().__getstate__()
-        state["_planner_nlp"] = None  # CasADi solvers do not pickle; rebuilt on demand
-        state["_nominal"] = None
+        state["_starts"] = None  # CasADi solvers do not pickle; rebuilt on demand
         return state
 
 
