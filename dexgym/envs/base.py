@@ -78,6 +78,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from dexgym.arguments import Choice
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.validation import (
     BASE_SCHEMA,
@@ -88,6 +89,7 @@ from dexgym.envs.validation import (
     check_seed,
     reward_weights_spec,
 )
+from dexgym.hands.builder import CONTROL_MODES
 from dexgym.hands.library import make_hand
 from dexgym.hands.model import HandModel
 from dexgym.objects import ObjectSpec, make_object
@@ -182,6 +184,8 @@ class DexHandEnv(EpisodeSpec, gym.Env):
     @classmethod
     def _check_supported(cls, hand: HandModel, obj: ObjectSpec, args: dict[str, Any]) -> None:
         """Hook: refuse a hand/object/argument combination the task cannot run (``validation.refuse``)."""
+    #: the ``control`` modes the task accepts
+    control_modes: ClassVar[tuple[str, ...]] = CONTROL_MODES
 
     def __init__(
         self,
@@ -206,7 +210,11 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         episode_seconds: float | None = None,
     ) -> None:
         a = check_arguments(
-            {**BASE_SCHEMA, "reward_weights": reward_weights_spec(self.default_reward_weights)},
+            {
+                **BASE_SCHEMA,
+                "control": Choice(tuple(self.control_modes)),  # a task may add modes (ReachGrasp: the arm's)
+                "reward_weights": reward_weights_spec(self.default_reward_weights),
+            },
             {
                 "hand": hand,
                 "object": object,
@@ -252,9 +260,7 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         self.width, self.height = a["width"], a["height"]
         self.reward_weights = {**self.default_reward_weights, **(reward_weights or {})}
         self.noslip = self.default_noslip if noslip is None else bool(noslip)
-        self.scene = Scene(
-            self.hand, self.obj, control, DEFAULT_OBJECT_CENTRE_M, support=self._uses_support(), noslip=self.noslip
-        )
+        self.scene = self._make_scene()
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.tactile_options = tactile
@@ -279,7 +285,6 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         self.palm_pose = np.eye(4)
         self.palm_pose[:3, :3], self.palm_pose[:3, 3] = self._palm_rot, self._palm_pos
 
-        n_act = self.hand.n_actuators
         # The action maps affinely onto each actuator's control range (the model's ctrlrange):
         # actuated joint range in position mode, +- peak torque in torque mode.
         lo, hi = self.model.actuator_ctrlrange[self.scene.actuator_id].T
@@ -287,7 +292,7 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         self._ctrl_half = 0.5 * (hi - lo)
         # ... unless the hand has its own action transform (e.g. synergies): ctrl = offset + matrix @ a.
         self._action_offset, self._action_matrix, self._action_pinv = _action_transform(self.hand, control, lo, hi)
-        n_in = n_act if self._action_matrix is None else self._action_matrix.shape[1]
+        n_in = len(lo) if self._action_matrix is None else self._action_matrix.shape[1]
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_in,), dtype=np.float32)
         self.dict_observation_space = self._make_dict_space()
         dict_space = self.dict_observation_space
@@ -385,6 +390,13 @@ class DexHandEnv(EpisodeSpec, gym.Env):
     task_template: ClassVar[str] = "Manipulate the {object} with the {hand} hand."
 
     # ------------------------------------------------------------------ task hooks
+    def _make_scene(self) -> Scene:
+        """The compiled scene of the task (the hand fixed in space, the object before it; a task with
+        other surroundings, e.g. an arm, builds its own)."""
+        return Scene(
+            self.hand, self.obj, self.control, DEFAULT_OBJECT_CENTRE_M, support=self._uses_support(), noslip=self.noslip
+        )
+
     def _uses_support(self) -> bool:
         return True
 

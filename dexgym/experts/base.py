@@ -146,4 +146,6 @@ _EXPERT_MODULES: list[str] = [
     "dexgym.experts.tendon",
     "dexgym.experts.sensitivity_planner",
     "dexgym.experts.robust_grasp",
+    "dexgym.experts.reach_grasp",
+    "dexgym.experts.nf_reach_grasp",
 ]
