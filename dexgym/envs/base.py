@@ -181,11 +181,12 @@ class DexHandEnv(EpisodeSpec, gym.Env):
     #: the keys ``reset(options=...)`` accepts (others are refused)
     reset_options: ClassVar[tuple[str, ...]] = ()
 
+    #: the ``control`` modes the task accepts
+    control_modes: ClassVar[tuple[str, ...]] = CONTROL_MODES
+
     @classmethod
     def _check_supported(cls, hand: HandModel, obj: ObjectSpec, args: dict[str, Any]) -> None:
         """Hook: refuse a hand/object/argument combination the task cannot run (``validation.refuse``)."""
-    #: the ``control`` modes the task accepts
-    control_modes: ClassVar[tuple[str, ...]] = CONTROL_MODES
 
     def __init__(
         self,
