@@ -108,24 +108,6 @@ def test_bc_with_previous_action_feeds_back_its_own_action(tmp_path, demo_datase
     assert not np.array_equal(a_fed, a0)
 
 
-class _Payload:
-    """Not a tensor nor plain data: a pickled object like this could run code when loaded."""
-
-
-def test_bc_checkpoints_load_weights_only(tmp_path):
-    import torch
-
-    from agents.bc import load_bc_policy
-
-    path = tmp_path / "evil.pt"
-    torch.save({"format": "dexgym-bc-v1", "payload": _Payload()}, path)
-    with pytest.raises(ValueError, match="weights_only"):
-        load_bc_policy(path)
-    torch.save({"format": "something else"}, tmp_path / "other.pt")
-    with pytest.raises(ValueError, match="not a dexgym BC checkpoint"):
-        load_bc_policy(tmp_path / "other.pt")
-
-
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_sb3_from_config(tmp_path, algo, demo_dataset):
     overrides = [
@@ -308,6 +290,9 @@ def test_bc_checkpoint_loads_with_weights_only_and_refuses_pickled_code(tmp_path
     with pytest.raises(ValueError, match="refused"):
         load_bc_policy(evil)
     assert not (tmp_path / "pwned").exists()
+    torch.save({"format": "something else"}, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="not a dexgym BC checkpoint"):
+        load_bc_policy(tmp_path / "other.pt")
 
 
 class _Payload:

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from dexgym.arguments import Choice
 from dexgym.arms.builder import ARM_CONTROL_MODES
 from dexgym.arms.library import ARMS
 from dexgym.arms.model import ArmModel
@@ -21,7 +22,7 @@ from dexgym.arms.workspace import (
     check_region,
     region_contains,
 )
-from dexgym.envs.base import DexHandEnv, _check_choice
+from dexgym.envs.base import DexHandEnv
 from dexgym.hands.model import HandModel
 from dexgym.scene import Scene
 
@@ -174,9 +175,9 @@ class ReachGraspEnv(DexHandEnv):
             if key in kwargs:
                 raise ValueError(f"{key}={kwargs[key]!r} does not apply to ReachGrasp-v0; use {instead}=")
         if isinstance(hand, str):
-            _check_choice("hand", hand, ARM_HANDS)
+            Choice(tuple(ARM_HANDS)).check("hand", hand)
         if isinstance(arm, str):
-            _check_choice("arm", arm, ARMS)
+            Choice(tuple(ARMS)).check("arm", arm)
             arm = layout.make_arm()
         elif not isinstance(arm, ArmModel):
             raise ValueError(f"arm={arm!r} must be an arm name (one of {sorted(ARMS)}) or an ArmModel")
