@@ -52,7 +52,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from dexgym.arguments import fail
-from dexgym.envs.base import DexHandEnv
+from dexgym.envs.base import EXPERT_INFO_DEFAULTS, DexHandEnv, expert_info
 from dexgym.envs.episode import DIVERGENCE_WARNINGS, MUJOCO_WARNING_NAMES
 from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
 from dexgym.vector._exact import masked_add, py_square, py_sum
@@ -228,6 +228,8 @@ class DexHandVectorEnv(VectorEnv):
 
             self._quality = [QualityInfo(sc, w.obj.friction, w.obj.bounding_radius_m) for _ in range(n)]
         self._diagnostics: list[dict[str, Any] | None] = [None] * n
+        #: per simulation, the info of its last reset (keys the task keeps for the episode, e.g. ``settle_action``)
+        self._reset_infos: list[dict[str, Any]] = [{} for _ in range(n)]
         self._autoreset = np.zeros(n, dtype=bool)
         self._has_reset = np.zeros(n, dtype=bool)
         self._diverged = np.zeros(n, dtype=bool)
@@ -307,7 +309,8 @@ class DexHandVectorEnv(VectorEnv):
         return np.sqrt(py_square(p[:, 0] - r[:, 0]) + py_square(p[:, 1] - r[:, 1]) + py_square(p[:, 2] - r[:, 2]))
 
     def set_policy_diagnostics(self, diagnostics: Sequence[Mapping[str, Any] | None]) -> None:
-        """Per simulation, the acting policy's diagnostics for the next ``info`` (``info["expert_<key>"]``)."""
+        """Per simulation, the acting policy's diagnostics for the next ``info`` (``expert_solve_time_s`` and
+        ``expert_status``, as :func:`dexgym.envs.base.expert_info`)."""
         if len(diagnostics) != self.num_envs:
             raise ValueError(f"diagnostics has {len(diagnostics)} entries; expected num_envs={self.num_envs}")
         self._diagnostics = [dict(d) if d else None for d in diagnostics]
@@ -389,6 +392,7 @@ class DexHandVectorEnv(VectorEnv):
             self._sensor_states[i].save(w.tactile)
         self._diagnostics[i] = None
         self._has_reset[i] = True
+        self._reset_infos[i] = info
         self._capture_task(i)
         return obs, info
 
@@ -475,8 +479,17 @@ class DexHandVectorEnv(VectorEnv):
             truncated |= self._diverged
         obs = self._observation()
         info = self._info(terms, clipped, stepping)
+        n_envs = self.num_envs  # the expert keys of every step's info, as DexHandEnv (0.0 / "none" when none acted)
+        info["expert_solve_time_s"] = np.full(n_envs, EXPERT_INFO_DEFAULTS["expert_solve_time_s"])
+        info["expert_status"] = np.full(n_envs, EXPERT_INFO_DEFAULTS["expert_status"], dtype=object)
+        info["_expert_solve_time_s"] = np.ones(n_envs, dtype=bool)
+        info["_expert_status"] = np.ones(n_envs, dtype=bool)
         if any(d is not None for d in self._diagnostics):
             self._add_diagnostics(info, stepping)
+        for i in np.flatnonzero(stepping):  # reset's keys are in every step's info, as in DexHandEnv
+            kept = {k: v for k, v in self._reset_infos[i].items() if k not in info}
+            if kept:
+                info = self._add_info(info, kept, int(i))
 
         if resetting.any():
             reward[resetting] = 0.0
@@ -652,7 +665,7 @@ class DexHandVectorEnv(VectorEnv):
     def _add_diagnostics(self, info: dict[str, Any], stepping: np.ndarray) -> None:
         for i, diag in enumerate(self._diagnostics):
             if diag and stepping[i]:
-                self._add_info(info, {f"expert_{k}": v for k, v in diag.items()}, i)
+                self._add_info(info, expert_info(diag), i)
         self._diagnostics = [None] * self.num_envs
 
     # ------------------------------------------------------------------ observation rows
