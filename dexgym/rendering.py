@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import sys
+
 import numpy as np
 
 # Control points of a perceptually ordered dark-to-bright colormap (close to "inferno").
@@ -52,3 +55,23 @@ def tactile_heatmap(taxels: np.ndarray, width: int = 480, full_scale_n: float | 
         img[gap : gap + panel_h, x : x + panel_w] = block
         x += panel_w + gap
     return img
+
+
+def import_triton_first() -> None:
+    """Prepare offscreen rendering; call it before creating a ``mujoco.Renderer``. Idempotent.
+
+    Imports triton (if installed) before the first EGL context (importing it *after* MuJoCo created its first EGL
+    context segfaults the process, exit 139, also with a bare ``mujoco.Renderer``: upstream), and on a
+    Linux machine without a display and without ``MUJOCO_GL`` selects MuJoCo's EGL backend (the default,
+    GLFW, needs a display).
+    """
+    try:
+        import triton  # noqa: F401
+    except Exception:  # not installed, or no GPU toolchain: nothing to order
+        pass
+    if sys.platform.startswith("linux") and not os.environ.get("MUJOCO_GL") and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"
+        from mujoco.egl import GLContext
+        from mujoco.rendering.classic import gl_context
+
+        gl_context.GLContext = GLContext

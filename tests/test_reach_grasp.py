@@ -180,7 +180,7 @@ def test_nf_expert_velocity_mode_and_convergence_diagnostics():
     while ex.phase in ("start", "reach"):
         obs, _, term, trunc, info = env.step(ex.act(obs, info))
         assert not (term or trunc)
-        phis.append(info["expert_phi"])
+        phis.append(ex.diagnostics["phi"])
     assert ex.phase == "approach" and phis[-1] < 1e-3
     assert np.all(np.diff(phis[5:]) <= 1e-9)  # phi decreases along the reach (once the goal has settled)
 
@@ -211,7 +211,8 @@ def test_expert_in_torque_mode_acts_validly_and_reports_its_phase():
         a = ex.act(obs, info)
         assert env.action_space.contains(a)
         obs, _, term, trunc, info = env.step(a)
-        assert info["expert_phase"] in ("reach", "approach", "grasp", "lift", "hold")
+        assert ex.diagnostics["phase"] in ("reach", "approach", "grasp", "lift", "hold")
+        assert info["expert_status"] == ex.diagnostics["status"]
         if term or trunc:
             break
 
@@ -234,5 +235,7 @@ def test_demonstrations_recorded_with_collect(tmp_path):
     assert summary["episodes"] == 1
     ds = LeRobotDataset("dexgym/local", root=tmp_path / "demo", video_backend="pyav")
     frame = ds[0]
-    assert tuple(frame["action"].shape) == (22,) and tuple(frame["observation.tactile"].shape) == (5, 4, 4)
+    assert tuple(frame["action"].shape) == (22,)
+    pads = [k for k in frame if k.startswith("observation.tactile.")]  # one flat 4x4 pad per fingertip
+    assert len(pads) == 5 and all(tuple(frame[k].shape) == (16,) for k in pads)
     assert replay(tmp_path / "demo", 0).ok(atol=1e-5)

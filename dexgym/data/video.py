@@ -6,38 +6,18 @@ Rendering is MuJoCo's offscreen renderer (headless: ``MUJOCO_GL=egl``). MP4s are
 The EGL/triton crash: importing ``triton`` (torch's compiler, imported by lerobot, torchvision and
 anything that reads a LeRobot dataset) *after* MuJoCo created its first EGL context segfaults the
 process (exit 139; also with a bare ``mujoco.Renderer``, so upstream). Importing it first avoids it:
-:func:`import_triton_first` does, and every renderer dexgym's CLIs create calls it.
+:func:`dexgym.rendering.import_triton_first` does, and every renderer dexgym creates (the envs' ``render``,
+:class:`SceneRenderer`) calls it.
 """
 
 from __future__ import annotations
 
-import os
-import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from dexgym.rendering import colormap
-
-
-def import_triton_first() -> None:
-    """Prepare offscreen rendering; call it before creating a ``mujoco.Renderer``. Idempotent.
-
-    Imports triton (if installed) before the first EGL context (see the module docstring), and on a
-    Linux machine without a display and without ``MUJOCO_GL`` selects MuJoCo's EGL backend (the default,
-    GLFW, needs a display).
-    """
-    try:
-        import triton  # noqa: F401
-    except Exception:  # not installed, or no GPU toolchain: nothing to order
-        pass
-    if sys.platform.startswith("linux") and not os.environ.get("MUJOCO_GL") and not os.environ.get("DISPLAY"):
-        os.environ["MUJOCO_GL"] = "egl"
-        from mujoco.egl import GLContext
-        from mujoco.rendering.classic import gl_context
-
-        gl_context.GLContext = GLContext
+from dexgym.rendering import colormap, import_triton_first
 
 
 class SceneRenderer:

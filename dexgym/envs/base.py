@@ -747,9 +747,10 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         """RGB image of the scene with the tactile heat maps beneath (``render_mode="rgb_array"``)."""
         if self.render_mode != "rgb_array":
             return None
-        from dexgym.rendering import tactile_heatmap
+        from dexgym.rendering import import_triton_first, tactile_heatmap
 
         if self._renderer is None:
+            import_triton_first()
             self._renderer = mujoco.Renderer(self.model, self.height, self.width)
         self._renderer.update_scene(self.data, camera="overview")
         scene = self._renderer.render()

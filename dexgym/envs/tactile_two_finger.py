@@ -698,9 +698,10 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
         """RGB image of the plane camera with the pads' heat maps beneath (``render_mode="rgb_array"``)."""
         if self.render_mode != "rgb_array":
             return None
-        from dexgym.rendering import tactile_heatmap
+        from dexgym.rendering import import_triton_first, tactile_heatmap
 
         if self._renderer is None:
+            import_triton_first()
             self._renderer = mujoco.Renderer(self.model, self.height, self.width)
         self._renderer.update_scene(self.data, camera="plane")
         img = self._renderer.render()

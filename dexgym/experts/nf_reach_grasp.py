@@ -9,7 +9,8 @@ configuration x_d that the vision estimate of the object's pose sets (re-solved 
 In ``control="velocity"`` the env receives x_dot itself. Then, as every ReachGrasp expert
 (:mod:`dexgym.experts.reach_grasp`): the tactile grasp with the seed-003 force LP, the lift, the hold.
 
-Diagnostics (``info["expert_<key>"]``): ``status``, ``phase`` (reach, grasp, lift, hold), ``phi`` (eq.
+Diagnostics (``expert.diagnostics``; ``status`` and ``solve_time_s`` are also ``info["expert_<key>"]``):
+``status``, ``phase`` (reach, grasp, lift, hold), ``phi`` (eq.
 9.9 at the commanded configuration), ``nf_distance`` (|z - z_d| in the synergy space),
 ``solve_time_s``.
 """

@@ -92,6 +92,7 @@ class _HandView:
         self.unwrapped = self
         self.spec = None
         self.hand, self.obj, self.model, self.dt = u.hand, u.obj, u.model, u.dt
+        self.tactile = u.tactile  # the sensor (its noise options and pad geometry, for the denoiser)
         self.control = "torque" if u.control == "torque" else "position"
         self.scene = _HandScene(u.scene)
         self.palm_pose = np.eye(4)

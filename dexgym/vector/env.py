@@ -486,8 +486,9 @@ class DexHandVectorEnv(VectorEnv):
         info["_expert_status"] = np.ones(n_envs, dtype=bool)
         if any(d is not None for d in self._diagnostics):
             self._add_diagnostics(info, stepping)
-        for i in np.flatnonzero(stepping):  # reset's keys are in every step's info, as in DexHandEnv
-            kept = {k: v for k, v in self._reset_infos[i].items() if k not in info}
+        step_keys = set(info)  # the keys this step computed; the reset's other keys are carried, as in DexHandEnv
+        for i in np.flatnonzero(stepping):
+            kept = {k: v for k, v in self._reset_infos[i].items() if k not in step_keys and not k.startswith("_")}
             if kept:
                 info = self._add_info(info, kept, int(i))
 
