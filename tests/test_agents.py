@@ -108,7 +108,7 @@ def test_bc_with_previous_action_feeds_back_its_own_action(tmp_path, demo_datase
     assert not np.array_equal(a_fed, a0)
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac"])
+@pytest.mark.parametrize("algo", ["ppo", pytest.param("sac", marks=pytest.mark.expensive)])  # sac: ~50 s
 def test_sb3_from_config(tmp_path, algo, demo_dataset):
     overrides = [
         "training.total_timesteps=256",

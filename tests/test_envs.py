@@ -20,6 +20,29 @@ VARIANTS = [pytest.param(env_id, {}, id=env_id) for env_id in ENV_IDS] + [
     pytest.param(env_id, {"hand": "tendon3"}, id=f"{env_id}-tendon3")
     for env_id in ("dexgym/Grasp-v0", "dexgym/HoldForce-v0")
 ]
+#: ids whose reset or step costs seconds (the in-hand start grasp is an NLP solve; the two-finger pads are fine):
+#: the fast suite gives each of them Gymnasium's checker, the determinism test and a default-kwargs random
+#: rollout; the repeats (SB3's checker, make_vec, the torque + tactile rollout) are ``expensive``.
+SLOW_IDS = (*IN_HAND_IDS, "dexgym/TactileRegrasp-v0", "dexgym/TactileRotate-v0")
+
+
+def variants_fast_except(slow: tuple[str, ...]) -> list:
+    """:data:`VARIANTS`, those of the ids in ``slow`` marked ``expensive``."""
+    return [
+        pytest.param(*p.values, id=p.id, marks=[pytest.mark.expensive] if p.values[0] in slow else []) for p in VARIANTS
+    ]
+
+
+#: random-rollout cases: every variant with default kwargs, and in torque control with tactile observations
+ROLLOUTS = [pytest.param(*p.values, {}, id=f"{p.id}-default") for p in VARIANTS] + [
+    pytest.param(
+        *p.values,
+        {"control": "torque", "obs_mode": "tactile"},
+        id=f"{p.id}-torque-tactile",
+        marks=[pytest.mark.expensive] if p.values[0] in SLOW_IDS or p.values[1] else [],
+    )
+    for p in VARIANTS
+]
 
 
 def _unwrapped_check(env_id: str, **kwargs) -> gym.Env:
@@ -32,7 +55,7 @@ def test_gymnasium_check_env(env_id, variant):
     check_env(env.unwrapped, skip_render_check=True)
 
 
-@pytest.mark.parametrize(("env_id", "variant"), VARIANTS)
+@pytest.mark.parametrize(("env_id", "variant"), variants_fast_except(IN_HAND_IDS))
 def test_sb3_check_env(env_id, variant):
     sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
     env = gym.make(env_id, flat_obs=True, **variant)
@@ -83,16 +106,16 @@ def test_pickle_round_trip(env_id, variant):
     assert a[1] == b[1]
 
 
-@pytest.mark.parametrize(("env_id", "variant"), VARIANTS)
-@pytest.mark.parametrize("kwargs", [{}, {"control": "torque", "obs_mode": "tactile"}])
+@pytest.mark.parametrize(("env_id", "variant", "kwargs"), ROLLOUTS)
 def test_random_rollout_no_nan_and_reward_terms(env_id, variant, kwargs):
     """500 random steps, resetting when an episode ends -- at most 3 resets for the in-hand ids, whose reset
-    solves the start grasp (seconds each) and whose random episodes drop the object within a few steps."""
+    solves the start grasp (seconds each), and 10 for HoldForce, whose reset settles a grasp; random actions
+    drop their objects within a few steps."""
     env = _unwrapped_check(env_id, **variant, **kwargs)
     obs, info = env.reset(seed=0)
     env.action_space.seed(0)
     steps, resets = 0, 0
-    max_resets = 3 if env_id in IN_HAND_IDS else 10**6
+    max_resets = 3 if env_id in IN_HAND_IDS else 10 if env_id == "dexgym/HoldForce-v0" else 10**6
     while steps < 500 and resets <= max_resets:
         obs, reward, term, trunc, info = env.step(env.action_space.sample())
         steps += 1
@@ -110,7 +133,7 @@ def test_random_rollout_no_nan_and_reward_terms(env_id, variant, kwargs):
     assert steps == 500 or resets > max_resets
 
 
-@pytest.mark.parametrize(("env_id", "variant"), VARIANTS)
+@pytest.mark.parametrize(("env_id", "variant"), variants_fast_except(IN_HAND_IDS))
 def test_make_vec(env_id, variant):
     envs = gym.make_vec(env_id, num_envs=2, **variant)
     obs, _ = envs.reset(seed=0)

@@ -109,8 +109,11 @@ def test_torque_action_is_pt_tau_sigma():
         assert np.all(np.abs(tau) <= u.hand.torque_limits + 1e-9)  # one synergy at full command saturates nothing
 
 
-def test_synergy_hand_in_every_env_passes_the_checker():
+@pytest.mark.parametrize(
+    "env_id",
+    ["dexgym/Grasp-v0", pytest.param("dexgym/Translate-v0", marks=pytest.mark.expensive)],  # ~45 s
+)
+def test_synergy_hand_passes_the_checker(env_id):
     from gymnasium.utils.env_checker import check_env
 
-    for env_id in ("dexgym/Grasp-v0", "dexgym/Translate-v0"):
-        check_env(gym.make(env_id, hand="dlr_hit2_synergy").unwrapped, skip_render_check=True)
+    check_env(gym.make(env_id, hand="dlr_hit2_synergy").unwrapped, skip_render_check=True)
