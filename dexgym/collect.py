@@ -193,7 +193,7 @@ def _summary(out: str | Path, saved: int, start: int, attempts: int, successes: 
         "new_episodes": saved - start,
         "attempts": attempts,
         "successes": successes,
-        "success_rate": successes / attempts if attempts else float("nan"),
+        "success_rate": successes / attempts if attempts else None,  # JSON null when nothing was attempted
         "stopped": stop.is_set(),
     }
 

@@ -125,6 +125,8 @@ class TactileForceController(ExpertBase):
         self.last_ctrl: np.ndarray | None = None
         self.load_estimate: np.ndarray | None = None
         self.last_feasible: tuple[tuple[int, ...], np.ndarray] | None = None
+        #: (touching fingers, cascade stage that was feasible, steps it has been started at) of the last solve
+        self.cascade_memory: tuple[tuple[int, ...], int, int] | None = None
         self.theta_ref: np.ndarray | None = None  # the hold's reference angles (servo_reference)
         self.free_setpoints: np.ndarray | None = None  # set-points of fingers without touch (hold)
         self.squeeze_torques: np.ndarray | None = None  # actuated torques per newton of grip
@@ -245,11 +247,20 @@ class TactileForceController(ExpertBase):
         # Safety cascade: the full friction margin first, then a smaller one; then without the
         # minimum force; last the bare friction. Each stage asks only *whether* it is feasible
         # (relax=False: an infeasible stage costs about one solve; no least-infeasible forces are made).
+        # A sticky cascade: with the same touching fingers it starts at the stage that was feasible last step
+        # (a stricter one that failed there would most likely fail again), and from the full margin again every
+        # ``cascade_retry_steps`` steps or when the contacts change -- so a step costs about one solve.
         t0 = time.perf_counter()
         cascade = [(self.min_normal_n, self.mu_safety), (self.min_normal_n, 0.5 * (1.0 + self.mu_safety))]
         cascade += [(0.0, self.mu_safety), (0.0, 0.5 * (1.0 + self.mu_safety)), (0.0, 1.0)]
+        fingers = tuple(tc.fingers.tolist())
+        memory = self.cascade_memory
+        first, age = 0, 0
+        if memory is not None and memory[0] == fingers and memory[2] < self.cascade_retry_steps:
+            first, age = memory[1], memory[2] + 1
         n_solves = 0
-        for f_min, factor in cascade:
+        for stage in range(first, len(cascade)):
+            f_min, factor = cascade[stage]
             n_solves += 1
             f0 = np.zeros(3 * tc.n)
             f0[0::3] = f_min
@@ -258,6 +269,7 @@ class TactileForceController(ExpertBase):
             )
             if sol.feasible:
                 break
+        self.cascade_memory = (fingers, stage, age if stage == first else 0) if sol.feasible else None
         diag.update(
             solve_time_s=time.perf_counter() - t0,
             status="ok" if sol.feasible else "infeasible",
@@ -368,6 +380,8 @@ class TactileForceController(ExpertBase):
     #: compute the least-infeasible forces of an infeasible cascade (they are never commanded; off: ~one
     #: solve per infeasible stage, see ForceOptimizer.solve's ``relax``)
     relax = False
+    #: steps a cascade may start below its full margin (at the stage feasible last step) before it retries it
+    cascade_retry_steps = 10
     #: on an infeasible solve, keep the last feasible torques even if they were for other contacts
     hold_last_feasible = False
     #: close the thumb (finger 0) before the others
