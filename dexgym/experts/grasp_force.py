@@ -534,7 +534,7 @@ class HoldQPExpert(TactileForceController):
     finger without touch closes on slowly (``close_speed`` 0.002 of its path a step, a tenth of
     ``grasp_qp``'s; its reference follows it and is held where it touches again) and a step with
     too few touching fingers keeps the last feasible torques. Measured on HoldForce-v0 under MuJoCo's
-    soft friction (``noslip=False``; README): together they took most drops away -- the pure-force
+    soft friction (``noslip=False``; benchmarks/README.md): together they took most drops away -- the pure-force
     version (``stiffness_share`` 0, free fingers closing at the grasp's speed) let an undisturbed
     bottle creep 10-13 mm from low-contact starts, and dropped it under the pulses; free fingers
     closing at the grasp's speed against a held reference struck the object (dlr_hit2 bottle 66/80).
@@ -575,7 +575,7 @@ class HoldQPExpert(TactileForceController):
         # takes no more than the load needs, or it alone would push the grip past the target.
         # regulate_grip=False: only the optimiser's forces (e.g. the seed-003 LP's least normal forces).
         # distribution="margin": the grip-margin problems instead (dexgym.grasp.grip_margin); measured
-        # no better than the squeeze on the failing HoldForce rows (see README), so not the default.
+        # no better than the squeeze on the failing HoldForce rows (see benchmarks/README.md), so not the default.
         if distribution not in ("squeeze", "margin"):
             raise ValueError(f"distribution={distribution!r} is not valid; expected 'squeeze' or 'margin'")
         if not (margin_required_n >= 0 and grip_overshoot_n >= 0):
