@@ -92,7 +92,10 @@ def main() -> None:
         raise RuntimeError(f"the last run failed: {final.stderr[-2000:]}")
     check = verify(root, target)
     wall = time.time() - t0
-    shutil.rmtree(work)
+    if check["lost"] or check["duplicated"] or check["replay_failures"] or not check["metadata_consistent"]:
+        print(f"kept the dataset for inspection: {root}")  # the failing episodes are in check["replay_failed"]
+    else:
+        shutil.rmtree(work)
     rows = [
         {"kills": len(kills), "kills with an open commit": sum(k["journal_open"] for k in kills),
          "episodes": check["episodes"], "lost": check["lost"], "duplicated": check["duplicated"],
@@ -119,7 +122,7 @@ def verify(root: Path, n: int) -> dict:
     episode_seeds = [s[0] if len(s) == 1 else None for s in per_episode]
     expected = set(range(meta["base_seed"], meta["base_seed"] + n))
     firsts = {qpos[ep == k][0].tobytes() for k in range(ds.num_episodes)}
-    failures = sum(not replay(root, k).ok(atol=1e-5) for k in range(ds.num_episodes))
+    failed = [k for k in range(ds.num_episodes) if not replay(root, k).ok(atol=1e-5)]
     consistent = (
         ds.num_episodes == len(meta["episodes"])
         and [e["seed"] for e in meta["episodes"]] == episode_seeds
@@ -131,7 +134,8 @@ def verify(root: Path, n: int) -> dict:
         "lost": len(expected - set(s for s in episode_seeds if s is not None)),
         "duplicated": (ds.num_episodes - len(set(episode_seeds))) + (ds.num_episodes - len(firsts)),
         "mixed_seed_episodes": sum(s is None for s in episode_seeds),
-        "replay_failures": failures,
+        "replay_failures": len(failed),
+        "replay_failed": failed,  # episode indices
     }
 
 
