@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dexgym.arguments import ArgumentError, Vector, fail
 from dexgym.arms.library import PA10_LENGTHS_M, pa10
 from dexgym.arms.model import ArmModel
 from dexgym.hands.model import HandModel
@@ -60,13 +61,21 @@ def region_contains(region: tuple[float, float, float, float], xy: np.ndarray) -
 
 
 def check_region(region: tuple[float, ...], name: str = "workspace") -> tuple[float, float, float, float]:
-    """Validate an (x_lo, x_hi, y_lo, y_hi) box (m) on the table and within the outer region's reach."""
-    r = tuple(float(v) for v in region)
-    if len(r) != 4 or not all(np.isfinite(r)) or not (r[0] <= r[1] and r[2] <= r[3]):
-        raise ValueError(f"{name}={region!r} must be (x_lo, x_hi, y_lo, y_hi) in metres with lo <= hi")
+    """Validate an (x_lo, x_hi, y_lo, y_hi) box (m) on the table and within the outer region's reach.
+
+    Four finite numbers (a list, tuple or 1-D array; no bools), lo <= hi, inside :data:`OUTER_REGION`: an
+    :class:`~dexgym.arguments.ArgumentError` naming ``name`` otherwise (a wrong type also a ``TypeError``).
+    """
+    expected = f"(x_lo, x_hi, y_lo, y_hi) in metres with lo <= hi, a box inside {OUTER_REGION}"
+    try:
+        r = tuple(float(v) for v in Vector(4).check(name, region))
+    except ArgumentError as e:  # the same refusal, saying what a region is
+        fail(name, region, expected, type_error=isinstance(e, TypeError))
+    if not (r[0] <= r[1] and r[2] <= r[3]):
+        fail(name, region, expected)
     lo = OUTER_REGION
     if r[0] < lo[0] - 1e-9 or r[1] > lo[1] + 1e-9 or r[2] < lo[2] - 1e-9 or r[3] > lo[3] + 1e-9:
-        raise ValueError(f"{name}={region!r} leaves the reachable table area; expected a box inside {lo}")
+        fail(name, region, f"a box inside the reachable table area {lo} (x_lo, x_hi, y_lo, y_hi; m, lo <= hi)")
     return r  # type: ignore[return-value]
 
 

@@ -49,7 +49,8 @@ class GraspEnv(DexHandEnv):
     plus everything of :class:`~dexgym.envs.base.DexHandEnv`.
 
     ``grasp``: ``closing`` (default) or ``robust`` -- start from seed 003's synthesised robust grasp (its
-    pre-grasp, closing path and object placement; :mod:`dexgym.envs.grasp_start`).
+    pre-grasp, closing path and object placement; :mod:`dexgym.envs.grasp_start`); not with ``tendon3`` (the
+    synthesis needs a motor on every actuated joint: refused naming ``grasp`` and ``hand``).
 
     Physics: MuJoCo's soft friction (``noslip=False`` by default; pass ``noslip=True`` for the no-slip pass that
     HoldForce-v0 and the in-hand ids run). Kept because the success criterion (held to 1 cm for 1 s) tolerates the

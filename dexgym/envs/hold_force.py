@@ -171,7 +171,8 @@ class HoldForceEnv(DexHandEnv):
     or a dict name -> parameter overrides (see ``DEFAULT_DISTURBANCES``); ``()`` for none.
 
     ``grasp``: ``closing`` (default) or ``robust`` -- settle from seed 003's synthesised robust grasp for the
-    task's gravity directions (with ``turn``, every pose of the turn; :mod:`dexgym.envs.grasp_start`).
+    task's gravity directions (with ``turn``, every pose of the turn; :mod:`dexgym.envs.grasp_start`); not with
+    ``tendon3`` (the synthesis needs a motor on every actuated joint: refused naming ``grasp`` and ``hand``).
 
     Goal: ``obs["goal"] = [grip_target_n]`` (default 5 N, as seed 004's F_d). The *grip
     force* is half the sum of the fingertip normal forces: the squeeze of the equivalent

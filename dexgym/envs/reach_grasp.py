@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from dexgym.arguments import Choice
+from dexgym.arguments import ArgumentError, Choice, Custom, Nullable, Real, Vector, fail
 from dexgym.arms.builder import ARM_CONTROL_MODES
 from dexgym.arms.library import ARMS
 from dexgym.arms.model import ArmModel
@@ -23,11 +23,41 @@ from dexgym.arms.workspace import (
     region_contains,
 )
 from dexgym.envs.base import DexHandEnv
+from dexgym.envs.validation import check_arguments
 from dexgym.hands.model import HandModel
 from dexgym.scene import Scene
 
 #: hands an arm can carry here (joint-actuated; the tendon and synergy hands drive theirs otherwise)
 ARM_HANDS = ("dlr_hit2", "four_finger")
+
+
+def _arm(name: str, value: Any) -> Any:
+    if isinstance(value, ArmModel):
+        return value
+    if not isinstance(value, str):
+        fail(name, value, f"an arm name (one of {sorted(ARMS)}) or an ArmModel", type_error=True)
+    return Choice(tuple(ARMS)).check(name, value)
+
+
+_POSE_NOISE = "(m, rad): two non-negative deviations (finite numbers)"
+
+
+def _pose_noise(name: str, value: Any) -> tuple[float, float]:
+    try:
+        x = Vector(2, 0.0).check(name, value)
+    except ArgumentError as e:  # the same refusal, saying what the two numbers are
+        fail(name, value, _POSE_NOISE, type_error=isinstance(e, TypeError))
+    return (float(x[0]), float(x[1]))
+
+
+#: ReachGrasp's own constructor arguments (``workspace``: :func:`~dexgym.arms.workspace.check_region`)
+REACH_GRASP_SCHEMA = {
+    "arm": Custom(_arm, f"an arm name (one of {sorted(ARMS)}) or an ArmModel"),
+    # at most pi: a half-width of pi is already any yaw
+    "object_yaw_range_rad": Real(0.0, math.pi, unit="rad"),
+    "object_pose_noise": Custom(_pose_noise, _POSE_NOISE),
+    "start_noise_rad": Nullable(Real(0.0, unit="rad"), "the layout's, 0.05"),
+}
 
 
 def _mean_square(x: np.ndarray) -> float:
@@ -126,8 +156,8 @@ class ReachGraspEnv(DexHandEnv):
         arm: ``pa10`` or an :class:`~dexgym.arms.model.ArmModel` (its base where the layout puts it).
         workspace: (x_lo, x_hi, y_lo, y_hi) of the object's position (m), inside
             :data:`~dexgym.arms.workspace.OUTER_REGION`.
-        object_yaw_range_rad: half-width of the object's uniform yaw.
-        object_pose_noise: (m, rad) standard deviations of the vision estimate.
+        object_yaw_range_rad: half-width of the object's uniform yaw (rad, in [0, pi]; pi: any yaw).
+        object_pose_noise: (m, rad) standard deviations of the vision estimate (two non-negative numbers).
         start_noise_rad: half-width of the uniform noise on the arm's start joints (default the layout's, 0.05).
 
     The object's placement has its own kwargs; the fixed-hand envs' ``object_pos_noise_m`` and
@@ -138,6 +168,7 @@ class ReachGraspEnv(DexHandEnv):
     """
 
     control_modes: ClassVar[tuple[str, ...]] = ARM_CONTROL_MODES
+    reset_options: ClassVar[tuple[str, ...]] = ("object_pose",)
     object_preshape: ClassVar[bool] = True
     episode_seconds: ClassVar[float] = 8.0
     default_reward_weights: ClassVar[dict[str, float]] = {
@@ -173,22 +204,23 @@ class ReachGraspEnv(DexHandEnv):
     ) -> None:
         for key, instead in (("object_pos_noise_m", "workspace"), ("object_yaw_noise_rad", "object_yaw_range_rad")):
             if key in kwargs:
-                raise ValueError(f"{key}={kwargs[key]!r} does not apply to ReachGrasp-v0; use {instead}=")
-        if isinstance(hand, str):
+                raise ArgumentError(f"{key}={kwargs[key]!r} does not apply to ReachGrasp-v0; use {instead}=")
+        if not isinstance(hand, HandModel):
             Choice(tuple(ARM_HANDS)).check("hand", hand)
-        if isinstance(arm, str):
-            Choice(tuple(ARMS)).check("arm", arm)
-            arm = layout.make_arm()
-        elif not isinstance(arm, ArmModel):
-            raise ValueError(f"arm={arm!r} must be an arm name (one of {sorted(ARMS)}) or an ArmModel")
+        a = check_arguments(
+            REACH_GRASP_SCHEMA,
+            {
+                "arm": arm,
+                "object_yaw_range_rad": object_yaw_range_rad,
+                "object_pose_noise": object_pose_noise,
+                "start_noise_rad": start_noise_rad,
+            },
+        )
+        arm = layout.make_arm() if isinstance(a["arm"], str) else a["arm"]
         self.workspace = check_region(workspace)
-        noise = np.asarray(object_pose_noise, dtype=float)
-        if noise.shape != (2,) or not np.all(np.isfinite(noise)) or np.any(noise < 0):
-            raise ValueError(f"object_pose_noise={object_pose_noise!r} must be (m, rad): two non-negative deviations")
-        start_noise_rad = layout.start_noise_rad if start_noise_rad is None else start_noise_rad
-        for key, value in (("object_yaw_range_rad", object_yaw_range_rad), ("start_noise_rad", start_noise_rad)):
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{key}={value!r} must be a non-negative angle (rad)")
+        noise = a["object_pose_noise"]
+        start_noise_rad = layout.start_noise_rad if a["start_noise_rad"] is None else a["start_noise_rad"]
+        object_yaw_range_rad = a["object_yaw_range_rad"]
         self.arm: ArmModel = arm
         self.layout = layout
         self.object_yaw_range_rad = float(object_yaw_range_rad)
@@ -274,13 +306,9 @@ class ReachGraspEnv(DexHandEnv):
         """The reset option ``object_pose = (x, y, yaw)`` (m, m, rad): the object placed there (drawn otherwise)."""
         if not options or "object_pose" not in options:
             return None
-        pose = np.asarray(options["object_pose"], dtype=float)
-        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
-            raise ValueError(f"options['object_pose']={options['object_pose']!r} must be (x_m, y_m, yaw_rad)")
+        pose = Vector(3).check("options['object_pose']", options["object_pose"])  # (x_m, y_m, yaw_rad)
         if not region_contains(OUTER_REGION, pose[:2]):
-            raise ValueError(
-                f"options['object_pose']={options['object_pose']!r} is off the reachable area {OUTER_REGION}"
-            )
+            fail("options['object_pose']", options["object_pose"], f"(x, y) on the reachable area {OUTER_REGION}")
         return self._object_pose(pose[:2], float(pose[2]))
 
     def _start_episode(self, options: dict | None) -> None:
