@@ -80,8 +80,8 @@ def _row(kind: str, outcomes: list[fz.Outcome]) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--constructor", type=int, default=1050, help="constructor cases (over the 7 ids)")
-    parser.add_argument("--episodes", type=int, default=315, help="episodes of extreme actions (over the 7 ids)")
+    parser.add_argument("--constructor", type=int, default=1050, help="constructor cases (over the 8 ids)")
+    parser.add_argument("--episodes", type=int, default=315, help="episodes of extreme actions (over the 8 ids)")
     parser.add_argument("--expert-episodes", type=int, default=5, help="episodes per expert, id and imperfection")
     parser.add_argument("--seed", type=int, default=16)
     parser.add_argument("--workers", type=int, default=1)
@@ -127,7 +127,8 @@ def main() -> None:
     labels = [label for label, _ in fz.IMPERFECTIONS]
     for expert, env_id, kwargs in fz.EXPERT_ROWS:
         mine = [r for r in expert_results if r["expert"] == expert and r["env"] == env_id]
-        row: dict[str, Any] = {"expert": expert, "env": env_id.split("/")[1] + (" (tendon3)" if kwargs else "")}
+        extra = ", ".join(f"{k}={v}" for k, v in kwargs.items())
+        row: dict[str, Any] = {"expert": expert, "env": env_id.split("/")[1] + (f" ({extra})" if extra else "")}
         for label in labels:
             cell = [r for r in mine if r["label"] == label]
             row[label] = f"{sum(r['success'] for r in cell)}/{len(cell)}" if cell else ""

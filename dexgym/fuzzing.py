@@ -2,11 +2,13 @@
 
 Four kinds of case, each with its own oracle:
 
-* **Constructor calls** (:func:`constructor_cases`, :func:`run_constructor_case`): an id and one to three
-  keyword arguments drawn from the documented API (README, the envs' docstrings), each either valid or --
-  at most one per call -- invalid in a named way (NaN, inf, negative, out of the documented range, wrong
-  type, unknown choice or key, degenerate vector, a combination the env cannot run). The oracle is this
-  module's own table of what the documentation allows (:data:`ARGUMENTS`), not the envs' validation code.
+* **Constructor calls** (:func:`constructor_cases`, :func:`run_constructor_case`): one of the 8 ids
+  (:data:`ENV_IDS`) and one to three keyword arguments drawn from the documented API (README, the envs'
+  docstrings), each either valid or -- at most one per call -- invalid in a named way (NaN, inf, negative,
+  out of the documented range, wrong type, unknown choice or key, degenerate vector, a combination the env
+  cannot run: a value the id refuses, an argument it refuses whatever the value, or two valid values it
+  cannot run together, :data:`COMBINATIONS`). The oracle is this module's own table of what the
+  documentation allows (:data:`ARGUMENTS`), not the envs' validation code.
   An invalid value must raise a ``ValueError``/``TypeError`` whose message names the argument (and the
   nested key); a valid call must build, reset and step with finite observations, rewards and info.
 * **Episodes** (:func:`run_episode_case`): a whole episode of extreme actions (bang-bang, saturating,
@@ -37,7 +39,9 @@ import numpy as np
 FIVE_FINGER = ("dexgym/Grasp-v0", "dexgym/HoldForce-v0")
 IN_HAND = ("dexgym/Translate-v0", "dexgym/Rotate-v0", "dexgym/TranslateRotate-v0")
 TWO_FINGER = ("dexgym/TactileRotate-v0", "dexgym/TactileRegrasp-v0")
-ENV_IDS = FIVE_FINGER + IN_HAND + TWO_FINGER
+REACH = ("dexgym/ReachGrasp-v0",)
+#: the 8 ids
+ENV_IDS = FIVE_FINGER + IN_HAND + TWO_FINGER + REACH
 
 NAN, INF = float("nan"), float("inf")
 
@@ -74,9 +78,13 @@ Draw = Callable[[np.random.Generator], Any]
 
 @dataclass(frozen=True)
 class Arg:
-    """One documented keyword argument: how to draw a valid value, and invalid ones with their reason."""
+    """One documented keyword argument: how to draw a valid value, and invalid ones with their reason.
 
-    valid: Draw
+    ``valid=None``: an argument the id documents as refused whatever its value (ReachGrasp's
+    ``object_pos_noise_m``): a case that draws it always passes one of its ``invalid`` values.
+    """
+
+    valid: Draw | None
     invalid: tuple[tuple[Any, str], ...]
     #: the nested key the message must name too, per invalid value (None: only the argument)
     nested: tuple[str | None, ...] = ()
@@ -243,25 +251,110 @@ _HOLD_TERMS = ("grip", "slip", "drop", "alive", "action_rate")
 _IN_HAND_TERMS = ("position", "rotation", "success", "slip", "drop", "action_rate")
 _ROTATE_TERMS = ("orientation", "success", "grip", "slip", "drop", "action_rate")
 _REGRASP_TERMS = ("index", "success", "grip", "slip", "drop", "action_rate")
+_REACH_TERMS = ("reach", "contact", "lift", "hold", "success", "drop", "action_rate")
+
+
+_BAD_HANDS = (("shadow", "choice"), (5, "type"), (None, "type"), (["dlr_hit2"], "type"))
+_BAD_OBJECTS = (("teapot", "choice"), (3, "type"), (None, "type"))
+
+
+def _physics() -> dict[str, Arg]:
+    """The object's physics and the solver options every DexHandEnv id takes (the arm's too)."""
+    return {
+        "friction": Arg(_uniform(0.1, 1.5), _bad_number(-0.1, 100.0)),
+        "mass_noise": Arg(_uniform(0.0, 0.5), _bad_number(-0.1, 1.0)),
+        "quality_info": _BOOL,
+        "noslip": Arg(_pick(None, True, False), ((5, "type"), ("on", "type"))),
+    }
 
 
 def _five_finger(terms: tuple[str, ...], in_hand: bool) -> dict[str, Arg]:
     hands = ("dlr_hit2", "four_finger", "dlr_hit2_synergy") + (() if in_hand else ("tendon3",))
     objects = ("cylinder", "bottle", "sphere") + (() if in_hand else ("box",))
-    bad_hands = [("shadow", "choice"), (5, "type"), (None, "type"), (["dlr_hit2"], "type")]
-    bad_objects = [("teapot", "choice"), (3, "type"), (None, "type")]
+    bad_hands = list(_BAD_HANDS)
+    bad_objects = list(_BAD_OBJECTS)
     if in_hand:  # combinations the in-hand tasks cannot run (the NLP start needs motors and a smooth object)
         bad_hands.append(("tendon3", "combination"))
         bad_objects.append(("box", "combination"))
-    return {
+    physics = _physics()
+    out = {
         **_common(16 * 1.0, terms),
         "hand": Arg(_pick(*hands), tuple(bad_hands)),
         "object": Arg(_pick(*objects), tuple(bad_objects)),
-        "friction": Arg(_uniform(0.1, 1.5), _bad_number(-0.1, 100.0)),
+        "friction": physics.pop("friction"),
         "object_pos_noise_m": _vector(3, 0.006, 0.5),
-        "mass_noise": Arg(_uniform(0.0, 0.5), _bad_number(-0.1, 1.0)),
-        "quality_info": _BOOL,
-        "noslip": Arg(_pick(None, True, False), ((5, "type"), ("on", "type"))),
+        **physics,
+    }
+    if not in_hand:  # Grasp and HoldForce: the start (README: `closing` or seed 003's `robust`, not for tendon3)
+        out["grasp"] = Arg(
+            _pick("closing", "robust"), (("stable", "choice"), (None, "type"), (5, "type"), (["robust"], "type"))
+        )
+    return out
+
+
+def _refused(*values: Any) -> Arg:
+    """An argument the id documents as refused whatever its value (no valid value)."""
+    return Arg(None, tuple((v, "combination") for v in values))
+
+
+def _region() -> Arg:
+    """ReachGrasp's ``workspace``: (x_lo, x_hi, y_lo, y_hi) m, lo <= hi, inside the outer region."""
+    x0, x1, y0, y1 = 0.42, 0.78, -0.24, 0.24  # dexgym.arms.workspace.OUTER_REGION, as documented
+
+    def valid(rng: np.random.Generator) -> tuple[float, float, float, float]:
+        xs, ys = sorted(rng.uniform(x0, x1, 2)), sorted(rng.uniform(y0, y1, 2))
+        return (float(xs[0]), float(xs[1]), float(ys[0]), float(ys[1]))
+
+    return Arg(
+        valid,
+        (
+            ((0.3, 0.9, -0.1, 0.1), "range"),
+            ((0.5, 0.7, -0.1, 0.5), "range"),
+            ((0.7, 0.5, -0.1, 0.1), "order"),
+            ((0.5, 0.7, NAN, 0.1), "nan"),
+            ((0.5, INF, -0.1, 0.1), "inf"),
+            ((0.5, 0.7, -0.1), "shape"),
+            (0.6, "type"),
+            ("abcd", "type"),
+            (None, "type"),
+            ((True, 0.7, -0.1, 0.1), "type"),
+        ),
+    )
+
+
+def _reach(terms: tuple[str, ...]) -> dict[str, Arg]:
+    """ReachGrasp-v0 (its docstring, README): the arm's own kwargs, the base's, and the two it refuses."""
+    return {
+        **_common(16 * 1.0, terms),
+        "hand": Arg(
+            _pick("dlr_hit2", "four_finger"),
+            (*_BAD_HANDS, ("tendon3", "combination"), ("dlr_hit2_synergy", "combination")),
+        ),
+        "object": Arg(_pick("cylinder", "bottle", "sphere", "box"), _BAD_OBJECTS),
+        "control": Arg(
+            _pick("position", "velocity", "torque"), (("impedance", "choice"), (None, "type"), (True, "type"))
+        ),
+        **_physics(),
+        "arm": Arg(_pick("pa10"), (("ur5", "choice"), (5, "type"), (None, "type"), (["pa10"], "type"))),
+        "workspace": _region(),
+        "object_yaw_range_rad": Arg(_uniform(0.0, math.pi), _bad_number(-0.1, 10.0)),
+        "object_pose_noise": Arg(
+            lambda rng: (float(rng.uniform(0.0, 0.01)), float(rng.uniform(0.0, 0.1))),
+            (
+                ((NAN, 0.02), "nan"),
+                ((0.002, INF), "inf"),
+                ((-0.001, 0.02), "negative"),
+                ((0.01,), "shape"),
+                ((0.0, 0.0, 0.0), "shape"),
+                (0.002, "type"),
+                ("ab", "type"),
+                (None, "type"),
+            ),
+        ),
+        "start_noise_rad": Arg(_pick(None, 0.0, 0.02, 0.1), tuple(x for x in _bad_number(-0.1) if x[0] is not None)),
+        # the fixed-hand placement noise: refused here ("does not apply to ReachGrasp-v0"), whatever the value
+        "object_pos_noise_m": _refused((0.004, 0.004, 0.0), (0.0, 0.0, 0.0), NAN),
+        "object_yaw_noise_rad": _refused(0.26, 0.0, -1.0),
     }
 
 
@@ -363,11 +456,20 @@ def _arguments() -> dict[str, dict[str, Arg]]:
         **{i: in_hand for i in IN_HAND},
         "dexgym/TactileRotate-v0": rotate,
         "dexgym/TactileRegrasp-v0": regrasp,
+        "dexgym/ReachGrasp-v0": _reach(_REACH_TERMS),
     }
 
 
 #: env id -> argument -> :class:`Arg` (the fuzz's model of the documented API)
 ARGUMENTS: dict[str, dict[str, Arg]] = _arguments()
+
+#: documented combinations of valid values an id refuses: (argument, value, other argument, its values). A case
+#: of otherwise valid values that has one is invalid in ``argument`` and the message must name both (the envs
+#: check these after every single argument, so a case with another invalid value is refused for that one)
+COMBINATIONS: dict[str, tuple[tuple[str, Any, str, tuple[Any, ...]], ...]] = {
+    # seed 003's robust grasp synthesis needs a motor on every actuated joint (README, dexgym.envs.grasp_start)
+    **{i: (("grasp", "robust", "hand", ("tendon3",)),) for i in FIVE_FINGER},
+}
 
 
 # ---------------------------------------------------------------------- cases and outcomes
@@ -379,7 +481,7 @@ class Case:
     env_id: str
     kwargs: dict[str, Any] = field(default_factory=dict)
     invalid: str | None = None  # the argument whose value is invalid (None: every argument is valid)
-    nested: str | None = None  # the nested key the error must name too
+    nested: str | None = None  # the nested key (a combination: the other argument) the error must name too
     why: str = ""  # the kind of invalidity (nan, inf, range, type, ...)
     seed: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
@@ -409,9 +511,12 @@ def constructor_cases(rng: np.random.Generator, n: int, env_ids: tuple[str, ...]
         table = ARGUMENTS[env_id]
         names = list(table)
         chosen = [names[i] for i in rng.choice(len(names), size=int(rng.integers(1, 4)), replace=False)]
-        kwargs = {name: table[name].valid(rng) for name in chosen}
+        refused = [name for name in chosen if table[name].valid is None]
+        if refused:  # an argument the id refuses whatever its value: the case's invalid one (at most one)
+            chosen = [refused[0]] + [name for name in chosen if table[name].valid is not None]
+        kwargs = {name: table[name].valid(rng) for name in chosen if table[name].valid is not None}
         case = Case("constructor", env_id, kwargs, seed=int(rng.integers(2**31)))
-        if rng.random() < 0.6:
+        if refused or rng.random() < 0.6:
             name = chosen[0]
             value, why, nested = table[name].draw_invalid(rng)
             kwargs[name] = value
@@ -420,8 +525,19 @@ def constructor_cases(rng: np.random.Generator, n: int, env_ids: tuple[str, ...]
                 # gym.make itself fails on a non-string render_mode (an AttributeError in Gymnasium's
                 # registration.make, before any env code runs): such a call goes to the env class directly
                 case.extra["direct"] = True
+        if case.invalid is None:
+            _mark_combination(case)
         cases.append(case)
     return cases
+
+
+def _mark_combination(case: Case) -> None:
+    """A case of valid values with a documented refused combination (:data:`COMBINATIONS`) is invalid."""
+    for arg, value, other, values in COMBINATIONS.get(case.env_id, ()):
+        mine, theirs = case.kwargs.get(arg), case.kwargs.get(other)
+        if isinstance(mine, str) and mine == value and isinstance(theirs, str) and theirs in values:
+            case.invalid, case.nested, case.why = arg, other, "combination"
+            return
 
 
 def _finite(x: Any) -> bool:
@@ -618,6 +734,10 @@ def _odd_options(env_id: str) -> list[tuple[Any, bool]]:
         out += [({"weights": (1.0, 0.0)}, True), ({"weights": (0.0, 0.0)}, False), ({"weights": "x"}, False)]
     if env_id in TWO_FINGER:
         out += [({"object": "disc"}, True), ({"object": "blob"}, False)]
+    if env_id in REACH:  # reset(options={"object_pose": (x, y, yaw)}): anywhere on the outer region
+        out += [({"object_pose": (0.6, 0.05, 0.5)}, True), ({"object_pose": (0.45, -0.2, -3.0)}, True)]
+        out += [({"object_pose": (0.0, 0.0, 0.0)}, False), ({"object_pose": (0.6, NAN, 0.0)}, False)]
+        out += [({"object_pose": (0.6, 0.0)}, False), ({"object_pose": "x"}, False)]
     return out
 
 
@@ -744,6 +864,12 @@ EXPERT_ROWS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("sensitivity_planner", "dexgym/TranslateRotate-v0", {}),
     ("tactile_two_finger", "dexgym/TactileRotate-v0", {}),
     ("tactile_two_finger", "dexgym/TactileRegrasp-v0", {}),
+    # seed 003's scheme, from the start it is made for (README: best with grasp="robust")
+    ("robust_grasp", "dexgym/Grasp-v0", {"grasp": "robust"}),
+    ("robust_grasp", "dexgym/HoldForce-v0", {"grasp": "robust"}),
+    ("nf_reach_grasp", "dexgym/ReachGrasp-v0", {}),
+    ("reach_grasp_linear", "dexgym/ReachGrasp-v0", {}),
+    ("reach_grasp_demo", "dexgym/ReachGrasp-v0", {}),
 )
 
 #: the sensor imperfections of the issue's target (noise 0.02-0.2 N, dead fraction 0.2, latency 2), and none
@@ -798,6 +924,7 @@ def run_expert_episode(
 
 __all__ = [
     "ARGUMENTS",
+    "COMBINATIONS",
     "ENV_IDS",
     "EXPERT_ROWS",
     "FAILURES",
