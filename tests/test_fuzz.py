@@ -16,7 +16,13 @@ import dexgym  # noqa: F401 - registers the environments
 from dexgym import fuzzing as fz
 from dexgym.arguments import ArgumentError, ArgumentTypeError
 
-FAST_IDS = ("dexgym/Grasp-v0", "dexgym/HoldForce-v0", "dexgym/TactileRotate-v0", "dexgym/TactileRegrasp-v0")
+FAST_IDS = (
+    "dexgym/Grasp-v0",
+    "dexgym/HoldForce-v0",
+    "dexgym/TactileRotate-v0",
+    "dexgym/TactileRegrasp-v0",
+    "dexgym/ReachGrasp-v0",
+)
 
 
 def _failures(outcomes: list[fz.Outcome]) -> list[str]:
@@ -94,6 +100,14 @@ REFUSED = [
     ("dexgym/Grasp-v0", {"frame_skip": True}, "frame_skip"),
     ("dexgym/HoldForce-v0", {"friction": True}, "friction"),
     ("dexgym/HoldForce-v0", {"grip_target_n": None}, "grip_target_n"),
+    # ReachGrasp-v0's own kwargs raised numpy/float errors naming nothing before the fuzz modelled them
+    ("dexgym/ReachGrasp-v0", {"workspace": "abcd"}, "workspace"),
+    ("dexgym/ReachGrasp-v0", {"workspace": 0.6}, "workspace"),
+    ("dexgym/ReachGrasp-v0", {"object_pose_noise": "ab"}, "object_pose_noise"),
+    ("dexgym/ReachGrasp-v0", {"object_yaw_range_rad": "0.3"}, "object_yaw_range_rad"),
+    ("dexgym/ReachGrasp-v0", {"start_noise_rad": [1.0]}, "start_noise_rad"),
+    ("dexgym/ReachGrasp-v0", {"object_yaw_noise_rad": 0.1}, "object_yaw_noise_rad"),
+    ("dexgym/HoldForce-v0", {"grasp": "robust", "hand": "tendon3"}, "grasp='robust'.*hand='tendon3'"),
 ]
 
 

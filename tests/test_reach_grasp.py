@@ -56,6 +56,16 @@ def test_bad_arguments_name_the_value(kwargs, names):
         assert n in str(err.value)
 
 
+def test_object_pose_reset_option_places_the_object():
+    env = gym.make(ENV, object_pose_noise=(0.0, 0.0)).unwrapped
+    obs, _ = env.reset(seed=0, options={"object_pose": (0.45, -0.2, 1.0)})
+    np.testing.assert_allclose(env.object_pos[:2], (0.45, -0.2), atol=1e-3)
+    with pytest.raises(ValueError, match="object_pose"):
+        env.reset(seed=0, options={"object_pose": "x"})
+    with pytest.raises(ValueError, match="reachable"):
+        env.reset(seed=0, options={"object_pose": (0.0, 0.0, 0.0)})
+
+
 def test_vision_noise_option():
     exact = gym.make(ENV, object_pose_noise=(0.0, 0.0)).unwrapped
     obs, _ = exact.reset(seed=3)
