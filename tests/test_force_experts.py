@@ -107,3 +107,29 @@ def test_hold_qp_commands_about_its_reference_and_free_fingers_close_with_theirs
     about = theta + 0.5 * (expert.theta_ref - theta)  # theta + s (theta_ref - theta)
     tau = expert.last_feasible[1]  # this step's solved torques
     np.testing.assert_allclose(ctrl[touched], (about + tau / expert.kp)[touched], atol=1e-12)
+
+
+def _box_episode_solves(retry_steps: int) -> tuple[bool, list[int]]:
+    env = gym.make("dexgym/Grasp-v0", object="box")
+    expert = make_expert("grasp_qp", env)
+    expert.cascade_retry_steps = retry_steps
+    obs, info = env.reset(seed=0)
+    expert.reset(0)
+    solves, done = [], False
+    while not done:
+        obs, _, term, trunc, info = env.step(expert.act(obs, info))
+        done = term or trunc
+        if "n_solves" in expert.diagnostics:
+            solves.append(expert.diagnostics["n_solves"])
+    return bool(info["is_success"]), solves
+
+
+def test_sticky_cascade_costs_about_one_solve_where_the_full_margin_fails():
+    """On the box the full friction margin is infeasible on most steps: re-running the whole safety cascade
+    (``cascade_retry_steps=0``, the former behaviour) costs several force problems a step, starting at the stage
+    that held last step about one -- and the box is still held."""
+    held_full, full = _box_episode_solves(retry_steps=0)
+    held_sticky, sticky = _box_episode_solves(retry_steps=10)
+    assert held_full and held_sticky
+    assert np.median(full) >= 2 and np.median(sticky) == 1
+    assert np.mean(sticky) < 0.75 * np.mean(full)
