@@ -289,7 +289,7 @@ class ReachGraspEnv(DexHandEnv):
                 obs["tactile_tangential"] = self._tangential
         if self.flat_obs:
             return np.concatenate([obs[k].ravel() for k in self._obs_keys])
-        return obs
+        return {k: obs[k] for k in self._obs_keys}  # the space's key order (as the vector env's and flat_obs's)
 
     def _draw_object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         rng = self.np_random

@@ -654,7 +654,7 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
         obs["goal"] = np.array(self._goal(), dtype=np.float64)
         if self.flat_obs:
             return np.concatenate([obs[k].ravel() for k in self._obs_keys])
-        return obs
+        return {k: obs[k] for k in self._obs_keys}  # the space's key order (as the vector env's and flat_obs's)
 
     def _info(self, reward_terms: dict[str, float], clipped: int) -> dict[str, Any]:
         r = self.reading
