@@ -24,10 +24,8 @@ def test_spaces_and_start_state():
     env = wrapped.unwrapped
     obs, info = env.reset(seed=0)
     assert env.action_space.shape == (22,)
-    assert list(obs) == ["joint_pos", "joint_vel", "time", "object_pos", "object_quat", "tactile"] + [
-        "tactile_total",
-        "tactile_centroid",
-    ]
+    keys = ["joint_pos", "joint_vel", "object_pos", "object_quat", "tactile", "tactile_centroid", "tactile_total"]
+    assert list(obs) == list(env.observation_space.spaces) == keys + ["time"]  # the space's (sorted) key order
     assert obs["joint_pos"].shape == (27,)
     assert wrapped.spec.max_episode_steps == env.max_episode_steps == 200
     assert region_contains(DEMO_REGION, env.object_pos)
