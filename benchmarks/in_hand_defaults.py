@@ -29,15 +29,14 @@ IDS = ("dexgym/Translate-v0", "dexgym/Rotate-v0", "dexgym/TranslateRotate-v0")
 def run_episodes(job: tuple[str, list[int]]) -> list[dict[str, Any]]:
     """Seeded default episodes of one id with its expert (in a worker)."""
     import gymnasium as gym
-    import numpy as np
 
     import dexgym  # noqa: F401
     from dexgym.experts import make_expert
 
     try:
-        from benchmarks.manipulation_table import classify
+        from benchmarks.manipulation_table import classify, execute_episode
     except ImportError:  # pragma: no cover - run as a script
-        from manipulation_table import classify
+        from manipulation_table import classify, execute_episode
 
     env_id, seeds = job
     env = gym.make(env_id)
@@ -46,29 +45,9 @@ def run_episodes(job: tuple[str, list[int]]) -> list[dict[str, Any]]:
     for seed in seeds:
         t0 = time.perf_counter()
         obs, info = env.reset(seed=seed)
-        expert.reset(seed)
-        statuses: dict[str, int] = {}
-        done = False
-        while not done:
-            obs, _, term, trunc, info = env.step(expert.act(obs, info))
-            done = term or trunc
-            statuses[info["expert_status"]] = statuses.get(info["expert_status"], 0) + 1
-        trial = {
-            "seed": seed,
-            "family": info["family"],
-            "command": np.asarray(info["command"]).tolist(),
-            "start_status": info.get("start_status", "ok"),
-            "success": bool(info["is_success"]),
-            "dropped": bool(info["dropped"]),
-            "grasp_kept": bool(info["thumb_contact"] and info["n_tip_contacts"] >= 3),
-            "position_error_m": float(info["position_error_m"]),
-            "rotation_error_rad": float(info["rotation_error_rad"]),
-            "slip_distance_m": float(info["slip_distance_m"]),
-            "plan_progress": float(info["expert_plan_progress"]),
-            "planned": "infeasible" not in statuses,
-            "expert_statuses": statuses,
-            "wall_s": time.perf_counter() - t0,
-        }
+        trial = {"seed": seed, **execute_episode(env, expert, seed, obs, info)}
+        trial["planned"] = "infeasible" not in trial["expert_statuses"]
+        trial["wall_s"] = time.perf_counter() - t0
         trial["outcome"] = classify(trial)
         print(f"  {env_id} seed {seed} ({trial['family']}): {trial['outcome']}", flush=True)
         out.append(trial)

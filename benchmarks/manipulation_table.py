@@ -179,6 +179,31 @@ def classify(trial: dict[str, Any]) -> str:
     return "inaccurate"
 
 
+def execute_episode(env: Any, expert: Any, seed: int, obs: Any, info: dict[str, Any]) -> dict[str, Any]:
+    """Run ``expert`` from the reset ``(obs, info)`` of ``seed`` to the episode's end; the episode's record
+    (what :func:`classify` reads, without ``planned``) and the count of each expert status."""
+    expert.reset(seed)
+    done = False
+    statuses: dict[str, int] = {}
+    while not done:
+        obs, _, term, trunc, info = env.step(expert.act(obs, info))
+        done = term or trunc
+        statuses[info["expert_status"]] = statuses.get(info["expert_status"], 0) + 1
+    return {
+        "family": info["family"],
+        "command": np.asarray(info["command"]).tolist(),
+        "start_status": info.get("start_status", "ok"),
+        "success": bool(info["is_success"]),
+        "dropped": bool(info["dropped"]),
+        "grasp_kept": bool(info["thumb_contact"] and info["n_tip_contacts"] >= 3),
+        "position_error_m": float(info["position_error_m"]),
+        "rotation_error_rad": float(info["rotation_error_rad"]),
+        "slip_distance_m": float(info["slip_distance_m"]),
+        "plan_progress": float(info["expert_plan_progress"]),
+        "expert_statuses": statuses,
+    }
+
+
 def run_trials(job: tuple[str, str, str, list[int]]) -> list[dict[str, Any]]:
     """Execution and planning success of one (set-up, hand, category) for a list of seeds (in a worker)."""
     import gymnasium as gym
@@ -216,30 +241,15 @@ def run_trials(job: tuple[str, str, str, list[int]]) -> list[dict[str, Any]]:
                     planned_free = False
                     break
         # executed: the expert in MuJoCo
-        expert.reset(seed)
-        done = False
-        statuses: dict[str, int] = {}
-        while not done:
-            obs, _, term, trunc, info = env.step(expert.act(obs, info))
-            done = term or trunc
-            statuses[info["expert_status"]] = statuses.get(info["expert_status"], 0) + 1
-        trial = {
-            "seed": seed,
-            "family": info["family"],
-            "command": info["command"].tolist(),
-            "success": bool(info["is_success"]),
-            "dropped": bool(info["dropped"]),
-            "grasp_kept": bool(info["thumb_contact"] and info["n_tip_contacts"] >= 3),
-            "position_error_m": float(info["position_error_m"]),
-            "rotation_error_rad": float(info["rotation_error_rad"]),
-            "slip_distance_m": float(info["slip_distance_m"]),
-            "plan_progress": float(info["expert_plan_progress"]),
-            "expert_statuses": statuses,
-            "planned": planned,
-            "planned_free": planned_free,
-            "plan_time_s": t_plan,
-            "expert_step_time_median_s": float(np.median(expert.step_times)),
-        }
+        trial = {"seed": seed, **execute_episode(env, expert, seed, obs, info)}
+        trial.update(
+            {
+                "planned": planned,
+                "planned_free": planned_free,
+                "plan_time_s": t_plan,
+                "expert_step_time_median_s": float(np.median(expert.step_times)),
+            }
+        )
         trial["outcome"] = classify(trial)
         print(f"  {setup} {hand_name} {category} seed {seed}: {trial['outcome']}", flush=True)
         out.append(trial)
