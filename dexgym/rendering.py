@@ -75,3 +75,12 @@ def import_triton_first() -> None:
         from mujoco.rendering.classic import gl_context
 
         gl_context.GLContext = GLContext
+
+
+def offscreen_renderer(model, height: int, width: int):
+    """A ``mujoco.Renderer`` of ``model`` (height x width pixels), created after :func:`import_triton_first`:
+    every renderer dexgym creates comes from here."""
+    import mujoco
+
+    import_triton_first()
+    return mujoco.Renderer(model, int(height), int(width))

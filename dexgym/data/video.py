@@ -7,7 +7,7 @@ The EGL/triton crash: importing ``triton`` (torch's compiler, imported by lerobo
 anything that reads a LeRobot dataset) *after* MuJoCo created its first EGL context segfaults the
 process (exit 139; also with a bare ``mujoco.Renderer``, so upstream). Importing it first avoids it:
 :func:`dexgym.rendering.import_triton_first` does, and every renderer dexgym creates (the envs' ``render``,
-:class:`SceneRenderer`) calls it.
+:class:`SceneRenderer`) comes from :func:`dexgym.rendering.offscreen_renderer`, which calls it.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dexgym.rendering import colormap, import_triton_first
+from dexgym.rendering import colormap, offscreen_renderer
 
 
 class SceneRenderer:
@@ -33,12 +33,11 @@ class SceneRenderer:
     def __init__(self, model, height: int, width: int) -> None:
         import mujoco
 
-        import_triton_first()
         q = model.vis.quality
         saved = (q.offsamples, q.shadowsize)
         q.offsamples, q.shadowsize = 0, 0
         try:
-            self._renderer = mujoco.Renderer(model, int(height), int(width))
+            self._renderer = offscreen_renderer(model, height, width)
         finally:
             q.offsamples, q.shadowsize = saved
         self._flags = (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION)

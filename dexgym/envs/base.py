@@ -141,6 +141,14 @@ def expert_info(diagnostics: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def pack_observation(obs: dict[str, np.ndarray], keys: list[str], flat: bool) -> dict[str, np.ndarray] | np.ndarray:
+    """``obs`` in the observation space's key order ``keys``: a ``Dict`` value, or with ``flat`` one vector of
+    the keys' values concatenated in that order (what ``flat_obs=True`` returns; the native vector env agrees)."""
+    if flat:
+        return np.concatenate([obs[k].ravel() for k in keys])
+    return {k: obs[k] for k in keys}
+
+
 class DexHandEnv(EpisodeSpec, gym.Env):
     """Base environment: see the module docstring for control, observations and info.
 
@@ -712,9 +720,7 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         goal = self._goal()
         if goal is not None:
             obs["goal"] = np.asarray(goal, dtype=np.float64)
-        if self.flat_obs:
-            return np.concatenate([obs[k].ravel() for k in self._obs_keys])
-        return {k: obs[k] for k in self._obs_keys}  # the space's key order (as the vector env's and flat_obs's)
+        return pack_observation(obs, self._obs_keys, self.flat_obs)
 
     def _info(self, reward_terms: dict[str, float], clipped: int) -> dict[str, Any]:
         f = self._force_table
@@ -747,11 +753,10 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         """RGB image of the scene with the tactile heat maps beneath (``render_mode="rgb_array"``)."""
         if self.render_mode != "rgb_array":
             return None
-        from dexgym.rendering import import_triton_first, tactile_heatmap
+        from dexgym.rendering import offscreen_renderer, tactile_heatmap
 
         if self._renderer is None:
-            import_triton_first()
-            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            self._renderer = offscreen_renderer(self.model, self.height, self.width)
         self._renderer.update_scene(self.data, camera="overview")
         scene = self._renderer.render()
         heat = tactile_heatmap(self.tactile_frame.taxels, width=self.width)

@@ -22,7 +22,7 @@ from dexgym.arms.workspace import (
     check_region,
     region_contains,
 )
-from dexgym.envs.base import DexHandEnv
+from dexgym.envs.base import DexHandEnv, pack_observation
 from dexgym.envs.validation import check_arguments
 from dexgym.hands.model import HandModel
 from dexgym.scene import Scene
@@ -287,9 +287,7 @@ class ReachGraspEnv(DexHandEnv):
             obs["tactile_centroid"] = tf.centroid_tip
             if self.tactile.tangential:
                 obs["tactile_tangential"] = self._tangential
-        if self.flat_obs:
-            return np.concatenate([obs[k].ravel() for k in self._obs_keys])
-        return {k: obs[k] for k in self._obs_keys}  # the space's key order (as the vector env's and flat_obs's)
+        return pack_observation(obs, self._obs_keys, self.flat_obs)
 
     def _draw_object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         rng = self.np_random

@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.arguments import Interval, Real, Vector
-from dexgym.envs.base import EXPERT_INFO_DEFAULTS
+from dexgym.envs.base import EXPERT_INFO_DEFAULTS, pack_observation
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.validation import (
     TWO_FINGER_SCHEMA,
@@ -652,9 +652,7 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
         if self._observe_tactile:
             obs["tactile"] = self.reading.texels.copy()
         obs["goal"] = np.array(self._goal(), dtype=np.float64)
-        if self.flat_obs:
-            return np.concatenate([obs[k].ravel() for k in self._obs_keys])
-        return {k: obs[k] for k in self._obs_keys}  # the space's key order (as the vector env's and flat_obs's)
+        return pack_observation(obs, self._obs_keys, self.flat_obs)
 
     def _info(self, reward_terms: dict[str, float], clipped: int) -> dict[str, Any]:
         r = self.reading
@@ -698,11 +696,10 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
         """RGB image of the plane camera with the pads' heat maps beneath (``render_mode="rgb_array"``)."""
         if self.render_mode != "rgb_array":
             return None
-        from dexgym.rendering import import_triton_first, tactile_heatmap
+        from dexgym.rendering import offscreen_renderer, tactile_heatmap
 
         if self._renderer is None:
-            import_triton_first()
-            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            self._renderer = offscreen_renderer(self.model, self.height, self.width)
         self._renderer.update_scene(self.data, camera="plane")
         img = self._renderer.render()
         heat = tactile_heatmap(self.reading.texels[:, ::-1], width=self.width, full_scale_n=1.5)
