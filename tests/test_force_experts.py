@@ -133,3 +133,50 @@ def test_sticky_cascade_costs_about_one_solve_where_the_full_margin_fails():
     assert held_full and held_sticky
     assert np.median(full) >= 2 and np.median(sticky) == 1
     assert np.mean(sticky) < 0.75 * np.mean(full)
+
+
+def test_a_flickering_contact_keeps_each_finger_sets_cascade_stage():
+    """On the box a finger's contact flickers between two sets of touching fingers; the cascade remembers the
+    feasible stage of each set, so few steps re-run the whole cascade (five force problems)."""
+    held, solves = _box_episode_solves(retry_steps=10)
+    assert held
+    assert np.mean(np.asarray(solves) == 5) < 0.15
+
+
+def test_the_loosest_stage_alone_decides_a_cascade_that_was_infeasible():
+    """The cascade's stages are nested, so after an all-infeasible step the loosest stage is solved first: if it
+    is infeasible too, that one solve gives what the whole cascade gives (the same torques and status); if it is
+    feasible, the cascade runs from the full margin as before and ends at the same stage."""
+    env = gym.make("dexgym/Grasp-v0", object="box")
+    expert = make_expert("grasp_qp", env)
+    obs, info = env.reset(seed=0)
+    expert.reset(0)
+    checked = {"infeasible": 0, "ok": 0}
+    for _ in range(40):
+        sensed = expert.sense(obs)
+        load = np.zeros(6)
+        load[:3] = expert.load_safety * expert.mass_nominal * expert.gravity_now()
+        before = (dict(expert.cascade_memory), expert.last_feasible)
+        expert.cascade_memory = {}  # the whole cascade, from the full margin
+        tau_full, diag_full = expert.solve_forces(sensed, load, None)
+        if diag_full["status"] in checked:
+            expert.cascade_memory = {k: (5, 0) for k in expert.cascade_memory}  # "none was feasible" last step
+            expert.last_feasible = before[1]
+            tau_probe, diag_probe = expert.solve_forces(sensed, load, None)
+            assert diag_probe["status"] == diag_full["status"]
+            assert diag_probe["mu_factor"] == diag_full["mu_factor"]
+            assert diag_probe["min_normal_n"] == diag_full["min_normal_n"]
+            if diag_full["status"] == "infeasible":
+                assert (diag_full["n_solves"], diag_probe["n_solves"]) == (5, 1)
+            else:
+                assert diag_probe["n_solves"] == min(5, diag_full["n_solves"] + 1)
+            if tau_full is None:
+                assert tau_probe is None
+            else:
+                np.testing.assert_allclose(tau_probe, tau_full, atol=1e-9)
+            checked[diag_full["status"]] += 1
+        expert.cascade_memory, expert.last_feasible = before
+        obs, _, term, trunc, info = env.step(expert.act(obs, info))
+        if term or trunc:
+            break
+    assert checked["infeasible"] >= 1 and checked["ok"] >= 1

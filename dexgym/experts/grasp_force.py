@@ -125,8 +125,9 @@ class TactileForceController(ExpertBase):
         self.last_ctrl: np.ndarray | None = None
         self.load_estimate: np.ndarray | None = None
         self.last_feasible: tuple[tuple[int, ...], np.ndarray] | None = None
-        #: (touching fingers, cascade stage that was feasible, steps it has been started at) of the last solve
-        self.cascade_memory: tuple[tuple[int, ...], int, int] | None = None
+        #: touching fingers -> (the safety-cascade stage feasible at their last solve, len(cascade) when none was;
+        #: steps the cascade has been started at that stage since it last tried the full margin)
+        self.cascade_memory: dict[tuple[int, ...], tuple[int, int]] = {}
         self.theta_ref: np.ndarray | None = None  # the hold's reference angles (servo_reference)
         self.free_setpoints: np.ndarray | None = None  # set-points of fingers without touch (hold)
         self.squeeze_torques: np.ndarray | None = None  # actuated torques per newton of grip
@@ -254,22 +255,46 @@ class TactileForceController(ExpertBase):
         cascade = [(self.min_normal_n, self.mu_safety), (self.min_normal_n, 0.5 * (1.0 + self.mu_safety))]
         cascade += [(0.0, self.mu_safety), (0.0, 0.5 * (1.0 + self.mu_safety)), (0.0, 1.0)]
         fingers = tuple(tc.fingers.tolist())
-        memory = self.cascade_memory
+        # per set of touching fingers: a contact flickering between two sets (a box's edge) keeps both sets' stages
+        memory = self.cascade_memory.get(fingers)
         first, age = 0, 0
-        if memory is not None and memory[0] == fingers and memory[2] < self.cascade_retry_steps:
-            first, age = memory[1], memory[2] + 1
+        same_fingers = memory is not None
+        if same_fingers and memory[0] < len(cascade) and memory[1] < self.cascade_retry_steps:
+            first, age = memory[0], memory[1] + 1
         n_solves = 0
-        for stage in range(first, len(cascade)):
+
+        def solve_stage(stage: int):
             f_min, factor = cascade[stage]
-            n_solves += 1
             f0 = np.zeros(3 * tc.n)
             f0[0::3] = f_min
             sol = opt.solve(
                 G, J, w + G @ f0, factor * self.mu_nominal, lim, tau_offset=g_act + J.T @ f0, relax=self.relax
             )
-            if sol.feasible:
-                break
-        self.cascade_memory = (fingers, stage, age if stage == first else 0) if sol.feasible else None
+            return sol, f0, f_min, factor
+
+        loosest = None
+        if same_fingers and memory[0] == len(cascade):
+            # No stage was feasible last step with these fingers. The stages are nested (each one's feasible
+            # set holds the stricter ones': f = f' + f0 with f' in a cone lies in the cone), so the loosest
+            # alone decides whether any is: one solve for a grasp that stays infeasible (an exact shortcut).
+            loosest = solve_stage(len(cascade) - 1)
+            n_solves += 1
+        if loosest is not None and not loosest[0].feasible:
+            sol, f0, f_min, factor = loosest
+            stage = len(cascade) - 1
+        else:
+            for stage in range(first, len(cascade)):
+                if loosest is not None and stage == len(cascade) - 1:
+                    sol, f0, f_min, factor = loosest  # solved above
+                    break
+                sol, f0, f_min, factor = solve_stage(stage)
+                n_solves += 1
+                if sol.feasible:
+                    break
+        # the next step's start: the stage that was feasible, or len(cascade) when none was
+        if len(self.cascade_memory) >= 32:  # a bound (5 fingers: 26 sets of >= 3 contacts with the thumb)
+            self.cascade_memory.clear()
+        self.cascade_memory[fingers] = (stage if sol.feasible else len(cascade), age if stage == first else 0)
         diag.update(
             solve_time_s=time.perf_counter() - t0,
             status="ok" if sol.feasible else "infeasible",
