@@ -169,7 +169,7 @@ def validation_split(n_episodes: int, val_fraction: float) -> int:
 def check_before_training(cfg: Sb3Config | BcConfig | ForceNetConfig, source: str) -> None:
     """Everything :mod:`agents.checks` lists, for a config that :func:`~agents.config.load_config` accepted."""
     if isinstance(cfg, Sb3Config):
-        from agents.sb3 import ALGORITHMS
+        from agents.algorithms import ALGORITHMS
 
         check_hyperparam_types(ALGORITHMS[cfg.algo], cfg.hyperparams, source)
         check_device(cfg.training.device, "training.device", source)

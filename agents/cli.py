@@ -1,7 +1,7 @@
-"""``dexgym-train``: train a policy from a config file (the console-script form of ``python train.py``).
+"""``dexgym train``: train a policy from a config file (the console-script form of ``python train.py``).
 
-    dexgym-train configs/bc/grasp.yaml
-    dexgym-train configs/sb3/ppo_grasp.yaml --set training.total_timesteps=50000
+    dexgym train configs/bc/grasp.yaml
+    dexgym train configs/sb3/ppo_grasp.yaml --set training.total_timesteps=50000
 
 The config is validated before any work starts and before anything is written: keys, types,
 finite numbers and ranges from the file (:mod:`agents.config`), then the env id and kwargs (the env

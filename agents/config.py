@@ -254,11 +254,16 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> Sb3Conf
 def validate_semantics(cfg: Any, source: str) -> None:
     """Checks beyond types: choices, ranges, SB3 hyperparameter names."""
     if isinstance(cfg, Sb3Config):
-        from agents.sb3 import ALGORITHMS, check_hyperparams
+        from agents.algorithms import ALGORITHMS, hyperparameter_names, unknown_hyperparameters
 
         if cfg.algo not in ALGORITHMS:
             raise ConfigError(f"{source}: key 'algo' = {cfg.algo!r} must be one of {sorted(ALGORITHMS)}")
-        check_hyperparams(cfg.algo, cfg.hyperparams, source)
+        unknown = unknown_hyperparameters(cfg.algo, cfg.hyperparams)
+        if unknown:
+            raise ConfigError(
+                f"{source}: unknown key(s) {sorted(unknown)} under 'hyperparams' for {ALGORITHMS[cfg.algo].__name__}; "
+                f"expected some of {sorted(hyperparameter_names(cfg.algo))}"
+            )
         if cfg.env.n_envs < 1:
             raise ConfigError(f"{source}: key 'env.n_envs' = {cfg.env.n_envs} must be at least 1")
         if cfg.env.vectorization not in ("auto", "native", "dummy", "subproc"):

@@ -17,7 +17,6 @@ it is not offered (a config naming it is refused).
 
 from __future__ import annotations
 
-import inspect
 import json
 import sys
 import time
@@ -32,23 +31,10 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 import dexgym  # noqa: F401 - registers the environments
+from agents.algorithms import ALGORITHMS
 from agents.config import ConfigError, Sb3Config, config_to_dict, load_config
 from dexgym.evaluation import evaluate
 from dexgym.vector.sb3 import make_sb3_vec_env  # noqa: F401 - re-exported: the native vector env for SB3
-
-ALGORITHMS = {"ppo": PPO, "sac": SAC, "td3": TD3}
-
-
-def check_hyperparams(algo: str, hyperparams: dict[str, Any], source: str) -> None:
-    """Refuse hyperparameters the SB3 algorithm does not take (before any work starts)."""
-    cls = ALGORITHMS[algo]
-    params = set(inspect.signature(cls.__init__).parameters) - {"self", "env"}
-    unknown = set(hyperparams) - params
-    if unknown:
-        raise ConfigError(
-            f"{source}: unknown key(s) {sorted(unknown)} under 'hyperparams' for {cls.__name__}; "
-            f"expected some of {sorted(params)}"
-        )
 
 
 def make_env(env_id: str, kwargs: dict[str, Any], seed: int):

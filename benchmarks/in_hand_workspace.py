@@ -58,7 +58,8 @@ def draw_commands(n_per_task: int, seed: int) -> list[np.ndarray]:
 
 def planned_share(hand, obj, placement, commands) -> float:
     """Share of ``commands`` that the reach forwards and backwards from the reference grasp covers."""
-    from dexgym.starts.in_hand import InHandStarts, command_delta
+    from dexgym.planner.in_hand import command_delta
+    from dexgym.starts.in_hand import InHandStarts
 
     starts = InHandStarts(hand, obj, placement)
     palm_rot0 = np.asarray(hand.mount_rot, dtype=float).T

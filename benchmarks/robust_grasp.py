@@ -148,9 +148,9 @@ def synthesis(objects: list[str], repeats: int, seed: int) -> tuple[list[dict], 
 
 def table_9_1(grasps: dict) -> list[dict]:
     """The bottle's robust grasp next to seed 003's Table 9.1: joint angles, and the LP's torques at pose I."""
-    from dexgym.experts.perception import HandDynamics
     from dexgym.grasp import ForceOptimizer, contact_frames, contact_hand_jacobian, grasp_matrix
     from dexgym.grasp.uncertainty import contact_joint_map, torque_margin
+    from dexgym.hands.dynamics import HandDynamics
 
     if "bottle" not in grasps:
         return []

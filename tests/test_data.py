@@ -304,20 +304,27 @@ def test_dart_noise_is_the_same_in_the_vector_collection(tmp_path):
         np.testing.assert_array_equal(a[s], b[s])
 
 
-def test_console_scripts_resolve_and_run(capsys):
-    """Every [project.scripts] entry imports and answers --help (they run the installed package anywhere)."""
-    import importlib
+def test_the_console_entry_point_runs_every_command(capsys):
+    """``dexgym`` is the one [project.scripts] entry; each of its commands imports and answers --help, and an
+    unknown one is refused naming the choices."""
     import tomllib
 
+    from dexgym.cli import COMMANDS, main
+
     scripts = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"]["scripts"]
-    assert {"dexgym-collect", "dexgym-evaluate", "dexgym-train", "dexgym-demo"} <= set(scripts)
-    for name, target in scripts.items():
-        module, func = target.split(":")
-        main_fn = getattr(importlib.import_module(module), func)
+    assert scripts == {"dexgym": "dexgym.cli:main"}
+    assert {"collect", "evaluate", "train", "bench"} <= set(COMMANDS)
+    for name in COMMANDS:
         with pytest.raises(SystemExit) as exit_info:
-            main_fn(["--help"])
+            main([name, "--help"])
         assert exit_info.value.code == 0, name
-    assert "usage" in capsys.readouterr().out
+        assert "usage" in capsys.readouterr().out, name
+    assert main(["nope"]) == 2
+    assert "unknown command 'nope'" in capsys.readouterr().err
+    assert main(["bench", "nope"]) == 2
+    assert "no benchmark 'nope'" in capsys.readouterr().err
+    assert main(["bench"]) == 0
+    assert "experts" in capsys.readouterr().out
 
 
 def test_evaluate_video_and_render_episode(small_dataset, tmp_path):

@@ -369,7 +369,7 @@ def test_holding_planner_lets_a_blocked_finger_go(starts, held):
     five fingers stops there, the holding planner lets that finger go (never the thumb), lifts it off and goes on
     with the others; the released fingertip is clear of the object."""
     from dexgym.planner.holding import LIFT_M
-    from dexgym.starts.in_hand import command_delta
+    from dexgym.planner.in_hand import command_delta
 
     command = np.array([0.0, -0.004, 0.005, 0.0, 0.0, 0.0])
     starts.holding.release = False

@@ -634,6 +634,11 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         return self._observation(), reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ bookkeeping
+    def refresh_contacts(self) -> None:
+        """Recompute the fingertip forces, slip and tactile readings from ``data`` (after stepping it outside
+        :meth:`step`, e.g. a start being settled by :mod:`dexgym.starts`)."""
+        self._update_contacts()
+
     def _update_contacts(self) -> None:
         """Per-fingertip forces, slip and tactile readings from the contact sensors.
 

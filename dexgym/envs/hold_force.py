@@ -406,47 +406,22 @@ class HoldForceEnv(DexHandEnv):
         return tc[:, 1] > self.tactile_options.contact_threshold_n
 
     def _settle(self) -> None:
-        """Grasp the object on its support with the ``grasp_qp`` expert, then take the support away.
+        """Grasp the object on its support with an expert, then take the support away
+        (:func:`dexgym.starts.hold_force.settle`: ``grasp_qp`` closes for ``settle_close_s`` with the object on its
+        support, the support drops 5 cm over 0.1 s and the grasp holds alone for 0.2 s; a one-actuator tendon hand,
+        ``tendon3``, settles with ``tendon_grip``). The action it ends with is ``info["settle_action"]``."""
+        from dexgym.starts.hold_force import make_settle_expert, settle
 
-        The expert (tactile closing, thumb first, then the seed-000 force QP with an in-cone squeeze)
-        runs at the control rate for ``settle_close_s`` with the object on its support; the support
-        then drops 5 cm over 0.1 s and the grasp holds alone for 0.2 s. The action it ends with is
-        ``info["settle_action"]``. A one-actuator tendon hand (``tendon3``) settles with ``tendon_grip``
-        instead: the screw torque ramped to the grip target (see :meth:`_make_settle_expert`).
-        """
-        d, sc = self.data, self.scene
-        expert = self._settle_expert
-        if expert is None:
-            expert = self._settle_expert = self._make_settle_expert()
-        expert.reset(0)
-        mujoco.mj_forward(self.model, d)
-        self._update_contacts()
-        obs = self._settle_observation()
-        steps = int(round(self.settle_close_s / self.dt))
-        z0 = float(d.mocap_pos[sc.support_mocap, 2])
-        action = np.zeros(self.action_space.shape)
-        for k in range(steps + 8):
-            action = expert.act(obs, {})
-            if k >= steps:  # the support drops 5 cm over 0.1 s (then it is parked far below)
-                drop = min(1.0, (k - steps + 1) * self.dt / 0.1)
-                d.mocap_pos[sc.support_mocap, 2] = z0 - (0.05 * drop if drop < 1.0 else self.support_park_m)
-            d.ctrl[:] = self.action_to_ctrl(action)
-            mujoco.mj_step(self.model, d, nstep=self.frame_skip)
-            self._update_contacts()
-            obs = self._settle_observation()
-        self._settle_action = np.asarray(action, dtype=np.float32)
+        if self._settle_expert is None:
+            self._settle_expert = make_settle_expert(self)
+        self._settle_action = settle(
+            self, self._settle_expert, self.scene.support_mocap, self.settle_close_s, self.support_park_m
+        )
         self._policy_diagnostics = {}  # the settle expert's reports are not the episode's
 
-    def _make_settle_expert(self) -> Any:
-        """The settle's expert: ``grasp_qp``, or for a hand driven by one tendon actuator (seed 001; no
-        per-joint torques to distribute) ``tendon_grip``'s torque ramp to the grip target through it."""
-        if self.hand.tendon_actuators.size and self.hand.n_actuators == 1:
-            from dexgym.experts.tendon import TendonGripExpert
-
-            return TendonGripExpert(self, grip_target_n=self.grip_target_n)
-        from dexgym.experts.grasp_force import GraspQPExpert
-
-        return GraspQPExpert(self)
+    def settle_observation(self) -> dict[str, np.ndarray]:
+        """The observation the settle expert needs (joint state, tactile with centroids, object position)."""
+        return self._settle_observation()
 
     def _settle_observation(self) -> dict[str, np.ndarray]:
         """The observation the settle expert needs (joint state, tactile, object pose)."""

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from dexgym.experts.perception import HandDynamics
 from dexgym.hands.builder import add_hand
+from dexgym.hands.dynamics import HandDynamics
 from dexgym.hands.model import HandModel
 from dexgym.scene import TIMESTEP_S, set_solver_options
 

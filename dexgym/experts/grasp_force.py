@@ -37,9 +37,10 @@ import gymnasium as gym
 import numpy as np
 
 from dexgym.experts.base import ExpertBase, register_expert
-from dexgym.experts.perception import HandDynamics, PadDenoiser, tactile_contacts
+from dexgym.experts.perception import PadDenoiser, tactile_contacts
 from dexgym.grasp import ForceOptimizer, GripMarginOptimizer, contact_frames, contact_hand_jacobian, grasp_matrix
 from dexgym.grasp.closure import squeeze_force
+from dexgym.hands.dynamics import HandDynamics
 from dexgym.kinematics import HandKinematics
 
 

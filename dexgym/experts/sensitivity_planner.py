@@ -50,8 +50,9 @@ import gymnasium as gym
 import numpy as np
 
 from dexgym.experts.base import ExpertBase, register_expert
-from dexgym.experts.perception import HandDynamics, tactile_contacts
+from dexgym.experts.perception import tactile_contacts
 from dexgym.grasp import ForceOptimizer, contact_frames, contact_hand_jacobian, grasp_matrix
+from dexgym.hands.dynamics import HandDynamics
 from dexgym.kinematics import HandKinematics
 from dexgym.transforms import quat_to_mat
 
@@ -87,7 +88,7 @@ class SensitivityPlannerExpert(ExpertBase):
         synergy_planning: for a synergy hand, ``subspace`` plans with the NLP restricted to the synergy subspace;
             ``project`` plans for the fully actuated hand and commands the nearest realisable references.
         nlp_options: overrides of the planner's :class:`dexgym.planner.NLPOptions`
-            (default :func:`dexgym.starts.in_hand.in_hand_nlp_options`).
+            (default :func:`dexgym.planner.in_hand.in_hand_nlp_options`).
     """
 
     def __init__(
@@ -114,7 +115,7 @@ class SensitivityPlannerExpert(ExpertBase):
     ) -> None:
         super().__init__(env)
         from dexgym.planner.holding import HoldingPlanner
-        from dexgym.starts.in_hand import (
+        from dexgym.planner.in_hand import (
             SYNERGY_POSE_WEIGHT,
             holding_fingers,
             holding_synergy,

@@ -35,6 +35,27 @@ import numpy as np
 
 from dexgym.hands.model import HandModel
 
+
+@dataclass(frozen=True)
+class SynergyActuation:
+    """Servo set-points restricted to ``theta_cmd = mean + matrix^T sigma`` (seed 002, eq. 3.1).
+
+    Attributes:
+        mean: (n_a,) ``qbar``, actuated coordinates (rad).
+        matrix: (n_s, n_a) ``P``, orthonormal rows (the principal components).
+        sigma_low / sigma_high: (n_s,) bounds of ``sigma``.
+    """
+
+    mean: np.ndarray
+    matrix: np.ndarray
+    sigma_low: np.ndarray
+    sigma_high: np.ndarray
+
+    @property
+    def n_synergies(self) -> int:
+        return int(self.matrix.shape[0])
+
+
 #: the shipped fit (relative to the ``dexgym.hands`` package)
 DATA_FILE = "data/dlr_hit2_synergies.npz"
 DEFAULT_N_SYNERGIES = 4
@@ -167,9 +188,7 @@ class SynergyHandModel(HandModel):
         return np.asarray(self.synergy_matrix, dtype=float)
 
     def synergy_actuation(self):
-        """The synergy subspace for the planner (:class:`dexgym.planner.SynergyActuation`)."""
-        from dexgym.planner.nlp import SynergyActuation
-
+        """The synergy subspace for the planner (:class:`SynergyActuation`)."""
         return SynergyActuation(
             mean=np.asarray(self.synergy_mean, dtype=float),
             matrix=self.P,

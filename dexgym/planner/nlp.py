@@ -71,6 +71,7 @@ import casadi as ca
 import numpy as np
 
 from dexgym.hands.model import HandModel
+from dexgym.hands.synergy import SynergyActuation
 from dexgym.kinematics import CasadiOps, HandKinematics, point_jacobian
 from dexgym.objects import ObjectSpec
 from dexgym.planner._buffered import BufferedFunction
@@ -160,26 +161,6 @@ class NLPOptions:
             )
         if not 0 < self.torque_fraction <= 1:
             raise ValueError(f"NLPOptions.torque_fraction={self.torque_fraction!r} must be in (0, 1]")
-
-
-@dataclass(frozen=True)
-class SynergyActuation:
-    """Servo set-points restricted to ``theta_cmd = mean + matrix^T sigma`` (seed 002, eq. 3.1).
-
-    Attributes:
-        mean: (n_a,) ``qbar``, actuated coordinates (rad).
-        matrix: (n_s, n_a) ``P``, orthonormal rows (the principal components).
-        sigma_low / sigma_high: (n_s,) bounds of ``sigma``.
-    """
-
-    mean: np.ndarray
-    matrix: np.ndarray
-    sigma_low: np.ndarray
-    sigma_high: np.ndarray
-
-    @property
-    def n_synergies(self) -> int:
-        return int(self.matrix.shape[0])
 
 
 @dataclass

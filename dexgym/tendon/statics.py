@@ -116,7 +116,7 @@ class TendonStatics:
         self._dyn = None
         g = np.zeros(3) if gravity is None else np.asarray(gravity, dtype=float)
         if np.any(g != 0):
-            from dexgym.experts.perception import HandDynamics
+            from dexgym.hands.dynamics import HandDynamics
 
             self._dyn = HandDynamics(hand, self.palm_pose, g)
 
