@@ -240,8 +240,8 @@ def test_state_observation_frames():
     np.testing.assert_allclose(np.abs(obs["object_quat"] @ rel), 1.0, atol=1e-9)
 
 
-def test_quality_info_keys_and_off_switch():
-    env = _unwrapped_check("dexgym/HoldForce-v0", disturbances=[])
+def test_quality_info_keys_opt_in():
+    env = _unwrapped_check("dexgym/HoldForce-v0", disturbances=[], quality_info=True)
     _, info = env.reset(seed=0)
     _, _, _, _, info = env.step(info["settle_action"])
     for key in ("force_closure", "epsilon", "epsilon_error_bound", "friction_margin"):
@@ -262,7 +262,7 @@ def test_quality_info_keys_and_off_switch():
     exact = grasp_epsilon(g, u.obj.friction, 4, u.obj.bounding_radius_m)
     assert exact - 1e-9 <= info["epsilon"] <= exact + info["epsilon_error_bound"] + 1e-9
     assert grasp_epsilon(g, u.obj.friction, 8, u.obj.bounding_radius_m) >= exact  # 4 edges: a subset of the 8
-    quiet = _unwrapped_check("dexgym/HoldForce-v0", disturbances=[], quality_info=False)
+    quiet = _unwrapped_check("dexgym/HoldForce-v0", disturbances=[])  # off by default
     _, info = quiet.reset(seed=0)
     _, _, _, _, info = quiet.step(info["settle_action"])
     assert "epsilon" not in info

@@ -96,7 +96,7 @@ def _compare(env_id: str, n: int, steps: int, seed: int = 0, autoreset_mode=Auto
 
 def test_grasp_position_dict_obs_bit_identical_with_autoresets(pads):
     # terminations (drops) and truncations (a short time limit) with NEXT_STEP autoresets; quality info on
-    dones = _compare("dexgym/Grasp-v0", 3, 30, seed=3, max_episode_steps=9)
+    dones = _compare("dexgym/Grasp-v0", 3, 30, seed=3, max_episode_steps=9, quality_info=True)
     assert dones >= 6
 
 

@@ -44,7 +44,7 @@ Common ``info`` keys:
     (the equivalent two-finger squeeze; seed 004's (F_1 + F_2)/2 for two fingers);
     ``object_displacement`` (m) from the episode's reference position;
     ``dropped``; ``action_clipped``, ``action_clipped_total``; ``reward_<term>`` for every
-    reward term (the reward is exactly their sum); with ``quality_info`` (default) the grasp
+    reward term (the reward is exactly their sum); with ``quality_info=True`` (opt-in) the grasp
     quality ``force_closure``, ``epsilon``, ``epsilon_error_bound``, ``friction_margin`` (N) of
     :mod:`dexgym.envs.quality`; ``physics_diverged`` (bool) and ``physics_warning`` (MuJoCo's warning
     names, ``""`` when none; see below); ``expert_solve_time_s`` (s) and ``expert_status`` of the expert
@@ -166,7 +166,9 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         mass_noise: relative half-width of the uniform object mass noise.
         slip_speed_threshold: tangential speed (m/s) above which a touching fingertip slips.
         quality_info: add grasp quality to every ``info`` (``force_closure``, ``epsilon``,
-            ``epsilon_error_bound``, ``friction_margin``; see :mod:`dexgym.envs.quality` for the cost).
+            ``epsilon_error_bound``, ``friction_margin``; see :mod:`dexgym.envs.quality`). Off by default: it costs
+            about as much as the physics (a 6-D hull), no reward or success reads it, and the default env is
+            meant to cost little more than its physics (``benchmarks/env_throughput.py``).
         noslip: run MuJoCo's no-slip pass (static friction without the soft contacts' creep, see
             :data:`dexgym.scene.NOSLIP_ITERATIONS`); ``None``: the task's default (on for HoldForce,
             off for the others).
@@ -210,7 +212,7 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         object_yaw_noise_rad: float = 0.26,
         mass_noise: float = 0.1,
         slip_speed_threshold: float = 0.01,
-        quality_info: bool = True,
+        quality_info: bool = False,
         noslip: bool | None = None,
         reward_weights: Mapping[str, float] | None = None,
         render_mode: str | None = None,

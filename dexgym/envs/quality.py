@@ -23,7 +23,7 @@ qhull -- more than the 20 physics steps of an env step -- while 5 x 4 edges give
 (:mod:`dexgym.grasp.quality`) gives the 8-edge value off-line.
 
 Cost (see ``benchmarks/env_throughput.py``, rows with quality on/off): tens of microseconds a step
-in a settled grasp, up to ~0.5 ms on steps whose contacts change; ``quality_info=False`` turns it off.
+in a settled grasp, up to ~0.5 ms on steps whose contacts change; on only with ``quality_info=True``.
 """
 
 from __future__ import annotations

@@ -147,7 +147,7 @@ class ReachGraspEnv(DexHandEnv):
     Extra info: ``time_s``, ``lift_m`` (object height above its start), ``hold_time_s`` (time spent at the
     lift height, continuously), ``grasp_distance_m`` (the ``reach`` distance), ``table_contact`` (the arm
     or hand touches the table), plus everything of :class:`~dexgym.envs.base.DexHandEnv` (contact
-    forces, slip, grip force, ...). ``quality_info`` is off by default here (the grasp happens in a
+    forces, slip, grip force, ...). ``quality_info`` is off by default, as everywhere (the grasp happens in a
     fraction of the episode; on, it costs up to 0.5 ms a step).
 
     Args (beyond the shared :class:`DexHandEnv` kwargs: hand, object, obs_mode, control, tactile,

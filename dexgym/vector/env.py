@@ -36,7 +36,7 @@ Autoreset (``autoreset_mode=``, Gymnasium's documented modes; ``metadata["autore
 
 Not vectorised (per simulation, in Python): resets; the tactile sensor model when noise,
 quantisation, dead taxels or latency are on; saturated pads; ``quality_info=True`` (~0.2 ms per
-simulation and step: the shipped SB3 configs turn it off); rendering.
+simulation and step; off by default); rendering.
 """
 
 from __future__ import annotations
