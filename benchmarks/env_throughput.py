@@ -1,15 +1,16 @@
 """How fast do dexgym's environments step, and how much does the Python layer cost?
 
-For each environment and observation mode we run episodes through ``gym.make`` (the
-wrappers a user gets) and, at every step, time two things on the same state and controls:
+For every id, the default ``gym.make(id)`` (the wrappers a user gets) is run under uniformly random actions
+(reset-heavy: what an untrained policy does) and under the id's analytic expert; then variants of Grasp and
+HoldForce (quality info on, tactile off, the four-finger hand; HoldForce's variants hold the settled grasp with a
+little noise). At every step two things are timed on the same state and controls:
 
-* ``env.step(action)`` -- everything a user pays for;
+* ``env.step(action)`` -- everything a user pays for (the policy's own time and resets are not counted);
 * a bare ``mujoco.mj_step(model, copy, nstep=frame_skip)`` on a copy of the state.
 
-The *overhead ratio* is their ratio summed over the run (1.0 = the Python layer is free).
-Tactile "on" is ``obs_mode="state+tactile"``, "off" is ``obs_mode="state"``; quality "on" is the
-default ``quality_info=True`` (force closure, epsilon, friction margin in every info), "off" is
-``quality_info=False`` (what the shipped SB3 configs use). Where
+The *overhead ratio* is their ratio summed over the run (1.0 = the Python layer is free; issue 15's target
+<= 1.10 for the five-finger ids). Tactile "on" is an ``obs_mode`` with tactile keys; quality "on" is
+``quality_info=True`` (force closure, epsilon, friction margin in every info; off by default). Where
 ``gymnasium-robotics`` is installed, its Shadow-hand ``HandManipulateBlock-v1`` and the
 touch-sensor variant are measured the same way, side by side. Its 1.4.x release asserts on
 MuJoCo >= 3.12 (joint-type enums no longer compare equal to numpy ints); we apply an
@@ -17,8 +18,8 @@ MuJoCo >= 3.12 (joint-type enums no longer compare equal to numpy ints); we appl
 
 Usage::
 
-    python benchmarks/env_throughput.py            # ~2 minutes on 2 cores
-    python benchmarks/env_throughput.py --steps 200
+    python benchmarks/env_throughput.py            # every id, random and expert, plus variants (~15 min)
+    python benchmarks/env_throughput.py --steps 200 --ids dexgym/Grasp-v0 --no-variants
 """
 
 from __future__ import annotations
@@ -39,8 +40,10 @@ except ImportError:  # pragma: no cover
     from _common import format_table, write_json
 
 
-def _paired_timing(env: gym.Env, policy, steps: int, seed: int) -> dict[str, float]:
-    """Time env.step over a run, then a bare mj_step from every state the run passed through."""
+def _paired_timing(env: gym.Env, policy, steps: int, seed: int, on_reset=None) -> dict[str, float]:
+    """Time env.step over a run, then a bare mj_step from every state the run passed through.
+
+    ``on_reset(seed)`` is called after every reset (an expert's own reset); resets are not timed."""
     u = env.unwrapped
     model, data = u.model, u.data
     frame_skip = int(getattr(u, "frame_skip", getattr(u, "n_substeps", 1)))
@@ -51,6 +54,9 @@ def _paired_timing(env: gym.Env, policy, steps: int, seed: int) -> dict[str, flo
     below_ctrl = int(mujoco.mjtState.mjSTATE_CTRL) - 1
     ctrl_adr = mujoco.mj_stateSize(model, below_ctrl)
     obs, info = env.reset(seed=seed)
+    episode = 0
+    if on_reset is not None:
+        on_reset(seed)
     t_env = 0.0
     contacts = 0
     pc = time.perf_counter
@@ -64,7 +70,10 @@ def _paired_timing(env: gym.Env, policy, steps: int, seed: int) -> dict[str, flo
         states[n, ctrl_adr : ctrl_adr + model.nu] = data.ctrl
         contacts += data.ncon
         if term or trunc:
-            obs, info = env.reset()
+            episode += 1
+            obs, info = env.reset(seed=seed + episode)
+            if on_reset is not None:
+                on_reset(seed + episode)
     scratch = mujoco.MjData(model)
     t_bare = 0.0
     for n in range(steps):
@@ -79,41 +88,76 @@ def _paired_timing(env: gym.Env, policy, steps: int, seed: int) -> dict[str, flo
         "steps_per_s": steps / t_env,
         "overhead_ratio": t_env / t_bare,
         "mean_contacts": contacts / steps,
+        "episodes": episode + 1,
     }
 
 
-def _benchmark_policy(env_id: str, env: gym.Env):
-    """Random actions for Grasp; for HoldForce, the settled grasp held with a little noise (contact-rich)."""
-    if env_id.endswith("HoldForce-v0"):
-        rng = np.random.default_rng(0)
-        state: dict[str, np.ndarray] = {}
-
-        def hold(obs, info):
-            if "settle_action" in info:
-                state["a"] = info["settle_action"]
-            return np.clip(state["a"] + 0.02 * rng.standard_normal(state["a"].shape), -1, 1)
-
-        return hold
-    env.action_space.seed(0)
-    return lambda obs, info: env.action_space.sample()
+#: the expert row of each id (the default ``gym.make(id)`` driven by its analytic expert)
+EXPERT_OF = {
+    "dexgym/Grasp-v0": "grasp_qp",
+    "dexgym/HoldForce-v0": "hold_qp",
+    "dexgym/Translate-v0": "sensitivity_planner",
+    "dexgym/Rotate-v0": "sensitivity_planner",
+    "dexgym/TranslateRotate-v0": "sensitivity_planner",
+    "dexgym/TactileRotate-v0": "tactile_two_finger",
+    "dexgym/TactileRegrasp-v0": "tactile_two_finger",
+    "dexgym/ReachGrasp-v0": "nf_reach_grasp",
+}
 
 
-def _dexgym_rows(steps: int) -> list[dict]:
+def _hold_with_noise(env: gym.Env):
+    """HoldForce's settled grasp held with a little noise (contact-rich; the variant rows of HoldForce)."""
+    rng = np.random.default_rng(0)
+    state: dict[str, np.ndarray] = {}
+
+    def hold(obs, info):
+        if "settle_action" in info:
+            state["a"] = info["settle_action"]
+        return np.clip(state["a"] + 0.02 * rng.standard_normal(state["a"].shape), -1, 1)
+
+    return hold
+
+
+def _row(env_id: str, kwargs: dict, policy_name: str, steps: int) -> dict:
+    env = gym.make(env_id, **kwargs)
+    on_reset = None
+    if policy_name == "random":
+        env.action_space.seed(0)
+        policy = lambda obs, info: env.action_space.sample()  # noqa: E731
+    elif policy_name == "hold+noise":
+        policy = _hold_with_noise(env)
+    else:
+        from dexgym.experts import make_expert
+
+        expert = make_expert(policy_name, env)
+        policy, on_reset = expert.act, expert.reset
+    r = _paired_timing(env, policy, steps, seed=0, on_reset=on_reset)
+    u = env.unwrapped
+    mode = getattr(u, "obs_mode", "state+tactile")
+    env.close()
+    return {
+        "env": env_id,
+        "hand": kwargs.get("hand", getattr(getattr(u, "hand", None), "name", "-")),
+        "kwargs": ", ".join(f"{k}={v}" for k, v in kwargs.items()) or "default",
+        "policy": policy_name,
+        "tactile": "on" if "tactile" in mode else "off",
+        "quality": "on" if getattr(u, "quality_info", False) else "off",
+        **r,
+    }
+
+
+def _dexgym_rows(steps: int, ids: list[str], variants: bool) -> list[dict]:
+    """Per id, the default ``gym.make(id)`` under uniformly random actions and under its expert; then variants
+    of Grasp/HoldForce (quality info on, tactile off, the four-finger hand)."""
     rows = []
-    envs = ("dexgym/Grasp-v0", "dexgym/HoldForce-v0")
-    # (env, hand, obs_mode, quality_info): the default env (tactile + quality), then without quality
-    # (what the shipped SB3 configs train with), then without tactile either.
-    cases = [(e, "dlr_hit2", "state+tactile", True) for e in envs]
-    cases += [(e, "dlr_hit2", m, False) for e in envs for m in ("state+tactile", "state")]
-    cases += [(e, "four_finger", "state+tactile", False) for e in envs]
-    for env_id, hand, mode, quality in cases:
-        env = gym.make(env_id, hand=hand, obs_mode=mode, quality_info=quality)
-        r = _paired_timing(env, _benchmark_policy(env_id, env), steps, seed=0)
-        rows.append(
-            {"env": env_id, "hand": hand, "tactile": "on" if "tactile" in mode else "off",
-             "quality": "on" if quality else "off", **r}
-        )  # fmt: skip
-        env.close()
+    for env_id in ids:
+        for policy in ("random", EXPERT_OF[env_id]):
+            rows.append(_row(env_id, {}, policy, steps))
+            print(f"  {env_id} {policy}: {rows[-1]['overhead_ratio']:.2f}x", flush=True)
+    if variants:
+        for env_id, policy in (("dexgym/Grasp-v0", "random"), ("dexgym/HoldForce-v0", "hold+noise")):
+            for kwargs in ({"quality_info": True}, {"obs_mode": "state"}, {"hand": "four_finger"}):
+                rows.append(_row(env_id, kwargs, policy, steps))
     return rows
 
 
@@ -157,7 +201,15 @@ def _robotics_rows(steps: int) -> tuple[list[dict], str]:
 
         r = _paired_timing(env, policy, steps, seed=0)
         rows.append(
-            {"env": env_id, "hand": "shadow", "tactile": "touch" if "Touch" in env_id else "off", "quality": "-", **r}
+            {
+                "env": env_id,
+                "hand": "shadow",
+                "kwargs": "default",
+                "policy": "random",
+                "tactile": "touch" if "Touch" in env_id else "off",
+                "quality": "-",
+                **r,
+            }
         )
         env.close()
     return rows, note
@@ -166,22 +218,19 @@ def _robotics_rows(steps: int) -> tuple[list[dict], str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=600, help="timed env steps per row")
+    parser.add_argument("--ids", nargs="+", default=list(EXPERT_OF), help="dexgym ids (default: all eight)")
+    parser.add_argument("--no-variants", action="store_true", help="only the default rows of each id")
     args = parser.parse_args()
-    rows = _dexgym_rows(args.steps)
+    unknown = sorted(set(args.ids) - set(EXPERT_OF))
+    if unknown:
+        parser.error(f"--ids {unknown}: expected some of {sorted(EXPERT_OF)}")
+    if args.steps < 1:
+        parser.error(f"--steps {args.steps} must be at least 1")
+    rows = _dexgym_rows(args.steps, args.ids, not args.no_variants)
     peer_rows, note = _robotics_rows(args.steps)
     rows += peer_rows
-    cols = [
-        "env",
-        "hand",
-        "tactile",
-        "quality",
-        "steps_per_s",
-        "env_step_us",
-        "bare_mj_step_us",
-        "frame_skip",
-        "overhead_ratio",
-    ]
-    cols.append("mean_contacts")
+    cols = ["env", "hand", "kwargs", "policy", "tactile", "quality", "steps_per_s", "env_step_us", "bare_mj_step_us"]
+    cols += ["frame_skip", "overhead_ratio", "mean_contacts", "episodes"]
     print(format_table(rows, cols))
     print(note)
     path = write_json("env_throughput", {"rows": rows, "note": note, "steps": args.steps})

@@ -1,10 +1,12 @@
-"""What does a HoldForce-v0 reset cost, and what does ``start_cache`` buy for reinforcement learning?
+"""What does a reset cost, and what does ``start_cache`` buy for reinforcement learning?
 
-Two measurements, side by side in one run:
+Three measurements, side by side in one run:
 
-1. Reset time (ms) of a single env per hand: uncached (``start_cache=0``: the settle simulates 1.3 s
+1. Reset time (ms) of a single HoldForce-v0 per hand: uncached (``start_cache=0``: the settle simulates 1.3 s
    every reset), cached on first use of each start (the settle plus a state copy), and cached once
    every start has been drawn (a state copy).
+1b. The same for the in-hand ids (their reset solves the seed-002 grasp NLP with ipopt), with a smaller cache
+   (``--in-hand-cache``, 4) and fewer uncached resets (``--in-hand-resets``, 6): a cold start costs seconds.
 2. Env steps per second of the native vector env (16 simulations, 2 threads, flat observations,
    ``quality_info=False``: the PPO config's setting) under uniformly random actions -- which drop the
    object within a few steps, so resets dominate: uncached vs a warm cache of 512 starts (what
@@ -12,7 +14,7 @@ Two measurements, side by side in one run:
 
 Usage::
 
-    python benchmarks/reset_cost.py              # ~2 minutes on 2 cores
+    python benchmarks/reset_cost.py              # ~4 minutes on 2 cores
     python benchmarks/reset_cost.py --resets 20 --seconds 10
 """
 
@@ -34,10 +36,10 @@ except ImportError:  # pragma: no cover - run as a script
 ENV_ID = "dexgym/HoldForce-v0"
 
 
-def reset_times(hand: str, resets: int, cache: int) -> dict:
+def reset_times(hand: str, resets: int, cache: int, env_id: str = ENV_ID) -> dict:
     """Median reset time (ms): uncached, cached and cold (each start settled on first draw), cached and warm."""
-    plain = gym.make(ENV_ID, hand=hand, quality_info=False)
-    cached = gym.make(ENV_ID, hand=hand, quality_info=False, start_cache=cache)
+    plain = gym.make(env_id, hand=hand, quality_info=False)
+    cached = gym.make(env_id, hand=hand, quality_info=False, start_cache=cache)
 
     def timed(env: gym.Env, seeds: range) -> list[float]:
         out = []
@@ -49,14 +51,15 @@ def reset_times(hand: str, resets: int, cache: int) -> dict:
 
     uncached = timed(plain, range(resets))
     cold, seed = [], 0
-    while len(cached.unwrapped._start_states) < cache:  # every start drawn once: the cache is full
-        n_before = len(cached.unwrapped._start_states)
+    while cached.unwrapped.cached_starts < cache:  # every start drawn once: the cache is full
+        n_before = cached.unwrapped.cached_starts
         t = timed(cached, range(seed, seed + 1))
-        if len(cached.unwrapped._start_states) > n_before:
+        if cached.unwrapped.cached_starts > n_before:
             cold += t
         seed += 1
     warm = timed(cached, range(seed, seed + resets))
     return {
+        "env": env_id.split("/")[1],
         "hand": hand,
         "uncached_ms": float(np.median(uncached)),
         "cache_cold_ms": float(np.median(cold)),
@@ -79,7 +82,7 @@ def vector_throughput(cache: int, seconds: float, n_envs: int = 16) -> dict:
     rng = np.random.default_rng(0)
     env.reset(seed=0)
     worker = env.unwrapped.worker
-    while cache and len(worker._start_states) < cache:  # fill (not timed)
+    while cache and worker.cached_starts < cache:  # fill (not timed)
         env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
     steps, resets = 0, 0
     t0 = time.perf_counter()
@@ -97,9 +100,14 @@ def main() -> None:
     parser.add_argument("--resets", type=int, default=30, help="timed resets per row")
     parser.add_argument("--cache", type=int, default=16, help="start-cache size of the reset-time rows")
     parser.add_argument("--seconds", type=float, default=20.0, help="timed seconds per throughput row")
+    parser.add_argument("--in-hand-resets", type=int, default=6, help="timed uncached resets per in-hand row")
+    parser.add_argument("--in-hand-cache", type=int, default=4, help="start-cache size of the in-hand rows")
     args = parser.parse_args()
     resets = [reset_times(h, args.resets, args.cache) for h in ("dlr_hit2", "four_finger")]
-    print(format_table(resets, ["hand", "uncached_ms", "cache_cold_ms", "cache_warm_ms", "speedup_warm"]))
+    for env_id in ("dexgym/Translate-v0", "dexgym/Rotate-v0"):
+        resets.append(reset_times("dlr_hit2", args.in_hand_resets, args.in_hand_cache, env_id))
+    cols = ["env", "hand", "cache_size", "uncached_ms", "cache_cold_ms", "cache_warm_ms", "speedup_warm"]
+    print(format_table(resets, cols))
     vec = [vector_throughput(c, args.seconds) for c in (0, 512)]
     vec[1]["speedup"] = vec[1]["env_steps_per_s"] / vec[0]["env_steps_per_s"]
     print(format_table(vec, ["start_cache", "env_steps_per_s", "episodes_per_s", "speedup"]))

@@ -282,7 +282,8 @@ def _collect_vector(
     venv = gym.make_vec(
         env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", autoreset_mode="disabled", **kwargs
     ).unwrapped
-    policy = BatchedExpert(expert, env, num_envs, **(expert_config or {}))
+    # a vector env of real sub-envs (batched physics) gives each expert instance its own env
+    policy = BatchedExpert(expert, env, num_envs, envs=getattr(venv, "envs", None), **(expert_config or {}))
     rec = RecordVectorEpisodes(
         venv,
         env,

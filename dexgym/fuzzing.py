@@ -430,6 +430,7 @@ def _arguments() -> dict[str, dict[str, Arg]]:
             lambda rng: tuple(float(x) for x in rng.uniform(-0.002, 0.002, 3)),
             (((0.0, 0.0), "shape"), ((0.5, 0.0, 0.0), "range"), ((NAN, 0.0, 0.0), "nan"), (0.0, "type")),
         ),
+        "start_cache": Arg(_integer(0, 3), ((-1, "negative"), (2.5, "type"), (True, "type"), ("8", "type"))),
     }
     rotate = {
         **_two_finger(_ROTATE_TERMS),

@@ -81,3 +81,33 @@ def test_native_vector_env_with_start_cache_equals_single_envs():
 def test_bad_start_cache_is_refused(bad):
     with pytest.raises(ValueError, match="start_cache"):
         _make(start_cache=bad)
+
+
+def test_in_hand_cached_start_is_the_uncached_start_of_its_index(monkeypatch):
+    """Translate-v0 with ``start_cache``: start i is the grasp, command and targets of an uncached
+    ``reset(seed=i)``; drawn again, it costs no NLP solve; a commanded reset makes a fresh start."""
+    from dexgym.starts.in_hand import InHandStarts
+
+    cached = gym.make("dexgym/Translate-v0", start_cache=2).unwrapped
+    plain = gym.make("dexgym/Translate-v0").unwrapped
+    solves = []
+    original = InHandStarts.grasp
+    monkeypatch.setattr(InHandStarts, "grasp", lambda self, *a, **k: (solves.append(1), original(self, *a, **k))[1])
+    seed = next(s for s in range(50) if _index(s, 2) == 1)
+    obs_c, info_c = cached.reset(seed=seed)
+    obs_p, info_p = plain.reset(seed=1)
+    for key in obs_p:
+        np.testing.assert_array_equal(obs_c[key], obs_p[key], err_msg=key)
+    np.testing.assert_array_equal(cached.data.qpos, plain.data.qpos)
+    for key in ("command", "start_status", "settle_action"):
+        np.testing.assert_array_equal(np.asarray(info_c[key]), np.asarray(info_p[key]), err_msg=key)
+    out_c, out_p = cached.step(info_p["settle_action"]), plain.step(info_p["settle_action"])
+    np.testing.assert_array_equal(out_c[0]["joint_pos"], out_p[0]["joint_pos"])
+    assert out_c[1] == out_p[1]
+    n = len(solves)
+    again = next(s for s in range(seed + 1, 200) if _index(s, 2) == 1)
+    obs_again, _ = cached.reset(seed=again)
+    assert len(solves) == n and cached.cached_starts == 1  # from the cache
+    np.testing.assert_array_equal(obs_again["joint_pos"], obs_p["joint_pos"])
+    cached.reset(seed=again, options={"command": [0.004, 0.0, 0.0, 0.0, 0.0, 0.0]})
+    assert len(solves) > n and cached.cached_starts == 1  # commanded: a fresh start, not cached

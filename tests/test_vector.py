@@ -11,6 +11,7 @@ from gymnasium.vector import AutoresetMode
 
 import dexgym  # noqa: F401 - registers the environments
 from dexgym.vector import GraspVectorEnv, HoldForceVectorEnv
+from dexgym.vector.batched_physics import BatchedPhysicsVectorEnv
 from dexgym.vector.tactile import BatchTactile
 
 # Disturbances that all act within the first few steps (mass ramp, force pulses, carrying).
@@ -73,7 +74,7 @@ def _compare(env_id: str, n: int, steps: int, seed: int = 0, autoreset_mode=Auto
     sync = gym.make_vec(
         env_id, num_envs=n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": autoreset_mode}, **kwargs
     )
-    assert isinstance(native.unwrapped, GraspVectorEnv | HoldForceVectorEnv)
+    assert isinstance(native.unwrapped, GraspVectorEnv | HoldForceVectorEnv | BatchedPhysicsVectorEnv)
     assert native.metadata["autoreset_mode"] == autoreset_mode
     assert native.observation_space == sync.observation_space and native.action_space == sync.action_space
     obs_n, info_n = native.reset(seed=seed)
@@ -261,13 +262,6 @@ def test_invalid_arguments_raise_clear_errors():
         env.reset(options={"reset_mask": np.zeros(2, dtype=bool)})
 
 
-def test_two_finger_tasks_have_no_vector_entry_point():
-    for env_id in ("dexgym/TactileRotate-v0", "dexgym/TactileRegrasp-v0"):
-        assert gym.spec(env_id).vector_entry_point is None
-    for env_id in ("dexgym/Grasp-v0", "dexgym/HoldForce-v0"):
-        assert gym.spec(env_id).vector_entry_point is not None
-
-
 def test_render_one_frame_per_simulation():
     env = GraspVectorEnv(2, quality_info=False, render_mode="rgb_array", width=64, height=48)
     env.reset(seed=0)
@@ -281,19 +275,25 @@ def test_render_one_frame_per_simulation():
 sb3 = pytest.importorskip("stable_baselines3")
 
 
-def test_sb3_adapter_equals_dummy_vec_env():
+@pytest.mark.parametrize(
+    ("env_id", "kw"),
+    [
+        ("dexgym/Grasp-v0", {"flat_obs": True, "quality_info": False, "max_episode_steps": 8}),
+        ("dexgym/TactileRotate-v0", {"flat_obs": True, "max_episode_steps": 8}),  # batched physics
+    ],
+)
+def test_sb3_adapter_equals_dummy_vec_env(env_id, kw):
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from dexgym.vector.sb3 import NativeSb3VecEnv, make_sb3_vec_env
 
-    kw = {"flat_obs": True, "quality_info": False, "max_episode_steps": 8}
-    native = make_sb3_vec_env("dexgym/Grasp-v0", 3, seed=7, **kw)
+    native = make_sb3_vec_env(env_id, 3, seed=7, **kw)
     assert isinstance(native.venv, NativeSb3VecEnv)
 
     def thunk(i):
         def make():
-            env = Monitor(gym.make("dexgym/Grasp-v0", **kw), info_keywords=("is_success",))
+            env = Monitor(gym.make(env_id, **kw), info_keywords=("is_success",))
             env.reset(seed=7 + i)
             return env
 
@@ -302,7 +302,7 @@ def test_sb3_adapter_equals_dummy_vec_env():
     dummy = DummyVecEnv([thunk(i) for i in range(3)])
     dummy.seed(7)
     np.testing.assert_array_equal(native.reset(), dummy.reset())
-    act = _policy(gym.spaces.Box(-1, 1, (3, 15)), 0)
+    act = _policy(gym.spaces.Box(-1, 1, (3, *native.action_space.shape)), 0)
     ends = 0
     for k in range(20):
         a = act(k)
@@ -352,12 +352,13 @@ def test_ppo_learns_the_same_on_native_and_dummy_vec_env():
     np.testing.assert_array_equal(params[0], params[1])
 
 
-def test_make_sb3_vec_env_falls_back_for_two_finger_tasks(monkeypatch):
+def test_make_sb3_vec_env_falls_back_without_a_native_entry_point(monkeypatch):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     import dexgym.vector.sb3 as vsb3
 
     monkeypatch.setattr(vsb3, "SubprocVecEnv", DummyVecEnv)  # no subprocesses in the test
+    monkeypatch.setattr(gym.spec("dexgym/TactileRotate-v0"), "vector_entry_point", None)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         env = vsb3.make_sb3_vec_env("dexgym/TactileRotate-v0", 2, seed=0)
@@ -444,5 +445,73 @@ def test_collect_num_envs_equals_sequential_collection(tmp_path):
     args += ["--out", str(tmp_path / "many"), "--set", "disturbances=[]", "--seed", "5", "--no-progress"]
     assert main(args) == 0
     assert sorted(e["seed"] for e in read_metadata(tmp_path / "many")["episodes"]) == [5, 6, 7]
-    with pytest.raises(ValueError, match="no native vector env"):
-        collect("dexgym/TactileRotate-v0", "tactile_two_finger", 1, tmp_path / "tf", progress=False, num_envs=2)
+
+
+def test_collect_num_envs_on_a_batched_physics_id_equals_sequential_collection(tmp_path):
+    """The two-finger expert reads its own env's state: with --num-envs each instance acts on its own sub-env."""
+    from dexgym.collect import collect
+    from dexgym.data import read_metadata
+
+    kw = {"max_episode_steps": 40}
+    one = collect("dexgym/TactileRotate-v0", "tactile_two_finger", 2, tmp_path / "one", seed=3, progress=False,
+                  env_kwargs=kw)  # fmt: skip
+    many = collect("dexgym/TactileRotate-v0", "tactile_two_finger", 2, tmp_path / "many", seed=3, progress=False,
+                   env_kwargs=kw, num_envs=2)  # fmt: skip
+    assert one["episodes"] == many["episodes"] == 2
+    eps_one = {e["seed"]: e for e in read_metadata(tmp_path / "one")["episodes"]}
+    eps_many = {e["seed"]: e for e in read_metadata(tmp_path / "many")["episodes"]}
+    assert sorted(eps_one) == sorted(eps_many) == [3, 4]
+    for seed, e in eps_one.items():
+        assert e["length"] == eps_many[seed]["length"] and e["return"] == eps_many[seed]["return"], seed
+
+
+# ---------------------------------------------------------------------- every id has a native vector path
+@pytest.mark.parametrize(
+    ("env_id", "n", "steps", "mode", "kwargs"),
+    [
+        ("dexgym/TactileRotate-v0", 3, 30, AutoresetMode.NEXT_STEP, {"max_episode_steps": 12}),
+        ("dexgym/TactileRegrasp-v0", 2, 20, AutoresetMode.SAME_STEP, {"max_episode_steps": 7}),
+        ("dexgym/Translate-v0", 2, 10, AutoresetMode.NEXT_STEP, {"start_cache": 1, "max_episode_steps": 4}),
+        pytest.param(
+            "dexgym/Rotate-v0",
+            2,
+            8,
+            AutoresetMode.SAME_STEP,
+            {"start_cache": 1, "max_episode_steps": 4},
+            marks=pytest.mark.expensive,
+        ),
+        pytest.param(
+            "dexgym/TranslateRotate-v0",
+            2,
+            8,
+            AutoresetMode.NEXT_STEP,
+            {"start_cache": 1, "max_episode_steps": 4},
+            marks=pytest.mark.expensive,
+        ),
+    ],
+)
+def test_batched_physics_vector_env_is_bit_identical_to_sync(env_id, n, steps, mode, kwargs):
+    """The in-hand and two-finger ids: the tasks' own code, their physics in one mujoco.batch step (terminations,
+    truncations and both autoreset modes included)."""
+    dones = _compare(env_id, n, steps, seed=3, autoreset_mode=mode, **kwargs)
+    assert dones >= 2
+
+
+def test_every_registered_id_has_a_native_vector_entry_point():
+    ids = [i for i in gym.registry if i.startswith("dexgym/")]
+    assert len(ids) == 8
+    for env_id in ids:
+        assert gym.spec(env_id).vector_entry_point, env_id
+
+
+def test_batched_physics_refuses_bad_arguments():
+    with pytest.raises(ValueError, match="num_envs=0"):
+        gym.make_vec("dexgym/TactileRotate-v0", num_envs=0, vectorization_mode="vector_entry_point")
+    with pytest.raises(ValueError, match="nthread=-1"):
+        gym.make_vec("dexgym/TactileRotate-v0", num_envs=2, vectorization_mode="vector_entry_point", nthread=-1)
+    env = gym.make_vec("dexgym/TactileRotate-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=[1, 2, 3])
+    env.close()

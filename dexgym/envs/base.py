@@ -611,6 +611,16 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         self._policy_diagnostics = diagnostics
 
     def step(self, action: Any):
+        token = self.begin_step(action)
+        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        return self.finish_step(token)
+
+    # A step in three phases: ``begin_step`` (the action, the task's schedule), the physics (``frame_skip``
+    # mj_steps of ``data``) and ``finish_step`` (contacts, task, reward, info). A vector env that steps N envs'
+    # physics together (dexgym.vector.batched_physics) runs the middle phase for all of them at once.
+    def begin_step(self, action: Any) -> tuple[np.ndarray, int]:
+        """The step up to the physics: the action checked and mapped to ``data.ctrl``, the task's schedule
+        applied. Returns the token :meth:`finish_step` takes (the clipped action, its clipped components)."""
         a, n_clipped = self._validate_action(action)
         self._clipped_total += n_clipped
         if self._action_matrix is None:
@@ -618,7 +628,11 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         else:  # the hand's action transform (MuJoCo clamps the controls to their ctrlrange)
             self.data.ctrl[:] = self._action_offset + self._action_matrix @ a
         self._before_physics()
-        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        return a, n_clipped
+
+    def finish_step(self, token: tuple[np.ndarray, int]):
+        """The step after ``frame_skip`` physics steps of ``data``: ``(obs, reward, terminated, truncated, info)``."""
+        a, n_clipped = token
         self._physics_warning = physics_divergence(self.data)
         self._step_count += 1
         self._update_contacts()

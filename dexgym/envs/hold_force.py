@@ -10,11 +10,11 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils import seeding
 
-from dexgym.arguments import Integer, Real
+from dexgym.arguments import Real
 from dexgym.envs.base import DexHandEnv
 from dexgym.envs.grasp_start import check_grasp_start, start_hand
+from dexgym.envs.start_cache import START_CACHE_ARG, StartCache
 from dexgym.envs.validation import check_arguments, check_disturbances
 from dexgym.hands.model import HandModel
 
@@ -48,7 +48,7 @@ DEFAULT_ENABLED = ("mass", "wrench", "carry")
 HOLD_FORCE_SCHEMA = {
     # up to 100 N: more than any shipped hand's motors can squeeze (the DLR/HIT II's fingertips ~10 N each)
     "grip_target_n": Real(0.0, 100.0, low_open=True, unit="N"),
-    "start_cache": Integer(0, 1_000_000, unit="settled starts to reuse; 0 settles at every reset"),
+    "start_cache": START_CACHE_ARG,
 }
 
 
@@ -118,27 +118,13 @@ class DrawnDisturbances:
         return f
 
 
-#: what a cached start restores: the whole integration state (qpos incl. the bottle's liquid, qvel,
-#: act, ctrl, mocap, warm starts, time)
-_START_STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
-
-
-@dataclass(frozen=True)
-class SettledStart:
-    """One settled grasp of the start cache."""
-
-    state: np.ndarray  # mj_getState(mjSTATE_INTEGRATION) after the settle
-    mass_scale: float  # the object's mass relative to its nominal mass (the drawn mass noise)
-    settle_action: np.ndarray  # the settle expert's last action
-
-
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     axis = axis / np.linalg.norm(axis)
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
 
 
-class HoldForceEnv(DexHandEnv):
+class HoldForceEnv(StartCache, DexHandEnv):
     """Hold a grasped object without slip, at a target grip force, while the load changes.
 
     The episode starts from a *settled grasp*: the object stands on a support and the
@@ -226,9 +212,7 @@ class HoldForceEnv(DexHandEnv):
         a = check_arguments(HOLD_FORCE_SCHEMA, {"grip_target_n": grip_target_n, "start_cache": start_cache})
         grip_target_n, start_cache = a["grip_target_n"], a["start_cache"]
         self.grip_target_n = float(grip_target_n)
-        self.start_cache = int(start_cache)
-        #: settled start states by index (filled on first use; see the class docstring)
-        self._start_states: dict[int, SettledStart] = {}
+        self.start_cache = int(start_cache)  # dexgym.envs.start_cache
         self.disturbance_config = self._parse_disturbances(disturbances)
         self.grasp = check_grasp_start(grasp)
         super().__init__(**kwargs)
@@ -339,38 +323,15 @@ class HoldForceEnv(DexHandEnv):
     #: settle attempts before giving up (each redraws the object's pose)
     settle_attempts: ClassVar[int] = 8
 
-    def _start_episode(self, options: dict | None) -> None:
-        if not self.start_cache:
-            super()._start_episode(options)
-            return
-        # seed 000-style reuse of settled grasps: the episode draws which start, then its own schedule.
-        index = int(self.np_random.integers(self.start_cache))
-        start = self._start_states.get(index)
-        if start is None:
-            start = self._start_states[index] = self._settle_start(index, options)
-        m, d = self.model, self.data
-        mujoco.mj_resetData(m, d)
-        m.opt.gravity[:] = self._gravity0
-        self._set_object_mass(start.mass_scale)
-        mujoco.mj_setState(m, d, start.state, _START_STATE_SPEC)
-        d.xfrc_applied[:] = 0.0
-        self._settle_action = start.settle_action.copy()
-        self.tactile.reset(self.np_random)
-        self._start_schedule()
+    # the start cache (dexgym.envs.start_cache): a start is the settled state and the settle's last action
+    def _start_task_state(self) -> dict[str, Any]:
+        return {"settle_action": self._settle_action.copy()}
 
-    def _settle_start(self, index: int, options: dict | None) -> SettledStart:
-        """Start state ``index`` of the cache: the settled grasp an uncached ``reset(seed=index)`` reaches."""
-        rng, rng_seed = self._np_random, self._np_random_seed
-        self._np_random, self._np_random_seed = seeding.np_random(index)
-        try:
-            super()._start_episode(options)
-        finally:
-            self._np_random, self._np_random_seed = rng, rng_seed
-        m, d, sc = self.model, self.data, self.scene
-        state = np.empty(mujoco.mj_stateSize(m, _START_STATE_SPEC))
-        mujoco.mj_getState(m, d, state, _START_STATE_SPEC)
-        scale = float(m.body_mass[sc.object_body] / self._mass0[sc.object_body])
-        return SettledStart(state=state, mass_scale=scale, settle_action=self._settle_action.copy())
+    def _restore_start_task(self, task: dict[str, Any]) -> None:
+        self._settle_action = task["settle_action"].copy()
+
+    def _after_start_restored(self) -> None:
+        self._start_schedule()  # the episode's own disturbances
 
     def _reset_task(self, options: dict | None) -> None:
         m, d, sc = self.model, self.data, self.scene

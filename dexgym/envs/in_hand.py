@@ -16,6 +16,7 @@ from gymnasium import spaces
 
 from dexgym.arguments import ArgumentError, Choice, Interval, Real, Vector, fail
 from dexgym.envs.base import DexHandEnv
+from dexgym.envs.start_cache import START_CACHE_ARG, StartCache
 from dexgym.envs.validation import check_arguments, refuse
 from dexgym.hands.model import HandModel
 from dexgym.objects import ObjectSpec
@@ -58,6 +59,7 @@ IN_HAND_SCHEMA = {
     "translation_range_m": Interval(Real(0.0, 0.03, unit="m")),
     "rotation_range_rad": Interval(Real(0.0, np.pi / 2, unit="rad")),
     "start_offset_m": Vector(3, -0.05, 0.05, unit="m, palm frame"),
+    "start_cache": START_CACHE_ARG,
 }
 
 
@@ -83,7 +85,7 @@ def check_families(families: Any, task: str) -> tuple[str, ...]:
     return tuple(families)
 
 
-class InHandEnv(DexHandEnv):
+class InHandEnv(StartCache, DexHandEnv):
     """Move a grasped object by a commanded displacement and/or rotation, keeping the grasp.
 
     **Initial state** -- a *settled grasp* of the object (default the seed-002 cylinder, r = 3 cm, h = 13 cm,
@@ -158,6 +160,10 @@ class InHandEnv(DexHandEnv):
         translation_range_m: (low, high) magnitude of a commanded translation per axis (m).
         rotation_range_rad: (low, high) magnitude of a commanded rotation per axis (rad).
         start_offset_m: offset (palm frame, m) of the object's reference pose from the hand's in-hand placement.
+        start_cache: K > 0 reuses K starts (:mod:`dexgym.envs.start_cache`): a reset draws i in [0, K) and restores
+            the start -- grasp, command and all -- that an uncached ``reset(seed=i)`` makes (solved the first time
+            i is drawn: 0.3-6 s of ipopt, then ~1 ms); a reset with ``options["command"]`` makes a fresh start.
+            0 (default): a fresh start at every reset.
         **kwargs: :class:`DexHandEnv` kwargs (hand, object, obs_mode, control, ...).
     """
 
@@ -216,6 +222,7 @@ class InHandEnv(DexHandEnv):
         translation_range_m: tuple[float, float] = (0.003, 0.005),
         rotation_range_rad: tuple[float, float] = (4.0 * DEG, 8.0 * DEG),
         start_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        start_cache: int = 0,
         **kwargs: Any,
     ) -> None:
         a = check_arguments(
@@ -225,8 +232,10 @@ class InHandEnv(DexHandEnv):
                 "translation_range_m": translation_range_m,
                 "rotation_range_rad": rotation_range_rad,
                 "start_offset_m": start_offset_m,
+                "start_cache": start_cache,
             },
         )
+        self.start_cache = a["start_cache"]  # dexgym.envs.start_cache
         task = a["task"]
         self.start_offset_m = a["start_offset_m"]
         fams = check_families(families, task)
@@ -353,6 +362,23 @@ class InHandEnv(DexHandEnv):
         self._target_pos = self._start_pos + self._command[:3]
         rx, ry, rz = self._command[3:]  # Rz Ry Rx, as dexgym.planner.pose.rotation
         self._target_rot = rot_z(rz) @ rot_y(ry) @ rot_x(rx) @ self._start_rot
+
+    # the start cache (dexgym.envs.start_cache): a start is the grasp with its command and targets
+    _START_VALUES: ClassVar[tuple[str, ...]] = (
+        "_command", "_family", "_start_status", "_settle_tries", "_settle_action",
+        "_start_pos", "_start_rot", "_target_pos", "_target_rot",
+    )  # fmt: skip
+
+    def _start_cacheable(self, options: dict | None) -> bool:
+        return not (options and options.get("command") is not None)  # a commanded start is made fresh
+
+    def _start_task_state(self) -> dict[str, Any]:
+        return {k: np.copy(getattr(self, k)) if isinstance(getattr(self, k), np.ndarray) else getattr(self, k)
+                for k in self._START_VALUES}  # fmt: skip
+
+    def _restore_start_task(self, task: dict[str, Any]) -> None:
+        for key, value in task.items():
+            setattr(self, key, np.copy(value) if isinstance(value, np.ndarray) else value)
 
     def _draw_command(self, options: dict | None) -> None:
         rng = self.np_random

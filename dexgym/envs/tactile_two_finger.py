@@ -532,10 +532,22 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
 
     # ------------------------------------------------------------------ step
     def step(self, action: Any):
+        token = self.begin_step(action)
+        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        return self.finish_step(token)
+
+    # the three phases of a step, as DexHandEnv's (dexgym.vector.batched_physics runs the physics of N at once)
+    def begin_step(self, action: Any) -> tuple[np.ndarray, int]:
+        """The step up to the physics: the action checked and mapped to ``data.ctrl``; the token for
+        :meth:`finish_step`."""
         a, n_clipped = self._validate_action(action)
         self._clipped_total += n_clipped
         self.data.ctrl[self.scene.planar_actuators] = self._ctrl_mid + self._ctrl_half * a
-        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        return a, n_clipped
+
+    def finish_step(self, token: tuple[np.ndarray, int]):
+        """The step after ``frame_skip`` physics steps of ``data``: ``(obs, reward, terminated, truncated, info)``."""
+        a, n_clipped = token
         self._physics_warning = physics_divergence(self.data)
         self._step_count += 1
         self._update()

@@ -290,6 +290,11 @@ class DexHandVectorEnv(VectorEnv):
     def ctrl_to_action(self, ctrl: np.ndarray) -> np.ndarray:
         return self.worker.ctrl_to_action(ctrl)
 
+    @property
+    def flat_obs(self) -> bool:
+        """Flat (N, D) observations (the single env's ``flat_obs``)."""
+        return bool(self._flat)
+
     def sim_state(self, i: int) -> dict[str, Any]:
         """Simulation ``i``'s state as :func:`dexgym.data.features.sim_state` gives a single env's."""
         out: dict[str, Any] = {"qpos": self._qpos[i].copy(), "qvel": self._qvel[i].copy(), "time": float(self._time[i])}

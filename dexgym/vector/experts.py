@@ -34,19 +34,27 @@ class BatchedExpert:
         env: a single environment of the task (``gym.make(env_id, **kwargs)``, the same kwargs as the
             vector env), from which the experts read the hand, its kinematics and the control mapping.
         num_envs: number of instances (the vector env's ``num_envs``).
+        envs: optional, one env per instance: instance i acts on ``envs[i]`` (a vector env that holds real
+            sub-envs, :class:`~dexgym.vector.batched_physics.BatchedPhysicsVectorEnv`; experts that read their
+            env's state, e.g. ``tactile_two_finger``, need their own); default: all act on ``env``.
         **config: the expert's configuration.
 
     Attributes:
         experts: the instances; ``diagnostics``: each instance's last diagnostics.
     """
 
-    def __init__(self, name: str, env: gym.Env, num_envs: int, **config: Any) -> None:
+    def __init__(
+        self, name: str, env: gym.Env, num_envs: int, envs: Sequence[gym.Env] | None = None, **config: Any
+    ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r} is invalid; expected an integer >= 1")
+        if envs is not None and len(envs) != num_envs:
+            raise ValueError(f"envs: {len(envs)} envs for num_envs={num_envs}; expected one per instance")
         self.name = name
         self.env = env
         self.num_envs = int(num_envs)
-        self.experts = [make_expert(name, env, **config) for _ in range(self.num_envs)]
+        targets = list(envs) if envs is not None else [env] * self.num_envs
+        self.experts = [make_expert(name, target, **config) for target in targets]
         shared = getattr(self.experts[0], "_optimizers", None)
         if isinstance(shared, dict):  # one solver build per contact count for all instances
             for e in self.experts[1:]:

@@ -58,7 +58,7 @@ class RecordVectorEpisodes:
                 "RecordVectorEpisodes needs autoreset_mode=DISABLED (it resets with seeds), "
                 f"got {venv.autoreset_mode.name}"
             )
-        if venv._flat:
+        if venv.flat_obs:
             raise ValueError("recording needs Dict observations: make the vector env with flat_obs=False")
         self.venv, self.env = venv, env
         self.writer = RecordEpisodes(
