@@ -28,6 +28,10 @@ methods run in *lockstep* -- each vector step steps every method once, in turn, 
 actions -- so that the other processes sharing this 2-core machine load them alike; the load
 average is recorded. The ceiling replays the native run's inputs in the same loop.
 
+Every id (``--part ids``): each of the eight ids with its default kwargs under uniformly random actions (what an
+untrained policy does: reset-heavy), N = 16: native (2 threads; batched physics with the task's own code for the
+in-hand and two-finger ids, :mod:`dexgym.vector.batched_physics`), sync and async (16 processes), in lockstep.
+
 PPO (``--part ppo``): ``configs/sb3/ppo_grasp_native.yaml`` trained twice by ``train.py``, with the
 native vector env and with SB3's ``SubprocVecEnv`` (SB3's process-per-env vectoriser, the
 counterpart of ``AsyncVectorEnv``); both runs see identical environments and seeds, so they learn
@@ -38,6 +42,7 @@ train.py runs with one torch thread (``OMP_NUM_THREADS=1``) in both runs.
 Usage::
 
     python benchmarks/vector_throughput.py                 # throughput table, ~5 minutes
+    python benchmarks/vector_throughput.py --part ids      # every id at N = 16, random actions: native / sync / async
     python benchmarks/vector_throughput.py --part ppo      # the two PPO runs, ~10-15 minutes
     python benchmarks/vector_throughput.py --part all
 
@@ -257,6 +262,68 @@ def hold_rows(n: int, steps: int) -> list[dict[str, Any]]:
     sec = lockstep(HOLD_ID, n, steps, methods, HoldSettled(n, n_act))
     print(f"  hold N={n}: " + ", ".join(f"{i}/{t} {n * steps / v:.0f}" for (i, t), v in sec.items()), flush=True)
     return [_row(impl, HOLD_ID, n, t, steps, v, 20) for (impl, t), v in sec.items()]
+
+
+# --------------------------------------------------------------------------------------------- every id
+ALL_IDS = (
+    "dexgym/Grasp-v0", "dexgym/HoldForce-v0", "dexgym/ReachGrasp-v0", "dexgym/Translate-v0", "dexgym/Rotate-v0",
+    "dexgym/TranslateRotate-v0", "dexgym/TactileRotate-v0", "dexgym/TactileRegrasp-v0",
+)  # fmt: skip
+
+
+class RandomActions:
+    """Uniformly random actions in [-1, 1] (what an untrained policy sends: reset-heavy), one stream for all methods."""
+
+    def __init__(self, n: int, n_act: int, seed: int = 0) -> None:
+        self.rng = np.random.default_rng(seed)
+        self.shape = (n, n_act)
+
+    def __call__(self, infos: dict) -> np.ndarray:
+        return self.rng.uniform(-1.0, 1.0, self.shape).astype(np.float32)
+
+    def update(self, done: np.ndarray) -> None:
+        pass
+
+
+def id_rows(ids: list[str], n: int, steps: int) -> list[dict[str, Any]]:
+    """Every id with default kwargs under uniformly random actions: native vs sync vs async (N procs), lockstep."""
+    rows = []
+    for env_id in ids:
+        single = gym.make(env_id).unwrapped
+        n_act, frame_skip = single.action_space.shape[0], int(single.frame_skip)
+        single.close()
+        methods = {
+            ("native", 2): lambda e=env_id: gym.make_vec(e, num_envs=n, vectorization_mode="vector_entry_point"),
+            ("sync", 1): lambda e=env_id: gym.make_vec(e, num_envs=n, vectorization_mode="sync"),
+            ("async", f"{n} procs"): lambda e=env_id: gym.make_vec(
+                e, num_envs=n, vectorization_mode="async", vector_kwargs={"context": MP_CONTEXT}
+            ),
+        }
+        t0 = time.time()
+        sec = lockstep(env_id, n, steps, methods, RandomActions(n, n_act))
+        rate = {k: n * steps / v for k, v in sec.items()}
+        for (impl, t), v in sec.items():
+            row = _row(impl, env_id, n, t, steps, v, frame_skip)
+            row["workload"] = "random actions, default kwargs"
+            row["vs_async"] = rate[(impl, t)] / rate[("async", f"{n} procs")]
+            rows.append(row)
+        print(f"  {env_id} N={n}: " + ", ".join(f"{i} {r:.0f}/s" for (i, _), r in rate.items())
+              + f"  ({time.time() - t0:.0f} s)", flush=True)  # fmt: skip
+    return rows
+
+
+def every_id(args: argparse.Namespace) -> dict[str, Any]:
+    load0 = os.getloadavg()
+    t0 = time.time()
+    rows = id_rows(args.ids, args.ids_n, args.ids_steps)
+    print(format_table(rows, ["env", "impl", "N", "threads", "env_steps_per_s", "vs_async"]))
+    return {
+        "rows": rows,
+        "workload": "uniformly random actions in [-1, 1], default kwargs, seeds 0..N-1, NEXT_STEP autoresets",
+        "loadavg_before": load0,
+        "loadavg_after": os.getloadavg(),
+        "wall_s": time.time() - t0,
+    }
 
 
 # --------------------------------------------------------------------------------------------- Gymnasium-Robotics
@@ -514,7 +581,10 @@ def main() -> None:
 
     multiprocessing.get_context(MP_CONTEXT).set_forkserver_preload(["dexgym", "gymnasium_robotics", "numpy"])
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--part", choices=["throughput", "ppo", "ppo-summary", "all"], default="throughput")
+    parser.add_argument("--part", choices=["throughput", "ids", "ppo", "ppo-summary", "all"], default="throughput")
+    parser.add_argument("--ids", nargs="+", default=list(ALL_IDS), help="ids of --part ids")
+    parser.add_argument("--ids-n", type=int, default=16, help="envs per method of --part ids")
+    parser.add_argument("--ids-steps", type=int, default=40, help="vector steps per id of --part ids")
     parser.add_argument("--n", type=int, nargs="+", default=[1, 8, 64, 256], help="numbers of envs")
     parser.add_argument("--env-steps", type=int, default=4096, help="env steps per measurement (>= 60 vector steps)")
     parser.add_argument("--repeats", type=int, default=2, help="timings of the robotics rows; the best is kept")
@@ -531,6 +601,8 @@ def main() -> None:
     payload["machine"] = machine_info()
     if args.part in ("throughput", "all"):
         payload["throughput"] = throughput(args)
+    if args.part in ("ids", "all"):
+        payload["every_id"] = every_id(args)
     if args.part in ("ppo", "all"):
         key = "ppo" if args.ppo_order == "native,subproc" else "ppo_" + args.ppo_order.replace(",", "_")
         payload[key] = {**ppo(args), "order": args.ppo_order}

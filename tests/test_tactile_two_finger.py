@@ -259,3 +259,17 @@ def test_render_has_scene_and_heat_maps():
     img = env.render()
     assert img.ndim == 3 and img.shape[1] == 160 and img.shape[0] > 120 and img.dtype == np.uint8
     env.close()
+
+
+def test_the_expert_reports_into_info_as_in_the_five_finger_envs():
+    """One env base for both families: the two-finger expert's solve time and status reach ``info``."""
+    env = gym.make("dexgym/TactileRotate-v0")
+    expert = make_expert("tactile_two_finger", env)
+    obs, info = env.reset(seed=0)
+    expert.reset(0)
+    assert info["expert_status"] == "none" and info["expert_solve_time_s"] == 0.0
+    obs, _, _, _, info = env.step(expert.act(obs, info))
+    assert info["expert_status"] == expert.diagnostics["status"] != "none"
+    assert info["expert_solve_time_s"] == expert.diagnostics["solve_time_s"] > 0.0
+    _, _, _, _, info = env.step(env.action_space.sample())  # a step no expert chose
+    assert info["expert_status"] == "none"

@@ -141,6 +141,26 @@ def expert_info(diagnostics: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+class PolicyReports:
+    """Mixin of every dexgym env (both families): the acting policy's report for the next step's ``info``.
+
+    An expert calls ``env.unwrapped.set_policy_diagnostics(diag)`` with its diagnostics; the step that applies
+    its action puts ``solve_time_s`` and ``status`` into ``info["expert_solve_time_s"]`` and
+    ``info["expert_status"]`` (:func:`expert_info`), then forgets them; the rest stays in ``expert.diagnostics``.
+    """
+
+    _policy_diagnostics: dict[str, Any] = {}  # noqa: RUF012 - replaced per instance, never mutated
+
+    def set_policy_diagnostics(self, diagnostics: dict[str, Any]) -> None:
+        """Let the acting policy (an expert) report its solve time and status for the next ``info``."""
+        self._policy_diagnostics = diagnostics
+
+    def _policy_info(self) -> dict[str, Any]:
+        """The expert keys of this step's ``info`` (the defaults when nothing was reported); clears the report."""
+        diagnostics, self._policy_diagnostics = self._policy_diagnostics, {}
+        return expert_info(diagnostics) if diagnostics else dict(EXPERT_INFO_DEFAULTS)
+
+
 def pack_observation(obs: dict[str, np.ndarray], keys: list[str], flat: bool) -> dict[str, np.ndarray] | np.ndarray:
     """``obs`` in the observation space's key order ``keys``: a ``Dict`` value, or with ``flat`` one vector of
     the keys' values concatenated in that order (what ``flat_obs=True`` returns; the native vector env agrees)."""
@@ -149,7 +169,7 @@ def pack_observation(obs: dict[str, np.ndarray], keys: list[str], flat: bool) ->
     return {k: obs[k] for k in keys}
 
 
-class DexHandEnv(EpisodeSpec, gym.Env):
+class DexHandEnv(PolicyReports, EpisodeSpec, gym.Env):
     """Base environment: see the module docstring for control, observations and info.
 
     Args:
@@ -602,14 +622,6 @@ class DexHandEnv(EpisodeSpec, gym.Env):
         if tendon_acts.size:
             self.data.ctrl[tendon_acts] = self.model.actuator_ctrlrange[self.scene.actuator_id[tendon_acts], 0]
 
-    def set_policy_diagnostics(self, diagnostics: dict[str, Any]) -> None:
-        """Let the acting policy (an expert) report its solve time and status for the next ``info``.
-
-        Its ``solve_time_s`` and ``status`` appear as ``info["expert_solve_time_s"]`` and ``info["expert_status"]``
-        of the step that applies the action (:func:`expert_info`); the rest stays in ``expert.diagnostics``.
-        """
-        self._policy_diagnostics = diagnostics
-
     def step(self, action: Any):
         token = self.begin_step(action)
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
@@ -645,8 +657,7 @@ class DexHandEnv(EpisodeSpec, gym.Env):
             terminated, truncated = False, True
         info = self._info(reward_terms=terms, clipped=n_clipped)
         if self._policy_diagnostics:
-            info.update(expert_info(self._policy_diagnostics))
-            self._policy_diagnostics = {}
+            info.update(self._policy_info())
         return self._observation(), reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ bookkeeping

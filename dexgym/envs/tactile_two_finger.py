@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.arguments import Interval, Real, Vector
-from dexgym.envs.base import EXPERT_INFO_DEFAULTS, pack_observation
+from dexgym.envs.base import EXPERT_INFO_DEFAULTS, PolicyReports, pack_observation
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.validation import (
     TWO_FINGER_SCHEMA,
@@ -48,7 +48,7 @@ def _check_choice(name: str, value: Any, choices: Sequence[Any]) -> None:
         raise ValueError(f"{name}={value!r} is not valid; expected one of {sorted(choices)}")
 
 
-class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
+class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
     """Shared base of the two-finger tasks (see :class:`TactileRotateEnv` and :class:`TactileRegraspEnv`).
 
     **Scene** (:mod:`dexgym.sdh2`): the SDH2-like hand stands on its palm, fingers up. Axis 0 is
@@ -104,8 +104,9 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
     drift); the true values come from the solver's contacts, the expert's from the tactile pads; ``grasped``
     (both pads touch); ``object_displacement`` (m); ``dropped``; ``action_clipped``,
     ``action_clipped_total``; ``object_family``; ``time_s``; ``reward_<term>`` (the reward is their
-    sum); ``grasp_action`` (the action that holds the blind grasp); ``expert_solve_time_s`` (0.0) and
-    ``expert_status`` (``"none"``), as in the five-finger envs. Reset's ``info`` has the same keys
+    sum); ``grasp_action`` (the action that holds the blind grasp); ``expert_solve_time_s`` and
+    ``expert_status`` of the expert that chose the step's action (0.0 and ``"none"`` when none reported), as in the
+    five-finger envs. Reset's ``info`` has the same keys
     (``reward_<term>`` 0.0), so they never change within an episode.
 
     **Termination**: dropped -- the object moved more than 3 cm from its grasp position, or neither
@@ -562,6 +563,8 @@ class TactileTwoFingerEnv(EpisodeSpec, gym.Env):
         terms = self._reward_terms(a)
         reward = float(sum(terms.values()))
         info = self._info(terms, n_clipped)
+        if self._policy_diagnostics:  # an expert's report of the action just applied (PolicyReports)
+            info.update(self._policy_info())
         terminated, truncated = bool(self._dropped), self._step_count >= self._episode_steps
         if self._physics_warning:  # MuJoCo reset the state (see dexgym.envs.episode): end the episode, flagged
             terminated, truncated = False, True

@@ -439,6 +439,7 @@ class TactileTwoFingerExpert(ExpertBase):
             }
         )
         self.diagnostics = diag
+        self.unwrapped.set_policy_diagnostics(diag)  # info["expert_solve_time_s"], info["expert_status"]
         return self.unwrapped.joint_targets_to_action(self._q_cmd)
 
     def _start_manipulation(self, goal: np.ndarray) -> None:

@@ -14,10 +14,13 @@ resets are computed vectorised in numpy -- bit-identical to N single environment
 seeds and actions. Autoreset: ``NEXT_STEP`` by default (Gymnasium's, as ``SyncVectorEnv``),
 ``SAME_STEP`` or ``DISABLED`` via ``autoreset_mode=`` (see :mod:`dexgym.vector.env`).
 
-Supported: ``dexgym/Grasp-v0`` and ``dexgym/HoldForce-v0`` (the :class:`~dexgym.envs.base.DexHandEnv`
-family, every hand, object, observation and control mode). The two-finger tactile tasks
-(``dexgym/TactileRotate-v0``, ``dexgym/TactileRegrasp-v0``) have no vector entry point and use
-Gymnasium's ``SyncVectorEnv``/``AsyncVectorEnv``.
+Every id has one. ``dexgym/Grasp-v0``, ``dexgym/HoldForce-v0`` and ``dexgym/ReachGrasp-v0`` (the
+:class:`~dexgym.envs.base.DexHandEnv` family, every hand, object, observation and control mode) have their tasks
+in numpy over the N simulations (:mod:`dexgym.vector.tasks`, :mod:`dexgym.vector.reach_grasp`); the in-hand ids
+(``Translate``, ``Rotate``, ``TranslateRotate``) and the two-finger ids (``TactileRotate``, ``TactileRegrasp``) run
+N single envs' own task code with their physics in one persistent batch
+(:class:`~dexgym.vector.batched_physics.BatchedPhysicsVectorEnv`): the same results by construction, the physics
+on several threads, the task code serial.
 
 Also here: :mod:`dexgym.vector.sb3` (an SB3 ``VecEnv`` adapter, used by ``train.py``),
 :mod:`dexgym.vector.experts` (N experts acting on batched observations) and
@@ -25,7 +28,15 @@ Also here: :mod:`dexgym.vector.sb3` (an SB3 ``VecEnv`` adapter, used by ``train.
 """
 
 from dexgym.envs import VECTOR_ENTRY_POINTS
+from dexgym.vector.batched_physics import BatchedPhysicsVectorEnv
 from dexgym.vector.env import DexHandVectorEnv, parse_autoreset_mode
 from dexgym.vector.tasks import GraspVectorEnv, HoldForceVectorEnv
 
-__all__ = ["VECTOR_ENTRY_POINTS", "DexHandVectorEnv", "GraspVectorEnv", "HoldForceVectorEnv", "parse_autoreset_mode"]
+__all__ = [
+    "VECTOR_ENTRY_POINTS",
+    "BatchedPhysicsVectorEnv",
+    "DexHandVectorEnv",
+    "GraspVectorEnv",
+    "HoldForceVectorEnv",
+    "parse_autoreset_mode",
+]

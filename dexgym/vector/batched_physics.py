@@ -228,9 +228,8 @@ class BatchedPhysicsVectorEnv(VectorEnv):
     def set_policy_diagnostics(self, diagnostics: list[dict[str, Any] | None]) -> None:
         """Per simulation, the acting policy's diagnostics for the next ``info`` (as a single env's)."""
         for env, diag in zip(self.envs, diagnostics, strict=True):
-            setter = getattr(env, "set_policy_diagnostics", None)  # the two-finger envs report none
-            if diag and setter is not None:
-                setter(diag)
+            if diag:
+                env.set_policy_diagnostics(diag)
 
     _info_row = staticmethod(DexHandVectorEnv._info_row)
     info_rows = DexHandVectorEnv.info_rows
