@@ -9,7 +9,7 @@ commanded orientation (Rotate) or improves its grasp (Regrasp).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from dexgym.arguments import Interval, Real, Vector
+from dexgym.arguments import Choice, Interval, Real, Vector
 from dexgym.envs.base import EXPERT_INFO_DEFAULTS, PolicyReports, pack_observation
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.validation import (
@@ -41,11 +41,6 @@ OBS_MODES = ("tactile", "state", "state+tactile")
 STARTS = ("grasped", "open")
 #: seed 004's desired hand configuration Q0 (rad), f1 prox, f1 dist, f3 prox, f3 dist
 Q0_RAD = np.array([-45.0, 45.0, -45.0, 45.0]) * DEG
-
-
-def _check_choice(name: str, value: Any, choices: Sequence[Any]) -> None:
-    if value not in choices:
-        raise ValueError(f"{name}={value!r} is not valid; expected one of {sorted(choices)}")
 
 
 class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
@@ -96,9 +91,9 @@ class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
     a 3-axis skin would read; the SDH2 pads of the observation measure normal force only);
     ``link_contact_force`` (2, N, other finger links); ``slip`` (2, bool) and
     ``slip_speed`` (2, m/s) of the object over a touching pad (threshold ``slip_speed_threshold``);
-    ``grip_force`` (N, mean solver normal force over touching pads); ``tactile_force`` (2, N, pad
-    totals) and ``F_k`` (their mean, seed 004 eq. 2); ``gamma`` (rad, true orientation since the
-    blind grasp); ``beta`` (2, rad, true contact angles, eqs. 12-13); the true indices ``I_hc``
+    ``grip_force`` (N, half the summed solver normal forces of the touching pads, as in every env);
+    ``tactile_force`` (2, N, pad totals) and ``F_k`` (their mean, seed 004 eq. 2); ``gamma`` (rad, true
+    orientation since the blind grasp); ``beta`` (2, rad, true contact angles, eqs. 12-13); the true indices ``I_hc``
     (eq. 6, Q0 = (-45, 45, -45, 45) deg) and ``I_gq`` (eq. 11, rad; pi/2 while a pad does not touch),
     and in TactileRotate ``I_oe`` (eq. 16; Regrasp has no orientation set-point: its ``gamma`` is the
     drift); the true values come from the solver's contacts, the expert's from the tactile pads; ``grasped``
@@ -360,7 +355,7 @@ class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
         choice = options.get("object", self.object_choice)
         if isinstance(choice, UnknownObject):
             return choice
-        _check_choice("options['object']", choice, ("random", *FAMILIES))
+        Choice(("random", *FAMILIES)).check("options['object']", choice)
         family = None if choice == "random" else choice
         return generate_object(self.np_random, family, self.friction, mass_range_kg=self.mass_range_kg)
 
@@ -627,10 +622,11 @@ class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
         return dict(self._indices)
 
     def grip_force(self) -> float:
-        """Mean solver normal force over touching pads (N); 0 without contact."""
+        """Grip force (N): half the sum of the pads' solver normal forces above the contact threshold -- seed 004's
+        F_k = (F_1 + F_2) / 2 (eq. 2), and what ``grip_force`` means in every dexgym env
+        (:meth:`dexgym.envs.base.DexHandEnv.grip_force`); 0 without contact."""
         thr = self.tactile_options.contact_threshold_n
-        touching = [q[0] for q in self._acc if q[0] > thr]
-        return sum(touching) / len(touching) if touching else 0.0
+        return 0.5 * sum(q[0] for q in self._acc if q[0] > thr)
 
     def contact_shear(self) -> np.ndarray:
         """(2,) signed in-plane tangential force of each pad on the object (N, solver).
@@ -903,7 +899,7 @@ class TactileRegraspEnv(TactileTwoFingerEnv):
 
     def __init__(self, weights: tuple[float, float] | str = "random", improvement: float = 0.2, **kwargs: Any) -> None:
         if isinstance(weights, str):
-            _check_choice("weights", weights, ("random",))
+            Choice(("random",)).check("weights", weights)
             self.weights = None
         else:
             self.weights = self._check_weights(weights)
