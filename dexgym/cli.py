@@ -43,6 +43,19 @@ def _usage() -> str:
     return "\n".join(lines)
 
 
+def _help(text: str, asked: bool) -> int:
+    """Print ``text``; asked for (``--help``) it exits 0 as argparse does, else the command returns 0."""
+    print(text)
+    if asked:
+        raise SystemExit(0)
+    return 0
+
+
+def _first_doc_line(path: Path) -> str:
+    text = path.read_text()
+    return text.split('"""')[1].strip().splitlines()[0] if '"""' in text else ""
+
+
 def _benchmarks() -> dict[str, Path]:
     if not BENCHMARKS_DIR.is_dir():
         return {}
@@ -57,13 +70,9 @@ def bench_main(argv: list[str] | None = None) -> int:
         print(f"error: no benchmarks/ folder at {BENCHMARKS_DIR} (they ship with a source checkout)", file=sys.stderr)
         return 2
     if not argv or argv[0] in ("-h", "--help"):
-        print("usage: dexgym bench NAME [ARGS...]   (ARGS go to benchmarks/NAME.py; NAME --help lists them)\n")
-        for name, path in scripts.items():
-            doc = path.read_text().split('"""')[1].strip().splitlines()[0] if '"""' in path.read_text() else ""
-            print(f"  {name:<20} {doc}")
-        if argv:
-            raise SystemExit(0)
-        return 0
+        lines = ["usage: dexgym bench NAME [ARGS...]   (ARGS go to benchmarks/NAME.py; NAME --help lists them)", ""]
+        lines += [f"  {name:<20} {_first_doc_line(path)}" for name, path in scripts.items()]
+        return _help("\n".join(lines), asked=bool(argv))
     name, rest = argv[0], argv[1:]
     if name not in scripts:
         print(f"error: no benchmark {name!r}; expected one of {sorted(scripts)}", file=sys.stderr)
@@ -95,10 +104,7 @@ def _command(name: str) -> Callable[[list[str]], int]:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
-        print(_usage())
-        if argv:
-            raise SystemExit(0)
-        return 0
+        return _help(_usage(), asked=bool(argv))
     name, rest = argv[0], argv[1:]
     if name not in COMMANDS:
         print(f"error: unknown command {name!r}; expected one of {sorted(COMMANDS)}\n\n{_usage()}", file=sys.stderr)

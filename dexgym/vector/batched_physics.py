@@ -29,7 +29,13 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array, iterate
 
-from dexgym.vector.env import DexHandVectorEnv, available_cpus, parse_autoreset_mode
+from dexgym.vector.env import (
+    DexHandVectorEnv,
+    available_cpus,
+    check_steppable,
+    check_vector_arguments,
+    parse_autoreset_mode,
+)
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -66,18 +72,7 @@ class BatchedPhysicsVectorEnv(VectorEnv):
         copy: bool = True,
         **env_kwargs: Any,
     ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ValueError(f"num_envs={num_envs!r} is invalid; expected an integer >= 1")
-        if nthread is not None and (
-            isinstance(nthread, bool) or not isinstance(nthread, int | np.integer) or nthread < 0
-        ):
-            raise ValueError(f"nthread={nthread!r} is invalid; expected None, 0 (all CPUs) or a positive integer")
-        if max_episode_steps is not None and (
-            isinstance(max_episode_steps, bool)
-            or not isinstance(max_episode_steps, int | np.integer)
-            or max_episode_steps < 1
-        ):
-            raise ValueError(f"max_episode_steps={max_episode_steps!r} is invalid; expected None or an integer >= 1")
+        check_vector_arguments(num_envs, nthread, max_episode_steps)
         self.num_envs = n = int(num_envs)
         self.autoreset_mode = parse_autoreset_mode(autoreset_mode)
         self.copy = bool(copy)
@@ -147,17 +142,8 @@ class BatchedPhysicsVectorEnv(VectorEnv):
     def step(self, actions: Any):
         """Step every sub-env (``SyncVectorEnv``'s semantics), the physics of the stepping ones in one batch."""
         n = self.num_envs
-        if not self._has_reset.all():
-            raise RuntimeError(
-                f"call reset() before step(): environment(s) {np.flatnonzero(~self._has_reset).tolist()} "
-                "were never reset"
-            )
         mode = self.autoreset_mode
-        if mode == AutoresetMode.DISABLED and self._autoreset_envs.any():
-            raise RuntimeError(
-                f"environment(s) {np.flatnonzero(self._autoreset_envs).tolist()} finished their episodes and "
-                "autoreset_mode is DISABLED: reset them with reset(options={'reset_mask': mask}) before stepping"
-            )
+        check_steppable(self._has_reset, self._autoreset_envs, mode)
         resetting = self._autoreset_envs.copy() if mode == AutoresetMode.NEXT_STEP else np.zeros(n, dtype=bool)
         per_env = list(iterate(self.action_space, actions))
         stepping = [i for i in range(n) if not resetting[i]]

@@ -84,6 +84,33 @@ def available_cpus() -> int:
         return os.cpu_count() or 1
 
 
+def check_vector_arguments(num_envs: Any, nthread: Any, max_episode_steps: Any) -> None:
+    """The arguments every dexgym vector env takes: ``ValueError`` naming the bad one."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+        raise ValueError(f"num_envs={num_envs!r} is invalid; expected an integer >= 1")
+    if nthread is not None and (isinstance(nthread, bool) or not isinstance(nthread, int | np.integer) or nthread < 0):
+        raise ValueError(f"nthread={nthread!r} is invalid; expected None, 0 (all CPUs) or a positive integer")
+    if max_episode_steps is not None and (
+        isinstance(max_episode_steps, bool)
+        or not isinstance(max_episode_steps, int | np.integer)
+        or max_episode_steps < 1
+    ):
+        raise ValueError(f"max_episode_steps={max_episode_steps!r} is invalid; expected None or an integer >= 1")
+
+
+def check_steppable(has_reset: np.ndarray, finished: np.ndarray, mode: AutoresetMode) -> None:
+    """Refuse a ``step`` before every sub-env was reset, or of a finished one under ``DISABLED`` autoresets."""
+    if not has_reset.all():
+        raise RuntimeError(
+            f"call reset() before step(): environment(s) {np.flatnonzero(~has_reset).tolist()} were never reset"
+        )
+    if mode == AutoresetMode.DISABLED and finished.any():
+        raise RuntimeError(
+            f"environment(s) {np.flatnonzero(finished).tolist()} finished their episodes and "
+            "autoreset_mode is DISABLED: reset them with reset(options={'reset_mask': mask}) before stepping"
+        )
+
+
 class DexHandVectorEnv(VectorEnv):
     """N simulations of one dexgym task, stepped by ``mujoco.batch`` (see the module docstring).
 
@@ -125,18 +152,7 @@ class DexHandVectorEnv(VectorEnv):
         persistent: bool = False,
         **env_kwargs: Any,
     ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ValueError(f"num_envs={num_envs!r} is invalid; expected an integer >= 1")
-        if nthread is not None and (isinstance(nthread, bool) or not isinstance(nthread, int | np.integer)):
-            raise ValueError(f"nthread={nthread!r} is invalid; expected None, 0 (all CPUs) or a positive integer")
-        if nthread is not None and nthread < 0:
-            raise ValueError(f"nthread={nthread!r} is invalid; expected None, 0 (all CPUs) or a positive integer")
-        if max_episode_steps is not None and (
-            isinstance(max_episode_steps, bool)
-            or not isinstance(max_episode_steps, int | np.integer)
-            or max_episode_steps < 1
-        ):
-            raise ValueError(f"max_episode_steps={max_episode_steps!r} is invalid; expected None or an integer >= 1")
+        check_vector_arguments(num_envs, nthread, max_episode_steps)
         self.autoreset_mode = parse_autoreset_mode(autoreset_mode)
         self.num_envs = n = int(num_envs)
         self.env_kwargs = dict(env_kwargs)
@@ -436,11 +452,7 @@ class DexHandVectorEnv(VectorEnv):
             (observations, rewards (N,) float64, terminated (N,) bool, truncated (N,) bool, info).
         """
         n = self.num_envs
-        if not self._has_reset.all():
-            raise RuntimeError(
-                f"call reset() before step(): environment(s) {np.flatnonzero(~self._has_reset).tolist()} "
-                "were never reset"
-            )
+        check_steppable(self._has_reset, self._autoreset, self.autoreset_mode)
         try:
             a = np.array(actions, dtype=np.float64)
         except (TypeError, ValueError):
@@ -448,11 +460,6 @@ class DexHandVectorEnv(VectorEnv):
         if a.shape != (n, self._n_act):
             raise ValueError(f"actions has shape {a.shape}; expected (num_envs, n_actuators) = {(n, self._n_act)}")
         mode = self.autoreset_mode
-        if mode == AutoresetMode.DISABLED and self._autoreset.any():
-            raise RuntimeError(
-                f"environment(s) {np.flatnonzero(self._autoreset).tolist()} finished their episodes and "
-                "autoreset_mode is DISABLED: reset them with reset(options={'reset_mask': mask}) before stepping"
-            )
         resetting = self._autoreset.copy() if mode == AutoresetMode.NEXT_STEP else np.zeros(n, dtype=bool)
         stepping = ~resetting
         if resetting.any():
