@@ -285,8 +285,10 @@ class RandomActions:
         pass
 
 
-def id_rows(ids: list[str], n: int, steps: int) -> list[dict[str, Any]]:
-    """Every id with default kwargs under uniformly random actions: native vs sync vs async (N procs), lockstep."""
+def id_rows(ids: list[str], n: int, steps: int, on_row=None) -> list[dict[str, Any]]:
+    """Every id with default kwargs under uniformly random actions: native vs sync vs async (N procs), lockstep.
+
+    ``on_row(rows)`` is called after each id (the caller saves what is finished)."""
     rows = []
     for env_id in ids:
         single = gym.make(env_id).unwrapped
@@ -309,13 +311,29 @@ def id_rows(ids: list[str], n: int, steps: int) -> list[dict[str, Any]]:
             rows.append(row)
         print(f"  {env_id} N={n}: " + ", ".join(f"{i} {r:.0f}/s" for (i, _), r in rate.items())
               + f"  ({time.time() - t0:.0f} s)", flush=True)  # fmt: skip
+        if on_row is not None:
+            on_row(rows)
     return rows
 
 
 def every_id(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``--part ids`` rows, merged by (env, N) into the results file's ``every_id`` rows (saved after each id)."""
     load0 = os.getloadavg()
     t0 = time.time()
-    rows = id_rows(args.ids, args.ids_n, args.ids_steps)
+    path = RESULTS_DIR / f"{RESULT}.json"
+
+    def merged(new_rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        payload = json.loads(path.read_text()) if path.exists() else {}
+        done = {(r["env"], r["N"]) for r in new_rows}
+        old = [r for r in payload.get("every_id", {}).get("rows", []) if (r["env"], r["N"]) not in done]
+        return old + new_rows
+
+    def save(new_rows: list[dict[str, Any]]) -> None:
+        payload = json.loads(path.read_text()) if path.exists() else {}
+        payload.setdefault("every_id", {})["rows"] = merged(new_rows)
+        path.write_text(json.dumps(payload, indent=2, default=float))
+
+    rows = merged(id_rows(args.ids, args.ids_n, args.ids_steps, on_row=save))
     print(format_table(rows, ["env", "impl", "N", "threads", "env_steps_per_s", "vs_async"]))
     return {
         "rows": rows,
