@@ -29,7 +29,8 @@ actions -- so that the other processes sharing this 2-core machine load them ali
 average is recorded. The ceiling replays the native run's inputs in the same loop.
 
 Every id (``--part ids``): each of the eight ids with its default kwargs under uniformly random actions (what an
-untrained policy does: reset-heavy), N = 16: native (2 threads; batched physics with the task's own code for the
+untrained policy does: reset-heavy) or, ``--ids-workload hold``, holding its start grasp with a little noise
+(few resets: the step's own cost), N = 16: native (2 threads; batched physics with the task's own code for the
 in-hand and two-finger ids, :mod:`dexgym.vector.batched_physics`), sync and async (16 processes), in lockstep.
 
 PPO (``--part ppo``): ``configs/sb3/ppo_grasp_native.yaml`` trained twice by ``train.py``, with the
@@ -231,17 +232,19 @@ HOLD_ID = "dexgym/HoldForce-v0"
 
 
 class HoldSettled:
-    """HoldForce: hold each env's settled grasp (``info["settle_action"]`` of its reset) with +-0.02 noise."""
+    """Hold each env's start grasp (``info[key]``: HoldForce's and the in-hand tasks' ``settle_action``, the
+    two-finger tasks' ``grasp_action``) with +-0.02 noise."""
 
-    def __init__(self, n: int, n_act: int) -> None:
+    def __init__(self, n: int, n_act: int, key: str = "settle_action") -> None:
         self.rng = np.random.default_rng(0)
         self.hold = np.zeros((n, n_act))
+        self.key = key
 
     def __call__(self, infos: dict) -> np.ndarray:
         info = next(iter(infos.values()))  # the same for every method
-        if "settle_action" in info:
-            m = info["_settle_action"]
-            self.hold[m] = info["settle_action"][m]
+        if self.key in info:
+            m = info[f"_{self.key}"]
+            self.hold[m] = info[self.key][m]
         return np.clip(self.hold + 0.02 * self.rng.standard_normal(self.hold.shape), -1, 1).astype(np.float32)
 
     def update(self, done: np.ndarray) -> None:
@@ -285,7 +288,18 @@ class RandomActions:
         pass
 
 
-def id_rows(ids: list[str], n: int, steps: int, on_row=None) -> list[dict[str, Any]]:
+#: the key of the start grasp's action in each id's info (the ``hold`` workload of ``--part ids``)
+HELD_ACTION = {
+    "dexgym/HoldForce-v0": "settle_action",
+    "dexgym/Translate-v0": "settle_action",
+    "dexgym/Rotate-v0": "settle_action",
+    "dexgym/TranslateRotate-v0": "settle_action",
+    "dexgym/TactileRotate-v0": "grasp_action",
+    "dexgym/TactileRegrasp-v0": "grasp_action",
+}
+
+
+def id_rows(ids: list[str], n: int, steps: int, on_row=None, workload: str = "random") -> list[dict[str, Any]]:
     """Every id with default kwargs under uniformly random actions: native vs sync vs async (N procs), lockstep.
 
     ``on_row(rows)`` is called after each id (the caller saves what is finished)."""
@@ -302,11 +316,14 @@ def id_rows(ids: list[str], n: int, steps: int, on_row=None) -> list[dict[str, A
             ),
         }
         t0 = time.time()
-        sec = lockstep(env_id, n, steps, methods, RandomActions(n, n_act))
+        if workload == "hold" and env_id not in HELD_ACTION:
+            continue
+        policy = HoldSettled(n, n_act, HELD_ACTION[env_id]) if workload == "hold" else RandomActions(n, n_act)
+        sec = lockstep(env_id, n, steps, methods, policy)
         rate = {k: n * steps / v for k, v in sec.items()}
         for (impl, t), v in sec.items():
             row = _row(impl, env_id, n, t, steps, v, frame_skip)
-            row["workload"] = "random actions, default kwargs"
+            row["workload"] = "random actions" if workload == "random" else "start grasp held, noise 0.02"
             row["vs_async"] = rate[(impl, t)] / rate[("async", f"{n} procs")]
             rows.append(row)
         print(f"  {env_id} N={n}: " + ", ".join(f"{i} {r:.0f}/s" for (i, _), r in rate.items())
@@ -324,8 +341,9 @@ def every_id(args: argparse.Namespace) -> dict[str, Any]:
 
     def merged(new_rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         payload = json.loads(path.read_text()) if path.exists() else {}
-        done = {(r["env"], r["N"]) for r in new_rows}
-        old = [r for r in payload.get("every_id", {}).get("rows", []) if (r["env"], r["N"]) not in done]
+        key = lambda r: (r["env"], r["N"], r.get("workload"))  # noqa: E731
+        done = {key(r) for r in new_rows}
+        old = [r for r in payload.get("every_id", {}).get("rows", []) if key(r) not in done]
         return old + new_rows
 
     def save(new_rows: list[dict[str, Any]]) -> None:
@@ -333,11 +351,12 @@ def every_id(args: argparse.Namespace) -> dict[str, Any]:
         payload.setdefault("every_id", {})["rows"] = merged(new_rows)
         path.write_text(json.dumps(payload, indent=2, default=float))
 
-    rows = merged(id_rows(args.ids, args.ids_n, args.ids_steps, on_row=save))
-    print(format_table(rows, ["env", "impl", "N", "threads", "env_steps_per_s", "vs_async"]))
+    rows = merged(id_rows(args.ids, args.ids_n, args.ids_steps, on_row=save, workload=args.ids_workload))
+    print(format_table(rows, ["env", "workload", "impl", "N", "threads", "env_steps_per_s", "vs_async"]))
     return {
         "rows": rows,
-        "workload": "uniformly random actions in [-1, 1], default kwargs, seeds 0..N-1, NEXT_STEP autoresets",
+        "workload": "default kwargs, seeds 0..N-1, NEXT_STEP autoresets; random: uniform actions in [-1, 1]; "
+        "hold: the start grasp's action (settle_action / grasp_action of each reset) + N(0, 0.02)",
         "loadavg_before": load0,
         "loadavg_after": os.getloadavg(),
         "wall_s": time.time() - t0,
@@ -603,6 +622,12 @@ def main() -> None:
     parser.add_argument("--ids", nargs="+", default=list(ALL_IDS), help="ids of --part ids")
     parser.add_argument("--ids-n", type=int, default=16, help="envs per method of --part ids")
     parser.add_argument("--ids-steps", type=int, default=40, help="vector steps per id of --part ids")
+    parser.add_argument(
+        "--ids-workload",
+        choices=["random", "hold"],
+        default="random",
+        help="--part ids: uniformly random actions, or the start grasp held (ids that have one)",
+    )
     parser.add_argument("--n", type=int, nargs="+", default=[1, 8, 64, 256], help="numbers of envs")
     parser.add_argument("--env-steps", type=int, default=4096, help="env steps per measurement (>= 60 vector steps)")
     parser.add_argument("--repeats", type=int, default=2, help="timings of the robotics rows; the best is kept")
