@@ -20,7 +20,8 @@ paper's assumed mu = 0.4 and eq. 25 as printed):
    friction stops and slip (> 5 mm/s) during manipulation before the stop; the probe's own slip; drops.
    Regrasp with w = (0.5, 0.5) (example 6's), (1, 0) and (0, 1): success = the env's (true I_cq >= 20 %
    below its start), runs that end worse than they began, iterations. Per family and per strategy, each
-   for the expert and ``paper``; Rotate also with the paper's expert told the true mu (``mu_assumed=0.8``).
+   for the expert and ``paper``; Rotate also with the paper's expert told the true mu (``mu_assumed=0.8``);
+   the combined Regrasp also with the expert's earlier combination (``rate-weighted sum``).
 5. **Ten seeded default episodes** per id (seeds 0-9, ``dexgym.evaluation.evaluate``).
 6. **Figures** like figs. 11-16: examples 1-4 (I_gq, then I_hc, then I_oe to 5 deg clockwise, on four
    families), 5 and 6: indices, joints, force, orientation, beta.
@@ -62,7 +63,12 @@ EXPERTS: dict[str, dict[str, Any]] = {
     "expert": {},
     "paper": {"mu_assumed": 0.4, **_PAPER},
     "paper, true mu": {"mu_assumed": 0.8, **_PAPER},
+    "rate-weighted sum": {"combination": "sensitivity"},
 }
+#: the tasks each expert runs on the random objects: a combination acts only where two strategies combine
+#: (the default expert's descent of I_cq against the earlier rate-weighted sum of eq. 25's steps)
+ROTATE_EXPERTS = ("expert", "paper", "paper, true mu")
+REGRASP_EXPERT_GOALS = {"expert": "all", "paper": "all", "rate-weighted sum": ("hc+gq (0.5, 0.5)",)}
 
 
 def record(env: gym.Env, expert: Any, obs: Any, info: dict, max_steps: int, log: list) -> tuple[Any, dict, bool]:
@@ -261,19 +267,24 @@ def random_objects(n: int, experts: list[str], after_object: Callable[[dict], No
     Object by object; ``after_object(out)`` is called after each (``out["objects_done"]`` of them), so a run
     stopped early keeps every finished object.
     """
-    regrasp_experts = [e for e in experts if e in ("expert", "paper")]
+    rotate_experts = [e for e in experts if e in ROTATE_EXPERTS]
+    regrasp_goals = {
+        e: [g for g in REGRASP_GOALS if REGRASP_EXPERT_GOALS[e] == "all" or g in REGRASP_EXPERT_GOALS[e]]
+        for e in experts
+        if e in REGRASP_EXPERT_GOALS
+    }
     out: dict[str, Any] = {
-        "rotate": {name: [] for name in experts},
-        "regrasp": {name: {goal: [] for goal in REGRASP_GOALS} for name in regrasp_experts},
+        "rotate": {name: [] for name in rotate_experts},
+        "regrasp": {name: {goal: [] for goal in goals} for name, goals in regrasp_goals.items()},
         "objects_done": 0,
     }
     t0 = time.perf_counter()
     for seed in range(n):
-        for name in experts:
+        for name in rotate_experts:
             out["rotate"][name] += [_rotate_run(seed, gd, EXPERTS[name]) for gd in (10.0, -10.0)]
-        for name in regrasp_experts:
-            for goal, w in REGRASP_GOALS.items():
-                out["regrasp"][name][goal].append(_regrasp_run(seed, w, EXPERTS[name]))
+        for name, goals in regrasp_goals.items():
+            for goal in goals:
+                out["regrasp"][name][goal].append(_regrasp_run(seed, REGRASP_GOALS[goal], EXPERTS[name]))
         out["objects_done"] = seed + 1
         out["wall_s"] = time.perf_counter() - t0
         print(f"  object {seed + 1}/{n}: {out['wall_s']:.0f} s", flush=True)
@@ -530,7 +541,8 @@ def main() -> None:
         nargs="+",
         default=list(EXPERTS),
         help=f"experts run on the random objects (default all: {', '.join(map(repr, EXPERTS))}); "
-        "Regrasp runs 'expert' and 'paper' among them",
+        "Rotate runs 'expert' and both 'paper' among them, Regrasp 'expert', 'paper' and (the combined goal "
+        "only) 'rate-weighted sum'",
     )
     parser.add_argument(
         "--parts",

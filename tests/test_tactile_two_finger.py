@@ -224,14 +224,51 @@ def _regrasp(seed: int, **kwargs) -> tuple[dict, dict, float]:
 
 def test_combined_strategy_descends_i_cq_where_eq25_as_printed_does_not():
     """Example 6's strategy (0.5 I_hc + 0.5 I_gq): the plain sum of eq. 25 of two ~1 deg steps raises I_cq
-    on this hand and stops after 10 iterations; weighted by each step's rate it improves it by > 20 %."""
+    on this hand and stops after 10 iterations; the descent of I_cq (default) and the rate-weighted sum
+    improve it by > 20 %."""
     info, dg, i_cq0 = _regrasp(7)
+    assert info["is_success"] and info["I_cq"] < 0.8 * i_cq0
+    assert dg["weights"] == {"hc": 0.5, "gq": 0.5} and dg["iteration"] >= 16
+    info, dg, i_cq0 = _regrasp(7, combination="sensitivity")
     assert info["is_success"] and info["I_cq"] < 0.8 * i_cq0
     assert dg["weights"]["gq"] > 0.6 and dg["iteration"] >= 16
     paper = {"combination": "paper", "mu_assumed": 0.4, "return_to_best": False, "tangent_steps": False}
     info, dg, i_cq0 = _regrasp(7, **paper)
     assert dg["stop_reason"] == "no_improvement" and dg["iteration"] <= 12
     assert info["I_cq"] > 0.95 * i_cq0 and not info["is_success"]
+
+
+@pytest.mark.parametrize("seed", [0, 6, 11])
+def test_descent_step_lowers_the_models_combined_index_and_keeps_the_grip_distance(seed):
+    """The majorise-minimise step of I_cq on the hand's model (contacts fixed on the pads): the model's
+    I_cq falls, d_k is unchanged to first order, the step is at most 1 deg; with the weights all on
+    I_hc's side the step points straight at Q0 (the quadratic's minimiser is Q0 itself)."""
+    env = gym.make("dexgym/TactileRegrasp-v0")
+    obs, _ = env.reset(seed=seed, options={"weights": (0.5, 0.5)})
+    expert = make_expert("tactile_two_finger", env)
+    expert.reset(seed)
+    expert.begin({"hc": 0.5, "gq": 0.5})
+    q = np.asarray(obs["joint_pos"], dtype=float)
+    forces, s, touching, _ = expert.contacts_from_tactile(np.asarray(obs["tactile"], dtype=float))
+    assert touching.all()
+    comp = forces / expert.pad_stiffness
+    planar = expert.planar
+
+    def model_index(qq: np.ndarray) -> float:
+        c, n = planar.contacts(qq, s, comp)
+        hc = hand_configuration_index(qq, expert.q0, expert.q_min, expert.q_max)
+        return 0.5 * hc + 0.5 * grasp_quality_index(contact_angles(c, n))
+
+    c, n = planar.contacts(q, s, comp)
+    grad_d = expert._distance_gradient(q, s, comp)
+    dq = expert._descent_step(q, s, comp, contact_angles(c, n), grad_d)
+    assert 0 < np.linalg.norm(dq) <= math.radians(1.0) + 1e-12
+    assert abs(grad_d @ dq) < 1e-9 * max(1.0, np.linalg.norm(grad_d))
+    assert model_index(q + dq) < model_index(q)
+    expert.begin({"hc": 1.0, "gq": 1e-12})  # I_gq's weight ~0: the step is I_hc's own descent, towards Q0
+    dq = expert._descent_step(q, s, comp, contact_angles(c, n), np.zeros(4))
+    to_q0 = expert.q0 - q
+    assert dq @ to_q0 / (np.linalg.norm(dq) * np.linalg.norm(to_q0)) > 0.999
 
 
 def test_expert_refuses_what_it_cannot_run():

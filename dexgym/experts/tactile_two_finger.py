@@ -27,7 +27,7 @@ from dexgym.sdh2.scene import PAD_STIFFNESS_N_PER_M
 
 STRATEGIES = ("hc", "gq", "oe")
 STOP_REASONS = ("optimal", "no_improvement", "friction", "workspace")
-COMBINATIONS = ("sensitivity", "paper")
+COMBINATIONS = ("descent", "sensitivity", "paper")
 #: seed 004's assumed friction coefficient (section 4.2), used when the pads give no tangential reading
 PAPER_MU = 0.4
 
@@ -108,10 +108,18 @@ class TactileTwoFingerExpert(ExpertBase):
        Each dQ_j is normalised to about 1 deg, so eq. 25 adds *directions*; on this hand a degree of
        ``hc`` changes the contact angles about ten times as much (in I_gq's radians) as it lowers I_hc, and
        the plain sum raises I_cq = sum_j w_j I_j (eq. 24) from most blind grasps -- the combined runs then
-       stop after ``patience`` iterations worse than they began. ``"sensitivity"`` (default) scales each
-       w_j by the rate ``-grad I_j . dQ_j / |dQ_j|`` at which its own step lowers its index, renormalised
-       to sum 1 (eq. 25's condition), so that the sum is the descent of I_cq the paper describes
-       ("following the gradient of these functions"); with one strategy both are the paper's.
+       stop after ``patience`` iterations worse than they began. ``"descent"`` (default) takes, for an
+       ``hc`` + ``gq`` combination, one majorise-minimise step of I_cq = sum_j w_j I_j (eq. 24) itself on
+       the hand's model: I_hc is quadratic in Q, each |beta_i| is majorised at the current angle by
+       ``(beta_i + J_i dQ)^2 / (2 b_i) + b_i / 2`` (b_i = max(|beta_i|, the ``gq`` tolerance), J_i =
+       d beta_i / dQ with the contacts fixed on the pads); the quadratic is minimised with d_k kept to
+       first order and the step bounded to 1 deg: a descent of I_cq wherever the grasp is not
+       stationary, which moves towards Q0 along the grasps as good as the current one once the contact
+       angles are small (the benchmark `benchmarks/tactile_two_finger.py` compares it with ``"sensitivity"``
+       on the same objects). ``"sensitivity"``
+       scales each w_j by the rate ``-grad I_j . dQ_j / |dQ_j|`` at which its own step lowers its index,
+       renormalised to sum 1 (eq. 25's condition): still a sum of directions, blind to what each step
+       does to the other index. With one strategy all three are the paper's.
        With ``tangent_steps`` the ``hc`` step loses its component that changes d_k (with the contacts
        fixed on the pads) and keeps its length: eq. 5 would cancel that component (the object's width
        forbids Q0's open fingers), leaving a fraction of a degree per iteration. Then ``C*_i = FK(Q*)``.
@@ -156,7 +164,7 @@ class TactileTwoFingerExpert(ExpertBase):
             an assumed coefficient in the two-force friction stop and no probe (seed 004 used 0.4).
         safety_factor: the estimate is divided by this in the friction stop (> 1).
         probe: options of the friction probe (a :class:`GripReleaseProbe` or a dict of its fields).
-        combination: ``sensitivity`` or ``paper`` (step 4).
+        combination: ``descent``, ``sensitivity`` or ``paper`` (step 4).
         lam_m_per_n: lambda of eq. 4 (m/N; 0.25 mm). dgamma_rad: the orientation step (0.25 deg).
         q0_rad: the desired configuration Q0 (rad). patience: N of the no-improvement stop (10).
         tolerances: index values counted optimal, per strategy (``hc`` 1e-4, ``gq`` 0.2 deg, ``oe`` 0.01).
@@ -184,7 +192,7 @@ class TactileTwoFingerExpert(ExpertBase):
         mu_assumed: float | None = None,
         safety_factor: float = 1.15,
         probe: GripReleaseProbe | Mapping[str, Any] | None = None,
-        combination: str = "sensitivity",
+        combination: str = "descent",
         lam_m_per_n: float = 0.25e-3,
         dgamma_rad: float = 0.25 * DEG,
         q0_rad: tuple[float, ...] = (-45 * DEG, 45 * DEG, -45 * DEG, 45 * DEG),
@@ -593,9 +601,13 @@ class TactileTwoFingerExpert(ExpertBase):
             grad_d = self._distance_gradient(q, s, comp)
             for name in steps.keys() & {"hc"}:
                 steps[name] = self._along_grasp(steps[name], grad_d)
-        weights = self._combine(rates)
+        if self._descends():
+            weights = dict(self.strategy)  # eq. 24's weights, on the indices themselves
+            dq = self._descent_step(q, s, comp, beta, self._distance_gradient(q, s, comp))
+        else:
+            weights = self._combine(rates)
+            dq = sum((weights[j] * steps[j] for j in steps), np.zeros(4))
         self.weights = dict(weights)
-        dq = sum((weights[j] * steps[j] for j in steps), np.zeros(4))
         moved = self._move(q, s, comp, d_k, forces, saturated, dq, diag)
         if moved is None:
             self._stop("workspace")
@@ -679,6 +691,50 @@ class TactileTwoFingerExpert(ExpertBase):
         out = step - (grad_d @ step) / g2 * grad_d
         out_norm = float(np.linalg.norm(out))
         return out * (norm / out_norm) if out_norm > 1e-3 * norm else step
+
+    def _descends(self) -> bool:
+        """Whether this run's step is the descent of I_cq (``combination="descent"``, ``hc`` with ``gq``)."""
+        return self.combination == "descent" and len(self.strategy) > 1 and self.strategy.keys() <= {"hc", "gq"}
+
+    def _descent_step(
+        self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, beta: np.ndarray, grad_d: np.ndarray
+    ) -> np.ndarray:
+        """One majorise-minimise step of I_cq = w_hc I_hc + w_gq I_gq (eq. 24) on the hand's model.
+
+        I_hc (eq. 6) is quadratic in q; each |beta_i| of I_gq (eq. 11) is majorised at the current
+        angle by ``(beta_i + J_i dq)^2 / (2 b_i) + b_i / 2`` with ``b_i = max(|beta_i|, tol_gq)`` and
+        ``J_i = d beta_i / d q`` (the contacts fixed on the pads); the quadratic is minimised with the
+        contact distance kept to first order (``grad_d . dq = 0``, eq. 4 regulates it) and the step
+        bounded to 1 deg (the paper's step). The minimiser lowers the model's I_cq whenever the
+        current grasp is not a stationary point of it, and moves along the grasps as good as the
+        current one where the contact angles are already small.
+        """
+        w_hc, w_gq = self.strategy.get("hc", 0.0), self.strategy.get("gq", 0.0)
+        jac = self._beta_jacobian(q, s, comp)
+        r = self.q_max - self.q_min
+        b = np.maximum(np.abs(beta), self.tolerances["gq"])
+        hess = 2.0 * w_hc * np.diag(1.0 / r**2) + 0.5 * w_gq * (jac.T / b) @ jac + 1e-9 * np.eye(4)
+        grad = 2.0 * w_hc * (q - self.q0) / r**2 + 0.5 * w_gq * jac.T @ (beta / b)
+        kkt = np.zeros((5, 5))
+        kkt[:4, :4], kkt[:4, 4], kkt[4, :4] = hess, grad_d, grad_d
+        try:
+            dq = np.linalg.solve(kkt, np.concatenate([-grad, [0.0]]))[:4]
+        except np.linalg.LinAlgError:
+            dq = -np.linalg.lstsq(hess, grad, rcond=None)[0]
+        norm = float(np.linalg.norm(dq))
+        return dq * (DEG / norm) if norm > DEG else dq
+
+    def _beta_jacobian(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray) -> np.ndarray:
+        """(2, 4) d beta_i / d q (rad/rad) by central differences, the contacts fixed on the pads."""
+        h = 1e-4
+        grad = np.zeros((2, 4))
+        for j in range(4):
+            dq = np.zeros(4)
+            dq[j] = h
+            cp, np_ = self.planar.contacts(q + dq, s, comp)
+            cm, nm = self.planar.contacts(q - dq, s, comp)
+            grad[:, j] = (contact_angles(cp, np_) - contact_angles(cm, nm)) / (2 * h)
+        return grad
 
     def _combine(self, rates: dict[str, float]) -> dict[str, float]:
         """The weights of eq. 25 (see step 4 of the class docstring)."""
@@ -846,14 +902,7 @@ class TactileTwoFingerExpert(ExpertBase):
     def _step_gq(
         self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, c: np.ndarray, beta: np.ndarray
     ) -> tuple[np.ndarray, float]:
-        h = 1e-4
-        grad = np.zeros((2, 4))
-        for j in range(4):
-            dq = np.zeros(4)
-            dq[j] = h
-            cp, np_ = self.planar.contacts(q + dq, s, comp)
-            cm, nm = self.planar.contacts(q - dq, s, comp)
-            grad[:, j] = (contact_angles(cp, np_) - contact_angles(cm, nm)) / (2 * h)
+        grad = self._beta_jacobian(q, s, comp)
         step = np.zeros(4)
         for i in range(2):
             g = float(np.linalg.norm(grad[i]))
