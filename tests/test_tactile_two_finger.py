@@ -156,6 +156,27 @@ def test_expert_rotates_an_unknown_object_to_the_setpoint():
         assert key in dg
 
 
+def test_a_grasp_past_the_friction_limit_recovers_by_grasp_quality_steps_then_turns():
+    """Env seed 26 (a toothed object) starts with beta ~ (31, 16) deg, past the friction stop's limit: every
+    ``oe`` move is refused, and the recovery (a pure ``gq`` step, allowed to start outside the limit when
+    it lowers |beta|) restarts the run's no-improvement clock; the object then reaches -10 deg."""
+    env = gym.make("dexgym/TactileRotate-v0")
+    obs, info = env.reset(seed=26, options={"gamma_d_deg": -10.0})
+    assert np.degrees(np.abs(info["beta"])).max() > 30.0
+    expert = make_expert("tactile_two_finger", env)
+    expert.reset(26)
+    blends = []
+    for _ in range(200):
+        obs, _, term, trunc, info = env.step(expert.act(obs, info))
+        blends.append(expert.diagnostics.get("friction_blend"))
+        assert not term
+        if expert.diagnostics["run_over"] or trunc:
+            break
+    assert 1.0 in blends  # recovered by a pure gq step
+    assert expert.diagnostics["stop_reason"] == "optimal" and info["is_success"]
+    assert abs(info["gamma"] + 10 * DEG) < 0.5 * DEG
+
+
 def test_paper_friction_stop_fires_before_slip_on_a_flat_faced_object():
     env = gym.make("dexgym/TactileRotate-v0", object=generate_object(1, "rounded_box"))
     obs, info = env.reset(seed=1, options={"gamma_d_deg": 15.0})

@@ -142,7 +142,9 @@ class TactileTwoFingerExpert(ExpertBase):
        (``allow_recovery``, on with the estimate). Before stopping on friction an ``oe`` or ``hc`` run
        tries its step blended with the ``gq`` step (``friction_blends``, eq. 25 again: turning the object
        while lowering |beta_i|), taking the first blend that stays inside and still advances its own
-       index (a pure ``gq`` step, the paper's examples 1-4 order, need only stay inside).
+       index (a pure ``gq`` step, the paper's examples 1-4 order, need only stay inside; it is judged as a
+       recovery, so it may start past the limit if it lowers |beta_i|, and it restarts the no-improvement
+       clock and the run's best from the recovered grasp: a detour, not a failure to improve).
        ``workspace`` -- the targets are unreachable or outside the joint limits, a contact centroid is
        within ``edge_margin_m`` of a pad end (off the pad the contact is not where the virtual link puts
        it), or the contacts' midpoint has travelled ``max_travel_m`` from the blind grasp (the
@@ -621,6 +623,10 @@ class TactileTwoFingerExpert(ExpertBase):
                 self._remember(beta, reading)
                 return
             q_next = avoided
+            if diag["friction_blend"] > 0.8:
+                # a recovery (the margin restored by a ``gq`` step) is a detour, not a failure to improve:
+                # the no-improvement clock and the best configuration start again from the recovered grasp
+                self.best, self.best_q, self.since_best = math.inf, None, 0
         self._remember(beta, reading)
         self._q_cmd = q_next
         self.run_k += 1
@@ -819,7 +825,8 @@ class TactileTwoFingerExpert(ExpertBase):
             trial = (1.0 - w) * dq + w * dq_gq
             scratch: dict[str, Any] = {}
             moved = self._move(q, s, comp, d_k, forces, saturated, trial, scratch)
-            if moved is None or self._friction_violated(beta, moved[1], reading, scratch):
+            # a blend that is mostly ``gq`` is a recovery move, judged as the run's own ``gq`` steps are
+            if moved is None or self._friction_violated(beta, moved[1], reading, scratch, recovering=w > 0.8):
                 continue
             if w < 1.0 and not self._advances(q, s, comp, moved[0]):
                 continue  # a pure ``gq`` step (w = 1) only restores the margin: the run goes on after it
