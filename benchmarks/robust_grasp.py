@@ -275,6 +275,10 @@ def hold_row(obj: str, grasp: str, expert: str, episodes: int, seed: int) -> dic
     }
 
 
+def _hold_key(row: dict) -> tuple[str, str, str]:
+    return row["object"], row["start"], row["expert"]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("which", nargs="*", help="synthesis, robustness and/or hold (default all)")
@@ -284,7 +288,17 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=200, help="HoldForce-v0 episodes per row")
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    configs = [f"{g}+{e}" for g, e in HOLD_CONFIGS]
+    parser.add_argument(
+        "--configs",
+        nargs="+",
+        default=configs,
+        help=f"the hold part's rows, start+expert (default all: {' '.join(configs)}); rows not redone are kept",
+    )
     args = parser.parse_args()
+    bad_configs = sorted(set(args.configs) - set(configs))
+    if bad_configs:
+        parser.error(f"unknown --configs {bad_configs}; expected some of {configs}")
     which = args.which or ["synthesis", "robustness", "hold"]
     bad = set(which) - {"synthesis", "robustness", "hold"}
     if bad:
@@ -311,7 +325,8 @@ def main() -> None:
         print(format_table(rob, list(rob[0])))
         payload["robustness"] = rob
     if "hold" in which:
-        jobs = [(o, g, e, args.episodes, args.seed) for o in args.objects for g, e in HOLD_CONFIGS]
+        chosen = [(g, e) for g, e in HOLD_CONFIGS if f"{g}+{e}" in args.configs]
+        jobs = [(o, g, e, args.episodes, args.seed) for o in args.objects for g, e in chosen]
         with ProcessPoolExecutor(args.workers) as pool:
             hold = list(pool.map(hold_row, *zip(*jobs, strict=True)))
         print(format_table(hold, list(hold[0])))
@@ -323,6 +338,9 @@ def main() -> None:
         if isinstance(previous.get("args"), dict) and "which" not in previous["args"]:
             args_by_part = previous["args"]
         payload["args"] = args_by_part | payload["args"]
+        if "hold" in payload and previous.get("hold"):  # keep the hold rows (object, start, expert) not redone
+            redone = {_hold_key(r) for r in payload["hold"]}
+            payload["hold"] = [r for r in previous["hold"] if _hold_key(r) not in redone] + payload["hold"]
         payload = {k: v for k, v in previous.items() if k not in ("machine", "args")} | payload
     print(f"wrote {write_json('robust_grasp', payload)}")
 
