@@ -772,7 +772,8 @@ class TactileTwoFingerExpert(ExpertBase):
         (``allow_recovery``) when beta is predicted to shrink and the contact is not already at its cone.
         """
         alpha = math.atan(self.friction_limit)
-        if self.mu_assumed is None and reading is not None and self.mu_estimate is not None:
+        beyond = self._past_limit(beta, reading)
+        if self._measures_force_angles(reading):
             psi = force_angles(reading[0], reading[1])
             nxt = predicted_force_angles(psi, beta, beta_next)
             prev = self._beta_prev if self._beta_prev is not None else beta
@@ -781,11 +782,9 @@ class TactileTwoFingerExpert(ExpertBase):
             # (contacts rolling, the weight's share shifting as the object turns)
             margin = np.maximum(np.maximum(np.abs(beta - prev), np.abs(psi - psi_prev)) - np.abs(beta_next - beta), 0.0)
             at_cone = np.abs(psi) >= math.atan(self.mu_estimate) - 0.5 * DEG
-            beyond = np.abs(psi) >= alpha
         else:  # the paper's two-force model: the contact forces lie on the line C_1 C_2
             nxt = beta_next
             margin, at_cone = np.zeros(2), np.zeros(2, dtype=bool)
-            beyond = np.abs(beta) >= alpha
         diag["psi_next"] = nxt.copy()
         outside = np.abs(nxt) + margin >= alpha
         if self.allow_recovery and recovering:  # a grasp-quality move back towards the cone's axis
@@ -793,6 +792,15 @@ class TactileTwoFingerExpert(ExpertBase):
         elif self.mu_assumed is None:
             outside |= beyond  # already past the limit: only a recovery may move
         return bool(outside.any())
+
+    def _measures_force_angles(self, reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> bool:
+        """Whether the friction stop uses the measured force angles (the estimate) or beta (the paper)."""
+        return self.mu_assumed is None and reading is not None and self.mu_estimate is not None
+
+    def _past_limit(self, beta: np.ndarray, reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> np.ndarray:
+        """(2,) bool: contacts already at or past the friction stop's limit (force angle, or beta for the paper)."""
+        angle = force_angles(reading[0], reading[1]) if self._measures_force_angles(reading) else beta
+        return np.abs(angle) >= math.atan(self.friction_limit)
 
     def _avoid_friction(
         self,
@@ -821,12 +829,14 @@ class TactileTwoFingerExpert(ExpertBase):
             return None
         out = self._step_gq(q, s, comp, c, beta)
         dq_gq = out[0]
+        past_limit = bool(self._past_limit(beta, reading).any())
         for w in self.friction_blends:
             trial = (1.0 - w) * dq + w * dq_gq
             scratch: dict[str, Any] = {}
             moved = self._move(q, s, comp, d_k, forces, saturated, trial, scratch)
-            # a blend that is mostly ``gq`` is a recovery move, judged as the run's own ``gq`` steps are
-            if moved is None or self._friction_violated(beta, moved[1], reading, scratch, recovering=w > 0.8):
+            # from past the limit, a blend that is mostly ``gq`` is a recovery move (as the run's own gq steps)
+            recovering = w > 0.8 and past_limit
+            if moved is None or self._friction_violated(beta, moved[1], reading, scratch, recovering=recovering):
                 continue
             if w < 1.0 and not self._advances(q, s, comp, moved[0]):
                 continue  # a pure ``gq`` step (w = 1) only restores the margin: the run goes on after it
