@@ -348,6 +348,7 @@ class TactileTwoFingerExpert(ExpertBase):
         self._returning = False
         self._beta_prev: np.ndarray | None = None
         self._psi_prev: np.ndarray | None = None
+        self._at_start = True  # no move of the run yet but recoveries: a start past the limit may recover
 
     # ------------------------------------------------------------------ perception
     def _parse_obs(self, obs: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -623,10 +624,13 @@ class TactileTwoFingerExpert(ExpertBase):
                 self._remember(beta, reading)
                 return
             q_next = avoided
+            self._at_start &= diag["friction_blend"] > 0.8
             if diag["friction_blend"] > 0.8:
                 # a recovery (the margin restored by a ``gq`` step) is a detour, not a failure to improve:
                 # the no-improvement clock and the best configuration start again from the recovered grasp
                 self.best, self.best_q, self.since_best = math.inf, None, 0
+        else:
+            self._at_start = False
         self._remember(beta, reading)
         self._q_cmd = q_next
         self.run_k += 1
@@ -834,8 +838,9 @@ class TactileTwoFingerExpert(ExpertBase):
             trial = (1.0 - w) * dq + w * dq_gq
             scratch: dict[str, Any] = {}
             moved = self._move(q, s, comp, d_k, forces, saturated, trial, scratch)
-            # from past the limit, a blend that is mostly ``gq`` is a recovery move (as the run's own gq steps)
-            recovering = w > 0.8 and past_limit
+            # from a start past the limit, a mostly-``gq`` blend is a recovery move (as the run's own gq steps);
+            # later in a run a contact past the limit stops it: the estimate is a lower bound (slip seen there)
+            recovering = w > 0.8 and past_limit and self._at_start
             if moved is None or self._friction_violated(beta, moved[1], reading, scratch, recovering=recovering):
                 continue
             if w < 1.0 and not self._advances(q, s, comp, moved[0]):
