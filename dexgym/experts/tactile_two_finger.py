@@ -142,9 +142,11 @@ class TactileTwoFingerExpert(ExpertBase):
        (``allow_recovery``, on with the estimate). Before stopping on friction an ``oe`` or ``hc`` run
        tries its step blended with the ``gq`` step (``friction_blends``, eq. 25 again: turning the object
        while lowering |beta_i|), taking the first blend that stays inside and still advances its own
-       index (a pure ``gq`` step, the paper's examples 1-4 order, need only stay inside; it is judged as a
-       recovery, so it may start past the limit if it lowers |beta_i|, and it restarts the no-improvement
-       clock and the run's best from the recovered grasp: a detour, not a failure to improve).
+       index (a pure ``gq`` step, the paper's examples 1-4 order, need only stay inside; from a start past
+       the limit -- before any other move of the run -- it may begin outside if it lowers |beta_i|, later a
+       contact past the limit stops the run, since the estimate is a lower bound; a pure ``gq`` step
+       restarts the no-improvement clock and the run's best from the recovered grasp: a detour, not a
+       failure to improve).
        ``workspace`` -- the targets are unreachable or outside the joint limits, a contact centroid is
        within ``edge_margin_m`` of a pad end (off the pad the contact is not where the virtual link puts
        it), or the contacts' midpoint has travelled ``max_travel_m`` from the blind grasp (the
