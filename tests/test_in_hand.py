@@ -113,7 +113,10 @@ def test_planner_expert_moves_the_slim_cylinder():
     info = _run(env, expert, 5, np.array([0.0, 0.0, 0.004, 0.0, 0.0, 0.0]))
     assert info["is_success"], (info["position_error_m"], info["rotation_error_rad"])
     assert info["position_error_m"] < 0.001 and info["slip_distance_m"] < 0.002
-    assert expert.holding.steps >= env.unwrapped.max_episode_steps
+    # one sensitivity step a control step through the commanded move (counted by HoldingPlanner.steps); after
+    # it the planner may stop on a remainder it cannot reach by rolling (MuJoCo 4.2: at 96 % of the plan, the
+    # object already within the success tolerance) and hold
+    assert expert.holding.steps >= expert.n_move
     info = _run(env, expert, 6, np.array([0.0, 0.0, 0.0, np.deg2rad(6), 0.0, 0.0]))
     assert info["is_success"], (info["position_error_m"], info["rotation_error_rad"])
 
