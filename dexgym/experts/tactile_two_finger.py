@@ -115,11 +115,10 @@ class TactileTwoFingerExpert(ExpertBase):
        d beta_i / dQ with the contacts fixed on the pads); the quadratic is minimised with d_k kept to
        first order and the step bounded to 1 deg: a descent of I_cq wherever the grasp is not
        stationary, which moves towards Q0 along the grasps as good as the current one once the contact
-       angles are small (the benchmark `benchmarks/tactile_two_finger.py` compares it with ``"sensitivity"``
-       on the same objects). ``"sensitivity"``
-       scales each w_j by the rate ``-grad I_j . dQ_j / |dQ_j|`` at which its own step lowers its index,
-       renormalised to sum 1 (eq. 25's condition): still a sum of directions, blind to what each step
-       does to the other index. With one strategy all three are the paper's.
+       angles are small (`benchmarks/tactile_two_finger.py` compares it with ``"sensitivity"`` on the same
+       objects). ``"sensitivity"`` scales each w_j by the rate ``-grad I_j . dQ_j / |dQ_j|`` at which its
+       own step lowers its index, renormalised to sum 1 (eq. 25's condition): still a sum of directions,
+       blind to what each step does to the other index. With one strategy all three are the paper's.
        With ``tangent_steps`` the ``hc`` step loses its component that changes d_k (with the contacts
        fixed on the pads) and keeps its length: eq. 5 would cancel that component (the object's width
        forbids Q0's open fingers), leaving a fraction of a degree per iteration. Then ``C*_i = FK(Q*)``.
