@@ -41,8 +41,10 @@ except ImportError:  # pragma: no cover
 
 
 def _paired_timing(env: gym.Env, policy, steps: int, seed: int, on_reset=None) -> dict[str, float]:
-    """Time env.step over a run, then a bare mj_step from every state the run passed through.
+    """Time env.step over a run, and a bare mj_step from every state the run passed through.
 
+    The bare steps of an episode are timed when it ends, before the reset that may change the model (a
+    rescaled mass, a new two-finger object): each state is stepped on its own episode's model.
     ``on_reset(seed)`` is called after every reset (an expert's own reset); resets are not timed."""
     u = env.unwrapped
     model, data = u.model, u.data
@@ -60,6 +62,20 @@ def _paired_timing(env: gym.Env, policy, steps: int, seed: int, on_reset=None) -
     t_env = 0.0
     contacts = 0
     pc = time.perf_counter
+    scratch = mujoco.MjData(model)
+    t_bare = 0.0
+    first = 0  # the first state of the current episode
+
+    def bare_steps(upto: int) -> float:
+        """Time the bare steps from states ``first..upto-1`` on the model as it is now."""
+        total = 0.0
+        for k in range(first, upto):
+            mujoco.mj_setState(model, scratch, states[k], spec)
+            t0 = pc()
+            mujoco.mj_step(model, scratch, nstep=frame_skip)
+            total += pc() - t0
+        return total
+
     for n in range(steps):
         action = policy(obs, info)
         mujoco.mj_getState(model, data, states[n], spec)
@@ -70,17 +86,13 @@ def _paired_timing(env: gym.Env, policy, steps: int, seed: int, on_reset=None) -
         states[n, ctrl_adr : ctrl_adr + model.nu] = data.ctrl
         contacts += data.ncon
         if term or trunc:
+            t_bare += bare_steps(n + 1)
+            first = n + 1
             episode += 1
             obs, info = env.reset(seed=seed + episode)
             if on_reset is not None:
                 on_reset(seed + episode)
-    scratch = mujoco.MjData(model)
-    t_bare = 0.0
-    for n in range(steps):
-        mujoco.mj_setState(model, scratch, states[n], spec)
-        t0 = pc()
-        mujoco.mj_step(model, scratch, nstep=frame_skip)
-        t_bare += pc() - t0
+    t_bare += bare_steps(steps)
     return {
         "env_step_us": 1e6 * t_env / steps,
         "bare_mj_step_us": 1e6 * t_bare / (steps * frame_skip),
