@@ -66,10 +66,10 @@ def _paired_timing(env: gym.Env, policy, steps: int, seed: int, on_reset=None) -
     t_bare = 0.0
     first = 0  # the first state of the current episode
 
-    def bare_steps(upto: int) -> float:
-        """Time the bare steps from states ``first..upto-1`` on the model as it is now."""
+    def bare_steps(start: int, stop: int) -> float:
+        """Time the bare steps from states ``start..stop-1`` on the model as it is now."""
         total = 0.0
-        for k in range(first, upto):
+        for k in range(start, stop):
             mujoco.mj_setState(model, scratch, states[k], spec)
             t0 = pc()
             mujoco.mj_step(model, scratch, nstep=frame_skip)
@@ -86,13 +86,13 @@ def _paired_timing(env: gym.Env, policy, steps: int, seed: int, on_reset=None) -
         states[n, ctrl_adr : ctrl_adr + model.nu] = data.ctrl
         contacts += data.ncon
         if term or trunc:
-            t_bare += bare_steps(n + 1)
+            t_bare += bare_steps(first, n + 1)
             first = n + 1
             episode += 1
             obs, info = env.reset(seed=seed + episode)
             if on_reset is not None:
                 on_reset(seed + episode)
-    t_bare += bare_steps(steps)
+    t_bare += bare_steps(first, steps)
     return {
         "env_step_us": 1e6 * t_env / steps,
         "bare_mj_step_us": 1e6 * t_bare / (steps * frame_skip),

@@ -65,10 +65,8 @@ EXPERTS: dict[str, dict[str, Any]] = {
     "paper, true mu": {"mu_assumed": 0.8, **_PAPER},
     "rate-weighted sum": {"combination": "sensitivity"},
 }
-#: the tasks each expert runs on the random objects: a combination acts only where two strategies combine
-#: (the default expert's descent of I_cq against the earlier rate-weighted sum of eq. 25's steps)
+#: the experts that run Rotate on the random objects (a combination acts only where two strategies combine)
 ROTATE_EXPERTS = ("expert", "paper", "paper, true mu")
-REGRASP_EXPERT_GOALS = {"expert": "all", "paper": "all", "rate-weighted sum": ("hc+gq (0.5, 0.5)",)}
 
 
 def record(env: gym.Env, expert: Any, obs: Any, info: dict, max_steps: int, log: list) -> tuple[Any, dict, bool]:
@@ -259,6 +257,13 @@ def _regrasp_run(seed: int, weights: tuple[float, float], kwargs: dict) -> dict[
 
 
 REGRASP_GOALS = {"hc+gq (0.5, 0.5)": (0.5, 0.5), "hc (1, 0)": (1.0, 0.0), "gq (0, 1)": (0.0, 1.0)}
+#: the Regrasp goals each expert runs: the earlier rate-weighted sum of eq. 25's steps only where it differs
+#: from the default expert's descent of I_cq (the combined goal)
+REGRASP_EXPERT_GOALS = {
+    "expert": tuple(REGRASP_GOALS),
+    "paper": tuple(REGRASP_GOALS),
+    "rate-weighted sum": ("hc+gq (0.5, 0.5)",),
+}
 
 
 def random_objects(n: int, experts: list[str], after_object: Callable[[dict], None] | None = None) -> dict[str, Any]:
@@ -268,11 +273,7 @@ def random_objects(n: int, experts: list[str], after_object: Callable[[dict], No
     stopped early keeps every finished object.
     """
     rotate_experts = [e for e in experts if e in ROTATE_EXPERTS]
-    regrasp_goals = {
-        e: [g for g in REGRASP_GOALS if REGRASP_EXPERT_GOALS[e] == "all" or g in REGRASP_EXPERT_GOALS[e]]
-        for e in experts
-        if e in REGRASP_EXPERT_GOALS
-    }
+    regrasp_goals = {e: REGRASP_EXPERT_GOALS[e] for e in experts if e in REGRASP_EXPERT_GOALS}
     out: dict[str, Any] = {
         "rotate": {name: [] for name in rotate_experts},
         "regrasp": {name: {goal: [] for goal in goals} for name, goals in regrasp_goals.items()},

@@ -28,6 +28,8 @@ from dexgym.sdh2.scene import PAD_STIFFNESS_N_PER_M
 STRATEGIES = ("hc", "gq", "oe")
 STOP_REASONS = ("optimal", "no_improvement", "friction", "workspace")
 COMBINATIONS = ("descent", "sensitivity", "paper")
+#: a move whose ``gq`` weight exceeds this is a grasp-quality recovery (step 6 of the expert's docstring)
+RECOVERY_GQ_WEIGHT = 0.8
 #: seed 004's assumed friction coefficient (section 4.2), used when the pads give no tangential reading
 PAPER_MU = 0.4
 
@@ -593,22 +595,23 @@ class TactileTwoFingerExpert(ExpertBase):
             self._stop("workspace")
             diag["travel_limit"] = True
             return
-        # Virtual configuration Q* (eqs. 7-10, 14-15, 19-23, 25).
-        steps, rates = {}, {}
-        for name in self.strategy:
-            out = getattr(self, f"_step_{name}")(q, s, comp, c, beta)
-            if out is None:
-                self._stop("workspace")
-                return
-            steps[name], rates[name] = out
-        if self.tangent_steps:
-            grad_d = self._distance_gradient(q, s, comp)
-            for name in steps.keys() & {"hc"}:
-                steps[name] = self._along_grasp(steps[name], grad_d)
+        # Virtual configuration Q* (eqs. 7-10, 14-15, 19-23, 25; the descent of eq. 24 for hc + gq).
+        steps: dict[str, np.ndarray] = {}
         if self._descends():
             weights = dict(self.strategy)  # eq. 24's weights, on the indices themselves
             dq = self._descent_step(q, s, comp, beta, self._distance_gradient(q, s, comp))
         else:
+            rates = {}
+            for name in self.strategy:
+                out = getattr(self, f"_step_{name}")(q, s, comp, c, beta)
+                if out is None:
+                    self._stop("workspace")
+                    return
+                steps[name], rates[name] = out
+            if self.tangent_steps:
+                grad_d = self._distance_gradient(q, s, comp)
+                for name in steps.keys() & {"hc"}:
+                    steps[name] = self._along_grasp(steps[name], grad_d)
             weights = self._combine(rates)
             dq = sum((weights[j] * steps[j] for j in steps), np.zeros(4))
         self.weights = dict(weights)
@@ -618,15 +621,16 @@ class TactileTwoFingerExpert(ExpertBase):
             return
         q_next, beta_next = moved
         # Friction stop: the grasp expected at the targets must stay inside the friction cones.
-        if self._friction_violated(beta, beta_next, reading, diag, weights.get("gq", 0.0) > 0.8):
+        if self._friction_violated(beta, beta_next, reading, diag, weights.get("gq", 0.0) > RECOVERY_GQ_WEIGHT):
             avoided = self._avoid_friction(q, s, comp, d_k, c, beta, forces, saturated, dq, steps, reading, diag)
             if avoided is None:
                 self._stop("friction")
                 self._remember(beta, reading)
                 return
             q_next = avoided
-            self._at_start &= diag["friction_blend"] > 0.8
-            if diag["friction_blend"] > 0.8:
+            recovered = diag["friction_blend"] > RECOVERY_GQ_WEIGHT
+            self._at_start &= recovered
+            if recovered:
                 # a recovery (the margin restored by a ``gq`` step) is a detour, not a failure to improve:
                 # the no-improvement clock and the best configuration start again from the recovered grasp
                 self.best, self.best_q, self.since_best = math.inf, None, 0
@@ -841,7 +845,7 @@ class TactileTwoFingerExpert(ExpertBase):
             moved = self._move(q, s, comp, d_k, forces, saturated, trial, scratch)
             # from a start past the limit, a mostly-``gq`` blend is a recovery move (as the run's own gq steps);
             # later in a run a contact past the limit stops it: the estimate is a lower bound (slip seen there)
-            recovering = w > 0.8 and past_limit and self._at_start
+            recovering = w > RECOVERY_GQ_WEIGHT and past_limit and self._at_start
             if moved is None or self._friction_violated(beta, moved[1], reading, scratch, recovering=recovering):
                 continue
             if w < 1.0 and not self._advances(q, s, comp, moved[0]):
