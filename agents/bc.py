@@ -4,8 +4,12 @@ Inputs: ``observation.state`` and ``observation.environment_state`` (one vector)
 dimension with the training frames' mean/std, and optionally the taxels of every
 ``observation.tactile.<finger>`` (the (fingers, rows, cols) grid, flattened) divided by one scale
 (a single robust scale -- the 99th percentile of the training readings -- keeps the taxels
-comparable and silent taxels at zero). Output: the normalised action in [-1, 1] (tanh head), trained
-with mean squared error against the dataset's ``action`` -- the expert's own action (with
+comparable and silent taxels at zero). Output: the normalised action in [-1, 1], from a tanh head
+(``model.action_head: tanh``) or from a linear head on the labels standardised by their training
+mean/std and clipped (``mean_std``, LeRobot's MEAN_STD action normalisation: an expert whose actions
+move in a sliver of the range -- in-hand set-points, velocity commands -- is learnt to a fraction of
+its own spread, not of the range), trained with mean squared error against the dataset's ``action``
+-- the expert's own action (with
 DART-collected data, ``--action-noise``, the states follow the noisy executed actions, ``sim.action``,
 while the label stays the expert's).
 
@@ -31,7 +35,7 @@ from agents.config import BcConfig, BcModelConfig
 from dexgym.data.features import OBS_ENV_STATE, OBS_STATE, TACTILE_KEY, DatasetLayout
 from dexgym.data.recorder import VIDEO_BACKEND, read_metadata
 
-CHECKPOINT_FORMATS = ("dexgym-bc-v1", "dexgym-bc-v2")
+CHECKPOINT_FORMATS = ("dexgym-bc-v1", "dexgym-bc-v2", "dexgym-bc-v3")
 
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 
@@ -48,8 +52,19 @@ class MlpPolicyNet(nn.Module):
         state_mean: np.ndarray,
         state_std: np.ndarray,
         tactile_scale: float,
+        action_mean: np.ndarray | None = None,
+        action_std: np.ndarray | None = None,
     ) -> None:
         super().__init__()
+        self.action_head, self.action_reference = cfg.action_head, cfg.action_reference
+        # "mean_std": the net's last layer is linear on the standardised action, z = (a - mean) / std
+        self.register_buffer(
+            "action_mean", torch.as_tensor(np.zeros(n_action) if action_mean is None else action_mean, dtype=torch.float32)
+        )
+        self.register_buffer(
+            "action_std",
+            torch.as_tensor(np.ones(n_action) if action_std is None else np.maximum(action_std, 1e-6), dtype=torch.float32),
+        )
         # With use_prev_action the last n_action entries of ``state`` are the previous action
         # (already in [-1, 1]; its normalisation is the identity).
         if cfg.use_prev_action:
@@ -67,14 +82,32 @@ class MlpPolicyNet(nn.Module):
             if cfg.dropout > 0:
                 layers.append(nn.Dropout(cfg.dropout))
             width = h
-        layers += [nn.Linear(width, n_action), nn.Tanh()]
+        layers.append(nn.Linear(width, n_action))
+        if self.action_head == "tanh":
+            layers.append(nn.Tanh())
         self.net = nn.Sequential(*layers)
 
-    def forward(self, state: torch.Tensor, tactile: torch.Tensor | None = None) -> torch.Tensor:
+    def head(self, state: torch.Tensor, tactile: torch.Tensor | None = None) -> torch.Tensor:
+        """The net's output: the normalised action (``tanh``) or the standardised one (``mean_std``)."""
         x = (state - self.state_mean) / self.state_std
         if self.n_tactile:
             x = torch.cat([x, tactile.reshape(tactile.shape[0], -1) / self.tactile_scale], dim=-1)
         return self.net(x)
+
+    def standardise(self, action: torch.Tensor) -> torch.Tensor:
+        """The training target of :meth:`head` for normalised actions ``action``."""
+        if self.action_head == "tanh":
+            return action
+        return (action - self.action_mean) / self.action_std
+
+    def forward(self, state: torch.Tensor, tactile: torch.Tensor | None = None) -> torch.Tensor:
+        """The label's prediction: the normalised action in [-1, 1] (or its lead over the posture action)."""
+        z = self.head(state, tactile)
+        if self.action_head == "tanh":
+            return z
+        # a posture-relative label is the difference of two actions in [-1, 1]
+        bound = 1.0 if self.action_reference == "absolute" else 2.0
+        return torch.clamp(self.action_mean + self.action_std * z, -bound, bound)
 
 
 def load_frames(root: str | Path | list[str | Path], only_success: bool) -> dict[str, Any]:
@@ -177,6 +210,30 @@ def previous_actions(action: np.ndarray, episode_index: np.ndarray) -> np.ndarra
     return prev
 
 
+def posture_reference(cfg: BcConfig, data: dict[str, Any]) -> dict[str, list] | None:
+    """With ``model.action_reference: joint_pos``: the dataset env's :meth:`posture_action_map` as plain lists
+    (``matrix``, ``offset``: the action commanding the observed joint angles); None otherwise."""
+    if cfg.model.action_reference == "absolute":
+        return None
+    import gymnasium as gym
+
+    import dexgym  # noqa: F401  (registers the ids)
+
+    meta = data["meta"]
+    env = gym.make(meta["env_id"], **{**meta["env_kwargs"], **cfg.env})
+    try:
+        matrix, offset = env.unwrapped.posture_action_map()
+    finally:
+        env.close()
+    return {"matrix": matrix.tolist(), "offset": offset.tolist()}
+
+
+def _reference_actions(reference: dict[str, list], obs: dict[str, np.ndarray]) -> np.ndarray:
+    """The posture actions of a batch of observations (N, n_action), float32."""
+    q = np.asarray(obs["joint_pos"], dtype=np.float64).reshape(len(obs["joint_pos"]), -1)
+    return (q @ np.asarray(reference["matrix"]).T + np.asarray(reference["offset"])).astype(np.float32)
+
+
 def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> dict[str, Any]:
     """Train a BC policy from ``cfg``; returns the metrics (also written beside the checkpoint)."""
     out = Path(output_dir or cfg.training.output_dir)
@@ -194,10 +251,11 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
     ep_idx = data["episode_index"].ravel()
     val_mask = np.isin(ep_idx, list(val_eps))
     state = data["policy_input"]
-    action = data["label"]
+    reference = posture_reference(cfg, data)
+    action = data["label"] if reference is None else data["label"] - _reference_actions(reference, data["obs"])
     n_state = state.shape[1]
     if cfg.model.use_prev_action:
-        state = np.concatenate([state, previous_actions(action, ep_idx)], axis=1)
+        state = np.concatenate([state, previous_actions(data["label"], ep_idx)], axis=1)
     use_tactile = cfg.model.use_tactile and "observation.tactile" in data
     tactile = data["observation.tactile"] if use_tactile else np.zeros((len(state), 0), np.float32)
     n_tactile = int(np.prod(tactile.shape[1:])) if use_tactile else 0
@@ -212,6 +270,8 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
         np.asarray(stats["mean"]),
         np.asarray(stats["std"]),
         tactile_scale,
+        action[~val_mask].mean(axis=0) if (~val_mask).any() else None,
+        action[~val_mask].std(axis=0) if (~val_mask).any() else None,
     ).to(cfg.training.device)
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.training.lr, weight_decay=cfg.training.weight_decay)
     dev = cfg.training.device
@@ -222,6 +282,7 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
 
     s_tr, t_tr, a_tr = tensors(~val_mask)
     s_va, t_va, a_va = tensors(val_mask)
+    z_tr = net.standardise(a_tr)  # the head's target (the label itself with the tanh head)
     n = len(s_tr)
     history = []
     t0 = time.time()
@@ -231,7 +292,7 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
         total = 0.0
         for i in range(0, n, cfg.training.batch_size):
             b = perm[i : i + cfg.training.batch_size]
-            loss = nn.functional.mse_loss(net(s_tr[b], t_tr[b]), a_tr[b])
+            loss = nn.functional.mse_loss(net.head(s_tr[b], t_tr[b]), z_tr[b])
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -239,12 +300,13 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
         net.eval()
         with torch.no_grad():
             val = float(nn.functional.mse_loss(net(s_va, t_va), a_va)) if len(s_va) else float("nan")
+        # train_mse in the head's units (standardised with ``mean_std``), val_mse in normalised action units
         history.append({"epoch": epoch + 1, "train_mse": total / n, "val_mse": val})
         if (epoch + 1) % max(1, cfg.training.epochs // 10) == 0 or epoch == 0:
             log(f"epoch {epoch + 1:4d}/{cfg.training.epochs}  train mse {total / n:.5f}  val mse {val:.5f}")
     meta = data["meta"]
     checkpoint = {
-        "format": "dexgym-bc-v2",
+        "format": "dexgym-bc-v3",
         "state_dict": net.state_dict(),
         "model": asdict(cfg.model),
         "n_state": int(n_state),
@@ -256,6 +318,7 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
         "env_kwargs": {**meta["env_kwargs"], **cfg.env},
         "dataset": cfg.dataset if isinstance(cfg.dataset, str) else [str(d) for d in cfg.dataset],
         "expert": meta["policy"],
+        "action_reference": reference,
     }
     torch.save(checkpoint, out / "policy.pt")
     metrics = {
@@ -285,7 +348,11 @@ class BCPolicy:
             np.ones(checkpoint["n_state"]),
             checkpoint["tactile_scale"],
         )
-        self.net.load_state_dict(checkpoint["state_dict"])
+        state_dict = dict(checkpoint["state_dict"])
+        # dexgym-bc-v2 checkpoints predate the action head's statistics (a tanh head ignores them)
+        state_dict.setdefault("action_mean", torch.zeros(checkpoint["n_action"]))
+        state_dict.setdefault("action_std", torch.ones(checkpoint["n_action"]))
+        self.net.load_state_dict(state_dict)
         self.net.eval()
         self.use_prev_action = cfg.use_prev_action
         self.n_action = int(checkpoint["n_action"])
@@ -293,6 +360,9 @@ class BCPolicy:
         self.env_id = checkpoint["env_id"]
         self.env_kwargs = checkpoint["env_kwargs"]
         self.name = f"bc({checkpoint.get('expert', '?')})"
+        reference = checkpoint.get("action_reference")
+        self._ref_matrix = None if reference is None else np.asarray(reference["matrix"], dtype=np.float64)
+        self._ref_offset = None if reference is None else np.asarray(reference["offset"], dtype=np.float64)
 
     def _features(
         self, obs: dict[str, np.ndarray], prev_action: np.ndarray | None = None
@@ -313,6 +383,9 @@ class BCPolicy:
         with torch.no_grad():
             s, t = self._features(observation, prev)
             action = self.net(s, t)[0].numpy()
+        if self._ref_matrix is not None:  # the net predicts the lead over the observed posture
+            q = np.ravel(observation["joint_pos"])
+            action = np.clip(self._ref_matrix @ q + self._ref_offset + action, -1.0, 1.0).astype(np.float32)
         return action, (action if self.use_prev_action else state)
 
 

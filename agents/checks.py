@@ -195,6 +195,12 @@ def check_before_training(cfg: Sb3Config | BcConfig | ForceNetConfig, source: st
                         "on together must share the env and its observation layout"
                     )
         check_env(metas[0]["env_id"], {**metas[0]["env_kwargs"], **cfg.env}, "env", source)
+        control = {**metas[0]["env_kwargs"], **cfg.env}.get("control", "position")
+        if cfg.model.action_reference == "joint_pos" and control != "position":
+            raise ConfigError(
+                f"{source}: key 'model.action_reference' = 'joint_pos' needs position control; the dataset's env "
+                f"runs control={control!r} (use action_reference: absolute)"
+            )
         n_eps = sum(1 for m in metas for e in m["episodes"] if e["success"] or not cfg.training.only_success)
         which = "successful episodes" if cfg.training.only_success else "episodes"
         if n_eps < 1:

@@ -73,6 +73,10 @@ class Sb3Config:
     description: str = ""  # free text for humans
 
 
+ACTION_HEADS = ("tanh", "mean_std")
+ACTION_REFERENCES = ("absolute", "joint_pos")
+
+
 @dataclass
 class BcModelConfig:
     hidden: list[int] = field(default_factory=lambda: [256, 256])  # hidden layer widths of the MLP
@@ -80,6 +84,14 @@ class BcModelConfig:
     use_tactile: bool = True  # feed observation.tactile (flattened) as well as observation.state
     dropout: float = 0.0  # dropout probability between hidden layers
     use_prev_action: bool = False  # also feed the policy's previous action (zeros at an episode's start)
+    # the action head: "tanh" (the normalised action in [-1, 1] directly) or "mean_std" (a linear head on the
+    # labels standardised by their training mean/std, clipped to [-1, 1]; for experts whose actions span a sliver
+    # of the range, e.g. in-hand set-points or velocity commands, where tanh's errors are the size of the signal)
+    action_head: str = "tanh"
+    # what the head predicts: "absolute" (the action) or "joint_pos" (the action minus the one whose servo targets
+    # are the observed joint angles, env.posture_action_map(): the set-point's lead over the posture, which is
+    # what moves and squeezes; position control only)
+    action_reference: str = "absolute"
 
 
 @dataclass
@@ -295,6 +307,15 @@ def validate_semantics(cfg: Any, source: str) -> None:
         if cfg.model.activation not in ("relu", "tanh", "elu"):
             raise ConfigError(
                 f"{source}: key 'model.activation' = {cfg.model.activation!r} must be one of ['elu', 'relu', 'tanh']"
+            )
+        if cfg.model.action_head not in ACTION_HEADS:
+            raise ConfigError(
+                f"{source}: key 'model.action_head' = {cfg.model.action_head!r} must be one of {list(ACTION_HEADS)}"
+            )
+        if cfg.model.action_reference not in ACTION_REFERENCES:
+            raise ConfigError(
+                f"{source}: key 'model.action_reference' = {cfg.model.action_reference!r} must be one of "
+                f"{list(ACTION_REFERENCES)}"
             )
         if not 0.0 <= cfg.training.val_fraction < 1.0:
             raise ConfigError(f"{source}: key 'training.val_fraction' must be in [0, 1)")

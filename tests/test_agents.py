@@ -284,7 +284,7 @@ def test_bc_checkpoint_loads_with_weights_only_and_refuses_pickled_code(tmp_path
 
     ckpt = _train_prev_action_bc(tmp_path, demo_dataset, epochs=1, eval_episodes=0)
     plain = torch.load(ckpt, map_location="cpu", weights_only=True)  # tensors and plain data only
-    assert plain["format"] == "dexgym-bc-v2" and isinstance(plain["env_kwargs"], dict)
+    assert plain["format"] == "dexgym-bc-v3" and isinstance(plain["env_kwargs"], dict)
     evil = tmp_path / "evil.pt"
     torch.save({**plain, "payload": _Payload(tmp_path / "pwned")}, evil)
     with pytest.raises(ValueError, match="refused"):
@@ -341,3 +341,65 @@ def test_rl_zoo3_trains_with_the_shipped_config(tmp_path):
 
     policy, _ = load_policy(model, "dexgym/Grasp-v0", algo="ppo")
     assert evaluate(policy, "dexgym/Grasp-v0", 1, quality_info=False).n_episodes == 1
+
+
+def test_posture_action_map_commands_the_observed_joint_angles():
+    import gymnasium as gym
+
+    env = gym.make("dexgym/Grasp-v0")
+    obs, _ = env.reset(seed=0)
+    u = env.unwrapped
+    matrix, offset = u.posture_action_map()
+    q = obs["joint_pos"]
+    action = matrix @ q + offset
+    # by hand: the servo targets of that action are the actuated angles theta of q = C theta
+    np.testing.assert_allclose(u.action_to_ctrl(action), np.linalg.lstsq(u.scene.coupling, q, rcond=None)[0], atol=1e-6)
+    np.testing.assert_allclose(u.scene.coupling @ u.action_to_ctrl(action), q, atol=1e-6)
+    torque = gym.make("dexgym/Grasp-v0", control="torque")
+    with pytest.raises(ValueError, match="needs control='position', not 'torque'"):
+        torque.unwrapped.posture_action_map()
+
+
+def test_bc_posture_relative_mean_std_head_adds_its_output_to_the_posture_action(tmp_path, demo_dataset):
+    import gymnasium as gym
+    import torch
+
+    from agents.bc import load_bc_policy, run_bc
+
+    cfg = yaml.safe_load((ROOT / "configs/bc/hold_force.yaml").read_text())
+    cfg["dataset"] = str(demo_dataset)
+    cfg["model"].update(action_head="mean_std", action_reference="joint_pos")
+    cfg["training"].update(epochs=2, output_dir=str(tmp_path / "bc"), only_success=False, val_fraction=0.34)
+    cfg["eval"]["episodes"] = 0
+    path = tmp_path / "bc.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    run_bc(load_config(path), str(path), log=lambda *_: None)
+    policy = load_bc_policy(tmp_path / "bc" / "policy.pt")
+    env = gym.make(policy.env_id, **policy.env_kwargs)
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs, None, np.ones(1, dtype=bool))
+    matrix, offset = env.unwrapped.posture_action_map()
+    with torch.no_grad():
+        s, t = policy._features(obs)
+        lead = policy.net(s, t)[0].numpy()
+    np.testing.assert_allclose(action, np.clip(matrix @ obs["joint_pos"] + offset + lead, -1, 1), atol=1e-5)
+    # the head's statistics are the labels' (posture-relative, over the training frames), not the identity
+    assert policy.net.action_head == "mean_std" and not torch.allclose(policy.net.action_std, torch.ones(1))
+
+
+def test_bc_config_refuses_a_posture_reference_outside_position_control(tmp_path, demo_dataset):
+    import train
+
+    cfg = yaml.safe_load((ROOT / "configs/bc/hold_force.yaml").read_text())
+    cfg["dataset"] = str(demo_dataset)
+    cfg["model"]["action_reference"] = "joint_pos"
+    cfg["env"] = {"control": "torque"}
+    cfg["training"]["output_dir"] = str(tmp_path / "run")
+    path = tmp_path / "bc.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    assert train.main([str(path)]) == 2
+    cfg.pop("env")
+    cfg["model"] = {"action_head": "softmax"}
+    path.write_text(yaml.safe_dump(cfg))
+    assert train.main([str(path)]) == 2
+    assert not (tmp_path / "run").exists()

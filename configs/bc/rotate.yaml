@@ -7,6 +7,10 @@ model:
   hidden: [256, 256]
   activation: relu
   use_tactile: true
+  # the set-point's lead over the observed posture, standardised: absolute set-points (tanh head over each
+  # joint's whole range) lose the grasp within ~10 steps, the in-hand squeeze being a sliver of that range
+  action_head: mean_std
+  action_reference: joint_pos
 training:
   epochs: 60
   batch_size: 256

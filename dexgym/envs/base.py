@@ -511,6 +511,27 @@ class DexHandEnv(PolicyReports, EpisodeSpec, gym.Env):
             raise ValueError("joint_targets_to_action needs control='position'")
         return np.clip(self.ctrl_to_action(theta_rad), -1.0, 1.0)
 
+    def posture_action_map(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position mode: ``(matrix, offset)`` with ``matrix @ obs["joint_pos"] + offset`` the (unclipped)
+        action whose servo targets are the observed joint angles (least squares on q = C theta, then
+        :meth:`ctrl_to_action`): the reference a joint-position-relative policy adds its output to.
+
+        Raises:
+            ValueError: not in position control, or the hand has tendon actuators (their controls are not
+                joint angles).
+        """
+        if self.control != "position":
+            raise ValueError(f"posture_action_map needs control='position', not {self.control!r}")
+        if self.hand.tendon_actuators.size:
+            raise ValueError(
+                f"posture_action_map: hand {self.hand.name!r} has tendon actuators, whose controls are not joint angles"
+            )
+        theta_of_q = np.linalg.pinv(self.scene.coupling)  # (n_actuated, n_joints)
+        n_ctrl = theta_of_q.shape[0]
+        offset = self.ctrl_to_action(np.zeros(n_ctrl)).astype(float)
+        per_ctrl = np.stack([self.ctrl_to_action(e).astype(float) - offset for e in np.eye(n_ctrl)], axis=1)
+        return per_ctrl @ theta_of_q, offset
+
     def torques_to_action(self, tau_nm: np.ndarray) -> np.ndarray:
         """Torque mode: the action commanding actuator torques ``tau_nm`` (N m)."""
         if self.control != "torque":
