@@ -58,13 +58,10 @@ class MlpPolicyNet(nn.Module):
         super().__init__()
         self.action_head, self.action_reference = cfg.action_head, cfg.action_reference
         # "mean_std": the net's last layer is linear on the standardised action, z = (a - mean) / std
-        self.register_buffer(
-            "action_mean", torch.as_tensor(np.zeros(n_action) if action_mean is None else action_mean, dtype=torch.float32)
-        )
-        self.register_buffer(
-            "action_std",
-            torch.as_tensor(np.ones(n_action) if action_std is None else np.maximum(action_std, 1e-6), dtype=torch.float32),
-        )
+        mean = np.zeros(n_action) if action_mean is None else action_mean
+        std = np.ones(n_action) if action_std is None else np.maximum(action_std, 1e-6)
+        self.register_buffer("action_mean", torch.as_tensor(mean, dtype=torch.float32))
+        self.register_buffer("action_std", torch.as_tensor(std, dtype=torch.float32))
         # With use_prev_action the last n_action entries of ``state`` are the previous action
         # (already in [-1, 1]; its normalisation is the identity).
         if cfg.use_prev_action:
