@@ -330,14 +330,14 @@ def sh(args: list[str], log_path: Path) -> float:
 
 
 def part_learning(
-    n_demos: int, n_eval: int, ppo_steps: int, expert_success: float | None, dart_sigma: float, log
-) -> list[dict]:
-    """BC clones of nf_reach_grasp (plain, and the DART recipe of ``benchmarks/learning.py``) and PPO."""
+    n_demos: int, n_eval: int, ppo_steps: int, expert_success: float | None, dart_sigma: float, commit_row, log
+) -> None:
+    """BC clones of nf_reach_grasp (plain, and the DART recipe of ``benchmarks/learning.py``) and PPO (``ppo_steps``
+    > 0); each row is merged into the results as it finishes (replacing the row of the same policy)."""
     out = RESULTS_DIR / "reach_grasp"
     out.mkdir(parents=True, exist_ok=True)
     data = ROOT / "datasets"
     runs = ROOT / "runs" / "reach_grasp"
-    rows = []
     collect = ["-m", "dexgym.collect", "--env", ENV, "--expert", "nf_reach_grasp", "--no-progress"]
     ds, dart = data / "nf_reach_grasp", data / "nf_reach_grasp_dart"
     t_collect = sh([*collect, "--episodes", str(n_demos), "--out", str(ds)], out / "collect.log")
@@ -363,25 +363,28 @@ def part_learning(
         )
         bc = json.loads((bc_out / "metrics.json").read_text())["evaluation"]
         ratio = bc["success_rate"] / expert_success if expert_success else float("nan")
-        rows.append(
+        commit_row(
+            "learning",
             {"policy": label, "object": "cylinder", "episodes": n_eval, "success": bc["success_rate"],
              "ci95": bc["success_ci95"], "vs_expert": ratio, "demos": n_eps, "collect_min": t_data / 60,
-             "train_min": t_bc / 60}
+             "train_min": t_bc / 60},
         )  # fmt: skip
         log(f"{label}: success {bc['success_rate']:.3f} ({ratio:.2f} x expert)")
+    if ppo_steps <= 0:
+        return
     ppo_out = runs / "ppo"
     sets = ["--set", f"training.output_dir={ppo_out}", "--set", "training.progress_bar=false"]
     sets += ["--set", f"training.total_timesteps={ppo_steps}", "--set", f"training.eval_episodes={n_eval}"]
     t_ppo = sh(["train.py", "configs/sb3/ppo_reach_grasp_native.yaml", *sets], out / "ppo.log")
     m = json.loads((ppo_out / "metrics.json").read_text())
     final = m["final"]
-    rows.append(
+    commit_row(
+        "learning",
         {"policy": "ppo", "object": "cylinder", "episodes": n_eval, "success": final["success_rate"],
          "ci95": final["success_ci95"], "steps": m["timesteps"], "train_min": t_ppo / 60,
-         "curve": [(e["timesteps"], e["success_rate"]) for e in m.get("evaluations", [])]}
+         "curve": [(e["timesteps"], e["success_rate"]) for e in m.get("evaluations", [])]},
     )  # fmt: skip
     log(f"ppo: success {final['success_rate']:.3f} after {m['timesteps']} steps")
-    return rows
 
 
 def main() -> None:
@@ -396,7 +399,7 @@ def main() -> None:
     parser.add_argument("--throughput-steps", type=int, default=600)
     parser.add_argument("--bc-demos", type=int, default=200)
     parser.add_argument("--eval-episodes", type=int, default=100)
-    parser.add_argument("--ppo-steps", type=int, default=65_536)
+    parser.add_argument("--ppo-steps", type=int, default=65_536, help="PPO's budget (0: no PPO row, the old one kept)")
     parser.add_argument("--dart-sigma", type=float, default=0.02, help="DART action-noise std (normalised units)")
     args = parser.parse_args()
     path = RESULTS_DIR / f"{RESULT}.json"
@@ -435,7 +438,7 @@ def main() -> None:
     if "learning" in args.parts:
         expert = [r for r in current.get("expert", []) if r["policy"] == "nf_reach_grasp" and r["object"] == "cylinder"]
         ok = expert[0]["success"] if expert else None
-        commit("learning", part_learning(args.bc_demos, args.eval_episodes, args.ppo_steps, ok, args.dart_sigma, log))
+        part_learning(args.bc_demos, args.eval_episodes, args.ppo_steps, ok, args.dart_sigma, commit_row, log)
     cols = ["policy", "object", "region", "episodes", "success", "ci95", "drops", "converged"]
     cols += ["in_trained_region", "converged_in_trained", "mean_reach_s"]
     print(format_table(current.get("expert", []) + current.get("generalisation", []), cols))

@@ -7,6 +7,10 @@ model:
   activation: relu
   use_tactile: true
   use_prev_action: true
+  # the set-point's lead over the observed posture, standardised (as the in-hand clones): with absolute targets
+  # over each joint's range the clone's errors were the size of the NF law's per-step increments
+  action_head: mean_std
+  action_reference: joint_pos
 training:
   epochs: 80
   batch_size: 256
