@@ -227,6 +227,26 @@ def test_predictor_corrector_tracks_the_resolved_path(nlp, grasp):
     assert drift[0] > 10 * drift[1]  # the corrector removes the predictor's linearisation drift
 
 
+def test_reused_hessian_steps_reuse_the_sensitivity_and_still_track_the_path(nlp, grasp):
+    """hessian_refresh=5: four of five steps reuse the cached KKT evaluation *and* its dx/da (the same linear system,
+    not solved again); the corrector, on fresh first-order data, keeps them on the re-solved path."""
+    task = np.array([0.0, 0.0, -0.003, 0.0, 0.06, 0.0])
+    sens = KKTSensitivity(nlp, corrector_iterations=1, hessian_refresh=5)
+    solves = []
+    original = sens._sensitivity
+    sens._sensitivity = lambda ev, active: solves.append(1) or original(ev, active)
+    s, r, events = grasp, grasp, 0
+    for k in range(1, 11):
+        a = A0 + task * k / 10
+        s = sens.step(s, a)
+        events += sens.last_report.events
+        r = nlp.solve(nlp.with_pose(grasp.p, a), r.x, r.lam_g, r.lam_x)
+        assert abs(s.objective / r.objective - 1.0) < 1e-3 and s.violation < 1e-4, k
+    # 10 steps, a refresh every 5: 2 solves (not 10), plus two for each active-set change (the event's own
+    # solve and the fresh evaluation of the next step)
+    assert len(solves) <= 2 + 2 * events, (len(solves), events)
+
+
 # ---------------------------------------------------------------------- rolling contacts
 def test_rolling_residual_integrates_a_sphere_rolling_around_a_cylinder():
     """A sphere (r) carried around a fixed cylinder (R) through psi about its axis rolls without slipping when it

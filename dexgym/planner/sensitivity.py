@@ -95,6 +95,7 @@ class KKTSensitivity:
             raise ValueError(f"hessian_refresh={hessian_refresh!r} must be a positive integer")
         self.hessian_refresh = int(hessian_refresh)
         self._cache: tuple | None = None
+        self._cached_sensitivity: tuple[np.ndarray, np.ndarray] | None = None  # of the cached evaluation
         self._last_x: np.ndarray | None = None
         self.nlp = nlp
         self.corrector_iterations = int(corrector_iterations)
@@ -218,10 +219,17 @@ class KKTSensitivity:
         if ev is None:
             ev = self._evaluate(x, p, lam_g)
             self._cache = (ev, active, 0)
+            self._cached_sensitivity = None
         g = ev["g"]
         events = 0
         while True:
-            dxda, dlda = self._sensitivity(ev, active)
+            if events == 0 and self._cached_sensitivity is not None:
+                # a reused evaluation on the same active set: the same KKT system, so the same dx/da, dlambda/da
+                dxda, dlda = self._cached_sensitivity
+            else:
+                dxda, dlda = self._sensitivity(ev, active)
+                if events == 0 and self.hessian_refresh > 1:
+                    self._cached_sensitivity = (dxda, dlda)
             dx, dl = dxda @ remaining, dlda @ remaining
             dg = ev["Jg"] @ dx + ev["Jga"] @ remaining
             frac, event = self._first_event(x, g, dx, dg, dl, lam_g, lam_x, active)
