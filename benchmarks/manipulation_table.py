@@ -46,6 +46,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import RESULTS_DIR, format_table, write_json  # noqa: E402
 
+from dexgym.collect import parse_assignments  # noqa: E402
+
 CATEGORIES = {
     "transfers": "dexgym/Translate-v0",
     "rotations": "dexgym/Rotate-v0",
@@ -204,8 +206,9 @@ def execute_episode(env: Any, expert: Any, seed: int, obs: Any, info: dict[str, 
     }
 
 
-def run_trials(job: tuple[str, str, str, list[int]]) -> list[dict[str, Any]]:
-    """Execution and planning success of one (set-up, hand, category) for a list of seeds (in a worker)."""
+def run_trials(job: tuple[str, str, str, list[int], dict[str, Any]]) -> list[dict[str, Any]]:
+    """Execution and planning success of one (set-up, hand, category) for a list of seeds (in a worker), the
+    expert built with the job's config."""
     import gymnasium as gym
 
     import dexgym  # noqa: F401
@@ -214,10 +217,10 @@ def run_trials(job: tuple[str, str, str, list[int]]) -> list[dict[str, Any]]:
     from dexgym.planner.pose import angles_of
     from dexgym.transforms import quat_to_mat
 
-    setup, hand_name, category, seeds = job
+    setup, hand_name, category, seeds, expert_config = job
     env = gym.make(CATEGORIES[category], hand=hand_name, **env_kwargs(setup))
     u = env.unwrapped
-    expert = make_expert("sensitivity_planner", env)
+    expert = make_expert("sensitivity_planner", env, **expert_config)
     thesis_planner = SensitivityPlanner(make_nlp(hand_name, u.obj), fallback_violation=1e-5)
     out = []
     for seed in seeds:
@@ -356,7 +359,12 @@ def main() -> None:
     parser.add_argument("--setups", nargs="+", default=list(SETUPS), choices=list(SETUPS))
     parser.add_argument("--no-ratio", dest="ratio", action="store_false", help="skip the objective-ratio part")
     parser.add_argument("--tag", default="", help="suffix of the JSON's name (a partial run beside the full one)")
+    parser.add_argument(
+        "--expert-set", action="append", default=[], metavar="KEY=VALUE",
+        help="sensitivity_planner config for the executed trials, e.g. hessian_refresh=5",
+    )  # fmt: skip
     args = parser.parse_args()
+    expert_config = parse_assignments(args.expert_set, "--expert-set")
     hands, setups = tuple(args.hands), tuple(args.setups)
     n_trials = args.trials or (6 if args.quick else 50)
     n_poses = 30 if args.quick else 100
@@ -395,7 +403,7 @@ def main() -> None:
                 half = (len(seeds) + 1) // 2
                 for part in (seeds[:half], seeds[half:]):
                     if part:
-                        jobs.append((setup, hand, cat, part))
+                        jobs.append((setup, hand, cat, part, expert_config))
     results: dict[str, dict[str, list]] = {s: {f"{h}/{c}": [] for h in hands for c in CATEGORIES} for s in setups}
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
         for job, res in zip(jobs, pool.map(run_trials, jobs), strict=True):
@@ -427,6 +435,7 @@ def main() -> None:
         "manipulation_table" + (f"_{args.tag}" if args.tag else ""),
         {
             "trials_per_category": n_trials,
+            "expert_config": expert_config,
             "grasp_poses": n_poses,
             "ratio": ratio,
             "tables": tables,

@@ -74,6 +74,9 @@ class SensitivityPlannerExpert(ExpertBase):
         env: an in-hand environment.
         method: ``sensitivity`` or ``resolve`` (warm ipopt every step).
         corrector_iterations: corrector iterations per sensitivity step.
+        hessian_refresh: the KKT matrix and its parameter derivatives re-evaluated every this many steps (1, the
+            default: every step, the exact sensitivity; 5: the simplified-Newton predictor that
+            ``benchmarks/manipulation_table.py`` times at 5.7-6.7x a warm ipopt re-solve, the exact step at ~3x).
         speed_m_s / speed_rad_s: speed of the reference pose.
         integral_gain: per-step gain of the pose-error integral (0 disables the feedback).
         integral_limit_m / integral_limit_rad: bounds of the integral's correction.
@@ -96,6 +99,7 @@ class SensitivityPlannerExpert(ExpertBase):
         env: gym.Env,
         method: str = "sensitivity",
         corrector_iterations: int = 1,
+        hessian_refresh: int = 1,
         speed_m_s: float = 0.004,
         speed_rad_s: float = 8.0 * DEG,
         integral_gain: float = 0.15,
@@ -157,6 +161,7 @@ class SensitivityPlannerExpert(ExpertBase):
             pose_weight=SYNERGY_POSE_WEIGHT if synergy is not None else None,
             method=method,
             corrector_iterations=corrector_iterations,
+            hessian_refresh=hessian_refresh,
         )
         self.synergy = synergy
         self.kin = HandKinematics(self.hand)

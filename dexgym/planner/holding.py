@@ -62,7 +62,8 @@ class HoldingPlanner:
         retries: halvings of an infeasible step before a finger is released.
         synergy: the holding fingers' synergy subspace (a synergy hand: no finger can be released alone).
         pose_weight: a pose-free NLP's weight (:class:`~dexgym.planner.GraspNLP`).
-        method / corrector_iterations: of the :class:`~dexgym.planner.manipulation.SensitivityPlanner`.
+        method / corrector_iterations / hessian_refresh: of the
+            :class:`~dexgym.planner.manipulation.SensitivityPlanner`.
     """
 
     hand: HandModel
@@ -78,6 +79,7 @@ class HoldingPlanner:
     pose_weight: float | None = None
     method: str = "sensitivity"
     corrector_iterations: int = 1
+    hessian_refresh: int = 1
     _sets: dict[tuple[int, ...], HoldingSet] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
@@ -123,6 +125,7 @@ class HoldingPlanner:
                 nlp,
                 method=self.method,
                 corrector_iterations=self.corrector_iterations,
+                hessian_refresh=self.hessian_refresh,
                 fallback_violation=FEASIBLE_VIOLATION,
                 fallback_max_iter=30,
             )

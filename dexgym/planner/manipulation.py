@@ -48,6 +48,8 @@ class SensitivityPlanner:
         fallback_violation: a sensitivity step whose constraint violation exceeds this is replaced by a
             warm ipopt solve (counted in ``stats.fallbacks``); ``inf`` never falls back.
         fallback_max_iter: the iteration cap of those fallback solves (an infeasible pose fails fast).
+        hessian_refresh: the KKT matrix re-evaluated every this many steps (1: every step, the exact sensitivity;
+            :class:`~dexgym.planner.sensitivity.KKTSensitivity`).
     """
 
     def __init__(
@@ -57,6 +59,7 @@ class SensitivityPlanner:
         corrector_iterations: int = 1,
         fallback_violation: float = np.inf,
         fallback_max_iter: int = 60,
+        hessian_refresh: int = 1,
     ) -> None:
         if method not in METHODS:
             raise ValueError(f"method={method!r} is not a planning method; expected one of {list(METHODS)}")
@@ -65,7 +68,9 @@ class SensitivityPlanner:
         self.rolling = nlp.contact_model == "rolling"
         self.fallback_violation = float(fallback_violation)
         self.fallback_max_iter = int(fallback_max_iter)
-        self.sensitivity = KKTSensitivity(nlp, corrector_iterations=corrector_iterations)
+        self.sensitivity = KKTSensitivity(
+            nlp, corrector_iterations=corrector_iterations, hessian_refresh=hessian_refresh
+        )
         self.stats = PlanStats()
 
     def first_grasp(
