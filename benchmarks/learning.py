@@ -78,6 +78,9 @@ POLICY_ORDER = (
 #: lerobot-train arguments of each LeRobot policy (sized for a 2-core CPU: ~2 s a step under load; the
 #: rest is LeRobot's defaults). ACT: chunks of 20 steps (0.8 s), 10 executed before it re-plans.
 #: Diffusion: 2 observations, 16-step horizon, 8 executed; DDIM with 10 denoising steps at inference.
+#: ``--part lerobot``'s tasks: the learning tasks, and the arm's reach-to-grasp (its DART dataset is the one
+#: ``benchmarks/reach_grasp.py`` collects, ``datasets/nf_reach_grasp_dart``)
+LEROBOT_TASKS = {**TASKS, "reach_grasp": ("dexgym/ReachGrasp-v0", "nf_reach_grasp")}
 LEROBOT_POLICIES: dict[str, list[str]] = {
     "act": ["--policy.chunk_size=20", "--policy.n_action_steps=10", "--policy.dim_model=128",
             "--policy.dim_feedforward=512", "--policy.n_heads=4", "--policy.n_encoder_layers=1",
@@ -189,10 +192,12 @@ def mean_action_row(dataset: Path, env_id: str, episodes: int) -> dict:
 
 
 def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save, tag: str) -> None:
-    """``--part lerobot``: ACT and diffusion trained by ``lerobot-train``, scored by ``lerobot-eval`` (Grasp-v0)."""
+    """``--part lerobot``: ACT and diffusion trained by ``lerobot-train``, scored by ``lerobot-eval``
+    (``--lerobot-task``, Grasp-v0 by default)."""
     from dexgym.evaluation import wilson_interval
 
-    task, (env_id, expert) = "grasp", TASKS["grasp"]
+    task = args.lerobot_task
+    env_id, expert = LEROBOT_TASKS[task]
     n_eval, n_demo = (min(args.eval_episodes, 5), 6) if args.quick else (args.eval_episodes, args.episodes)
     table: list[dict] = []
     runs: dict[str, dict] = {}
@@ -201,7 +206,9 @@ def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save, tag:
     def commit() -> None:
         save(tasks={task: {"table": table, "runs": runs, "timings_s": timings}})
 
-    dart = data_dir / f"{expert}_dart{tag}"
+    # an expert that serves several tasks gets one dataset per task (as in the journeys)
+    stem = f"{expert}_{task}" if sum(e == expert for _, e in LEROBOT_TASKS.values()) > 1 else expert
+    dart = data_dir / f"{stem}_dart{tag}"
     collect = [sys.executable, "-m", "dexgym.collect", "--env", env_id, "--expert", expert, "--no-progress",
                "--episodes", str(n_demo), "--seed", "5000", "--action-noise", str(args.dart_sigma),
                "--num-envs", "8", "--out", str(dart)]  # fmt: skip
@@ -239,7 +246,8 @@ def run_lerobot_part(args, data_dir: Path, runs_dir: Path, out: Path, save, tag:
             timings[f"train_{policy}"] = run_cli(train, out / f"lerobot_train_{policy}.log")
         eval_out = runs_dir / f"lerobot_{policy}_{task}{tag}_eval"
         evaluation = [lerobot_cli("lerobot-eval"), "--env.discover_packages_path=dexgym.data", "--env.type=dexgym",
-                      "--env.task=Grasp-v0", f"--env.dataset={dart}", f"--env.view_height={args.lerobot_view_height}",
+                      f"--env.task={env_id.split('/')[-1]}", f"--env.dataset={dart}",
+                      f"--env.view_height={args.lerobot_view_height}",
                       f"--policy.path={train_out / 'checkpoints' / 'last' / 'pretrained_model'}",
                       "--policy.device=cpu", f"--eval.n_episodes={n_eval}", "--eval.batch_size=5",
                       "--eval.use_async_envs=false", "--seed=1000", f"--output_dir={eval_out}"]  # fmt: skip
@@ -270,6 +278,9 @@ def main() -> None:
         "--part", choices=["journeys", "lerobot"], default="journeys", help="the three journeys, or LeRobot's policies"
     )
     parser.add_argument("--lerobot-policies", nargs="+", choices=list(LEROBOT_POLICIES), default=list(LEROBOT_POLICIES))
+    parser.add_argument(
+        "--lerobot-task", choices=list(LEROBOT_TASKS), default="grasp", help="--part lerobot: the task (default grasp)"
+    )
     parser.add_argument("--lerobot-steps", type=int, default=4000, help="lerobot-train --steps")
     parser.add_argument("--lerobot-batch", type=int, default=32, help="lerobot-train --batch_size")
     parser.add_argument(
