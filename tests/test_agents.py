@@ -403,3 +403,26 @@ def test_bc_config_refuses_a_posture_reference_outside_position_control(tmp_path
     path.write_text(yaml.safe_dump(cfg))
     assert train.main([str(path)]) == 2
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs", "first"),
+    [
+        ("dexgym/ReachGrasp-v0", {}, "act.arm_s1"),
+        ("dexgym/Grasp-v0", {"hand": "dlr_hit2_synergy"}, "synergy.0"),
+        ("dexgym/Grasp-v0", {}, None),
+    ],
+)
+def test_action_names_match_the_action_shape(env_id, kwargs, first):
+    """LeRobot refuses a dataset or env whose action names do not match the action's shape (ReachGrasp had the
+    hand's 15 names for its 22 actions, a synergy hand its actuators' for 4 synergies)."""
+    import gymnasium as gym
+
+    from dexgym.data.features import action_names, lerobot_features
+
+    env = gym.make(env_id, **kwargs)
+    names = action_names(env)
+    assert len(names) == env.action_space.shape[0] == len(set(names))
+    assert lerobot_features(env)["action"]["names"] == names
+    if first is not None:
+        assert names[0] == first

@@ -251,6 +251,20 @@ def env_layout(env: gym.Env) -> DatasetLayout:
     return layout
 
 
+def action_names(env: gym.Env) -> list[str]:
+    """One name per action component: the env's own (``action_names()``: ``act.<joint>``, ``synergy.<k>``, an
+    arm's joints first), else ``act.<joint>`` of the hand's actuators, else ``action.<i>`` -- never a list whose
+    length differs from the action's (LeRobot refuses a dataset or env whose names do not match the shape)."""
+    u = env.unwrapped
+    dim = int(np.prod(env.action_space.shape))
+    own = getattr(u, "action_names", None)
+    if callable(own):
+        names = list(own())
+    else:
+        names = [f"act.{a.joint}" for a in getattr(getattr(u, "hand", None), "actuators", ())]
+    return names if len(names) == dim else [f"action.{i}" for i in range(dim)]
+
+
 def lerobot_features(env: gym.Env, layout: DatasetLayout | None = None) -> dict[str, dict[str, Any]]:
     """The LeRobot ``features`` dict for episodes of ``env`` (``layout``: with cameras, if any)."""
     u = env.unwrapped
@@ -259,7 +273,7 @@ def lerobot_features(env: gym.Env, layout: DatasetLayout | None = None) -> dict[
     action = {
         "dtype": "float32",
         "shape": tuple(env.action_space.shape),
-        "names": [f"act.{a.joint}" for a in u.hand.actuators],
+        "names": action_names(env),
     }
     feats: dict[str, dict[str, Any]] = {
         **layout.observation_features(),

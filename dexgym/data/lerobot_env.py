@@ -38,7 +38,7 @@ import numpy as np
 from gymnasium import spaces
 
 import dexgym
-from dexgym.data.features import IMAGE_PREFIX, TACTILE_KEY, DatasetLayout
+from dexgym.data.features import IMAGE_PREFIX, TACTILE_KEY, DatasetLayout, action_names
 
 VIEW_KEY = IMAGE_PREFIX + "view"
 
@@ -203,7 +203,7 @@ def sim_settings(task: str, dataset: str | None = None, env_kwargs: dict[str, An
             "control_mode": "position",  # normalised joint set-points (torque mode: normalised torques)
             "semantics": f"dexgym-{control}-v1",
             "state_names": list(layout.state_names),
-            "action_names": [f"act.{a.joint}" for a in u.hand.actuators],
+            "action_names": action_names(env),
             "robot_type": u.hand.name,
         }
     finally:

@@ -511,6 +511,13 @@ class DexHandEnv(PolicyReports, EpisodeSpec, gym.Env):
             raise ValueError("joint_targets_to_action needs control='position'")
         return np.clip(self.ctrl_to_action(theta_rad), -1.0, 1.0)
 
+    def action_names(self) -> list[str]:
+        """One name per action component: ``act.<joint>`` per actuator, or ``synergy.<k>`` through a hand's
+        action transform (the dataset's and LeRobot's ``action`` names)."""
+        if self._action_matrix is not None:
+            return [f"synergy.{k}" for k in range(self._action_matrix.shape[1])]
+        return [f"act.{a.joint}" for a in self.hand.actuators]
+
     def posture_action_map(self) -> tuple[np.ndarray, np.ndarray]:
         """Position mode: ``(matrix, offset)`` with ``matrix @ obs["joint_pos"] + offset`` the (unclipped)
         action whose servo targets are the observed joint angles (least squares on q = C theta, then

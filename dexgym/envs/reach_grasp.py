@@ -415,6 +415,10 @@ class ReachGraspEnv(DexHandEnv):
         }
 
     # ------------------------------------------------------------------ helpers for experts
+    def action_names(self) -> list[str]:
+        """The arm's actuators, then the hand's (the system's action order)."""
+        return [f"act.{a.joint}" for a in (*self.arm.actuators, *self.hand.actuators)]
+
     @property
     def arm_joint_pos(self) -> np.ndarray:
         return self.data.qpos[self.scene.arm_joint_qpos]
