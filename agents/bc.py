@@ -11,7 +11,9 @@ move in a sliver of the range -- in-hand set-points, velocity commands -- is lea
 its own spread, not of the range), trained with mean squared error against the dataset's ``action``
 -- the expert's own action (with
 DART-collected data, ``--action-noise``, the states follow the noisy executed actions, ``sim.action``,
-while the label stays the expert's).
+while the label stays the expert's). With ``model.action_reference: joint_pos`` the label is the action's lead
+over the posture action (the action whose servo targets are the observed joint angles,
+``env.posture_action_map()``, stored in the checkpoint), and the policy adds its prediction to it.
 
 The checkpoint (``policy.pt``) holds the weights, the model config, the normalisation and the
 env id/kwargs together -- tensors and plain data only, so :func:`load_bc_policy` rebuilds a ready
