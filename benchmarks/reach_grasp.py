@@ -330,10 +330,21 @@ def sh(args: list[str], log_path: Path) -> float:
 
 
 def part_learning(
-    n_demos: int, n_eval: int, ppo_steps: int, expert_success: float | None, dart_sigma: float, commit_row, log
+    n_demos: int,
+    n_eval: int,
+    ppo_steps: int,
+    expert_success: float | None,
+    dart_sigma: float,
+    commit_row,
+    log,
+    dagger_rounds: int = 0,
+    dagger_episodes: int = 60,
+    reuse_clones: bool = False,
 ) -> None:
-    """BC clones of nf_reach_grasp (plain, and the DART recipe of ``benchmarks/learning.py``) and PPO (``ppo_steps``
-    > 0); each row is merged into the results as it finishes (replacing the row of the same policy)."""
+    """BC clones of nf_reach_grasp (plain, the DART recipe of ``benchmarks/learning.py``, then ``dagger_rounds``
+    DAgger rounds: the last clone acts, the expert labels, retrain on everything) and PPO (``ppo_steps`` > 0); each
+    row is merged into the results as it finishes (replacing the row of the same policy). ``reuse_clones``: a clone
+    whose run folder already holds its evaluated metrics is not retrained (its row is kept as measured)."""
     out = RESULTS_DIR / "reach_grasp"
     out.mkdir(parents=True, exist_ok=True)
     data = ROOT / "datasets"
@@ -354,9 +365,30 @@ def part_learning(
             t_collect + t_dart,
         ),
     ]
+    datasets, prev = [ds, dart], None
+    for r in range(1, dagger_rounds + 1):
+        recipes.append((f"bc, DART + DAgger x{r}", None, 2 * n_demos + r * dagger_episodes, t_collect + t_dart))
     for label, sets_, n_eps, t_data in recipes:
-        bc_out = runs / label.replace(", ", "_").replace(" ", "_")
+        bc_out = runs / label.replace(", ", "_").replace(" + ", "_").replace(" ", "_")
+        if sets_ is None:  # a DAgger round: the last clone acts, the expert labels
+            agg = data / f"nf_reach_grasp_dagger{len(datasets) - 1}"
+            t_data += sh(
+                [*collect, "--episodes", str(dagger_episodes), "--seed", str(9000 + 1000 * (len(datasets) - 2)),
+                 "--executor", str(prev / "policy.pt"), "--out", str(agg)],
+                out / f"collect_{agg.name}.log",
+            )  # fmt: skip
+            datasets.append(agg)
+            sets_ = [f"dataset=[{', '.join(str(d) for d in datasets)}]", "model.use_prev_action=true",
+                     "training.only_success=false"]  # fmt: skip
+        prev = bc_out
         sets = [f"training.output_dir={bc_out}", f"eval.episodes={n_eval}", *sets_]
+        if (
+            reuse_clones
+            and (bc_out / "metrics.json").exists()
+            and "evaluation" in json.loads((bc_out / "metrics.json").read_text())
+        ):
+            log(f"{label}: reusing the clone in {bc_out}")
+            continue
         t_bc = sh(
             ["train.py", "configs/bc/reach_grasp.yaml", *[x for kv in sets for x in ("--set", kv)]],
             out / f"{bc_out.name}.log",
@@ -399,6 +431,11 @@ def main() -> None:
     parser.add_argument("--throughput-steps", type=int, default=600)
     parser.add_argument("--bc-demos", type=int, default=200)
     parser.add_argument("--eval-episodes", type=int, default=100)
+    parser.add_argument("--dagger-rounds", type=int, default=0, help="learning: DAgger rounds after the DART clone")
+    parser.add_argument("--dagger-episodes", type=int, default=60, help="learning: episodes per DAgger round")
+    parser.add_argument(
+        "--reuse-clones", action="store_true", help="learning: keep a clone whose run folder holds its evaluation"
+    )
     parser.add_argument("--ppo-steps", type=int, default=65_536, help="PPO's budget (0: no PPO row, the old one kept)")
     parser.add_argument("--dart-sigma", type=float, default=0.02, help="DART action-noise std (normalised units)")
     args = parser.parse_args()
@@ -438,7 +475,10 @@ def main() -> None:
     if "learning" in args.parts:
         expert = [r for r in current.get("expert", []) if r["policy"] == "nf_reach_grasp" and r["object"] == "cylinder"]
         ok = expert[0]["success"] if expert else None
-        part_learning(args.bc_demos, args.eval_episodes, args.ppo_steps, ok, args.dart_sigma, commit_row, log)
+        part_learning(
+            args.bc_demos, args.eval_episodes, args.ppo_steps, ok, args.dart_sigma, commit_row, log,
+            args.dagger_rounds, args.dagger_episodes, args.reuse_clones,
+        )  # fmt: skip
     cols = ["policy", "object", "region", "episodes", "success", "ci95", "drops", "converged"]
     cols += ["in_trained_region", "converged_in_trained", "mean_reach_s"]
     print(format_table(current.get("expert", []) + current.get("generalisation", []), cols))
