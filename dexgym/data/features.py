@@ -252,17 +252,21 @@ def env_layout(env: gym.Env) -> DatasetLayout:
 
 
 def action_names(env: gym.Env) -> list[str]:
-    """One name per action component: the env's own (``action_names()``: ``act.<joint>``, ``synergy.<k>``, an
-    arm's joints first), else ``act.<joint>`` of the hand's actuators, else ``action.<i>`` -- never a list whose
-    length differs from the action's (LeRobot refuses a dataset or env whose names do not match the shape)."""
+    """One name per action component, the env's own (``env.unwrapped.action_names()``: ``act.<joint>``,
+    ``synergy.<k>``, an arm's joints first). LeRobot refuses a dataset or env whose names do not match the
+    action's shape, so a mismatch is an error here.
+
+    Raises:
+        ValueError: the env names another number of components than its action space has.
+    """
     u = env.unwrapped
+    names = list(u.action_names())
     dim = int(np.prod(env.action_space.shape))
-    own = getattr(u, "action_names", None)
-    if callable(own):
-        names = list(own())
-    else:
-        names = [f"act.{a.joint}" for a in getattr(getattr(u, "hand", None), "actuators", ())]
-    return names if len(names) == dim else [f"action.{i}" for i in range(dim)]
+    if len(names) != dim:
+        raise ValueError(
+            f"{type(u).__name__}.action_names() gives {len(names)} names for an action of {dim} components"
+        )
+    return names
 
 
 def lerobot_features(env: gym.Env, layout: DatasetLayout | None = None) -> dict[str, dict[str, Any]]:

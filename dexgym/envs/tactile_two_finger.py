@@ -326,6 +326,11 @@ class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
         d["goal"] = self._goal_space()
         return spaces.Dict(d)
 
+    def action_names(self) -> list[str]:
+        """One name per action component: ``act.<joint>`` of the four planar actuators (the dataset's and LeRobot's
+        ``action`` names, as :meth:`dexgym.envs.base.DexHandEnv.action_names`)."""
+        return [f"act.{a.joint}" for a in self.hand.actuators]
+
     def joint_targets_to_action(self, q_rad: np.ndarray) -> np.ndarray:
         """Position mode: the action commanding planar joint targets ``q_rad`` (4,), clipped to [-1, 1]."""
         if self.control != "position":
