@@ -227,10 +227,10 @@ def posture_reference(cfg: BcConfig, data: dict[str, Any]) -> dict[str, list] | 
     return {"matrix": matrix.tolist(), "offset": offset.tolist()}
 
 
-def _reference_actions(reference: dict[str, list], obs: dict[str, np.ndarray]) -> np.ndarray:
-    """The posture actions of a batch of observations (N, n_action), float32."""
-    q = np.asarray(obs["joint_pos"], dtype=np.float64).reshape(len(obs["joint_pos"]), -1)
-    return (q @ np.asarray(reference["matrix"]).T + np.asarray(reference["offset"])).astype(np.float32)
+def posture_actions(matrix: np.ndarray, offset: np.ndarray, joint_pos: np.ndarray) -> np.ndarray:
+    """The posture actions ``matrix @ q + offset`` (float64) of joint angles ``joint_pos`` ((n_joints,) or
+    (N, n_joints)): one action, or a batch of them."""
+    return np.asarray(joint_pos, dtype=np.float64) @ matrix.T + offset
 
 
 def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> dict[str, Any]:
@@ -251,7 +251,11 @@ def train_bc(cfg: BcConfig, output_dir: str | Path | None = None, log=print) -> 
     val_mask = np.isin(ep_idx, list(val_eps))
     state = data["policy_input"]
     reference = posture_reference(cfg, data)
-    action = data["label"] if reference is None else data["label"] - _reference_actions(reference, data["obs"])
+    action = data["label"]
+    if reference is not None:  # the label is the lead over the posture action
+        matrix, offset = np.asarray(reference["matrix"]), np.asarray(reference["offset"])
+        posture = posture_actions(matrix, offset, data["obs"]["joint_pos"].reshape(len(action), -1))
+        action = action - posture.astype(np.float32)
     n_state = state.shape[1]
     if cfg.model.use_prev_action:
         state = np.concatenate([state, previous_actions(data["label"], ep_idx)], axis=1)
@@ -383,8 +387,8 @@ class BCPolicy:
             s, t = self._features(observation, prev)
             action = self.net(s, t)[0].numpy()
         if self._ref_matrix is not None:  # the net predicts the lead over the observed posture
-            q = np.ravel(observation["joint_pos"])
-            action = np.clip(self._ref_matrix @ q + self._ref_offset + action, -1.0, 1.0).astype(np.float32)
+            posture = posture_actions(self._ref_matrix, self._ref_offset, np.ravel(observation["joint_pos"]))
+            action = np.clip(posture + action, -1.0, 1.0).astype(np.float32)
         return action, (action if self.use_prev_action else state)
 
 

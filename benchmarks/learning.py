@@ -75,12 +75,12 @@ POLICY_ORDER = (
     "ppo",
     "sac",
 )
-#: lerobot-train arguments of each LeRobot policy (sized for a 2-core CPU: ~2 s a step under load; the
-#: rest is LeRobot's defaults). ACT: chunks of 20 steps (0.8 s), 10 executed before it re-plans.
-#: Diffusion: 2 observations, 16-step horizon, 8 executed; DDIM with 10 denoising steps at inference.
 #: ``--part lerobot``'s tasks: the learning tasks, and the arm's reach-to-grasp (its DART dataset is the one
 #: ``benchmarks/reach_grasp.py`` collects, ``datasets/nf_reach_grasp_dart``)
 LEROBOT_TASKS = {**TASKS, "reach_grasp": ("dexgym/ReachGrasp-v0", "nf_reach_grasp")}
+#: lerobot-train arguments of each LeRobot policy (sized for a 2-core CPU: ~2 s a step under load; the
+#: rest is LeRobot's defaults). ACT: chunks of 20 steps (0.8 s), 10 executed before it re-plans.
+#: Diffusion: 2 observations, 16-step horizon, 8 executed; DDIM with 10 denoising steps at inference.
 LEROBOT_POLICIES: dict[str, list[str]] = {
     "act": ["--policy.chunk_size=20", "--policy.n_action_steps=10", "--policy.dim_model=128",
             "--policy.dim_feedforward=512", "--policy.n_heads=4", "--policy.n_encoder_layers=1",

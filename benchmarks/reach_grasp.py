@@ -356,44 +356,20 @@ def part_learning(
         [*collect, "--episodes", str(n_demos), "--seed", "5000", "--action-noise", str(dart_sigma), "--out", str(dart)],
         out / "collect_dart.log",
     )
-    recipes = [
-        ("bc", [f"dataset={ds}"], n_demos, t_collect),
-        (
-            "bc, DART",
-            [f"dataset=[{ds}, {dart}]", "model.use_prev_action=true", "training.only_success=false"],
-            2 * n_demos,
-            t_collect + t_dart,
-        ),
-    ]
-    datasets, prev = [ds, dart], None
-    for r in range(1, dagger_rounds + 1):
-        recipes.append((f"bc, DART + DAgger x{r}", None, 2 * n_demos + r * dagger_episodes, t_collect + t_dart))
-    for label, sets_, n_eps, t_data in recipes:
+
+    def clone(label: str, sets_: list[str], n_eps: int, t_data: float) -> Path:
+        """Train and evaluate one clone (or keep it, with ``reuse_clones``), merge its row; its run folder."""
         bc_out = runs / label.replace(", ", "_").replace(" + ", "_").replace(" ", "_")
-        if sets_ is None:  # a DAgger round: the last clone acts, the expert labels
-            agg = data / f"nf_reach_grasp_dagger{len(datasets) - 1}"
-            t_data += sh(
-                [*collect, "--episodes", str(dagger_episodes), "--seed", str(9000 + 1000 * (len(datasets) - 2)),
-                 "--executor", str(prev / "policy.pt"), "--out", str(agg)],
-                out / f"collect_{agg.name}.log",
-            )  # fmt: skip
-            datasets.append(agg)
-            sets_ = [f"dataset=[{', '.join(str(d) for d in datasets)}]", "model.use_prev_action=true",
-                     "training.only_success=false"]  # fmt: skip
-        prev = bc_out
-        sets = [f"training.output_dir={bc_out}", f"eval.episodes={n_eval}", *sets_]
-        if (
-            reuse_clones
-            and (bc_out / "metrics.json").exists()
-            and "evaluation" in json.loads((bc_out / "metrics.json").read_text())
-        ):
+        metrics = bc_out / "metrics.json"
+        if reuse_clones and metrics.exists() and "evaluation" in json.loads(metrics.read_text()):
             log(f"{label}: reusing the clone in {bc_out}")
-            continue
+            return bc_out
+        sets = [f"training.output_dir={bc_out}", f"eval.episodes={n_eval}", *sets_]
         t_bc = sh(
             ["train.py", "configs/bc/reach_grasp.yaml", *[x for kv in sets for x in ("--set", kv)]],
             out / f"{bc_out.name}.log",
         )
-        bc = json.loads((bc_out / "metrics.json").read_text())["evaluation"]
+        bc = json.loads(metrics.read_text())["evaluation"]
         ratio = bc["success_rate"] / expert_success if expert_success else float("nan")
         commit_row(
             "learning",
@@ -402,6 +378,26 @@ def part_learning(
              "train_min": t_bc / 60},
         )  # fmt: skip
         log(f"{label}: success {bc['success_rate']:.3f} ({ratio:.2f} x expert)")
+        return bc_out
+
+    clone("bc", [f"dataset={ds}"], n_demos, t_collect)
+    dart_recipe = ["model.use_prev_action=true", "training.only_success=false"]
+    datasets = [ds, dart]
+    last = clone("bc, DART", [f"dataset=[{ds}, {dart}]", *dart_recipe], 2 * n_demos, t_collect + t_dart)
+    for r in range(1, dagger_rounds + 1):  # the last clone acts, the expert labels; retrain on everything
+        agg = data / f"nf_reach_grasp_dagger{r}"
+        t_agg = sh(
+            [*collect, "--episodes", str(dagger_episodes), "--seed", str(9000 + 1000 * (r - 1)),
+             "--executor", str(last / "policy.pt"), "--out", str(agg)],
+            out / f"collect_{agg.name}.log",
+        )  # fmt: skip
+        datasets.append(agg)
+        last = clone(
+            f"bc, DART + DAgger x{r}",
+            [f"dataset=[{', '.join(str(d) for d in datasets)}]", *dart_recipe],
+            2 * n_demos + r * dagger_episodes,
+            t_collect + t_dart + t_agg,
+        )
     if ppo_steps <= 0:
         return
     ppo_out = runs / "ppo"
