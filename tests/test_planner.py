@@ -413,3 +413,41 @@ def test_holding_planner_lets_a_blocked_finger_go(starts, held):
     for finger in lifted:
         gap = nlp.obj.surface_distance((tips[finger] - pos) @ rot)[0] - hold.hand.fingers[finger].tip_radius_m
         assert gap > 0.5 * LIFT_M
+
+
+# ---------------------------------------------------------------------- mobility (dexgym.planner.mobility)
+@pytest.mark.parametrize(("hand", "expected"), [("dlr_hit2", 6), ("dlr_hit2_synergy", 4)])
+def test_mobility_of_the_first_in_hand_grasp_counts_the_synergies(hand, expected):
+    """By hand (the module docstring's count): under rolling contacts the fully actuated hand can move the object
+    in all 6 pose directions, the 4-synergy hand in exactly n_s = 4 -- whatever the solver."""
+    import gymnasium as gym
+
+    from dexgym.experts import make_expert
+    from dexgym.planner.mobility import MobilityAnalysis
+
+    env = gym.make("dexgym/Translate-v0", hand=hand)
+    expert = make_expert("sensitivity_planner", env)
+    obs, info = env.reset(seed=0)
+    expert.act(obs, info)
+    m = MobilityAnalysis(expert.nlp)(expert.sol.x, expert.sol.p)
+    assert m.rank == expected
+    # the pose the expert's reference waits for: the reference itself, or the synergy plan's reachable pose
+    followed = expert.nlp.planned_pose(expert.sol.x, expert.sol.p) if expected < 6 else expert.reference()
+    np.testing.assert_allclose(expert.tracked_pose(), followed)
+    assert m.directions.shape == (6, expected)
+    np.testing.assert_allclose(m.directions.T @ m.directions, np.eye(expected), atol=1e-9)
+    assert m.variables - m.equalities >= expected
+    inside = m.directions[:, 0] * np.array([1e-3, 1e-3, 1e-3, np.pi / 180, np.pi / 180, np.pi / 180])
+    assert m.residual(inside) == pytest.approx(0.0, abs=1e-9)
+    assert m.residual(np.zeros(6)) == 0.0
+    if expected < 6:  # a direction orthogonal to the admitted ones is wholly outside
+        out = np.linalg.svd(m.directions)[0][:, -1] * np.array([1e-3] * 3 + [np.pi / 180] * 3)
+        assert m.residual(out) == pytest.approx(1.0, abs=1e-9)
+    env.close()
+
+
+def test_mobility_rejects_a_bad_tolerance():
+    from dexgym.planner.mobility import MobilityAnalysis
+
+    with pytest.raises(ValueError, match="rtol=0"):
+        MobilityAnalysis(object(), rtol=0)  # type: ignore[arg-type]

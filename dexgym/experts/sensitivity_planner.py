@@ -15,7 +15,10 @@ For ``dexgym/Translate-v0``, ``dexgym/Rotate-v0`` and ``dexgym/TranslateRotate-v
    contacts advancing with the rolling; ``method="resolve"`` re-solves with ipopt instead. A pose the hand cannot
    reach by rolling is **infeasible**: the step is retried shorter (``retries`` halvings); if no shorter step is
    feasible either the reference waits, ``info["expert_status"]`` says ``infeasible``, and after
-   ``max_rejections`` such steps in a row the expert holds its last grasp (``stopped``).
+   ``max_rejections`` such steps in a row the expert holds its last grasp (``stopped``). The reference waits while
+   the object lags the pose it is to follow by more than the leash (:meth:`SensitivityPlannerExpert.tracked_pose`:
+   the reference, or for a synergy hand the pose its plan reaches -- 4 synergies admit 4 of the object's 6
+   motions under rolling contacts, :mod:`dexgym.planner.mobility`).
 3. **Feedback**: where the observation has the object pose (``obs_mode`` with ``state``), an integral term on
    the pose error shifts the planned pose (``a_plan = a_ref + K_i sum (a_ref - a_measured)``), so the object
    converges to the target despite the servos' compliance. The integral is bounded (``integral_limit_*``); when
@@ -306,6 +309,16 @@ class SensitivityPlannerExpert(ExpertBase):
         s = min(1.0, self.k / self.n_move)
         return self.a0 + s * (self.a_target - self.a0)
 
+    def tracked_pose(self) -> np.ndarray:
+        """The pose the object is to follow (the planner's pose parameter): the reference, or -- for a hand that
+        cannot put the object anywhere (a synergy hand, whose NLP plans the grasp nearest the reference: its
+        ``pose_weight``) -- the pose its current plan reaches. The synergy hand's 4 set-point coordinates admit
+        at most 4 object motions under rolling contacts (:mod:`dexgym.planner.mobility`); measured against the
+        reference, the object lags in the other two for good and the reference would wait for ever."""
+        if self.nlp.pose_weight is None:
+            return self.reference()
+        return self.nlp.planned_pose(self.sol.x, self.sol.p)
+
     # ------------------------------------------------------------------ acting
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
         if not isinstance(obs, dict):
@@ -315,7 +328,7 @@ class SensitivityPlannerExpert(ExpertBase):
             self._start(obs)
         measured = self.measured_pose(obs)
         if measured is not None:
-            lag = float(np.max(np.abs(self.reference() - self.pose_parameter(*measured)) / self.leash))
+            lag = float(np.max(np.abs(self.tracked_pose() - self.pose_parameter(*measured)) / self.leash))
         else:
             lag = 0.0
         if lag < 1.0 and self.rejections == 0:  # the reference advances while the object keeps up with it
@@ -323,7 +336,8 @@ class SensitivityPlannerExpert(ExpertBase):
         a_ref = self.reference()
         saturated = False
         if measured is not None and self.integral_gain > 0:
-            raw = self.integral + self.integral_gain * (a_ref - self.pose_parameter(*measured))
+            tracked = a_ref if self.nlp.pose_weight is None else self.tracked_pose()
+            raw = self.integral + self.integral_gain * (tracked - self.pose_parameter(*measured))
             self.integral = np.clip(raw, -self.integral_limit, self.integral_limit)
             saturated = bool(np.any(np.abs(raw) > self.integral_limit))
         if self.rejections >= self.max_rejections:
