@@ -345,8 +345,13 @@ class TactileSensor:
         """
         if tip_xmat:
             frame = self.read_slots(slots, tip_xmat, stride, width, centroids=centroids)
-        else:
+        elif self._corrupts or self.options.latency_steps:
             frame = self.read(np.zeros(self.shape), summarise=centroids)
+        else:  # nothing touches, nothing corrupts it: the all-zero reading that read() would summarise
+            n = self.n_fingers
+            frame = TactileFrame(
+                np.zeros(self.shape), np.zeros(n), np.zeros((n, 2)), np.zeros((n, 3)), np.zeros(n, dtype=bool)
+            )
         tangential = self.read_tangential(slots, tip_xmat, stride, width) if self.tangential else None
         return frame, tangential
 

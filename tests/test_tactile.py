@@ -138,3 +138,20 @@ def test_env_with_noisy_tactile_runs():
     for _ in range(3):
         obs, *_ = env.step(info["settle_action"])
     assert np.all(obs["tactile"] >= 0) and np.isfinite(obs["tactile"]).all()
+
+
+def test_read_contacts_without_touch_is_the_zero_reading_read_makes():
+    """Nothing touching and nothing corrupting: the fast all-zero frame equals what ``read`` summarises."""
+    from dexgym.envs.base import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
+
+    sensor = TactileSensor(make_hand("dlr_hit2"))
+    stride = TIP_CONTACT_SLOTS * TIP_CONTACT_WIDTH
+    slots = [0.0] * (sensor.n_fingers * stride)
+    fast, tangential = sensor.read_contacts(slots, [], stride, TIP_CONTACT_WIDTH)
+    slow = sensor.read(np.zeros(sensor.shape))
+    for name in ("taxels", "total_n", "centroid_uv", "centroid_tip", "in_contact"):
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert a.shape == b.shape and a.dtype == b.dtype, name
+        np.testing.assert_array_equal(a, b)
+    again, _ = sensor.read_contacts(slots, [], stride, TIP_CONTACT_WIDTH)
+    assert again.taxels is not fast.taxels  # a fresh array each step: observations are not aliased
