@@ -177,6 +177,21 @@ def test_a_grasp_past_the_friction_limit_recovers_by_grasp_quality_steps_then_tu
     assert abs(info["gamma"] + 10 * DEG) < 0.5 * DEG
 
 
+def test_a_run_that_stops_at_its_start_holds_it():
+    """Env seed 57 (a polygon) starts with beta ~ (34, 19) deg, at the friction limit: the run stops on friction
+    at iteration 0. It stands at its best configuration, so there is no walk back; the expert holds the grasp for
+    the whole episode (the walk back, started there, loosened the grip and the object slid out in two steps)."""
+    env = gym.make("dexgym/TactileRotate-v0")
+    obs, info = env.reset(seed=57, options={"gamma_d_deg": 10.0})
+    expert = make_expert("tactile_two_finger", env)
+    expert.reset(57)
+    term = trunc = False
+    while not (term or trunc):
+        obs, _, term, trunc, info = env.step(expert.act(obs, info))
+    assert expert.diagnostics["stop_reason"] == "friction" and expert.diagnostics["iteration"] == 0
+    assert not term and info["grasped"] and abs(info["F_k"] - 5.0) < 0.5
+
+
 def test_paper_friction_stop_fires_before_slip_on_a_flat_faced_object():
     env = gym.make("dexgym/TactileRotate-v0", object=generate_object(1, "rounded_box"))
     obs, info = env.reset(seed=1, options={"gamma_d_deg": 15.0})

@@ -625,6 +625,8 @@ class TactileTwoFingerExpert(ExpertBase):
             avoided = self._avoid_friction(q, s, comp, d_k, c, beta, forces, saturated, dq, steps, reading, diag)
             if avoided is None:
                 self._stop("friction")
+                if self.run_k == 0:  # the run has not moved: it stands at its best, nothing to walk back
+                    self._returning = False
                 self._remember(beta, reading)
                 return
             q_next = avoided
