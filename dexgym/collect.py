@@ -94,9 +94,7 @@ def collect(
     al., 2011): the trained policy acts, the expert runs alongside on the same observations and its
     action is recorded as ``action`` -- the expert's labels on the states the learner visits.
     (The expert's own state -- closing progress, filters -- evolves on those observations, as when it
-    acts; after every step it is told the learner's action, :meth:`Expert.observe_executed`, so that an expert
-    integrating its own reference labels from where the learner's command left it.) With ``action_noise`` the
-    noise is added to the executor's action.
+    acts.) With ``action_noise`` the noise is added to the executor's action.
 
     ``cameras``: MuJoCo cameras recorded as ``observation.images.<camera>`` of ``image_size``
     (height, width) pixels. ``stop``: an event that, once set, ends the collection after the
@@ -175,8 +173,6 @@ def collect(
                 obs, _, terminated, truncated, info = rec.step(action)
             else:
                 obs, _, terminated, truncated, info = rec.step(executed, expert_action=action)
-            if learner is not None:  # the expert labels the state the learner put the env in
-                policy.observe_executed(np.asarray(executed))
             done = terminated or truncated
         attempts += 1
         successes += bool(info.get("is_success", False))

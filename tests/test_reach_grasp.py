@@ -247,28 +247,3 @@ def test_demonstrations_recorded_with_collect(tmp_path):
     pads = [k for k in frame if k.startswith("observation.tactile.")]  # one flat 4x4 pad per fingertip
     assert len(pads) == 5 and all(tuple(frame[k].shape) == (16,) for k in pads)
     assert replay(tmp_path / "demo", 0).ok(atol=1e-5)
-
-
-@pytest.mark.parametrize("control", ["position", "velocity"])
-def test_expert_labels_from_the_learners_command_in_dagger(control):
-    """``observe_executed`` (what ``collect --executor`` calls after each step): the reach's reference is
-    re-anchored at the learner's command, so the next label is the law's step from there, not from the expert's
-    own unexecuted plan (by hand: position control, the reference is the executed set-points; velocity control,
-    the reference before the step plus the executed rate times dt)."""
-    env = gym.make(ENV, object="cylinder", control=control)
-    ex = make_expert("nf_reach_grasp", env)
-    obs, info = env.reset(seed=3)
-    ex.reset(3)
-    u = env.unwrapped
-    learner = np.zeros(env.action_space.shape)  # a learner that holds mid-range set-points / stands still
-    obs, _, _, _, info = env.step(ex.act(obs, info))
-    for _ in range(5):
-        before = ex.x_ref.copy()  # the reference the expert's next command starts from
-        ex.act(obs, info)
-        assert not np.allclose(ex.x_ref, before)  # the expert's own plan moved on
-        ex.observe_executed(learner)
-        expected = np.clip(u.action_to_ctrl(learner), ex.lo, ex.hi) if control == "position" else before
-        np.testing.assert_allclose(ex.x_ref, expected)
-        obs, _, _, _, info = env.step(learner)
-    label = ex.act(obs, info)  # the law's step from the re-anchored reference: a valid action
-    assert label.shape == env.action_space.shape and np.all(np.abs(label) <= 1.0)

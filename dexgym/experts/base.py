@@ -74,11 +74,6 @@ class ExpertBase:
         """Hand the expert the ``info`` of the last reset/step (``predict`` callers do not pass it)."""
         self._last_info = info
 
-    def observe_executed(self, action: np.ndarray) -> None:
-        """The action the env executed in place of this expert's (a learner acting: DAgger). An expert whose next
-        action builds on its own last command (a reference it integrates) re-anchors that reference here, so that
-        its next label is for the state the env is in, not for its own unexecuted plan. Default: nothing to do."""
-
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 

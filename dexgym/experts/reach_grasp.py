@@ -238,7 +238,6 @@ class ReachGraspExpert(ExpertBase):
         super().reset(seed)
         self.phase = "start"
         self.x_ref: np.ndarray | None = None  # the commanded reference (actuated coordinates)
-        self._x_ref_before: np.ndarray | None = None  # the reference before the last command (velocity control)
         self.goal: np.ndarray | None = None
         self.goal_pose: np.ndarray | None = None  # the object pose (x, y, z, yaw) the goal was solved for
         self.grasp_palm: np.ndarray | None = None  # the palm's grasp pose (world) for that estimate
@@ -306,7 +305,6 @@ class ReachGraspExpert(ExpertBase):
         u = self.unwrapped
         target = np.clip(target, self.lo, self.hi)
         n = self.n_arm
-        self._x_ref_before = None if self.x_ref is None else self.x_ref.copy()
         if self.control == "velocity":
             goal = target.copy()
             if hand_ctrl is not None:
@@ -357,20 +355,6 @@ class ReachGraspExpert(ExpertBase):
         if "object_pos" in obs:
             out["object_pos"] = palm[:3, :3].T @ (np.asarray(obs["object_pos"]) - palm[:3, 3])
         return out
-
-    def observe_executed(self, action: np.ndarray) -> None:
-        """DAgger: re-anchor the commanded reference at the learner's command (position control: its set-points;
-        velocity control: the reference before this step moved by the learner's rate), so that the reach's next
-        label -- ``x_ref`` plus the law's step -- starts where the env's servos are being driven, and the phase
-        checks (``reach_converged`` reads ``x_ref``) see the learner's progress. Torque control: unchanged."""
-        u = self.unwrapped
-        if self.x_ref is None or self.control == "torque":
-            return
-        a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
-        if self.control == "position":
-            self.x_ref = np.clip(u.action_to_ctrl(a), self.lo, self.hi)
-        elif self._x_ref_before is not None:
-            self.x_ref = np.clip(self._x_ref_before + a * self.vmax * self.dt, self.lo, self.hi)
 
     # ------------------------------------------------------------------ the reach (subclasses)
     def plan_reach(self, x_now: np.ndarray) -> None:
