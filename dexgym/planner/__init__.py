@@ -5,7 +5,9 @@
   (eqs. 4.18-4.24) and the predictor-corrector step along the object pose;
 * :mod:`~dexgym.planner.surfaces` -- analytic object surfaces (cylinder, sphere, box);
 * :mod:`~dexgym.planner.pose` -- the object pose parameter ``a``;
-* :mod:`~dexgym.planner.manipulation` -- a manipulation as a sequence of grasps (section 4.2).
+* :mod:`~dexgym.planner.manipulation` -- a manipulation as a sequence of grasps (section 4.2);
+* :mod:`~dexgym.planner.mobility` -- the object motions a grasp's constraints admit (why 4 synergies cannot follow a
+  6-D command under rolling contacts).
 """
 
 from dexgym.planner.nlp import GraspNLP, GraspSolution, NLPOptions, PlannerWeights, SynergyActuation

@@ -64,7 +64,9 @@ class MobilityAnalysis:
 
     Args:
         nlp: the grasp NLP.
-        rtol: a direction counts when its singular value is above ``rtol`` times the largest.
+        rtol: the rank tolerance: a direction of the constraints' null space counts above ``rtol`` times the
+            largest singular value of the Jacobian, and an admitted pose direction above ``rtol`` (the projection
+            of an orthonormal null basis onto the pose has singular values of at most 1).
     """
 
     def __init__(self, nlp: GraspNLP, rtol: float = 1e-6) -> None:
