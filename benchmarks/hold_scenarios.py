@@ -2,8 +2,10 @@
 
 ``seed003`` -- the liquid-filled bottle (seed 003, section 9.5): the hand lays the bottle's axis
 horizontal (a 90 deg tilt over 0.5 s that puts the fingers under the bottle and the thumb above it),
-then turns it about its axis through four poses (0, 20, 40, 60 deg, 0.8 s each) and then
-continuously back (-20 deg/s); the liquid's centre of mass moves inside the bottle as it turns. The
+then turns it about its axis through four poses (0, 20, 40, 60 deg, 0.8 s each, each change of pose a 0.4 s
+ramp at the start of its dwell: 50 deg/s, as an arm turns the hand -- ``--step-s 0`` jumps, the load's direction
+turning 20 deg within a control step) and then continuously back (-20 deg/s); the liquid's centre of mass moves
+inside the bottle as it turns. The
 expert solves the seed-003 LP (least summed normal force, with a 10 % friction margin) every step
 from its tactile contacts, without a grip target: with the LP's forces alone, with ``hold_qp``'s
 servo stiffness about its reference, and with that and its object impedance (``SEED003_EXPERTS``).
@@ -23,6 +25,7 @@ Usage::
     python benchmarks/hold_scenarios.py            # both, 10 seeds each (~30 s)
     python benchmarks/hold_scenarios.py seed003 --seeds 20
     python benchmarks/hold_scenarios.py seed003 --mass-noise 0 --configs robust_grasp lp+stiffness
+    python benchmarks/hold_scenarios.py seed003 --step-s 0   # the pose changes as jumps (before 2026-12-23)
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ SEED003 = {
         "tilt_s": 0.5,
         "angles_deg": (0.0, 20.0, 40.0, 60.0),
         "dwell_s": 0.8,
+        "step_s": 0.4,
         "rate_deg_s": -20.0,
     }
 }
@@ -88,7 +92,13 @@ SEED003_EXPERTS = {
     "lp+stiffness+impedance": {"impedance": True, "stiffness_share": 0.5},
     # seed 003's scheme (issue 18): the robust grasp synthesised for the turn's gravity set (grasp="robust"), the
     # LP with the uncertainty torque margin and the inner loop on the normal forces (dexgym.experts.robust_grasp)
-    "robust_grasp": {"expert": "robust_grasp", "grasp": "robust", "options": {"regulate_grip": False}},
+    # no squeeze beyond the LP's forces (``squeeze_fraction`` 0; its default 3 % of the grip is what HoldForce's
+    # episodes use): the target compares the applied forces with the LP optimum
+    "robust_grasp": {
+        "expert": "robust_grasp",
+        "grasp": "robust",
+        "options": {"regulate_grip": False, "squeeze_fraction": 0.0},
+    },
 }
 
 
@@ -103,7 +113,11 @@ def friction_usage(env: gym.Env) -> float:
     return out
 
 
-def seed003(seeds: int, configs: list[str] | None = None, mass_noise: float = 0.1) -> list[dict]:
+def seed003(
+    seeds: int, configs: list[str] | None = None, mass_noise: float = 0.1, step_s: float | None = None
+) -> list[dict]:
+    """The bottle scenario's rows (see the module docstring); ``step_s`` overrides the pose changes' ramp (s)."""
+    scenario = SEED003 if step_s is None else {"turn": {**SEED003["turn"], "step_s": float(step_s)}}
     rows = []
     envs: dict[str, gym.Env] = {}
     for config in configs or list(SEED003_EXPERTS):
@@ -113,14 +127,14 @@ def seed003(seeds: int, configs: list[str] | None = None, mass_noise: float = 0.
             envs[grasp] = gym.make(
                 "dexgym/HoldForce-v0",
                 object="bottle",
-                disturbances=SEED003,
+                disturbances=scenario,
                 quality_info=False,
                 grasp=grasp,
                 mass_noise=mass_noise,
             )
         env = envs[grasp]
         u = env.unwrapped
-        turn = SEED003["turn"]
+        turn = scenario["turn"]
         dwell, tilt_s = turn["dwell_s"], turn["tilt_s"]
         # sampled late in each pose's dwell (the liquid has settled), and at the end of the continuous turn
         poses = [tilt_s + (k + 0.9) * dwell for k in range(len(turn["angles_deg"]))] + [u.episode_seconds - 2 * u.dt]
@@ -269,6 +283,10 @@ def main() -> None:
     parser.add_argument(
         "--mass-noise", type=float, default=0.1, help="HoldForce-v0's mass_noise for seed003 (default its own)"
     )
+    parser.add_argument(
+        "--step-s", type=float, default=SEED003["turn"]["step_s"],
+        help="seed003: each change of pose ramps over this time (s); 0 jumps",
+    )  # fmt: skip
     args = parser.parse_args()
     if args.seeds < 1:
         parser.error(f"--seeds {args.seeds} must be at least 1")
@@ -282,7 +300,9 @@ def main() -> None:
         bad_cfg = set(args.configs or []) - set(SEED003_EXPERTS)
         if bad_cfg:
             parser.error(f"unknown configuration(s) {sorted(bad_cfg)}; expected some of {list(SEED003_EXPERTS)}")
-        rows = seed003(args.seeds, args.configs, args.mass_noise)
+        if args.step_s < 0:
+            parser.error(f"--step-s {args.step_s} must be >= 0")
+        rows = seed003(args.seeds, args.configs, args.mass_noise, args.step_s)
         cols = [
             "expert",
             "seed",
@@ -299,7 +319,9 @@ def main() -> None:
         summary = seed003_summary(rows)
         print(format_table(summary, list(summary[0])))
         key = "seed003" if args.mass_noise == 0.1 else f"seed003_mass_noise_{args.mass_noise:g}"
-        payload[key] = {"rows": rows, "summary": summary, "mass_noise": args.mass_noise}
+        if args.step_s != SEED003["turn"]["step_s"]:
+            key += f"_step_{args.step_s:g}"
+        payload[key] = {"rows": rows, "summary": summary, "mass_noise": args.mass_noise, "step_s": args.step_s}
     if "seed000" in args.which:
         rows = seed000(args.seeds, out_dir)
         print(format_table(rows, ["seed", "success", "dropped", "forces_inside_cones", "max_displacement_mm"]))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from conftest import run_episode
 
 import dexgym  # noqa: F401 - registers the environments
@@ -38,6 +39,24 @@ def test_turn_angle_counts_from_the_end_of_the_tilt_and_gravity_turns_by_the_til
     assert angles[0.2] == angles[0.6] == 0.0  # during the tilt, then the first pose
     assert np.isclose(angles[1.0], np.deg2rad(20.0))  # the second pose
     assert abs(float(g @ g0)) < 1e-9 and np.isclose(np.linalg.norm(g), np.linalg.norm(g0))  # turned 90 deg
+
+
+def test_a_pose_change_ramps_over_step_s():
+    """By hand: poses 0 then 20 deg, dwell 0.4 s from the end of the 0.5 s tilt, ``step_s`` 0.2 s: the second pose
+    starts at 0.9 s and the angle is 10 deg at 1.0 s, 20 deg from 1.1 s; ``step_s`` 0 jumps at 0.9 s."""
+    for step_s, expected in ((0.2, {0.88: 0.0, 1.0: 10.0, 1.12: 20.0}), (0.0, {0.88: 0.0, 0.92: 20.0, 1.0: 20.0})):
+        turn = {**TILT["turn"], "dwell_s": 0.4, "step_s": step_s}
+        env = gym.make("dexgym/HoldForce-v0", disturbances={"turn": turn}, quality_info=False)
+        u = env.unwrapped
+        _, info = env.reset(seed=0)
+        a, angles = info["settle_action"], {}
+        for _ in range(int(round(1.2 / u.dt))):
+            _, _, _, _, info = env.step(a)
+            angles[round(u.time_s, 2)] = np.rad2deg(info["turn_angle"])
+        for t, deg in expected.items():
+            assert np.isclose(angles[t], deg), (step_s, t, angles[t])
+    with pytest.raises(ValueError, match="step_s"):
+        gym.make("dexgym/HoldForce-v0", disturbances={"turn": {**TILT["turn"], "step_s": -0.1}})
 
 
 def test_hold_qp_keeps_the_cylinder_through_a_90_degree_tilt():

@@ -30,12 +30,14 @@ DEFAULT_DISTURBANCES: dict[str, dict[str, Any]] = {
     # per world axis an amplitude (m) and a frequency (Hz), random phase.
     "carry": {"amplitude_m": (0.01, 0.03), "frequency_hz": (0.3, 0.6)},
     # The hand turns about a palm-frame axis through a list of angles (deg), holding each for
-    # `dwell_s`, then turns continuously at `rate_deg_s` (the seed-003 bottle experiment).
+    # `dwell_s`, then turns continuously at `rate_deg_s` (the seed-003 bottle experiment); each change of
+    # pose ramps linearly over the first `step_s` of its dwell (0: at once, a jump of the load's direction).
     # `tilt_deg` about `tilt_axis_palm` first (e.g. to lay a bottle's axis horizontal), then the turn.
     "turn": {
         "axis_palm": (0.0, 0.0, 1.0),
         "angles_deg": (0.0, 30.0, 60.0, 90.0),
         "dwell_s": 0.8,
+        "step_s": 0.0,
         "rate_deg_s": 0.0,
         "tilt_axis_palm": (1.0, 0.0, 0.0),
         "tilt_deg": 0.0,
@@ -79,6 +81,7 @@ class DrawnDisturbances:
 
     turn_angles_rad: tuple[float, ...] = ()
     turn_dwell_s: float = 1.0
+    turn_step_s: float = 0.0  # each pose change ramps over this time at the start of its dwell (0: at once)
     turn_rate_rad_s: float = 0.0
 
     def mass_factor(self, t: float) -> float:
@@ -103,7 +106,12 @@ class DrawnDisturbances:
             return 0.0
         k = int(t // self.turn_dwell_s)
         if k < len(self.turn_angles_rad):
-            return self.turn_angles_rad[k]
+            target = self.turn_angles_rad[k]
+            into = t - k * self.turn_dwell_s
+            if k == 0 or self.turn_step_s <= 0 or into >= self.turn_step_s:
+                return target
+            prev = self.turn_angles_rad[k - 1]
+            return prev + (into / self.turn_step_s) * (target - prev)
         return self.turn_angles_rad[-1] + self.turn_rate_rad_s * (t - len(self.turn_angles_rad) * self.turn_dwell_s)
 
     def turn_angle_at(self, t: float) -> float:
@@ -301,6 +309,7 @@ class HoldForceEnv(StartCache, DexHandEnv):
             out.tilt_rad, out.tilt_s = float(np.deg2rad(c["tilt_deg"])), float(c["tilt_s"])
             out.turn_angles_rad = tuple(np.deg2rad(a) for a in c["angles_deg"])
             out.turn_dwell_s = float(c["dwell_s"])
+            out.turn_step_s = min(float(c["step_s"]), out.turn_dwell_s)
             out.turn_rate_rad_s = float(np.deg2rad(c["rate_deg_s"]))
         return out
 

@@ -262,6 +262,7 @@ DISTURBANCE_SCHEMAS: dict[str, dict[str, Spec]] = {
         "axis_palm": Vector(3, unit="palm frame", nonzero=True),
         "angles_deg": Custom(_angles, "a non-empty list of finite angles within +-3600 (deg)"),
         "dwell_s": _DURATION,
+        "step_s": _TIME,
         "rate_deg_s": Real(-3600.0, 3600.0, unit="deg/s"),
         "tilt_axis_palm": Vector(3, unit="palm frame", nonzero=True),
         "tilt_deg": Real(-3600.0, 3600.0, unit="deg"),
