@@ -158,7 +158,8 @@ class HoldForceEnv(StartCache, DexHandEnv):
       ``model.opt.gravity = g - a(t)`` each control step;
     * ``turn`` (off by default): the hand turns about a palm-frame axis through a list of
       poses, then continuously (seed 003's bottle), realised by rotating gravity in the hand
-      frame (quasi-static: centrifugal and Euler forces of the slow turn are neglected);
+      frame (quasi-static: centrifugal and Euler forces of the slow turn are neglected); each
+      change of pose jumps, or with ``step_s`` > 0 ramps linearly over the start of its dwell;
     * the ``bottle``'s liquid shifts its centre of mass by itself whenever gravity turns.
 
     ``disturbances`` takes a list of family names (default ``("mass", "wrench", "carry")``)
