@@ -92,12 +92,21 @@ SEED003_EXPERTS = {
     "lp+stiffness+impedance": {"impedance": True, "stiffness_share": 0.5},
     # seed 003's scheme (issue 18): the robust grasp synthesised for the turn's gravity set (grasp="robust"), the
     # LP with the uncertainty torque margin and the inner loop on the normal forces (dexgym.experts.robust_grasp)
-    # no squeeze beyond the LP's forces (``squeeze_fraction`` 0; its default 3 % of the grip is what HoldForce's
-    # episodes use): the target compares the applied forces with the LP optimum
+    # configured for the target, which compares the applied forces with the LP optimum (the defaults are what
+    # HoldForce's episodes use): no squeeze beyond the LP's forces (default 3 % of the grip), no transient squeeze
+    # after a pose change (the poses ramp: there is no impact to brace for), no cone narrowing for the normals'
+    # uncertainty (touch locates them within 1-2 deg here; the seed's torque margin stays), and the impedance's
+    # reference drifting after the bottle with 0.5 s (it resists a slip, not the settled offset of a moved liquid)
     "robust_grasp": {
         "expert": "robust_grasp",
         "grasp": "robust",
-        "options": {"regulate_grip": False, "squeeze_fraction": 0.0},
+        "options": {
+            "regulate_grip": False,
+            "squeeze_fraction": 0.0,
+            "transient_squeeze": 0.0,
+            "normal_uncertainty_rad": 0.0,
+            "object_reference_s": 0.5,
+        },
     },
 }
 
@@ -321,7 +330,15 @@ def main() -> None:
         key = "seed003" if args.mass_noise == 0.1 else f"seed003_mass_noise_{args.mass_noise:g}"
         if args.step_s != SEED003["turn"]["step_s"]:
             key += f"_step_{args.step_s:g}"
-        payload[key] = {"rows": rows, "summary": summary, "mass_noise": args.mass_noise, "step_s": args.step_s}
+        if args.seeds != 10 or args.configs:  # a partial or larger run beside the standard one
+            key += f"_{args.seeds}_seeds" + ("_" + "_".join(args.configs) if args.configs else "")
+        payload[key] = {
+            "rows": rows,
+            "summary": summary,
+            "mass_noise": args.mass_noise,
+            "step_s": args.step_s,
+            "seeds": args.seeds,
+        }
     if "seed000" in args.which:
         rows = seed000(args.seeds, out_dir)
         print(format_table(rows, ["seed", "success", "dropped", "forces_inside_cones", "max_displacement_mm"]))

@@ -62,3 +62,24 @@ def test_holds_the_cylinder_from_the_robust_grasp():
     info = run_episode(env, make_expert("robust_grasp", env), seed=1000)
     assert info["is_success"]
     assert abs(info["grip_force"] - env.unwrapped.grip_target_n) < 0.5
+
+
+def test_impedance_reference_drifts_after_a_settled_offset():
+    """By hand: stiffness K, no damping, the object held 1 cm from the impedance's reference. A fixed reference
+    pushes back with K x 1 cm at every step; with ``object_reference_s`` tau the reference moves dt / tau of the way
+    each step, so the push decays as K x 1 cm x (1 - dt / tau)^k."""
+    env = gym.make("dexgym/HoldForce-v0", object="bottle", quality_info=False)
+    obs, _ = env.reset(seed=0)
+    dt = env.unwrapped.dt
+    for tau, factor in ((None, 1.0), (0.2, 1.0 - dt / 0.2)):
+        ex = make_expert("robust_grasp", env, object_reference_s=tau, object_damping_ns_per_m=0.0)
+        ex.reset(0)
+        ex._restoring_force(obs, None)  # the hold begins: the reference is where the object is
+        ex._hold_centre = ex._hold_centre - np.array([0.01, 0.0, 0.0])
+        for k in range(4):
+            push = ex._restoring_force(obs, None)
+            np.testing.assert_allclose(push, [ex.hold_stiffness_n_per_m * 0.01 * factor**k, 0.0, 0.0], atol=1e-12)
+    bad = (({"object_reference_s": 0.0}, "object_reference_s"), ({"transient_squeeze": 2.0}, "transient_squeeze"))
+    for kwargs, name in bad:
+        with pytest.raises(ValueError, match=name):
+            make_expert("robust_grasp", env, **kwargs)

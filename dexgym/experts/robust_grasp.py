@@ -71,6 +71,11 @@ class RobustGraspExpert(TactileForceController):
         track_load: scale the load by the weight the grasp is measured to carry.
         object_stiffness_n_per_m / object_damping_ns_per_m: the object impedance (seed 002, eq. 4.2's ``K_p dp``):
             the contacts push the object back to where the hold began (from its observed position).
+        object_reference_s: None (default): the impedance's reference stays where the hold began. A time constant
+            (s): the reference follows the object with it, so the impedance resists a slip (fast) but stops
+            pushing against a settled offset (a liquid that has moved, a grasp that has rolled).
+        transient_squeeze: the squeeze share added after the hand's gravity turns by more than 2 deg in a step (a
+            pose change), decaying with a 0.15 s time constant (0: none).
         **kwargs: :class:`~dexgym.experts.grasp_force.TactileForceController` options (``n_edges``, ``close_speed``,
             ``contact_threshold_n``, ...).
     """
@@ -93,6 +98,8 @@ class RobustGraspExpert(TactileForceController):
         track_load: bool = False,
         object_stiffness_n_per_m: float = 60.0,
         object_damping_ns_per_m: float = 3.0,
+        object_reference_s: float | None = None,
+        transient_squeeze: float = 0.5,
         **kwargs: Any,
     ) -> None:
         self.uncertainty = Uncertainty(contact_uncertainty_m, com_uncertainty_m)
@@ -124,6 +131,12 @@ class RobustGraspExpert(TactileForceController):
             )
         self.hold_stiffness_n_per_m = float(object_stiffness_n_per_m)
         self.hold_damping_ns_per_m = float(object_damping_ns_per_m)
+        if object_reference_s is not None and not (np.isfinite(object_reference_s) and object_reference_s > 0):
+            raise ValueError(f"object_reference_s={object_reference_s!r} must be None or a time constant > 0 (s)")
+        self.object_reference_s = None if object_reference_s is None else float(object_reference_s)
+        if not (np.isfinite(transient_squeeze) and 0 <= transient_squeeze <= 1):
+            raise ValueError(f"transient_squeeze={transient_squeeze!r} must be in [0, 1]")
+        self.transient_squeeze = float(transient_squeeze)
         self._closing_speed = self.close_speed
         self.mu_plan = float(np.tan(max(0.0, np.arctan(self.mu_nominal) - self.normal_uncertainty_rad)))
         u = self.unwrapped
@@ -252,8 +265,7 @@ class RobustGraspExpert(TactileForceController):
         return tau, diag
 
     #: after the hand's gravity turns by more than ``turn_threshold_rad`` in a step (a pose change), the squeeze
-    #: share rises by ``transient_squeeze`` and decays back with time constant ``transient_s``
-    transient_squeeze = 0.5
+    #: share rises by ``transient_squeeze`` (an option) and decays back with time constant ``transient_s``
     #: share by which the planned grip (half the summed normal forces) may fall in a control step
     release_rate = 0.15
     transient_s = 0.15
@@ -308,7 +320,11 @@ class RobustGraspExpert(TactileForceController):
             self._hold_centre = centre.copy()
         velocity = np.zeros(3) if self._last_centre is None else (centre - self._last_centre) / self.unwrapped.dt
         self._last_centre = centre
-        return self.hold_stiffness_n_per_m * (centre - self._hold_centre) + self.hold_damping_ns_per_m * velocity
+        force = self.hold_stiffness_n_per_m * (centre - self._hold_centre) + self.hold_damping_ns_per_m * velocity
+        if self.object_reference_s is not None:  # the reference drifts after the object: a settled offset is let be
+            share = min(1.0, self.unwrapped.dt / self.object_reference_s)
+            self._hold_centre = self._hold_centre + share * (centre - self._hold_centre)
+        return force
 
     #: a finger whose fingertip is within this of the object's surface (and that the pad does not feel) is
     #: planned as a contact at the surface point nearest its fingertip (where the observation has the object's pose)
