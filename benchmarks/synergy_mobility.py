@@ -52,11 +52,12 @@ def measure(env_id: str, hand: str, seeds: range) -> list[dict[str, Any]]:
         expert.reset()
         expert.act(obs, info)  # plans the first grasp from the measured start
         nlp, sol = expert.nlp, expert.sol
-        analysis = analyses.setdefault(id(nlp), MobilityAnalysis(nlp))
-        m = analysis(sol.x, sol.p)
+        if id(nlp) not in analyses:  # the Jacobians are built once per NLP (the expert's holding sets)
+            analyses[id(nlp)] = MobilityAnalysis(nlp)
+        m = analyses[id(nlp)](sol.x, sol.p)
         delta = np.asarray(expert.a_target - expert.a0, dtype=float)
         d = delta / np.asarray(POSE_UNITS)
-        miss = d - m.directions @ (m.directions.T @ d)
+        miss = m.outside(delta)
         miss_mm, miss_deg = float(np.linalg.norm(miss[:3])), float(np.linalg.norm(miss[3:]))
         rows.append(
             {

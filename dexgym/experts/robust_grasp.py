@@ -264,10 +264,10 @@ class RobustGraspExpert(TactileForceController):
         self.last_feasible = (key, tau)
         return tau, diag
 
-    #: after the hand's gravity turns by more than ``turn_threshold_rad`` in a step (a pose change), the squeeze
-    #: share rises by ``transient_squeeze`` (an option) and decays back with time constant ``transient_s``
     #: share by which the planned grip (half the summed normal forces) may fall in a control step
     release_rate = 0.15
+    #: after the hand's gravity turns by more than ``turn_threshold_rad`` in a step (a pose change), the squeeze
+    #: share rises by ``transient_squeeze`` (an option) and decays back with time constant ``transient_s``
     transient_s = 0.15
     turn_threshold_rad = np.deg2rad(2.0)
 

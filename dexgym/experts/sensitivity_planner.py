@@ -336,8 +336,7 @@ class SensitivityPlannerExpert(ExpertBase):
         a_ref = self.reference()
         saturated = False
         if measured is not None and self.integral_gain > 0:
-            tracked = a_ref if self.nlp.pose_weight is None else self.tracked_pose()
-            raw = self.integral + self.integral_gain * (tracked - self.pose_parameter(*measured))
+            raw = self.integral + self.integral_gain * (self.tracked_pose() - self.pose_parameter(*measured))
             self.integral = np.clip(raw, -self.integral_limit, self.integral_limit)
             saturated = bool(np.any(np.abs(raw) > self.integral_limit))
         if self.rejections >= self.max_rejections:

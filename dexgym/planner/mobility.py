@@ -49,14 +49,15 @@ class Mobility:
     equalities: int
     variables: int
 
+    def outside(self, delta: np.ndarray) -> np.ndarray:
+        """The part (6, scaled units: mm, deg) of a pose change ``delta`` (6: m, rad) no admitted motion makes."""
+        d = np.asarray(delta, dtype=float) / np.asarray(POSE_UNITS)
+        return d - self.directions @ (self.directions.T @ d)
+
     def residual(self, delta: np.ndarray) -> float:
         """The share (0-1) of a pose change ``delta`` (6: m, rad) outside the admitted motions, in scaled units."""
-        d = np.asarray(delta, dtype=float) / np.asarray(POSE_UNITS)
-        norm = float(np.linalg.norm(d))
-        if norm == 0.0:
-            return 0.0
-        inside = self.directions @ (self.directions.T @ d)
-        return float(np.linalg.norm(d - inside) / norm)
+        norm = float(np.linalg.norm(np.asarray(delta, dtype=float) / np.asarray(POSE_UNITS)))
+        return 0.0 if norm == 0.0 else float(np.linalg.norm(self.outside(delta)) / norm)
 
 
 class MobilityAnalysis:
@@ -93,5 +94,5 @@ class MobilityAnalysis:
         rank_j = int((s > self.rtol * s[0]).sum()) if s.size else 0
         null = vt[rank_j:].T
         u, sv, _ = np.linalg.svd(null[pose_rows], full_matrices=False)
-        rank = int((sv > self.rtol * max(1.0, sv[0] if sv.size else 0.0)).sum()) if sv.size else 0
+        rank = int((sv > self.rtol * max(1.0, sv[0])).sum()) if sv.size else 0
         return Mobility(rank, sv, u[:, :rank], int(jx.shape[0]), int(jx.shape[1]))
