@@ -26,6 +26,7 @@ Usage::
     python benchmarks/hold_scenarios.py seed003 --seeds 20
     python benchmarks/hold_scenarios.py seed003 --mass-noise 0 --configs robust_grasp lp+stiffness
     python benchmarks/hold_scenarios.py seed003 --step-s 0   # the pose changes as jumps (before 2026-12-23)
+    python benchmarks/hold_scenarios.py budget --seeds 30    # robust_grasp's force budget, stage by stage
 """
 
 from __future__ import annotations
@@ -39,7 +40,14 @@ import numpy as np
 
 import dexgym  # noqa: F401
 from dexgym.experts import make_expert
-from dexgym.grasp import ForceOptimizer, grasp_state_from_contacts, hand_jacobian
+from dexgym.grasp import (
+    ForceOptimizer,
+    contact_frames,
+    contact_hand_jacobian,
+    grasp_matrix,
+    grasp_state_from_contacts,
+    hand_jacobian,
+)
 
 try:
     from benchmarks._common import RESULTS_DIR, format_table, write_json
@@ -227,6 +235,96 @@ def seed003_summary(rows: list[dict]) -> list[dict]:
     return out
 
 
+#: the force budget's stages, each the one before plus one more thing the expert does not know or does
+BUDGET_STAGES = {
+    "located": "LP on the contacts as touch located them (true mass and centre of mass)",
+    "nominal_mass": "+ the nominal mass and the observed centre (the expert's load)",
+    "restoring": "+ the impedance's restoring force",
+    "expert_lp": "the expert's LP (+ torque margin, cones, finger gravity)",
+    "planned": "the plan (+ squeeze and release floor)",
+    "applied": "applied (+ the inner loop's tracking)",
+}
+
+
+def _lp_sum(env: gym.Env, G: np.ndarray, J: np.ndarray, w: np.ndarray) -> float:
+    """Least summed normal force (N) of the LP on given grasp and hand Jacobians (the optimum's LP: mu, 8 edges)."""
+    u = env.unwrapped
+    key = (G.shape[1] // 3, u.hand.n_actuators)
+    if key not in _LP_OPTIMIZERS:
+        _LP_OPTIMIZERS[key] = ForceOptimizer(*key, 8, "lp")
+    sol = _LP_OPTIMIZERS[key].solve(G, J, w, u.obj.friction, u.scene.torque_limits)
+    return float(sol.forces[:, 0].sum()) if sol.feasible else float("nan")
+
+
+def force_budget(seeds: int, mass_noise: float = 0.1) -> list[dict]:
+    """Where ``robust_grasp``'s applied force departs from the LP optimum (diagnostic, ``budget`` scenario).
+
+    At each sampled pose of the seed-003 run: the LP optimum, then the LP re-solved stage by stage towards what
+    the expert really does (:data:`BUDGET_STAGES`), each as a ratio to the optimum.
+    """
+    options = SEED003_EXPERTS["robust_grasp"]
+    env = gym.make(
+        "dexgym/HoldForce-v0", object="bottle", disturbances=SEED003, quality_info=False, grasp=options["grasp"],
+        mass_noise=mass_noise,
+    )  # fmt: skip
+    u = env.unwrapped
+    turn = SEED003["turn"]
+    poses = [turn["tilt_s"] + (k + 0.9) * turn["dwell_s"] for k in range(len(turn["angles_deg"]))]
+    poses.append(u.episode_seconds - 2 * u.dt)
+    rows = []
+    for seed in range(seeds):
+        obs, info = env.reset(seed=seed)
+        expert = make_expert(options["expert"], env, **options["options"])
+        expert.reset(seed)
+        done, k = False, 0
+        while not done:
+            obs, _, term, trunc, info = env.step(expert.act(obs, info))
+            done = term or trunc
+            plan = expert.last_plan_inputs
+            if k >= len(poses) or u.time_s < poses[k] - 1e-9 or plan is None:
+                continue
+            k += 1
+            optimum = lp_optimum(env)
+            tc, d = plan.contacts, expert.diagnostics
+            frames = contact_frames(tc.normals)
+            jacp, _ = expert.kin.fingertip_jacobians(plan.joint_pos, expert.palm_pose, expert._points_per_finger(tc))
+            J = contact_hand_jacobian(jacp[tc.fingers], frames, coupling=expert.C)
+            com = u.data.subtree_com[u.scene.object_body].copy()
+            w_true, w_nominal = np.zeros(6), np.zeros(6)
+            w_true[:3] = u.object_mass_kg() * u.model.opt.gravity
+            w_nominal[:3] = expert.mass_nominal * expert.gravity_now()
+            G_obs = grasp_matrix(tc.points, frames, plan.centre)
+            stages = {
+                "located": _lp_sum(env, grasp_matrix(tc.points, frames, com), J, w_true),
+                "nominal_mass": _lp_sum(env, G_obs, J, w_nominal),
+                "restoring": _lp_sum(env, G_obs, J, w_nominal + np.r_[plan.restoring_force_n, 0, 0, 0]),
+                "expert_lp": float(d.get("lp_sum_normal_n", np.nan)),
+                "planned": float(d.get("planned_sum_normal_n", np.nan)),
+                "applied": float(info["contact_normal_force"].sum()),
+            }
+            rows.append(
+                {"seed": seed, "pose": k - 1, "mass_ratio": u.object_mass_kg() / expert.mass_nominal}
+                | {name: value / optimum for name, value in stages.items()}
+            )
+    return rows
+
+
+def force_budget_summary(rows: list[dict]) -> list[dict]:
+    """Per stage: samples within 10 % of the optimum and the median ratio."""
+    out = []
+    for name, what in BUDGET_STAGES.items():
+        v = np.array([r[name] for r in rows], dtype=float)
+        out.append(
+            {
+                "stage": name,
+                "what": what,
+                "within_10pct": f"{int(np.sum(np.abs(v - 1.0) <= 0.10))}/{len(v)}",
+                "median_ratio": float(np.nanmedian(v)) if np.isfinite(v).any() else float("nan"),
+            }
+        )
+    return out
+
+
 def seed000(seeds: int, out_dir: Path) -> list[dict]:
     import matplotlib
 
@@ -284,7 +382,10 @@ def seed000(seeds: int, out_dir: Path) -> list[dict]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("which", nargs="*", help="seed003 and/or seed000 (default both)")
+    parser.add_argument(
+        "which", nargs="*",
+        help="seed003 and/or seed000 (default both); budget: robust_grasp's force budget in seed003 (diagnostic)",
+    )  # fmt: skip
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument(
         "--configs", nargs="+", default=None, help=f"seed003 configurations (default all: {list(SEED003_EXPERTS)})"
@@ -300,9 +401,9 @@ def main() -> None:
     if args.seeds < 1:
         parser.error(f"--seeds {args.seeds} must be at least 1")
     args.which = args.which or ["seed003", "seed000"]
-    bad = set(args.which) - {"seed003", "seed000"}
+    bad = set(args.which) - {"seed003", "seed000", "budget"}
     if bad:
-        parser.error(f"unknown scenario(s) {sorted(bad)}; expected seed003 and/or seed000")
+        parser.error(f"unknown scenario(s) {sorted(bad)}; expected some of seed003, seed000, budget")
     out_dir = RESULTS_DIR / "hold_scenarios"
     payload = {}
     if "seed003" in args.which:
@@ -339,6 +440,12 @@ def main() -> None:
             "step_s": args.step_s,
             "seeds": args.seeds,
         }
+    if "budget" in args.which:
+        rows = force_budget(args.seeds, args.mass_noise)
+        summary = force_budget_summary(rows)
+        print(format_table(summary, list(summary[0])))
+        key = "budget" if args.mass_noise == 0.1 else f"budget_mass_noise_{args.mass_noise:g}"
+        payload[key] = {"rows": rows, "summary": summary, "mass_noise": args.mass_noise, "seeds": args.seeds}
     if "seed000" in args.which:
         rows = seed000(args.seeds, out_dir)
         print(format_table(rows, ["seed", "success", "dropped", "forces_inside_cones", "max_displacement_mm"]))

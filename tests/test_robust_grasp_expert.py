@@ -35,6 +35,9 @@ def test_holdforce_normal_forces_track_the_plan():
         applied.append(float(info["contact_normal_force"].sum()))
         planned.append(expert.diagnostics.get("planned_sum_normal_n", np.nan))
     assert info["is_success"]
+    plan = expert.last_plan_inputs  # what the last plan was made from (hold_scenarios.py's force budget)
+    assert plan is not None and plan.contacts.n >= 2 and plan.joint_pos.shape == obs["joint_pos"].shape
+    assert plan.centre.shape == plan.restoring_force_n.shape == (3,) and np.isfinite(plan.restoring_force_n).all()
     # the inner loop: the fingertips' summed normal force is the plan's (the grip target, 2 x 5 N) at the end
     assert applied[-1] == pytest.approx(planned[-1], rel=0.05)
     assert planned[-1] == pytest.approx(2 * env.unwrapped.grip_target_n, rel=0.02)

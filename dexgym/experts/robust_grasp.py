@@ -29,7 +29,7 @@ contacts, the impedance sees the contacts' centroid). It needs the pads: an obse
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -43,6 +43,15 @@ from dexgym.grasp.closure import squeeze_force
 from dexgym.grasp.surface import ContactGeometry
 from dexgym.grasp.uncertainty import Uncertainty, contact_joint_map, torque_margin
 from dexgym.transforms import quat_to_mat
+
+
+class PlanInputs(NamedTuple):
+    """What the last plan was made from (for diagnostics: ``benchmarks/hold_scenarios.py budget``)."""
+
+    contacts: TactileContacts  #: the contacts as touch located them (world frame)
+    joint_pos: np.ndarray  #: joint angles (rad)
+    centre: np.ndarray  #: the object centre the grasp matrix was taken about (world, m)
+    restoring_force_n: np.ndarray  #: the impedance's force added to the load (world, N)
 
 
 @register_expert(
@@ -154,6 +163,7 @@ class RobustGraspExpert(TactileForceController):
         self._hold_centre: np.ndarray | None = None
         self._last_centre: np.ndarray | None = None
         self.planned_fingers = np.zeros(0, dtype=int)
+        self.last_plan_inputs: PlanInputs | None = None
         self._last_gravity: np.ndarray | None = None
         self._turned_at = -np.inf
         self.last_forces: dict[tuple[int, ...], np.ndarray] = {}
@@ -200,7 +210,9 @@ class RobustGraspExpert(TactileForceController):
         w[:3] *= self.load_scale
         # the object's drift from where the hold began, pushed back (seed 002, eq. 4.2's K_p dp): the inner loop
         # holds the normal forces to the plan, so the servos' stiffness alone no longer holds the object's position
-        w[:3] += self._restoring_force(obs, tc)
+        restoring = self._restoring_force(obs, tc)
+        w[:3] += restoring
+        self.last_plan_inputs = PlanInputs(tc, q.copy(), centre, restoring)
         key = tuple(tc.fingers.tolist())
         opt = self.optimizer(tc.n)
         cmap = contact_joint_map(self.C, self.act_finger, tc.fingers)
