@@ -13,7 +13,6 @@ shifts by up to ``liquid_arm_m``; the damping settles it in a few tenths of a se
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import mujoco
@@ -82,37 +81,29 @@ class ObjectSpec:
         return float(np.linalg.norm(self.size_m)) if self.shape == "box" else float(np.hypot(*self.size_m))
 
     def surface_distance(self, points_obj: np.ndarray) -> np.ndarray:
-        """Signed distance (m) of points given in the object frame to the surface (> 0 outside)."""
-        p = np.atleast_2d(np.asarray(points_obj, dtype=float))
-        if self.shape == "sphere":
-            return np.linalg.norm(p, axis=1) - self.size_m[0]
-        if self.shape in ("cylinder", "bottle"):
-            r, h = self.size_m
-            d = np.stack([np.hypot(p[:, 0], p[:, 1]) - r, np.abs(p[:, 2]) - h], axis=1)
-        else:
-            d = np.abs(p) - np.asarray(self.size_m)
-        outside = np.linalg.norm(np.maximum(d, 0.0), axis=1)
-        inside = np.minimum(d.max(axis=1), 0.0)
-        return outside + inside
+        """Signed distance (m) of points given in the object frame to the surface (> 0 outside).
 
-    def surface_distance_list(self, points_obj: list[list[float]]) -> list[float]:
-        """:meth:`surface_distance` for a few points as plain lists (the per-step path)."""
-        sqrt = math.sqrt
-        out = []
+        Args:
+            points_obj: (..., 3) points (a single (3,) point is taken as (1, 3)).
+
+        Returns:
+            (...) distances, elementwise (a few ufuncs: this is also the envs' per-step path).
+        """
+        p = np.asarray(points_obj, dtype=float)
+        if p.ndim == 1:
+            p = p[None]
+        x, y, z = p[..., 0], p[..., 1], p[..., 2]
         if self.shape == "sphere":
-            r = self.size_m[0]
-            return [sqrt(x * x + y * y + z * z) - r for x, y, z in points_obj]
+            return np.sqrt(x * x + y * y + z * z) - self.size_m[0]
         if self.shape in ("cylinder", "bottle"):
             r, h = self.size_m
-            for x, y, z in points_obj:
-                a, b = sqrt(x * x + y * y) - r, abs(z) - h
-                out.append(sqrt(max(a, 0.0) ** 2 + max(b, 0.0) ** 2) + min(max(a, b), 0.0))
-            return out
+            a, b = np.hypot(x, y) - r, np.abs(z) - h
+            return np.hypot(np.maximum(a, 0.0), np.maximum(b, 0.0)) + np.minimum(np.maximum(a, b), 0.0)
         hx, hy, hz = self.size_m
-        for x, y, z in points_obj:
-            a, b, c = abs(x) - hx, abs(y) - hy, abs(z) - hz
-            out.append(sqrt(max(a, 0.0) ** 2 + max(b, 0.0) ** 2 + max(c, 0.0) ** 2) + min(max(a, b, c), 0.0))
-        return out
+        a, b, c = np.abs(x) - hx, np.abs(y) - hy, np.abs(z) - hz
+        a_out, b_out, c_out = np.maximum(a, 0.0), np.maximum(b, 0.0), np.maximum(c, 0.0)
+        outside = np.sqrt(a_out * a_out + b_out * b_out + c_out * c_out)
+        return outside + np.minimum(np.maximum(np.maximum(a, b), c), 0.0)
 
     def with_friction(self, friction: float) -> ObjectSpec:
         return replace(self, friction=float(friction))

@@ -2,19 +2,14 @@
 
 from __future__ import annotations
 
-import math
-from collections import deque
 from typing import Any, ClassVar
 
 import numpy as np
 
 from dexgym.envs.base import DexHandEnv
 from dexgym.envs.grasp_start import check_grasp_start, start_hand
+from dexgym.envs.grasp_task import GraspTask, GraspTaskSpec
 from dexgym.hands.model import HandModel
-
-
-def _mean_square(x: np.ndarray) -> float:
-    return float(x @ x) / x.size
 
 
 class GraspEnv(DexHandEnv):
@@ -85,13 +80,23 @@ class GraspEnv(DexHandEnv):
     def __init__(self, grasp: str = "closing", **kwargs: Any) -> None:
         self.grasp = check_grasp_start(grasp)
         super().__init__(**kwargs)
-        self._window: deque[list[float]] = deque(maxlen=int(round(self.hold_window_s / self.dt)) + 1)
-        self._window_motion = 0.0
-        self._support_z0 = 0.0
-        self._release_pos = [0.0, 0.0, 0.0]
-        self._prev_action = np.zeros(self.action_space.shape)
-        self._tip_radii = [f.tip_radius_m for f in self.hand.fingers]
-        self._hold_start_s = self.release_s + self.support_drop_s
+        self.task = GraspTask(self.task_spec(), 1)
+
+    def task_spec(self) -> GraspTaskSpec:
+        """This env's task constants (what :class:`~dexgym.envs.grasp_task.GraspTask` is built from)."""
+        return GraspTaskSpec(
+            dt=self.dt,
+            release_s=self.release_s,
+            support_drop_s=self.support_drop_s,
+            support_drop_m=self.support_drop_m,
+            hold_window_s=self.hold_window_s,
+            hold_tolerance_m=self.hold_tolerance_m,
+            drop_distance_m=self.drop_distance_m,
+            obj=self.obj,
+            tip_radii_m=tuple(f.tip_radius_m for f in self.hand.fingers),
+            n_actions=int(self.action_space.shape[0]),
+            reward_weights=self.reward_weights,
+        )
 
     def _task_hand(self, hand: HandModel) -> HandModel:
         hand, self._start_yaw_rad = start_hand(hand, self.obj, self.grasp, np.array([[0.0, 0.0, -9.81]]))
@@ -104,70 +109,48 @@ class GraspEnv(DexHandEnv):
         return self._palm_rot @ np.asarray(self.hand.object_offset_m(self.obj.name))
 
     def _after_reset(self) -> None:
-        self._window.clear()
-        self._window.append(self.object_pos.tolist())
-        self._window_motion = 0.0
-        self._support_z0 = float(self.data.mocap_pos[self.scene.support_mocap, 2])
-        self._release_pos = self.object_pos.tolist()
-        self._prev_action = np.zeros(self.action_space.shape)
+        self.task.reset_row(0, self.object_pos, float(self.data.mocap_pos[self.scene.support_mocap, 2]))
+
+    def _now(self) -> np.ndarray:
+        return np.array([self.data.time])
 
     @property
     def support_removed(self) -> bool:
-        return self.time_s >= self._hold_start_s - 1e-9
+        return bool(self.task.support_removed(self._now())[0])
 
     def _before_physics(self) -> None:
-        t = self.data.time
-        if t + self.dt <= self.release_s + 1e-9:  # the support stays during this step
-            self._release_pos = self.object_pos.tolist()
-            return
-        if t <= self._hold_start_s:
-            frac = min(1.0, max(0.0, (t + self.dt - self.release_s) / self.support_drop_s))
-            self.data.mocap_pos[self.scene.support_mocap, 2] = self._support_z0 - self.support_drop_m * frac
+        moves, z = self.task.support_heights(self._now(), self.object_pos[None])
+        if moves[0]:
+            self.data.mocap_pos[self.scene.support_mocap, 2] = z[0]
 
     def _after_physics(self) -> None:
-        p = self.object_pos.tolist()
-        self._window.append(p)
-        if self.object_displacement() > self.drop_distance_m:
-            self._dropped = True
-        if self.data.time >= self._hold_start_s + self.hold_window_s - 1e-9:
-            x0, y0, z0 = self._window[0]
-            self._window_motion = max(
-                math.sqrt((x - x0) ** 2 + (y - y0) ** 2 + (z - z0) ** 2) for x, y, z in self._window
-            )
+        dropped = self.task.after_physics(
+            self._now(), self.object_pos[None], np.array([self.object_displacement()]), np.array([self._dropped])
+        )
+        self._dropped = bool(dropped[0])
 
     def _success(self) -> bool:
-        if self._dropped or self.time_s < self._hold_start_s + self.hold_window_s - 1e-9:
-            return False
-        return self._window_motion < self.hold_tolerance_m
+        return bool(self.task.success(self._now(), np.array([self._dropped]))[0])
 
-    def _fingertip_gaps_m(self) -> list[float]:
+    def _fingertip_gaps_m(self) -> np.ndarray:
         """Distance (m) from each fingertip sphere to the object surface (0 when touching)."""
-        local = self.data.sensordata[self.scene.sensor_tips_in_object].reshape(-1, 3).tolist()
-        dist = self.obj.surface_distance_list(local)
-        return [max(dd - r, 0.0) for dd, r in zip(dist, self._tip_radii, strict=True)]
+        return self.task.fingertip_gaps_m(self._tips_in_object())[0]
+
+    def _tips_in_object(self) -> np.ndarray:
+        return self.data.sensordata[self.scene.sensor_tips_in_object].reshape(1, -1, 3)
 
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
-        w = self.reward_weights
-        gaps = self._fingertip_gaps_m()
-        touching = self.tactile_frame.in_contact
-        terms = {
-            "reach": -w["reach"] * 100.0 * sum(gaps) / len(gaps),
-            "contact": w["contact"] * float(touching.sum()) / len(gaps),
-            "hold": 0.0,
-            "drop": -w["drop"] if self._dropped else 0.0,
-            "action_rate": -w["action_rate"] * _mean_square(action - self._prev_action),
-        }
-        if self.data.time >= self.release_s and not self._dropped:
-            x, y, z = self.object_pos.tolist()
-            rx, ry, rz = self._release_pos
-            moved = math.sqrt((x - rx) ** 2 + (y - ry) ** 2 + (z - rz) ** 2)
-            terms["hold"] = w["hold"] * (1.0 - min(1.0, moved / self.hold_tolerance_m))
-        self._prev_action = action
-        return terms
+        terms = self.task.reward_terms(
+            self._now(),
+            action[None],
+            self._tips_in_object(),
+            self.tactile_frame.in_contact[None],
+            self.object_pos[None],
+            np.array([self._dropped]),
+        )
+        return {name: float(v[0]) for name, v in terms.items()}
 
     def _task_info(self) -> dict[str, Any]:
-        return {
-            "support_removed": self.support_removed,
-            "time_s": self.time_s,
-            "window_motion": self._window_motion,
-        }
+        info = self.task.info(self._now())
+        return {"support_removed": bool(info["support_removed"][0]), "time_s": self.time_s,
+                "window_motion": float(info["window_motion"][0])}  # fmt: skip

@@ -75,8 +75,3 @@ def py_sum(columns: Sequence[np.ndarray], masks: Sequence[np.ndarray] | None = N
 def masked_add(acc: np.ndarray, x: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """``acc += x`` where ``mask`` (the rows a scalar loop would visit), ``acc`` elsewhere, exactly."""
     return np.where(mask, acc + x, acc)
-
-
-def row_dots(x: np.ndarray) -> np.ndarray:
-    """``float(x[i] @ x[i])`` per row, with numpy's 1-D dot (the scalar code's summation order)."""
-    return np.array([float(r @ r) for r in x], dtype=np.float64)

@@ -13,8 +13,8 @@ from typing import ClassVar
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
+from dexgym.envs.batch_math import row_dots
 from dexgym.envs.reach_grasp import ReachGraspEnv, vision_estimate
-from dexgym.vector._exact import row_dots
 from dexgym.vector.env import DexHandVectorEnv
 
 

@@ -1,138 +1,56 @@
-"""Vectorised task logic of Grasp-v0 and HoldForce-v0 (schedules, rewards, success, info).
+"""The native vector envs of Grasp-v0 and HoldForce-v0: their tasks over N simulations.
 
-Each class mirrors its scalar task's hooks (:class:`~dexgym.envs.grasp.GraspEnv`,
-:class:`~dexgym.envs.hold_force.HoldForceEnv`) over N simulations, with the per-episode state
-(sliding windows, disturbance schedules, grip-error averages) held as (N, ...) arrays and the
-arithmetic in the scalar code's operation order (bit-identical results).
+Grasp-v0's task is written once, on arrays (:mod:`dexgym.envs.grasp_task`): the single env runs it with N = 1,
+:class:`GraspVectorEnv` with N. HoldForce-v0's is still a second copy here, mirroring
+:class:`~dexgym.envs.hold_force.HoldForceEnv`'s hooks with its per-episode state (disturbance schedules,
+grip-error averages) as (N, ...) arrays in the scalar code's operation order (bit-identical results).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import numpy as np
 
+from dexgym.envs.batch_math import row_dots
 from dexgym.envs.grasp import GraspEnv
+from dexgym.envs.grasp_task import GraspTask
 from dexgym.envs.hold_force import HoldForceEnv
-from dexgym.vector._exact import py_square, py_sum, row_dots
 from dexgym.vector.env import DexHandVectorEnv
 
 
-def _surface_distance(shape: str, size: tuple[float, ...], p: np.ndarray) -> np.ndarray:
-    """:meth:`ObjectSpec.surface_distance_list` for (..., 3) object-frame points (m), exactly."""
-    x, y, z = p[..., 0], p[..., 1], p[..., 2]
-    if shape == "sphere":
-        return np.sqrt(x * x + y * y + z * z) - size[0]
-    if shape in ("cylinder", "bottle"):
-        r, h = size
-        a, b = np.sqrt(x * x + y * y) - r, np.abs(z) - h
-        return np.sqrt(py_square(np.maximum(a, 0.0)) + py_square(np.maximum(b, 0.0))) + np.minimum(
-            np.maximum(a, b), 0.0
-        )
-    hx, hy, hz = size
-    a, b, c = np.abs(x) - hx, np.abs(y) - hy, np.abs(z) - hz
-    out = py_square(np.maximum(a, 0.0)) + py_square(np.maximum(b, 0.0)) + py_square(np.maximum(c, 0.0))
-    return np.sqrt(out) + np.minimum(np.maximum(np.maximum(a, b), c), 0.0)
-
-
-def _distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """``math.sqrt((x - x0) ** 2 + (y - y0) ** 2 + (z - z0) ** 2)`` over the last axis, exactly."""
-    d = p - q
-    return np.sqrt(py_square(d[..., 0]) + py_square(d[..., 1]) + py_square(d[..., 2]))
-
-
 class GraspVectorEnv(DexHandVectorEnv):
-    """``dexgym/Grasp-v0`` for N simulations (see :class:`~dexgym.envs.grasp.GraspEnv` for the task)."""
+    """``dexgym/Grasp-v0`` for N simulations: the single env's own task (:class:`~dexgym.envs.grasp_task.GraspTask`)
+    on (N, ...) arrays (see :class:`~dexgym.envs.grasp.GraspEnv` for the task)."""
 
     env_class: ClassVar[type[GraspEnv]] = GraspEnv
 
     def _task_init(self) -> None:
-        w, n = self.worker, self.num_envs
-        self._win_len = int(w._window.maxlen)
-        self._win = np.zeros((n, self._win_len, 3))
-        self._win_count = np.zeros(n, dtype=np.int64)
-        self._win_head = np.zeros(n, dtype=np.int64)
-        self._window_motion = np.zeros(n)
-        self._support_z0 = np.zeros(n)
-        self._release_pos = np.zeros((n, 3))
-        self._prev_action = np.zeros((n, self._n_act))
-        self._tip_radii = np.array(w._tip_radii)
-        self._hold_start = w._hold_start_s
+        spec = self.worker.task_spec()
+        self.task = GraspTask(replace(spec, reward_weights=self.reward_weights), self.num_envs)
         self._support = self.scene.support_mocap
         self._tips_slice = self.scene.sensor_tips_in_object
 
     def _capture_task(self, i: int) -> None:
-        w = self.worker
-        entries = list(w._window)
-        self._win[i, : len(entries)] = entries
-        self._win_count[i], self._win_head[i] = len(entries), 0
-        self._window_motion[i] = w._window_motion
-        self._support_z0[i] = w._support_z0
-        self._release_pos[i] = w._release_pos
-        self._prev_action[i] = w._prev_action
+        self.task.restore(i, self.worker.task.capture(0))
 
     def _before_physics(self) -> None:
-        w, t, dt = self.worker, self._time, self.dt
-        stay = t + dt <= w.release_s + 1e-9  # the support stays during this step
-        if stay.any():
-            self._release_pos[stay] = self.object_pos[stay]
-        drop = ~stay & (t <= self._hold_start)
-        if drop.any():
-            frac = np.minimum(1.0, np.maximum(0.0, (t[drop] + dt - w.release_s) / w.support_drop_s))
-            self._mocap_pos[drop, self._support, 2] = self._support_z0[drop] - w.support_drop_m * frac
+        moves, z = self.task.support_heights(self._time, self.object_pos)
+        self._mocap_pos[moves, self._support, 2] = z[moves]
 
     def _after_physics(self) -> None:
-        w, n, L = self.worker, self.num_envs, self._win_len
-        p = self.object_pos
-        full = self._win_count == L
-        pos = np.where(full, self._win_head, (self._win_head + self._win_count) % L)
-        self._win[np.arange(n), pos] = p
-        self._win_head = np.where(full, (self._win_head + 1) % L, self._win_head)
-        self._win_count = np.minimum(self._win_count + 1, L)
-        self._displacement = self.object_displacement()
-        self._dropped |= self._displacement > w.drop_distance_m
-        late = self._time >= self._hold_start + w.hold_window_s - 1e-9
-        if late.any():
-            rows = np.flatnonzero(late)
-            win = self._win[rows]
-            x0 = win[np.arange(len(rows)), self._win_head[rows]]
-            dist = _distance(win, x0[:, None, :])
-            valid = np.arange(L)[None, :] < self._win_count[rows][:, None]
-            self._window_motion[rows] = np.where(valid, dist, -np.inf).max(axis=1)
+        self._dropped = self.task.after_physics(self._time, self.object_pos, self.object_displacement(), self._dropped)
 
     def _success(self) -> np.ndarray:
-        w = self.worker
-        late = self._time >= self._hold_start + w.hold_window_s - 1e-9
-        return ~self._dropped & late & (self._window_motion < w.hold_tolerance_m)
+        return self.task.success(self._time, self._dropped)
 
     def _reward_terms(self, action: np.ndarray) -> dict[str, np.ndarray]:
-        w, wt, n = self.worker, self.reward_weights, self.num_envs
-        nf = self.n_fingers
-        local = self._sensordata[:, self._tips_slice].reshape(n, nf, 3)
-        dist = _surface_distance(self.obj.shape, self.obj.size_m, local)
-        gaps = np.maximum(dist - self._tip_radii, 0.0)
-        touching = self._tac.in_contact
-        hold = np.zeros(n)
-        holding = (self._time >= w.release_s) & ~self._dropped
-        if holding.any():
-            moved = _distance(self.object_pos[holding], self._release_pos[holding])
-            hold[holding] = wt["hold"] * (1.0 - np.minimum(1.0, moved / w.hold_tolerance_m))
-        terms = {
-            "reach": -wt["reach"] * 100.0 * py_sum([gaps[:, f] for f in range(nf)]) / nf,
-            "contact": wt["contact"] * touching.sum(axis=1).astype(np.float64) / nf,
-            "hold": hold,
-            "drop": np.where(self._dropped, -wt["drop"], 0.0),
-            "action_rate": -wt["action_rate"] * (row_dots(action - self._prev_action) / self._n_act),
-        }
-        self._prev_action = action.copy()
-        return terms
+        tips = self._sensordata[:, self._tips_slice].reshape(self.num_envs, self.n_fingers, 3)
+        return self.task.reward_terms(self._time, action, tips, self._tac.in_contact, self.object_pos, self._dropped)
 
     def _task_info(self) -> dict[str, np.ndarray]:
-        return {
-            "support_removed": self._time >= self._hold_start - 1e-9,
-            "time_s": self._time.copy(),
-            "window_motion": self._window_motion.copy(),
-        }
+        return self.task.info(self._time)
 
 
 class HoldForceVectorEnv(DexHandVectorEnv):
