@@ -80,6 +80,7 @@ from gymnasium import spaces
 
 from dexgym.arguments import Choice
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
+from dexgym.envs.step_state import PipelineLayout, StepState
 from dexgym.envs.validation import (
     BASE_SCHEMA,
     as_action,
@@ -379,6 +380,25 @@ class DexHandEnv(PolicyReports, EpisodeSpec, gym.Env):
     @property
     def time_s(self) -> float:
         return float(self.data.time)
+
+    def pipeline_layout(self) -> PipelineLayout:
+        """The step pipeline's constants (action map, joint indices, observation layout)."""
+        return PipelineLayout(
+            self._ctrl_mid, self._ctrl_half, self._action_offset, self._action_matrix, self._jq, self._jv,
+            tuple(self._obs_keys), self._observe_state, self._observe_tactile,
+        )  # fmt: skip
+
+    def step_state(self) -> StepState:
+        """The bookkeeping this env carries from step to step besides the simulation and the task (copies)."""
+        return StepState(
+            self._step_count, self._clipped_total, bool(self._dropped), self._ref_object_pos.copy(),
+            np.array(self._fn_tip, dtype=float), self._force_table.copy(), self._tactile_frame,
+            np.array(self._tangential, dtype=float),
+        )  # fmt: skip
+
+    def _now(self) -> np.ndarray:
+        """The simulation time as a (1,) array: what a task written on arrays (N = 1) is given (s)."""
+        return np.array([self.data.time])
 
     @property
     def object_pos(self) -> np.ndarray:

@@ -111,9 +111,6 @@ class GraspEnv(DexHandEnv):
     def _after_reset(self) -> None:
         self.task.reset_row(0, self.object_pos, float(self.data.mocap_pos[self.scene.support_mocap, 2]))
 
-    def _now(self) -> np.ndarray:
-        return np.array([self.data.time])
-
     @property
     def support_removed(self) -> bool:
         return bool(self.task.support_removed(self._now())[0])

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import mujoco
@@ -14,6 +12,7 @@ from gymnasium import spaces
 from dexgym.arguments import Real
 from dexgym.envs.base import DexHandEnv
 from dexgym.envs.grasp_start import check_grasp_start, start_hand
+from dexgym.envs.hold_force_task import DrawnDisturbances, HoldForceTask, HoldForceTaskSpec, rotation_about
 from dexgym.envs.start_cache import START_CACHE_ARG, StartCache
 from dexgym.envs.validation import check_arguments, check_disturbances
 from dexgym.hands.model import HandModel
@@ -52,84 +51,6 @@ HOLD_FORCE_SCHEMA = {
     "grip_target_n": Real(0.0, 100.0, low_open=True, unit="N"),
     "start_cache": START_CACHE_ARG,
 }
-
-
-@dataclass
-class DrawnDisturbances:
-    """The disturbances of one episode (times in s from the episode start)."""
-
-    mass_start_s: float = np.inf
-    mass_ramp_s: float = 0.5
-    mass_scale: float = 1.0
-    pulses: list[tuple[float, float, np.ndarray]] = field(default_factory=list)  # (t0, t1, force world N)
-    carry_amp_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    carry_freq_hz: np.ndarray = field(default_factory=lambda: np.ones(3))
-    carry_phase: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    turn_axis_world: np.ndarray | None = None
-    tilt_axis_world: np.ndarray | None = None  # the hand first tilts about this axis ...
-    tilt_rad: float = 0.0  # ... by this angle ...
-    tilt_s: float = 0.0  # ... over this time, then the turn schedule starts
-
-    def rotation(self, t: float) -> np.ndarray:
-        """World rotation of the hand at time t: the tilt ramp, then the turn about the tilted axis."""
-        if self.turn_axis_world is None:
-            return np.eye(3)
-        ramp = 1.0 if self.tilt_s <= 0 else min(1.0, t / self.tilt_s)
-        tilt = _rotation(self.tilt_axis_world, ramp * self.tilt_rad)
-        axis = tilt @ self.turn_axis_world
-        return _rotation(axis, self.turn_angle_at(t)) @ tilt
-
-    turn_angles_rad: tuple[float, ...] = ()
-    turn_dwell_s: float = 1.0
-    turn_step_s: float = 0.0  # each pose change ramps over this time at the start of its dwell (0: at once)
-    turn_rate_rad_s: float = 0.0
-
-    def mass_factor(self, t: float) -> float:
-        if t <= self.mass_start_s:
-            return 1.0
-        frac = min(1.0, (t - self.mass_start_s) / max(self.mass_ramp_s, 1e-9))
-        return 1.0 + frac * (self.mass_scale - 1.0)
-
-    def carry_accel(self, t: float) -> np.ndarray:
-        """World acceleration (m/s^2) of the carrying motion x(t) = A sin(2 pi f t + phi)."""
-        w = 2 * np.pi * self.carry_freq_hz
-        return -self.carry_amp_m * w**2 * np.sin(w * t + self.carry_phase)
-
-    def carry_offset(self, t: float) -> np.ndarray:
-        """World displacement (m) of the hand along the carrying motion (relative to t=0)."""
-        w = 2 * np.pi * self.carry_freq_hz
-        return self.carry_amp_m * (np.sin(w * t + self.carry_phase) - np.sin(self.carry_phase))
-
-    def turn_angle(self, t: float) -> float:
-        """The turn's angle (rad) at ``t`` s after the tilt has ended (see :meth:`turn_angle_at`)."""
-        if self.turn_axis_world is None or not self.turn_angles_rad:
-            return 0.0
-        k = int(t // self.turn_dwell_s)
-        if k < len(self.turn_angles_rad):
-            target = self.turn_angles_rad[k]
-            into = t - k * self.turn_dwell_s
-            if k == 0 or self.turn_step_s <= 0 or into >= self.turn_step_s:
-                return target
-            prev = self.turn_angles_rad[k - 1]
-            return prev + (into / self.turn_step_s) * (target - prev)
-        return self.turn_angles_rad[-1] + self.turn_rate_rad_s * (t - len(self.turn_angles_rad) * self.turn_dwell_s)
-
-    def turn_angle_at(self, t: float) -> float:
-        """The turn's angle (rad) at episode time ``t`` (0 during the tilt)."""
-        return self.turn_angle(max(0.0, t - self.tilt_s))
-
-    def force(self, t: float) -> np.ndarray:
-        f = np.zeros(3)
-        for t0, t1, vec in self.pulses:
-            if t0 <= t < t1:
-                f += vec
-        return f
-
-
-def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    axis = axis / np.linalg.norm(axis)
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
 
 
 class HoldForceEnv(StartCache, DexHandEnv):
@@ -226,17 +147,27 @@ class HoldForceEnv(StartCache, DexHandEnv):
         self.grasp = check_grasp_start(grasp)
         super().__init__(**kwargs)
         self._drawn = DrawnDisturbances()
-        # the grip error's trailing second (at least one step, whatever the control period)
-        self._grip_errors: deque[float] = deque(maxlen=max(1, int(round(1.0 / self.dt))))
-        self._grip_error_sum = 0.0
-        self._grip = 0.0
-        self._displacement = 0.0
-        self._mass_factor = 1.0
-        self._gravity_varies = False
-        self._prev_action = np.zeros(self.action_space.shape)
         self._settle_action = np.zeros(self.action_space.shape, dtype=np.float32)
         self._settle_expert = None
-        self._max_displacement = 0.0
+        self.task = HoldForceTask(self.task_spec(), 1)
+
+    def task_spec(self) -> HoldForceTaskSpec:
+        """This env's task constants (what :class:`~dexgym.envs.hold_force_task.HoldForceTask` is built from)."""
+        cfg = self.disturbance_config
+        count = cfg.get("wrench", {}).get("count", 0)
+        return HoldForceTaskSpec(
+            dt=self.dt,
+            grip_target_n=self.grip_target_n,
+            slip_tolerance_m=self.slip_tolerance_m,
+            drop_distance_m=self.drop_distance_m,
+            grip_tolerance_n=self.grip_tolerance_n,
+            n_actions=int(self.action_space.shape[0]),
+            reward_weights=self.reward_weights,
+            gravity0=tuple(float(g) for g in self._gravity0),
+            max_pulses=int(max(count) if isinstance(count, tuple | list) else count),
+            gravity_varies="carry" in cfg or "turn" in cfg,
+            turn="turn" in cfg,
+        )
 
     @staticmethod
     def _parse_disturbances(value: Sequence[str] | Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
@@ -258,13 +189,13 @@ class HoldForceEnv(StartCache, DexHandEnv):
         c = self.disturbance_config.get("turn")
         if c is None:
             return g0[None]
-        tilt = _rotation(palm_rot @ np.asarray(c["tilt_axis_palm"], dtype=float), np.deg2rad(c["tilt_deg"]))
+        tilt = rotation_about(palm_rot @ np.asarray(c["tilt_axis_palm"], dtype=float), np.deg2rad(c["tilt_deg"]))
         axis = tilt @ (palm_rot @ np.asarray(c["axis_palm"], dtype=float))
         angles = list(c["angles_deg"])
         rest = self.episode_seconds - c["tilt_s"] - len(angles) * c["dwell_s"]
         if angles and rest > 0 and c["rate_deg_s"]:
             angles.append(angles[-1] + c["rate_deg_s"] * rest)
-        rotations = [tilt] + [_rotation(axis, np.deg2rad(a)) @ tilt for a in angles]
+        rotations = [tilt] + [rotation_about(axis, np.deg2rad(a)) @ tilt for a in angles]
         return np.array([g0] + [r.T @ g0 for r in rotations])
 
     def _object_offset_m(self) -> np.ndarray:
@@ -315,19 +246,14 @@ class HoldForceEnv(StartCache, DexHandEnv):
         return out
 
     def _apply_schedule(self, t: float) -> None:
-        dr = self._drawn
-        factor = dr.mass_factor(t)
-        if factor != self._mass_factor:
-            self._set_object_mass(self._mass_scale0 * factor)
-            self._mass_factor = factor
-        if self._gravity_varies:
-            g = self._gravity0
-            if dr.turn_axis_world is not None:
-                # The hand turned by R (tilt, then turn): in the hand's (our) frame gravity turns by R^T.
-                g = dr.rotation(t).T @ g
-            self.model.opt.gravity[:] = g - dr.carry_accel(t)
-        if dr.pulses:
-            self.data.xfrc_applied[self.scene.object_body, :3] = dr.force(t)
+        """Write the disturbances at time ``t`` (s) into the model and data (:meth:`HoldForceTask.schedule`)."""
+        sch = self.task.schedule(np.array([t]))
+        if sch.mass_changed[0]:
+            self._set_object_mass(float(sch.mass_scale[0]))
+        if sch.gravity is not None:
+            self.model.opt.gravity[:] = sch.gravity[0]
+        if sch.force is not None:
+            self.data.xfrc_applied[self.scene.object_body, :3] = sch.force[0]
 
     # ------------------------------------------------------------------ reset
     #: settle attempts before giving up (each redraws the object's pose)
@@ -364,10 +290,8 @@ class HoldForceEnv(StartCache, DexHandEnv):
         """Clock to 0 and this episode's disturbances drawn (after the settle, or a cached start)."""
         m, sc = self.model, self.scene
         self.data.time = 0.0
-        self._mass_scale0 = float(m.body_mass[sc.object_body] / self._mass0[sc.object_body])
         self._drawn = self._draw()
-        self._mass_factor = 1.0
-        self._gravity_varies = "carry" in self.disturbance_config or "turn" in self.disturbance_config
+        self.task.start_row(0, self._drawn, float(m.body_mass[sc.object_body] / self._mass0[sc.object_body]))
         self._apply_schedule(0.0)
 
     def _fn_tip_now(self) -> np.ndarray:
@@ -418,61 +342,26 @@ class HoldForceEnv(StartCache, DexHandEnv):
         return state
 
     def _after_reset(self) -> None:
-        self._grip_errors.clear()
-        self._grip_error_sum = 0.0
-        self._grip = self.grip_force()
-        self._displacement = 0.0
-        self._prev_action = self._settle_action.astype(np.float64)
-        self._max_displacement = 0.0
+        self.task.reset_row(0, self.grip_force(), self._settle_action.astype(np.float64))
 
     # ------------------------------------------------------------------ step
     def _before_physics(self) -> None:
         self._apply_schedule(self.time_s)
 
     def _after_physics(self) -> None:
-        disp = self.object_displacement()
-        self._displacement = disp
-        if disp > self._max_displacement:
-            self._max_displacement = disp
-        if disp > self.drop_distance_m:
-            self._dropped = True
-        grip = self.grip_force()
-        self._grip = grip
-        if len(self._grip_errors) == self._grip_errors.maxlen:
-            self._grip_error_sum -= self._grip_errors[0]
-        err = abs(grip - self.grip_target_n)
-        self._grip_errors.append(err)
-        self._grip_error_sum += err
+        dropped = self.task.after_physics(
+            np.array([self.object_displacement()]), np.array([self.grip_force()]), np.array([self._dropped])
+        )
+        self._dropped = bool(dropped[0])
 
     def _success(self) -> bool:
-        if self._dropped or self._max_displacement > self.slip_tolerance_m or not self._grip_errors:
-            return False
-        return self._grip_error_sum / len(self._grip_errors) <= self.grip_tolerance_n
+        return bool(self.task.success(np.array([self._dropped]))[0])
 
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
-        w = self.reward_weights
-        da = action - self._prev_action
-        terms = {
-            "grip": -w["grip"] * abs(self._grip - self.grip_target_n) / self.grip_target_n,
-            "slip": -w["slip"] * self._displacement / self.slip_tolerance_m,
-            "drop": -w["drop"] if self._dropped else 0.0,
-            "alive": 0.0 if self._dropped else w["alive"],
-            "action_rate": -w["action_rate"] * float(da @ da) / da.size,
-        }
-        self._prev_action = action
-        return terms
+        terms = self.task.reward_terms(action[None], np.array([self._dropped]))
+        return {name: float(v[0]) for name, v in terms.items()}
 
     def _task_info(self) -> dict[str, Any]:
-        t = self.time_s
-        dr = self._drawn
-        info = {
-            "grip_target": self.grip_target_n,
-            "grip_error": self._grip - self.grip_target_n,
-            "mass_factor": self._mass_factor,
-            "external_force": dr.force(t) if dr.pulses else np.zeros(3),
-            "carry_offset": dr.carry_offset(t),
-            "turn_angle": dr.turn_angle_at(t),
-            "max_displacement": self._max_displacement,
-            "settle_action": self._settle_action.copy(),
-        }
+        info: dict[str, Any] = {k: v[0] if v.ndim > 1 else float(v[0]) for k, v in self.task.info(self._now()).items()}
+        info["settle_action"] = self._settle_action.copy()
         return info

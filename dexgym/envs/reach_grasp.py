@@ -23,6 +23,7 @@ from dexgym.arms.workspace import (
     region_contains,
 )
 from dexgym.envs.base import DexHandEnv, pack_observation
+from dexgym.envs.reach_grasp_task import ReachGraspTask, ReachGraspTaskSpec
 from dexgym.envs.validation import check_arguments
 from dexgym.hands.model import HandModel
 from dexgym.scene import Scene
@@ -58,10 +59,6 @@ REACH_GRASP_SCHEMA = {
     "object_pose_noise": Custom(_pose_noise, _POSE_NOISE),
     "start_noise_rad": Nullable(Real(0.0, unit="rad"), "the layout's, 0.05"),
 }
-
-
-def _mean_square(x: np.ndarray) -> float:
-    return float(x @ x) / x.size
 
 
 def vision_estimate(
@@ -234,16 +231,21 @@ class ReachGraspEnv(DexHandEnv):
         self._hand_coupling_pinv = np.linalg.pinv(sc.hand_coupling)
         self.hand_rest_theta = layout.hand_rest_theta(self.hand)
         self._act_adr = self.model.actuator_actadr[sc.actuator_id].copy() if self.control == "velocity" else None
-        self._prev_action = np.zeros(self.action_space.shape)
-        self._z0 = 0.0
-        self._xy0 = [0.0, 0.0]
-        self._max_lift = 0.0
-        self._lift = 0.0
-        self._succeeded = False
-        self._hold_steps_needed = int(round(self.hold_seconds / self.dt))
-        self._hold_steps = 0
-        self._table_contact = False
-        self._distance = 0.0
+        self.task = ReachGraspTask(self.task_spec(), 1)
+
+    def task_spec(self) -> ReachGraspTaskSpec:
+        """This env's task constants (what :class:`~dexgym.envs.reach_grasp_task.ReachGraspTask` is built from)."""
+        return ReachGraspTaskSpec(
+            dt=self.dt,
+            lift_height_m=self.lift_height_m,
+            hold_steps=int(round(self.hold_seconds / self.dt)),
+            fell_m=self.fell_m,
+            fall_back_m=self.fall_back_m,
+            fall_back_after_m=self.fall_back_after_m,
+            pushed_m=self.pushed_m,
+            n_actions=int(self.action_space.shape[0]),
+            reward_weights=self.reward_weights,
+        )
 
     # ------------------------------------------------------------------ hooks of the base
     def _make_scene(self) -> Scene:
@@ -337,16 +339,7 @@ class ReachGraspEnv(DexHandEnv):
         self._reset_task(options)
 
     def _after_reset(self) -> None:
-        p = self.object_pos
-        self._z0 = float(p[2])
-        self._xy0 = [float(p[0]), float(p[1])]
-        self._max_lift = 0.0
-        self._lift = 0.0
-        self._hold_steps = 0
-        self._succeeded = False
-        self._table_contact = self._touches_table()
-        self._distance = self._grasp_distance()
-        self._prev_action = np.zeros(self.action_space.shape)
+        self.task.reset_row(0, self.object_pos, self._touches_table(), self._grasp_offset()[0])
         self._update_palm_pose()
 
     def _update_palm_pose(self) -> None:
@@ -357,61 +350,34 @@ class ReachGraspEnv(DexHandEnv):
     def _touches_table(self) -> bool:
         return bool(self.data.sensordata[self.scene.sensor_table_contact] > 0.0)
 
-    def _after_physics(self) -> None:
-        x, y, z = self.object_pos.tolist()
-        lift = z - self._z0
-        self._lift = lift
-        if lift > self._max_lift:
-            self._max_lift = lift
-        if lift >= self.lift_height_m:
-            self._hold_steps += 1
-        else:
-            self._hold_steps = 0
-        dx, dy = x - self._xy0[0], y - self._xy0[1]
-        if (
-            lift < -self.fell_m
-            or (self._max_lift >= self.fall_back_after_m and lift < self._max_lift - self.fall_back_m)
-            or dx * dx + dy * dy > self.pushed_m**2
-        ):
-            self._dropped = True
-        if not self._dropped and self._hold_steps >= self._hold_steps_needed:
-            self._succeeded = True
-        self._table_contact = self._touches_table()
-        self._distance = self._grasp_distance()
+    def _grasp_offset(self) -> np.ndarray:
+        """(1, 3) the grasp centre's offset from the object (m)."""
+        return self.data.sensordata[self.scene.sensor_grasp_centre][None]
 
-    def _grasp_distance(self) -> float:
-        gx, gy, gz = self.data.sensordata[self.scene.sensor_grasp_centre].tolist()
-        return math.sqrt(gx * gx + gy * gy + gz * gz)
+    def _after_physics(self) -> None:
+        dropped = self.task.after_physics(
+            self.object_pos[None], self._grasp_offset(), np.array([self._touches_table()]), np.array([self._dropped])
+        )
+        self._dropped = bool(dropped[0])
 
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
-        w = self.reward_weights
-        touching = self.tactile_frame.in_contact
-        lifted = self._hold_steps > 0
-        terms = {
-            "reach": -w["reach"] * self._distance,
-            "contact": w["contact"] * float(touching.sum()) / len(touching),
-            "lift": w["lift"] * min(1.0, max(0.0, self._lift / self.lift_height_m)),
-            "hold": w["hold"] if lifted else 0.0,
-            "success": w["success"] if self._succeeded else 0.0,
-            "drop": -w["drop"] if self._dropped else 0.0,
-            "action_rate": -w["action_rate"] * _mean_square(action - self._prev_action),
-        }
-        self._prev_action = action
-        return terms
+        terms = self.task.reward_terms(action[None], self.tactile_frame.in_contact[None], np.array([self._dropped]))
+        return {name: float(v[0]) for name, v in terms.items()}
 
     def _success(self) -> bool:
-        return self._succeeded
+        return bool(self.task.succeeded[0])
 
     def _terminated(self) -> bool:
-        return self._dropped or self._succeeded
+        return bool(self.task.terminated(np.array([self._dropped]))[0])
 
     def _task_info(self) -> dict[str, Any]:
+        info = self.task.info(self._now())
         return {
             "time_s": self.time_s,
-            "lift_m": self._lift,
-            "hold_time_s": self._hold_steps * self.dt,
-            "grasp_distance_m": self._distance,
-            "table_contact": self._table_contact,
+            "lift_m": float(info["lift_m"][0]),
+            "hold_time_s": float(info["hold_time_s"][0]),
+            "grasp_distance_m": float(info["grasp_distance_m"][0]),
+            "table_contact": bool(info["table_contact"][0]),
         }
 
     # ------------------------------------------------------------------ helpers for experts

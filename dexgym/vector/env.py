@@ -5,7 +5,9 @@
 
 1. action validation and mapping (``ctrl = mid + half * clip(a)``), in numpy;
 2. the task's schedules (support drop, disturbances) written into the batch's state rows and its
-   per-simulation model fields (``opt.gravity``, ``body_mass``, ``body_inertia``);
+   per-simulation model fields (``opt.gravity``, ``body_mass``, ``body_inertia``). The tasks are written once,
+   on arrays (``dexgym.envs.*_task``): the single env runs the same task with N = 1, the subclasses of
+   :mod:`dexgym.vector.tasks` / :mod:`dexgym.vector.reach_grasp` with N;
 3. physics: ``mujoco.batch.Batch.step(nstep=frame_skip)`` on ``nthread`` threads, the GIL released;
 4. contact bookkeeping, tactile pads (:mod:`dexgym.vector.tactile`), observations, rewards,
    termination, truncation and ``info``, vectorised in numpy over the N simulations.
@@ -13,8 +15,9 @@
 Equality with single environments. For the same seeds and actions, observations, rewards,
 terminations, truncations and ``info`` are *bit-identical* to N ``gym.make`` environments
 (stepped by ``SyncVectorEnv``): ``mujoco.batch`` is bit-identical to ``mj_step`` on one ``MjData``,
-and every per-step quantity is computed in the scalar code's floating-point operation order (see
-:mod:`dexgym.vector._exact`). ``tests/test_vector.py`` checks it with ``assert_array_equal``.
+the task's quantities come from the same array code, and the shared pipeline's (contacts, pads, grip force) are
+computed in the scalar code's floating-point operation order (see :mod:`dexgym.vector._exact`).
+``tests/test_vector.py`` checks it with ``assert_array_equal``.
 
 Resets reuse the single-environment code: a scalar ``worker`` environment is reset with the
 simulation's own random generator (so seeding is exactly that of a single env: ``reset(seed=s)``
@@ -200,13 +203,13 @@ class DexHandVectorEnv(VectorEnv):
         self.frame_skip = w.frame_skip
         self.dt = w.dt
         self.n_fingers = nf = sc.n_fingers
-        self._ctrl_mid, self._ctrl_half = w._ctrl_mid, w._ctrl_half
-        self._action_offset = getattr(w, "_action_offset", None)
-        self._action_matrix = getattr(w, "_action_matrix", None)
+        layout = w.pipeline_layout()
+        self._ctrl_mid, self._ctrl_half = layout.ctrl_mid, layout.ctrl_half
+        self._action_offset, self._action_matrix = layout.action_offset, layout.action_matrix
         self._n_act = int(w.action_space.shape[0])
-        self._jq, self._jv = w._jq, w._jv
+        self._jq, self._jv = layout.joint_qpos, layout.joint_dof
         self._obj_qpos3 = sc.object_qpos[:3]
-        self._obs_keys = list(w._obs_keys)
+        self._obs_keys = list(layout.obs_keys)
         unknown = set(self._obs_keys) - self.computed_obs_keys
         if unknown:
             raise ValueError(
@@ -215,8 +218,8 @@ class DexHandVectorEnv(VectorEnv):
                 "use gym.make_vec(..., vectorization_mode='sync' or 'async')"
             )
         self._flat = w.flat_obs
-        self._observe_state, self._observe_tactile = w._observe_state, w._observe_tactile
-        self._episode_steps = w._episode_steps
+        self._observe_state, self._observe_tactile = layout.observe_state, layout.observe_tactile
+        self._episode_steps = w.max_episode_steps
         self._contact_thr = w.tactile_options.contact_threshold_n
         self._slip_thr = w.slip_speed_threshold
         self.reward_weights = dict(w.reward_weights)
@@ -400,15 +403,16 @@ class DexHandVectorEnv(VectorEnv):
         mujoco.mj_getState(w.model, w.data, self.batch.state[i], _STATE_SPEC)
         self.batch.warning[i, :, 1] = 0  # the state is the worker's: this simulation starts with no warnings
         self._mirror_model(i)
-        self._step_count[i] = w._step_count
-        self._clipped_total[i] = w._clipped_total
-        self._dropped[i] = w._dropped
-        self._ref_pos[i] = w._ref_object_pos
-        self._fn_tip[i] = w._fn_tip
-        self._force_table[i] = w._force_table
-        self._tac.set_row(i, w._tactile_frame)
+        st = w.step_state()
+        self._step_count[i] = st.step_count
+        self._clipped_total[i] = st.clipped_total
+        self._dropped[i] = st.dropped
+        self._ref_pos[i] = st.ref_object_pos
+        self._fn_tip[i] = st.fn_tip
+        self._force_table[i] = st.force_table
+        self._tac.set_row(i, st.tactile_frame)
         if self._tactile.tangential:
-            self._tangential[i] = w._tangential
+            self._tangential[i] = st.tangential
         if self._sensor_states is not None:
             self._sensor_states[i].save(w.tactile)
         self._diagnostics[i] = None
