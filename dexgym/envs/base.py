@@ -79,11 +79,11 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.arguments import Choice
+from dexgym.envs.action_map import ActionMap
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.step_state import PipelineLayout, StepState
 from dexgym.envs.validation import (
     BASE_SCHEMA,
-    as_action,
     check_arguments,
     check_episode,
     check_reset_options,
@@ -100,29 +100,6 @@ from dexgym.transforms import mat_to_quat
 
 OBS_MODES = ("state", "tactile", "state+tactile")
 DEFAULT_OBJECT_CENTRE_M = (0.0, 0.0, 0.30)
-
-
-def _action_transform(
-    hand: HandModel, control: str, ctrl_low: np.ndarray, ctrl_high: np.ndarray
-) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
-    """``(offset, matrix, pinv(matrix))`` of the hand's own action transform, or three Nones.
-
-    A hand defines one with a method ``action_transform(control, ctrl_low, ctrl_high) -> (offset, matrix)``:
-    the actuator controls are ``offset + matrix @ a`` for the action ``a`` in [-1, 1]^k.
-    """
-    fn = getattr(hand, "action_transform", None)
-    if fn is None:
-        return None, None, None
-    offset, matrix = (np.asarray(v, dtype=float) for v in fn(control, ctrl_low, ctrl_high))
-    n = len(ctrl_low)
-    if offset.shape != (n,) or matrix.ndim != 2 or matrix.shape[0] != n or matrix.shape[1] < 1:
-        raise ValueError(
-            f"hand {hand.name!r}: action_transform must return offset ({n},) and matrix ({n}, k), "
-            f"got {offset.shape} and {matrix.shape}"
-        )
-    if not (np.all(np.isfinite(offset)) and np.all(np.isfinite(matrix))):
-        raise ValueError(f"hand {hand.name!r}: action_transform returned non-finite values")
-    return offset, matrix, np.linalg.pinv(matrix)
 
 
 #: The expert keys of every ``info`` (reset and step), when no expert reported: solve time (s), status.
@@ -319,19 +296,15 @@ class DexHandEnv(PolicyReports, EpisodeSpec, gym.Env):
 
         # The action maps affinely onto each actuator's control range (the model's ctrlrange):
         # actuated joint range in position mode, +- peak torque in torque mode.
-        lo, hi = self.model.actuator_ctrlrange[self.scene.actuator_id].T
-        self._ctrl_mid = 0.5 * (lo + hi)
-        self._ctrl_half = 0.5 * (hi - lo)
         # ... unless the hand has its own action transform (e.g. synergies): ctrl = offset + matrix @ a.
-        self._action_offset, self._action_matrix, self._action_pinv = _action_transform(self.hand, control, lo, hi)
-        n_in = len(lo) if self._action_matrix is None else self._action_matrix.shape[1]
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_in,), dtype=np.float32)
+        lo, hi = self.model.actuator_ctrlrange[self.scene.actuator_id].T
+        self.action_map = self._make_action_map(control, lo, hi)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=self.action_map.shape, dtype=np.float32)
         self.dict_observation_space = self._make_dict_space()
         dict_space = self.dict_observation_space
         self.observation_space = spaces.flatten_space(dict_space) if self.flat_obs else dict_space
 
         # Hot-path constants: index ranges, palm frame, which observation parts to compute.
-        self._action_shape = self.action_space.shape
         self._observe_state = "state" in obs_mode
         self._observe_tactile = "tactile" in obs_mode
         jq, jv = self.scene.joint_qpos, self.scene.joint_dof
@@ -384,9 +357,8 @@ class DexHandEnv(PolicyReports, EpisodeSpec, gym.Env):
     def pipeline_layout(self) -> PipelineLayout:
         """The step pipeline's constants (action map, joint indices, observation layout)."""
         return PipelineLayout(
-            self._ctrl_mid, self._ctrl_half, self._action_offset, self._action_matrix, self._jq, self._jv,
-            tuple(self._obs_keys), self._observe_state, self._observe_tactile,
-        )  # fmt: skip
+            self.action_map, self._jq, self._jv, tuple(self._obs_keys), self._observe_state, self._observe_tactile
+        )
 
     def step_state(self) -> StepState:
         """The bookkeeping this env carries from step to step besides the simulation and the task (copies)."""
@@ -509,11 +481,13 @@ class DexHandEnv(PolicyReports, EpisodeSpec, gym.Env):
         return hand
 
     # ------------------------------------------------------------------ control mapping
+    def _make_action_map(self, control: str, ctrl_low: np.ndarray, ctrl_high: np.ndarray) -> ActionMap:
+        """Hook: the action map of the scene's actuators (default: the hand's, :meth:`ActionMap.for_hand`)."""
+        return ActionMap.for_hand(self.hand, control, ctrl_low, ctrl_high)
+
     def action_to_ctrl(self, action: np.ndarray) -> np.ndarray:
         """Actuator controls (rad targets or N m) of a normalised action (through the hand's action transform)."""
-        if self._action_matrix is not None:
-            return self._action_offset + self._action_matrix @ np.asarray(action, dtype=float)
-        return self._ctrl_mid + self._ctrl_half * np.asarray(action, dtype=float)
+        return self.action_map.to_ctrl(action)
 
     def ctrl_to_action(self, ctrl: np.ndarray) -> np.ndarray:
         """Normalised action (unclipped) of actuator controls (rad targets or N m).
@@ -521,9 +495,7 @@ class DexHandEnv(PolicyReports, EpisodeSpec, gym.Env):
         With an action transform: the least-squares action, whose controls are the realisable ones
         nearest to ``ctrl``.
         """
-        if self._action_matrix is not None:
-            return (self._action_pinv @ (np.asarray(ctrl, dtype=float) - self._action_offset)).astype(np.float32)
-        return ((np.asarray(ctrl, dtype=float) - self._ctrl_mid) / self._ctrl_half).astype(np.float32)
+        return self.action_map.from_ctrl(ctrl)
 
     def joint_targets_to_action(self, theta_rad: np.ndarray) -> np.ndarray:
         """Position mode: the action commanding actuated-joint targets ``theta_rad``."""
@@ -534,9 +506,7 @@ class DexHandEnv(PolicyReports, EpisodeSpec, gym.Env):
     def action_names(self) -> list[str]:
         """One name per action component: ``act.<joint>`` per actuator, or ``synergy.<k>`` through a hand's
         action transform (the dataset's and LeRobot's ``action`` names)."""
-        if self._action_matrix is not None:
-            return [f"synergy.{k}" for k in range(self._action_matrix.shape[1])]
-        return [f"act.{a.joint}" for a in self.hand.actuators]
+        return list(self.action_map.names)
 
     def posture_action_map(self) -> tuple[np.ndarray, np.ndarray]:
         """Position mode: ``(matrix, offset)`` with ``matrix @ obs["joint_pos"] + offset`` the (unclipped)
@@ -569,18 +539,6 @@ class DexHandEnv(PolicyReports, EpisodeSpec, gym.Env):
         """Actuated coordinates theta (rad) of the current joint angles (least squares on q = C theta)."""
         c = self.scene.coupling
         return np.linalg.lstsq(c, self.joint_pos, rcond=None)[0]
-
-    def _validate_action(self, action: Any) -> tuple[np.ndarray, int]:
-        a = as_action(action, self._action_shape)
-        if a.min() >= -1.0 and a.max() <= 1.0:  # the common case (NaN fails both tests)
-            return a, 0
-        if not np.isfinite(a).all():
-            bad = ~np.isfinite(a)
-            raise ValueError(
-                f"action has non-finite component(s) at index {np.nonzero(bad)[0].tolist()}: "
-                f"{a[bad].tolist()}; expected finite values in [-1, 1]"
-            )
-        return np.clip(a, -1.0, 1.0), int(np.count_nonzero(np.abs(a) > 1.0))
 
     # ------------------------------------------------------------------ reset / step
     def _object_offset_m(self) -> np.ndarray:
@@ -681,12 +639,10 @@ class DexHandEnv(PolicyReports, EpisodeSpec, gym.Env):
     def begin_step(self, action: Any) -> tuple[np.ndarray, int]:
         """The step up to the physics: the action checked and mapped to ``data.ctrl``, the task's schedule
         applied. Returns the token :meth:`finish_step` takes (the clipped action, its clipped components)."""
-        a, n_clipped = self._validate_action(action)
+        a, n_clipped = self.action_map.validate(action)
         self._clipped_total += n_clipped
-        if self._action_matrix is None:
-            self.data.ctrl[:] = self._ctrl_mid + self._ctrl_half * a
-        else:  # the hand's action transform (MuJoCo clamps the controls to their ctrlrange)
-            self.data.ctrl[:] = self._action_offset + self._action_matrix @ a
+        # through the hand's action transform where it has one (MuJoCo clamps the controls to their ctrlrange)
+        self.data.ctrl[:] = self.action_map.to_ctrl(a)
         self._before_physics()
         return a, n_clipped
 

@@ -22,6 +22,7 @@ from dexgym.arms.workspace import (
     check_region,
     region_contains,
 )
+from dexgym.envs.action_map import ActionMap
 from dexgym.envs.base import DexHandEnv, pack_observation
 from dexgym.envs.reach_grasp_task import ReachGraspTask, ReachGraspTaskSpec
 from dexgym.envs.validation import check_arguments
@@ -381,9 +382,9 @@ class ReachGraspEnv(DexHandEnv):
         }
 
     # ------------------------------------------------------------------ helpers for experts
-    def action_names(self) -> list[str]:
-        """The arm's actuators, then the hand's (the system's action order)."""
-        return [f"act.{a.joint}" for a in (*self.arm.actuators, *self.hand.actuators)]
+    def _make_action_map(self, control: str, ctrl_low: np.ndarray, ctrl_high: np.ndarray) -> ActionMap:
+        """The arm's actuators, then the hand's (the system's action order), each over its control range."""
+        return ActionMap(ctrl_low, ctrl_high, [f"act.{a.joint}" for a in (*self.arm.actuators, *self.hand.actuators)])
 
     @property
     def arm_joint_pos(self) -> np.ndarray:

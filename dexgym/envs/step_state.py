@@ -11,16 +11,14 @@ from typing import NamedTuple
 
 import numpy as np
 
+from dexgym.envs.action_map import ActionMap
 from dexgym.tactile import TactileFrame
 
 
 class PipelineLayout(NamedTuple):
     """The constants of an env's step pipeline."""
 
-    ctrl_mid: np.ndarray  #: ``ctrl = ctrl_mid + ctrl_half * action`` (no synergy map)
-    ctrl_half: np.ndarray
-    action_offset: np.ndarray | None  #: with a synergy map: ``ctrl = action_offset + action_matrix @ action``
-    action_matrix: np.ndarray | None
+    action_map: ActionMap  #: action -> actuator controls
     joint_qpos: slice | np.ndarray  #: the hand's joints in ``qpos`` / ``qvel``
     joint_dof: slice | np.ndarray
     obs_keys: tuple[str, ...]  #: the observation's keys in its order

@@ -18,11 +18,11 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.arguments import Choice, Interval, Real, Vector
+from dexgym.envs.action_map import ActionMap
 from dexgym.envs.base import EXPERT_INFO_DEFAULTS, PolicyReports, pack_observation
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.validation import (
     TWO_FINGER_SCHEMA,
-    as_action,
     check_arguments,
     check_episode,
     check_reset_options,
@@ -220,8 +220,8 @@ class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
 
         lo_q, hi_q = self.planar.q_min, self.planar.q_max
         limits = np.array([a.torque_limit_nm for a in self.hand.actuators])
-        self._ctrl_mid = 0.5 * (lo_q + hi_q) if control == "position" else np.zeros(4)
-        self._ctrl_half = 0.5 * (hi_q - lo_q) if control == "position" else limits
+        lo, hi = (lo_q, hi_q) if control == "position" else (-limits, limits)
+        self.action_map = ActionMap(lo, hi, [f"act.{a.joint}" for a in self.hand.actuators])
         self._kp = np.array([a.kp_nm_per_rad for a in self.hand.actuators])
         self._kd = 2.0 * np.sqrt(self._kp * 0.021)
         self._torque_limits = limits
@@ -329,31 +329,17 @@ class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
     def action_names(self) -> list[str]:
         """One name per action component: ``act.<joint>`` of the four planar actuators (the dataset's and LeRobot's
         ``action`` names, as :meth:`dexgym.envs.base.DexHandEnv.action_names`)."""
-        return [f"act.{a.joint}" for a in self.hand.actuators]
+        return list(self.action_map.names)
 
     def joint_targets_to_action(self, q_rad: np.ndarray) -> np.ndarray:
         """Position mode: the action commanding planar joint targets ``q_rad`` (4,), clipped to [-1, 1]."""
         if self.control != "position":
             raise ValueError(f"joint_targets_to_action needs control='position', not {self.control!r}")
-        return np.clip((np.asarray(q_rad, dtype=float) - self._ctrl_mid) / self._ctrl_half, -1.0, 1.0).astype(
-            np.float32
-        )
+        return np.clip(self.action_map.from_ctrl(q_rad), -1.0, 1.0)
 
     def action_to_ctrl(self, action: np.ndarray) -> np.ndarray:
         """Controls of the planar actuators (rad targets or N m) for a normalised action."""
-        return self._ctrl_mid + self._ctrl_half * np.asarray(action, dtype=float)
-
-    def _validate_action(self, action: Any) -> tuple[np.ndarray, int]:
-        a = as_action(action, (4,))
-        if a.min() >= -1.0 and a.max() <= 1.0:
-            return a, 0
-        if not np.isfinite(a).all():
-            bad = ~np.isfinite(a)
-            raise ValueError(
-                f"action has non-finite component(s) at index {np.nonzero(bad)[0].tolist()}: "
-                f"{a[bad].tolist()}; expected finite values in [-1, 1]"
-            )
-        return np.clip(a, -1.0, 1.0), int(np.count_nonzero(np.abs(a) > 1.0))
+        return self.action_map.to_ctrl(action)
 
     # ------------------------------------------------------------------ reset
     def _draw_object(self, options: dict) -> UnknownObject:
@@ -518,9 +504,8 @@ class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
         if self.control == "position":
             self._grasp_action = self.joint_targets_to_action(self._q_hold)
         else:
-            self._grasp_action = np.clip(d.actuator_force[self.scene.planar_actuators] / self._ctrl_half, -1, 1).astype(
-                np.float32
-            )
+            torques = d.actuator_force[self.scene.planar_actuators]
+            self._grasp_action = np.clip(torques / self.action_map.ctrl_half, -1, 1).astype(np.float32)
         self.tactile.reset(self.np_random)  # the latency buffer starts from the grasp
         self._update()
         self._reset_task(options)
@@ -541,9 +526,9 @@ class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
     def begin_step(self, action: Any) -> tuple[np.ndarray, int]:
         """The step up to the physics: the action checked and mapped to ``data.ctrl``; the token for
         :meth:`finish_step`."""
-        a, n_clipped = self._validate_action(action)
+        a, n_clipped = self.action_map.validate(action)
         self._clipped_total += n_clipped
-        self.data.ctrl[self.scene.planar_actuators] = self._ctrl_mid + self._ctrl_half * a
+        self.data.ctrl[self.scene.planar_actuators] = self.action_map.to_ctrl(a)
         return a, n_clipped
 
     def finish_step(self, token: tuple[np.ndarray, int]):

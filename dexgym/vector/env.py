@@ -204,8 +204,9 @@ class DexHandVectorEnv(VectorEnv):
         self.dt = w.dt
         self.n_fingers = nf = sc.n_fingers
         layout = w.pipeline_layout()
-        self._ctrl_mid, self._ctrl_half = layout.ctrl_mid, layout.ctrl_half
-        self._action_offset, self._action_matrix = layout.action_offset, layout.action_matrix
+        am = layout.action_map
+        self._ctrl_mid, self._ctrl_half = am.ctrl_mid, am.ctrl_half
+        self._action_offset, self._action_matrix = am.offset, am.matrix
         self._n_act = int(w.action_space.shape[0])
         self._jq, self._jv = layout.joint_qpos, layout.joint_dof
         self._obj_qpos3 = sc.object_qpos[:3]
