@@ -23,7 +23,8 @@ from dexgym.arms.workspace import (
     region_contains,
 )
 from dexgym.envs.action_map import ActionMap
-from dexgym.envs.base import DexHandEnv, pack_observation
+from dexgym.envs.base import DexHandEnv
+from dexgym.envs.common import pack_observation
 from dexgym.envs.reach_grasp_task import ReachGraspTask, ReachGraspTaskSpec
 from dexgym.envs.validation import check_arguments
 from dexgym.hands.model import HandModel

@@ -19,7 +19,7 @@ from gymnasium import spaces
 
 from dexgym.arguments import Choice, Interval, Real, Vector
 from dexgym.envs.action_map import ActionMap
-from dexgym.envs.base import EXPERT_INFO_DEFAULTS, PolicyReports, pack_observation
+from dexgym.envs.common import EXPERT_INFO_DEFAULTS, EnvCommon, PolicyReports, pack_observation
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.validation import (
     TWO_FINGER_SCHEMA,
@@ -43,7 +43,7 @@ STARTS = ("grasped", "open")
 Q0_RAD = np.array([-45.0, 45.0, -45.0, 45.0]) * DEG
 
 
-class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
+class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
     """Shared base of the two-finger tasks (see :class:`TactileRotateEnv` and :class:`TactileRegraspEnv`).
 
     **Scene** (:mod:`dexgym.sdh2`): the SDH2-like hand stands on its palm, fingers up. Axis 0 is
@@ -253,20 +253,6 @@ class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
         self.object: UnknownObject | None = None
 
     # ------------------------------------------------------------------ properties
-    @property
-    def dt(self) -> float:
-        """Control period (s)."""
-        return self.model.opt.timestep * self.frame_skip
-
-    @property
-    def max_episode_steps(self) -> int:
-        """Episode length in control steps, ``episode_seconds / dt``: the env truncates there itself."""
-        return self._episode_steps
-
-    @property
-    def time_s(self) -> float:
-        return float(self.data.time)
-
     @property
     def joint_pos(self) -> np.ndarray:
         """(4,) planar joint angles (rad): f1 prox, f1 dist, f3 prox, f3 dist."""
@@ -693,28 +679,12 @@ class TactileTwoFingerEnv(PolicyReports, EpisodeSpec, gym.Env):
         return info
 
     # ------------------------------------------------------------------ rendering
-    def render(self) -> np.ndarray | None:
-        """RGB image of the plane camera with the pads' heat maps beneath (``render_mode="rgb_array"``)."""
-        if self.render_mode != "rgb_array":
-            return None
-        from dexgym.rendering import offscreen_renderer, tactile_heatmap
+    render_camera: ClassVar[str] = "plane"
 
-        if self._renderer is None:
-            self._renderer = offscreen_renderer(self.model, self.height, self.width)
-        self._renderer.update_scene(self.data, camera="plane")
-        img = self._renderer.render()
-        heat = tactile_heatmap(self.reading.texels[:, ::-1], width=self.width, full_scale_n=1.5)
-        return np.concatenate([img, heat], axis=0)
+    def _render_heatmap(self) -> np.ndarray:
+        from dexgym.rendering import tactile_heatmap
 
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self) -> dict:
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
+        return tactile_heatmap(self.reading.texels[:, ::-1], width=self.width, full_scale_n=1.5)
 
 
 def _common_terms(env: TactileTwoFingerEnv, action: np.ndarray, prev: np.ndarray) -> dict[str, float]:

@@ -55,7 +55,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from dexgym.arguments import fail
-from dexgym.envs.base import EXPERT_INFO_DEFAULTS, DexHandEnv, expert_info
+from dexgym.envs.base import DexHandEnv
+from dexgym.envs.common import EXPERT_INFO_DEFAULTS, expert_info
 from dexgym.envs.episode import DIVERGENCE_WARNINGS, MUJOCO_WARNING_NAMES
 from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
 from dexgym.vector._exact import masked_add, py_square, py_sum
