@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 
 import dexgym
 from dexgym.envs import ENV_SPECS
+from dexgym.envs.common import COMMON_INFO_KEYS
 
 ENV_IDS = sorted(ENV_SPECS)
 IN_HAND_IDS = ("dexgym/Translate-v0", "dexgym/Rotate-v0", "dexgym/TranslateRotate-v0")
@@ -125,8 +126,10 @@ def test_random_rollout_no_nan_and_reward_terms(env_id, variant, kwargs):
         terms = {k: v for k, v in info.items() if k.startswith("reward_")}
         assert terms, "reward terms missing from info"
         assert reward == sum(terms.values())  # exactly their sum
-        for key in ("is_success", "contact_normal_force", "contact_tangential_force", "slip", "grip_force"):
-            assert key in info
+        missing = set(COMMON_INFO_KEYS) - set(info)  # the keys every env returns, defined once
+        assert not missing, f"common info keys missing: {sorted(missing)}"
+        n_tips = len(info["contact_normal_force"])
+        assert info["slip"].shape == info["slip_speed"].shape == info["link_contact_force"].shape == (n_tips,)
         if term or trunc:
             obs, info = env.reset()
             resets += 1

@@ -35,22 +35,13 @@ Observation (``obs_mode=``; a ``Dict`` by default, ``flat_obs=True`` for one ``B
     frame, N -- seed 001's second fingertip sensor).
     Tasks with a target add ``goal``.
 
-Common ``info`` keys:
-    ``is_success``; ``contact_normal_force`` / ``contact_tangential_force`` (n_fingers, N):
-    solver forces at each fingertip; ``link_contact_force`` (n_fingers, N): normal force on a
-    finger's other links; ``slip`` (n_fingers, bool) and ``slip_speed`` (n_fingers, m/s):
-    tangential speed of the object relative to a touching fingertip above
-    ``slip_speed_threshold``; ``grip_force`` (N): half the sum of the fingertip normal forces
-    (the equivalent two-finger squeeze; seed 004's (F_1 + F_2)/2 for two fingers);
-    ``object_displacement`` (m) from the episode's reference position;
-    ``dropped``; ``action_clipped``, ``action_clipped_total``; ``reward_<term>`` for every
-    reward term (the reward is exactly their sum); with ``quality_info=True`` (opt-in) the grasp
-    quality ``force_closure``, ``epsilon``, ``epsilon_error_bound``, ``friction_margin`` (N) of
-    :mod:`dexgym.envs.quality`; ``physics_diverged`` (bool) and ``physics_warning`` (MuJoCo's warning
-    names, ``""`` when none; see below); ``expert_solve_time_s`` (s) and ``expert_status`` of the expert
-    that chose the step's action (0.0 and ``"none"`` when no expert reported -- not NaN, which would
-    make two identical infos compare unequal in Gymnasium's ``check_env``; its other diagnostics
-    are in ``expert.diagnostics``).
+Common ``info`` keys: those of every dexgym env, :data:`dexgym.envs.common.COMMON_INFO_KEYS` (``is_success``, the
+per-fingertip solver forces and slip, ``grip_force``, ``object_displacement``, ``dropped``, the clipping counts,
+the physics-divergence flags, the acting expert's solve time and status -- 0.0 and ``"none"`` when no expert
+reported, not NaN, which would make two identical infos compare unequal in Gymnasium's ``check_env``), plus
+``reward_<term>`` for every reward term (the reward is exactly their sum); with ``quality_info=True`` (opt-in) the
+grasp quality ``force_closure``, ``epsilon``, ``epsilon_error_bound``, ``friction_margin`` (N) of
+:mod:`dexgym.envs.quality`.
 
     Every key a step returns is also in the ``info`` of ``reset`` (``reward_<term>`` 0.0 there, the
     expert keys 0.0 / ``"none"``), and reset's keys are in every step's, so the keys never change
@@ -80,7 +71,7 @@ from gymnasium import spaces
 
 from dexgym.arguments import Choice
 from dexgym.envs.action_map import ActionMap
-from dexgym.envs.common import EXPERT_INFO_DEFAULTS, EnvCommon, PolicyReports, pack_observation
+from dexgym.envs.common import EnvCommon, PolicyReports, common_info, pack_observation
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.step_state import PipelineLayout, StepState
 from dexgym.envs.validation import (
@@ -694,23 +685,12 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
 
     def _info(self, reward_terms: dict[str, float], clipped: int) -> dict[str, Any]:
         f = self._force_table
-        diverged = bool(self._physics_warning)
-        info: dict[str, Any] = {
-            "is_success": bool(self._success()) and not diverged,
-            "contact_normal_force": f[0],
-            "contact_tangential_force": f[1],
-            "link_contact_force": f[2],
-            "slip_speed": f[3],
-            "slip": f[3] > self.slip_speed_threshold,
-            "grip_force": self.grip_force(),
-            "object_displacement": self.object_displacement(),
-            "dropped": self._dropped,
-            "action_clipped": clipped,
-            "action_clipped_total": self._clipped_total,
-            "physics_diverged": diverged,
-            "physics_warning": self._physics_warning,
-            **EXPERT_INFO_DEFAULTS,
-        }
+        info = common_info(
+            success=self._success(), normal_n=f[0], tangential_n=f[1], link_n=f[2], slip_speed=f[3],
+            slip_threshold=self.slip_speed_threshold, grip_n=self.grip_force(),
+            displacement_m=self.object_displacement(), dropped=self._dropped, clipped=clipped,
+            clipped_total=self._clipped_total, physics_warning=self._physics_warning,
+        )  # fmt: skip
         if self._quality is not None:
             info.update(self._quality(self.data.sensordata, self.data.xipos[self.scene.object_body]))
         for k, v in reward_terms.items():

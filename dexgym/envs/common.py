@@ -55,6 +55,65 @@ def pack_observation(obs: dict[str, np.ndarray], keys: list[str], flat: bool) ->
     return {k: obs[k] for k in keys}
 
 
+#: The ``info`` keys every dexgym env returns, whichever family, each with one meaning (per-fingertip arrays have one
+#: entry per fingertip: the five-finger hands' fingertips, the two-finger hand's pads). Each env adds its task's keys
+#: and ``reward_<term>`` per reward term (the reward is exactly their sum); the keys of reset's ``info`` are those of
+#: every step (reward terms 0.0 there), so they never change within an episode.
+COMMON_INFO_KEYS: dict[str, str] = {
+    "is_success": "the task's success criterion holds now (False on a step whose physics diverged)",
+    "contact_normal_force": "(n_tips,) N: the solver's normal force at each fingertip / pad",
+    "contact_tangential_force": "(n_tips,) N: the magnitude of the solver's tangential force there",
+    "link_contact_force": "(n_tips,) N: the normal force on the finger's other links",
+    "slip_speed": "(n_tips,) m/s: the object's tangential speed over a touching fingertip / pad (0 without touch)",
+    "slip": "(n_tips,) bool: slip_speed above the env's slip_speed_threshold",
+    "grip_force": "N: half the summed normal forces of the touching fingertips / pads (seed 004's (F_1 + F_2) / 2)",
+    "object_displacement": "m: the object's distance from where the episode's hold began",
+    "dropped": "bool: the task's drop condition has held (the episode terminates)",
+    "action_clipped": "action components outside [-1, 1] this step (clipped)",
+    "action_clipped_total": "the same, summed over the episode",
+    "physics_diverged": "bool: MuJoCo reset a diverged state this step (the episode is truncated)",
+    "physics_warning": "MuJoCo's warning names of that divergence ('' when none)",
+    "expert_solve_time_s": "s: the acting expert's solve time for this step's action (0.0 when none reported)",
+    "expert_status": "the acting expert's status ('none' when none reported)",
+}
+
+
+def common_info(
+    *,
+    success: bool,
+    normal_n: np.ndarray,
+    tangential_n: np.ndarray,
+    link_n: np.ndarray,
+    slip_speed: np.ndarray,
+    slip_threshold: float,
+    grip_n: float,
+    displacement_m: float,
+    dropped: bool,
+    clipped: int,
+    clipped_total: int,
+    physics_warning: str,
+) -> dict[str, Any]:
+    """The :data:`COMMON_INFO_KEYS` of a step (the expert keys at their defaults: the step's report replaces them)."""
+    diverged = bool(physics_warning)
+    slip_speed = np.asarray(slip_speed, dtype=float)
+    return {
+        "is_success": bool(success) and not diverged,
+        "contact_normal_force": np.asarray(normal_n, dtype=float),
+        "contact_tangential_force": np.asarray(tangential_n, dtype=float),
+        "link_contact_force": np.asarray(link_n, dtype=float),
+        "slip_speed": slip_speed,
+        "slip": slip_speed > slip_threshold,
+        "grip_force": float(grip_n),
+        "object_displacement": float(displacement_m),
+        "dropped": bool(dropped),
+        "action_clipped": int(clipped),
+        "action_clipped_total": int(clipped_total),
+        "physics_diverged": diverged,
+        "physics_warning": physics_warning,
+        **EXPERT_INFO_DEFAULTS,
+    }
+
+
 class EnvCommon:
     """Mixin of every dexgym env: ``dt``, ``max_episode_steps``, the clock, rendering, ``close`` and pickling.
 

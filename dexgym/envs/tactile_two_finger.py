@@ -19,7 +19,7 @@ from gymnasium import spaces
 
 from dexgym.arguments import Choice, Interval, Real, Vector
 from dexgym.envs.action_map import ActionMap
-from dexgym.envs.common import EXPERT_INFO_DEFAULTS, EnvCommon, PolicyReports, pack_observation
+from dexgym.envs.common import EnvCommon, PolicyReports, common_info, pack_observation
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.validation import (
     TWO_FINGER_SCHEMA,
@@ -85,24 +85,17 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
     **Plane frame** (seed 004's Sigma_O): origin on f1's proximal axis, X towards f3, Y up;
     gamma counter-clockwise about Z = X x Y (seen from the thumb's side: X right, Y up).
 
-    **Info** (every step): ``is_success``; ``contact_normal_force`` / ``contact_tangential_force``
-    (2, N, solver, per pad); ``contact_shear_force`` (2, N, solver: the signed in-plane tangential force
-    of each pad on the object, counter-clockwise from the inward normal, see :meth:`contact_shear` -- what
-    a 3-axis skin would read; the SDH2 pads of the observation measure normal force only);
-    ``link_contact_force`` (2, N, other finger links); ``slip`` (2, bool) and
-    ``slip_speed`` (2, m/s) of the object over a touching pad (threshold ``slip_speed_threshold``);
-    ``grip_force`` (N, half the summed solver normal forces of the touching pads, as in every env);
-    ``tactile_force`` (2, N, pad totals) and ``F_k`` (their mean, seed 004 eq. 2); ``gamma`` (rad, true
-    orientation since the blind grasp); ``beta`` (2, rad, true contact angles, eqs. 12-13); the true indices ``I_hc``
-    (eq. 6, Q0 = (-45, 45, -45, 45) deg) and ``I_gq`` (eq. 11, rad; pi/2 while a pad does not touch),
-    and in TactileRotate ``I_oe`` (eq. 16; Regrasp has no orientation set-point: its ``gamma`` is the
-    drift); the true values come from the solver's contacts, the expert's from the tactile pads; ``grasped``
-    (both pads touch); ``object_displacement`` (m); ``dropped``; ``action_clipped``,
-    ``action_clipped_total``; ``object_family``; ``time_s``; ``reward_<term>`` (the reward is their
-    sum); ``grasp_action`` (the action that holds the blind grasp); ``expert_solve_time_s`` and
-    ``expert_status`` of the expert that chose the step's action (0.0 and ``"none"`` when none reported), as in the
-    five-finger envs. Reset's ``info`` has the same keys
-    (``reward_<term>`` 0.0), so they never change within an episode.
+    **Info** (every step): the keys of every dexgym env, :data:`dexgym.envs.common.COMMON_INFO_KEYS` (per pad here),
+    and ``contact_shear_force`` (2, N, solver: the signed in-plane tangential force of each pad on the object,
+    counter-clockwise from the inward normal, see :meth:`contact_shear` -- what a 3-axis skin would read; the
+    SDH2 pads of the observation measure normal force only); ``tactile_force`` (2, N, pad totals) and ``F_k``
+    (their mean, seed 004 eq. 2); ``gamma`` (rad, true orientation since the blind grasp); ``beta`` (2, rad, true
+    contact angles, eqs. 12-13); the true indices ``I_hc`` (eq. 6, Q0 = (-45, 45, -45, 45) deg) and ``I_gq``
+    (eq. 11, rad; pi/2 while a pad does not touch), and in TactileRotate ``I_oe`` (eq. 16; Regrasp has no
+    orientation set-point: its ``gamma`` is the drift); the true values come from the solver's contacts, the
+    expert's from the tactile pads; ``grasped`` (both pads touch); ``object_family``; ``time_s``;
+    ``reward_<term>`` (the reward is their sum); ``grasp_action`` (the action that holds the blind grasp).
+    Reset's ``info`` has the same keys (``reward_<term>`` 0.0), so they never change within an episode.
 
     **Termination**: dropped -- the object moved more than 3 cm from its grasp position, or neither
     pad has touched it for 5 steps (after the grasp was made). Truncation after ``episode_seconds``
@@ -646,15 +639,14 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         acc = self._acc
         slip = self._slip()
         idx = self._indices
-        info: dict[str, Any] = {
-            "is_success": bool(self._success()) and not self._physics_warning,
-            "contact_normal_force": np.array([acc[0][0], acc[1][0]]),
-            "contact_tangential_force": np.array([acc[0][1], acc[1][1]]),
+        info = common_info(
+            success=self._success(), normal_n=[acc[0][0], acc[1][0]], tangential_n=[acc[0][1], acc[1][1]],
+            link_n=self._net.copy(), slip_speed=slip, slip_threshold=self.slip_speed_threshold,
+            grip_n=self.grip_force(), displacement_m=self.object_displacement(), dropped=self._dropped,
+            clipped=clipped, clipped_total=self._clipped_total, physics_warning=self._physics_warning,
+        )  # fmt: skip
+        info |= {
             "contact_shear_force": self.contact_shear(),
-            "link_contact_force": self._net.copy(),
-            "slip_speed": slip,
-            "slip": slip > self.slip_speed_threshold,
-            "grip_force": self.grip_force(),
             "tactile_force": r.total_n.copy(),
             "F_k": float(r.total_n.mean()),
             "gamma": self.gamma,
@@ -662,16 +654,9 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
             "I_hc": idx["I_hc"],
             "I_gq": idx["I_gq"],
             "grasped": bool(r.in_contact.all()),
-            "object_displacement": self.object_displacement(),
-            "dropped": self._dropped,
-            "action_clipped": clipped,
-            "action_clipped_total": self._clipped_total,
             "object_family": self.object.family if self.object is not None else "",
             "time_s": self.time_s,
-            "physics_diverged": bool(self._physics_warning),
-            "physics_warning": self._physics_warning,
             "grasp_action": self._grasp_action.copy(),
-            **EXPERT_INFO_DEFAULTS,
         }
         for k, v in reward_terms.items():
             info[f"reward_{k}"] = v
