@@ -77,7 +77,6 @@ from dexgym.envs.step_state import PipelineLayout, StepState
 from dexgym.envs.validation import (
     BASE_SCHEMA,
     check_arguments,
-    check_episode,
     check_reset_options,
     check_seed,
     reward_weights_spec,
@@ -212,23 +211,15 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self.mass_noise = a["mass_noise"]
         self.slip_speed_threshold = a["slip_speed_threshold"]
         self.quality_info = a["quality_info"]
-        self.render_mode = render_mode
-        self.width, self.height = a["width"], a["height"]
-        self.reward_weights = {**self.default_reward_weights, **(reward_weights or {})}
+        self.reward_weights = self._reward_weights(reward_weights)
         self.noslip = self.default_noslip if noslip is None else bool(noslip)
         self.scene = self._make_scene()
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.tactile_options = tactile
         self.tactile = TactileSensor(self.hand, self.tactile_options)
-        if a["episode_seconds"] is not None:
-            self.episode_seconds = a["episode_seconds"]
-        self._episode_steps = check_episode(
-            type(self).__name__, self.episode_seconds, self.dt, tactile, int(np.prod(self.tactile.shape[1:]))
-        )
-        # the offscreen buffer holds the requested image (MuJoCo's default is 640 x 480)
-        vis = self.model.vis.global_
-        vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight, self.height)
+        self._init_episode(a["episode_seconds"], tactile, int(np.prod(self.tactile.shape[1:])))
+        self._init_rendering(render_mode, a["width"], a["height"])
 
         m = self.model
         self._gravity0 = m.opt.gravity.copy()
@@ -247,9 +238,7 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         lo, hi = self.model.actuator_ctrlrange[self.scene.actuator_id].T
         self.action_map = self._make_action_map(control, lo, hi)
         self.action_space = spaces.Box(-1.0, 1.0, shape=self.action_map.shape, dtype=np.float32)
-        self.dict_observation_space = self._make_dict_space()
-        dict_space = self.dict_observation_space
-        self.observation_space = spaces.flatten_space(dict_space) if self.flat_obs else dict_space
+        self._init_observation_space(self._make_dict_space())
 
         # Hot-path constants: index ranges, palm frame, which observation parts to compute.
         self._observe_state = "state" in obs_mode
@@ -261,7 +250,6 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self._object_dof0 = int(self.scene.object_dof[0])
         self._palm_rot_t = self._palm_rot.T.copy()
         self._palm_quat_conj = mat_to_quat(self._palm_rot) * np.array([1.0, -1.0, -1.0, -1.0])
-        self._obs_keys = list(self.dict_observation_space.keys())
         self._n_taxels = int(np.prod(self.tactile.shape))
 
         self._quality = None
@@ -270,7 +258,6 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
 
             self._quality = QualityInfo(self.scene, self.obj.friction, self.obj.bounding_radius_m)
         self._policy_diagnostics: dict[str, Any] = {}
-        self._renderer: mujoco.Renderer | None = None
         self._step_count = 0
         self._clipped_total = 0
         self._tactile_frame: TactileFrame | None = None

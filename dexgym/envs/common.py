@@ -121,6 +121,35 @@ class EnvCommon:
     ``height`` and ``_renderer`` (an offscreen renderer or None).
     """
 
+    # ------------------------------------------------------------------ construction (the same in both families)
+    def _init_episode(self, episode_seconds: float | None, tactile: Any, n_taxels: int) -> None:
+        """``episode_seconds`` (an override of the class's, or None) and the episode's length in steps, checked
+        against the tactile latency (:func:`dexgym.envs.validation.check_episode`)."""
+        from dexgym.envs.validation import check_episode
+
+        if episode_seconds is not None:
+            self.episode_seconds = episode_seconds
+        self._episode_steps = check_episode(type(self).__name__, self.episode_seconds, self.dt, tactile, n_taxels)
+
+    def _init_rendering(self, render_mode: str | None, width: int, height: int) -> None:
+        """Render settings; MuJoCo's offscreen buffer is enlarged to hold the requested image (default 640 x 480)."""
+        self.render_mode, self.width, self.height = render_mode, int(width), int(height)
+        vis = self.model.vis.global_
+        vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight, self.height)
+        self._renderer = None
+
+    def _init_observation_space(self, dict_space: Any) -> None:
+        """The observation space: the Dict ``dict_space``, flattened with ``flat_obs`` (its keys' order kept)."""
+        from gymnasium import spaces
+
+        self.dict_observation_space = dict_space
+        self.observation_space = spaces.flatten_space(dict_space) if self.flat_obs else dict_space
+        self._obs_keys = list(dict_space.keys())
+
+    def _reward_weights(self, overrides: Mapping[str, float] | None) -> dict[str, float]:
+        """The class's default reward weights with ``overrides`` (names checked by the argument schema)."""
+        return {**self.default_reward_weights, **(overrides or {})}
+
     @property
     def dt(self) -> float:
         """Control period (s)."""

@@ -24,7 +24,6 @@ from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.validation import (
     TWO_FINGER_SCHEMA,
     check_arguments,
-    check_episode,
     check_reset_options,
     check_seed,
     reward_weights_spec,
@@ -189,19 +188,13 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self.object_pos_noise_m, self.object_yaw_noise_rad = noise, float(object_yaw_noise_rad)
         self.mass_range_kg = (float(lo), float(hi))
         self.slip_speed_threshold = float(slip_speed_threshold)
-        self.render_mode, self.width, self.height = render_mode, int(width), int(height)
-        self.reward_weights = {**self.default_reward_weights, **(a["reward_weights"] or {})}
+        self.reward_weights = self._reward_weights(a["reward_weights"])
         self.tactile_options = a["tactile"]
         self.scene = SDH2Scene(control)
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
-        if a["episode_seconds"] is not None:
-            self.episode_seconds = a["episode_seconds"]
-        self._episode_steps = check_episode(
-            type(self).__name__, self.episode_seconds, self.dt, self.tactile_options, N_TEXELS
-        )
-        vis = self.model.vis.global_  # the offscreen buffer holds the requested image
-        vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight, self.height)
+        self._init_episode(a["episode_seconds"], self.tactile_options, N_TEXELS)
+        self._init_rendering(render_mode, width, height)
         self._physics_warning = ""
         self.full_hand = self.scene.hand
         #: the two fingers the task drives: joint/actuator order = observation/action order
@@ -219,15 +212,10 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self._kd = 2.0 * np.sqrt(self._kp * 0.021)
         self._torque_limits = limits
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
-        self.dict_observation_space = self._make_dict_space()
-        self.observation_space = (
-            spaces.flatten_space(self.dict_observation_space) if self.flat_obs else self.dict_observation_space
-        )
-        self._obs_keys = list(self.dict_observation_space.keys())
+        self._init_observation_space(self._make_dict_space())
         self._observe_tactile = "tactile" in obs_mode
         self._observe_state = "state" in obs_mode
 
-        self._renderer: mujoco.Renderer | None = None
         self._step_count = 0
         self._clipped_total = 0
         self._reading: PadReading | None = None
