@@ -16,7 +16,7 @@ import gymnasium as gym
 ENV_SPECS: dict[str, tuple[str, int]] = {
     "dexgym/Grasp-v0": ("dexgym.envs.grasp:GraspEnv", 75),
     "dexgym/HoldForce-v0": ("dexgym.envs.hold_force:HoldForceEnv", 125),
-    **{f"dexgym/Tactile{t}-v0": (f"dexgym.envs.tactile_two_finger:Tactile{t}Env", 200) for t in ("Rotate", "Regrasp")},
+    **{f"dexgym/Tactile{t}-v0": (f"dexgym.envs.tactile_{t.lower()}:Tactile{t}Env", 200) for t in ("Rotate", "Regrasp")},
     # in-hand manipulation of a grasped object (seed 002, Table 5-20's three task categories)
     "dexgym/Translate-v0": ("dexgym.envs.in_hand:TranslateEnv", 100),
     "dexgym/Rotate-v0": ("dexgym.envs.in_hand:RotateEnv", 100),

@@ -3,7 +3,9 @@
 Seed 004 (Montano and Suarez, "Manipulation of unknown objects to improve the grasp quality using
 tactile information"): an SDH2-like hand holds an unknown planar object between the fingertip pads
 of its two opposed fingers and, from joint angles and tactile readings alone, turns it to a
-commanded orientation (Rotate) or improves its grasp (Regrasp).
+commanded orientation (Rotate) or improves its grasp (Regrasp). This module is their shared base (scene,
+start, pads, action, observation, info, termination) and the reward terms both use; the tasks are
+:mod:`dexgym.envs.tactile_rotate` and :mod:`dexgym.envs.tactile_regrasp`.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from dexgym.arguments import Choice, Interval, Real, Vector
+from dexgym.arguments import Choice
 from dexgym.envs.action_map import ActionMap
 from dexgym.envs.common import EnvCommon, PolicyReports, common_info, pack_observation
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
@@ -29,7 +31,7 @@ from dexgym.envs.validation import (
     reward_weights_spec,
 )
 from dexgym.sdh2.hand import DEG, two_finger_view
-from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
+from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index
 from dexgym.sdh2.objects import FAMILIES, UnknownObject, generate_object
 from dexgym.sdh2.pad import N_COLS, N_ROWS, N_TEXELS, PAD_LENGTH_M, ROW_PITCH_M, PadReading, PadSensor
 from dexgym.sdh2.planar import PlanarHand
@@ -43,7 +45,8 @@ Q0_RAD = np.array([-45.0, 45.0, -45.0, 45.0]) * DEG
 
 
 class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
-    """Shared base of the two-finger tasks (see :class:`TactileRotateEnv` and :class:`TactileRegraspEnv`).
+    """Shared base of the two-finger tasks (see :class:`~dexgym.envs.tactile_rotate.TactileRotateEnv` and
+    :class:`~dexgym.envs.tactile_regrasp.TactileRegraspEnv`).
 
     **Scene** (:mod:`dexgym.sdh2`): the SDH2-like hand stands on its palm, fingers up. Axis 0 is
     held at 90 deg so fingers ``f1`` and ``f3`` face each other and act in one vertical plane; the
@@ -660,7 +663,9 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         return tactile_heatmap(self.reading.texels[:, ::-1], width=self.width, full_scale_n=1.5)
 
 
-def _common_terms(env: TactileTwoFingerEnv, action: np.ndarray, prev: np.ndarray) -> dict[str, float]:
+def common_reward_terms(env: TactileTwoFingerEnv, action: np.ndarray, prev: np.ndarray) -> dict[str, float]:
+    """The reward terms both two-finger tasks share: grip-force error, slip, drop, action rate (the docstrings'
+    ``grip``, ``slip``, ``drop``, ``action_rate``); ``prev`` is the last action."""
     w = env.reward_weights
     grip = env.grip_force()
     da = action - prev
@@ -670,223 +675,3 @@ def _common_terms(env: TactileTwoFingerEnv, action: np.ndarray, prev: np.ndarray
         "drop": -w["drop"] if env._dropped else 0.0,
         "action_rate": -w["action_rate"] * float(da @ da) / da.size,
     }
-
-
-class TactileRotateEnv(TactileTwoFingerEnv):
-    """Turn an unknown object to a commanded orientation ``gamma_d`` with two tactile fingertips (seed 004, 3.3).
-
-    See :class:`TactileTwoFingerEnv` for the scene, start, action, observation, info and termination.
-
-    Goal: ``obs["goal"] = [gamma_d]`` (rad), the orientation to reach relative to the blind grasp
-    (gamma = 0). Drawn per episode uniformly with ``5 deg <= |gamma_d| <= 15 deg`` (``gamma_range_deg``),
-    or set by ``reset(options={"gamma_d_deg": x})``; :meth:`set_gamma_d` changes it within an
-    episode (seed 004's example 5: set-points 5, -5, 10, -10, 15 deg in sequence).
-
-    Success (``info["is_success"]``): ``|gamma - gamma_d| <= 0.5 deg`` (``orientation_tolerance_deg``)
-    with both pads touching and the object not dropped, at this step.
-
-    Reward terms (the reward is their sum; weights via ``reward_weights``):
-        ``orientation``: -w * min(2, I_oe), I_oe = |gamma_d - gamma| / |gamma_d - gamma_i| (eq. 16).
-        ``success``: +w while successful.
-        ``grip``: -w * min(1, |grip force - F_d| / F_d) (solver normal force, F_d = ``grip_force_n``).
-        ``slip``: -w * fraction of pads slipping.
-        ``drop``: -w on the step the object is dropped.
-        ``action_rate``: -w * mean squared change of the action.
-
-    Extra info: ``gamma_d`` (rad), ``I_oe`` (true, eq. 16), ``orientation_error`` (rad).
-    Episode: 10 s, 200 steps at 20 Hz.
-
-    Version history: v0 -- initial release.
-    """
-
-    episode_seconds: ClassVar[float] = 10.0
-    default_reward_weights: ClassVar[dict[str, float]] = {
-        "orientation": 1.0,
-        "success": 1.0,
-        "grip": 0.5,
-        "slip": 0.5,
-        "drop": 10.0,
-        "action_rate": 0.05,
-    }
-    task_template: ClassVar[str] = "Turn the unknown {object} object to the commanded angle with two tactile fingers."
-
-    def __init__(
-        self, gamma_range_deg: tuple[float, float] = (5.0, 15.0), orientation_tolerance_deg: float = 0.5, **kwargs: Any
-    ) -> None:
-        lo, hi = Interval(Real(0.0, 90.0, unit="deg")).check("gamma_range_deg", gamma_range_deg)
-        orientation_tolerance_deg = Real(0.0, 90.0, low_open=True, unit="deg").check(
-            "orientation_tolerance_deg", orientation_tolerance_deg
-        )
-        self.gamma_range_rad = (lo * DEG, hi * DEG)
-        self.orientation_tolerance_rad = orientation_tolerance_deg * DEG
-        self.gamma_d = 0.0
-        self.gamma_i = 0.0
-        self._prev_action = np.zeros(4)
-        super().__init__(**kwargs)
-
-    def _goal(self) -> np.ndarray:
-        return np.array([self.gamma_d])
-
-    def _goal_space(self) -> spaces.Box:
-        return spaces.Box(-math.pi / 2, math.pi / 2, shape=(1,), dtype=np.float64)
-
-    def set_gamma_d(self, gamma_d_rad: float) -> dict[str, np.ndarray] | np.ndarray | None:
-        """Command a new orientation (rad, relative to the blind grasp); gamma_i becomes the current gamma.
-
-        Returns the observation with the new goal (None before the first reset).
-        """
-        if not (np.isfinite(gamma_d_rad) and abs(gamma_d_rad) <= math.pi / 2):
-            raise ValueError(f"gamma_d_rad={gamma_d_rad!r} must be an angle within +-pi/2 rad")
-        self.gamma_d = float(gamma_d_rad)
-        self.gamma_i = self.gamma if self._grasped_ever else 0.0
-        return self._observation() if self._reading is not None else None
-
-    reset_options: ClassVar[tuple[str, ...]] = ("object", "gamma_d_deg", "gamma_d")
-
-    def _reset_task(self, options: dict) -> None:
-        if "gamma_d_deg" in options:
-            self.set_gamma_d(
-                Real(-90.0, 90.0, unit="deg").check("options['gamma_d_deg']", options["gamma_d_deg"]) * DEG
-            )
-        elif "gamma_d" in options:
-            self.set_gamma_d(
-                Real(-math.pi / 2, math.pi / 2, unit="rad").check("options['gamma_d']", options["gamma_d"])
-            )
-        else:
-            lo, hi = self.gamma_range_rad
-            sign = 1.0 if self.np_random.random() < 0.5 else -1.0
-            self.set_gamma_d(sign * float(self.np_random.uniform(lo, hi)))
-        self._prev_action = self._grasp_action.astype(np.float64)
-
-    def _on_grasp(self) -> None:
-        self.gamma_i = 0.0
-
-    def _error(self) -> float:
-        return self.gamma_d - self.gamma if self._grasped_ever else self.gamma_d
-
-    def _success(self) -> bool:
-        if self._dropped or not self._grasped_ever or self._reading is None or not self.reading.in_contact.all():
-            return False
-        return abs(self._error()) <= self.orientation_tolerance_rad
-
-    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
-        w = self.reward_weights
-        i_oe = orientation_index(self.gamma_d, self.gamma_d - self._error(), self.gamma_i)
-        terms = {
-            "orientation": -w["orientation"] * min(2.0, i_oe),
-            "success": w["success"] if self._success() else 0.0,
-            **_common_terms(self, action, self._prev_action),
-        }
-        self._prev_action = action
-        return terms
-
-    def _task_info(self) -> dict[str, Any]:
-        err = self._error()
-        return {
-            "gamma_d": self.gamma_d,
-            "I_oe": orientation_index(self.gamma_d, self.gamma_d - err, self.gamma_i),
-            "orientation_error": err,
-        }
-
-
-class TactileRegraspEnv(TactileTwoFingerEnv):
-    """Improve the grasp of an unknown object without dropping it (seed 004, sections 3.1, 3.2 and 3.4).
-
-    See :class:`TactileTwoFingerEnv` for the scene, start, action, observation, info and termination.
-
-    Goal: ``obs["goal"] = [w_hc, w_gq]``, the weights of the combined index
-    ``I_cq = w_hc I_hc + w_gq I_gq`` (eq. 24) to minimise: ``I_hc`` the hand configuration index
-    (eq. 6, distance to Q0 = (-45, 45, -45, 45) deg), ``I_gq`` the grasp quality index (eq. 11, the
-    mean |beta|, rad). ``weights="random"`` (default) draws per episode one of ``(0, 1)`` (improve the
-    grasp quality), ``(1, 0)`` (the hand configuration) and ``(0.5, 0.5)`` (both: seed 004's example 6);
-    a pair fixes them; ``reset(options={"weights": (a, b)})`` sets them for one episode. Weights are
-    normalised to sum 1 (eq. 25).
-
-    Success (``info["is_success"]``): the true ``I_cq`` is at least ``improvement`` (default 20 %)
-    below its value at the start of the episode, with both pads touching, not dropped, at this step.
-
-    Reward terms (the reward is their sum; weights via ``reward_weights``):
-        ``index``: -w * min(2, I_cq / I_cq at the start).
-        ``success``: +w while successful.
-        ``grip``, ``slip``, ``drop``, ``action_rate``: as :class:`TactileRotateEnv`.
-
-    Extra info: ``I_cq`` (true), ``I_cq_initial``, ``weights``.
-    Episode: 10 s, 200 steps at 20 Hz.
-
-    Version history: v0 -- initial release.
-    """
-
-    episode_seconds: ClassVar[float] = 10.0
-    default_reward_weights: ClassVar[dict[str, float]] = {
-        "index": 1.0,
-        "success": 1.0,
-        "grip": 0.5,
-        "slip": 0.5,
-        "drop": 10.0,
-        "action_rate": 0.05,
-    }
-    task_template: ClassVar[str] = "Improve the two-finger grasp of the unknown {object} object without dropping it."
-
-    #: the goals drawn by ``weights="random"``: grasp quality, hand configuration, both (example 6)
-    GOALS: ClassVar[tuple[tuple[float, float], ...]] = ((0.0, 1.0), (1.0, 0.0), (0.5, 0.5))
-
-    def __init__(self, weights: tuple[float, float] | str = "random", improvement: float = 0.2, **kwargs: Any) -> None:
-        if isinstance(weights, str):
-            Choice(("random",)).check("weights", weights)
-            self.weights = None
-        else:
-            self.weights = self._check_weights(weights)
-        self.improvement = Real(0.0, 1.0, low_open=True, high_open=True).check("improvement", improvement)
-        self._weights_episode = np.array(self.GOALS[2]) if self.weights is None else self.weights.copy()
-        self._i_cq0 = 1.0
-        self._prev_action = np.zeros(4)
-        super().__init__(**kwargs)
-
-    reset_options: ClassVar[tuple[str, ...]] = ("object", "weights")
-
-    @staticmethod
-    def _check_weights(weights: Any, name: str = "weights") -> np.ndarray:
-        w = Vector(2, 0.0, 1e6, unit="w_hc, w_gq", nonzero=True).check(name, weights)
-        return w / w.sum()
-
-    def _goal(self) -> np.ndarray:
-        return self._weights_episode
-
-    def _goal_space(self) -> spaces.Box:
-        return spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float64)
-
-    def combined_index(self) -> float:
-        idx = self._indices
-        w = self._weights_episode
-        return float(w[0] * idx["I_hc"] + w[1] * idx["I_gq"])
-
-    def _reset_task(self, options: dict) -> None:
-        if "weights" in options:
-            self._weights_episode = self._check_weights(options["weights"], "options['weights']")
-        elif self.weights is None:
-            self._weights_episode = np.array(self.GOALS[int(self.np_random.integers(len(self.GOALS)))])
-        else:
-            self._weights_episode = self.weights.copy()
-        self._i_cq0 = max(self.combined_index(), 1e-6)
-        self._prev_action = self._grasp_action.astype(np.float64)
-
-    def _on_grasp(self) -> None:
-        self._i_cq0 = max(self.combined_index(), 1e-6)
-
-    def _success(self) -> bool:
-        if self._dropped or not self._grasped_ever or self._reading is None or not self.reading.in_contact.all():
-            return False
-        return self.combined_index() <= (1.0 - self.improvement) * self._i_cq0
-
-    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
-        w = self.reward_weights
-        terms = {
-            "index": -w["index"] * min(2.0, self.combined_index() / self._i_cq0),
-            "success": w["success"] if self._success() else 0.0,
-            **_common_terms(self, action, self._prev_action),
-        }
-        self._prev_action = action
-        return terms
-
-    def _task_info(self) -> dict[str, Any]:
-        return {"I_cq": self.combined_index(), "I_cq_initial": self._i_cq0, "weights": self._weights_episode.copy()}

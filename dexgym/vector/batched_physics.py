@@ -259,7 +259,8 @@ def _batched(env_class: type[gym.Env], doc_id: str) -> type[BatchedPhysicsVector
 
 def _classes() -> dict[str, type[BatchedPhysicsVectorEnv]]:
     from dexgym.envs.in_hand import RotateEnv, TranslateEnv, TranslateRotateEnv
-    from dexgym.envs.tactile_two_finger import TactileRegraspEnv, TactileRotateEnv
+    from dexgym.envs.tactile_regrasp import TactileRegraspEnv
+    from dexgym.envs.tactile_rotate import TactileRotateEnv
 
     pairs = {
         "dexgym/Translate-v0": TranslateEnv,
