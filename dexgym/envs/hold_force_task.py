@@ -22,7 +22,8 @@ from dexgym.envs.batch_math import row_dots
 
 @dataclass
 class DrawnDisturbances:
-    """The disturbances of one episode (times in s from the episode start)."""
+    """The disturbances of one episode as drawn (times in s from the episode start); :class:`HoldForceTask` loads
+    them into its arrays and evaluates them there (the hand's rotation of the ``turn`` here, per simulation)."""
 
     mass_start_s: float = np.inf
     mass_ramp_s: float = 0.5
@@ -50,22 +51,6 @@ class DrawnDisturbances:
     turn_step_s: float = 0.0  # each pose change ramps over this time at the start of its dwell (0: at once)
     turn_rate_rad_s: float = 0.0
 
-    def mass_factor(self, t: float) -> float:
-        if t <= self.mass_start_s:
-            return 1.0
-        frac = min(1.0, (t - self.mass_start_s) / max(self.mass_ramp_s, 1e-9))
-        return 1.0 + frac * (self.mass_scale - 1.0)
-
-    def carry_accel(self, t: float) -> np.ndarray:
-        """World acceleration (m/s^2) of the carrying motion x(t) = A sin(2 pi f t + phi)."""
-        w = 2 * np.pi * self.carry_freq_hz
-        return -self.carry_amp_m * w**2 * np.sin(w * t + self.carry_phase)
-
-    def carry_offset(self, t: float) -> np.ndarray:
-        """World displacement (m) of the hand along the carrying motion (relative to t=0)."""
-        w = 2 * np.pi * self.carry_freq_hz
-        return self.carry_amp_m * (np.sin(w * t + self.carry_phase) - np.sin(self.carry_phase))
-
     def turn_angle(self, t: float) -> float:
         """The turn's angle (rad) at ``t`` s after the tilt has ended (see :meth:`turn_angle_at`)."""
         if self.turn_axis_world is None or not self.turn_angles_rad:
@@ -83,13 +68,6 @@ class DrawnDisturbances:
     def turn_angle_at(self, t: float) -> float:
         """The turn's angle (rad) at episode time ``t`` (0 during the tilt)."""
         return self.turn_angle(max(0.0, t - self.tilt_s))
-
-    def force(self, t: float) -> np.ndarray:
-        f = np.zeros(3)
-        for t0, t1, vec in self.pulses:
-            if t0 <= t < t1:
-                f += vec
-        return f
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
