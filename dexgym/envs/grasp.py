@@ -129,11 +129,8 @@ class GraspEnv(DexHandEnv):
     def _success(self) -> bool:
         return bool(self.task.success(self._now(), np.array([self._dropped]))[0])
 
-    def _fingertip_gaps_m(self) -> np.ndarray:
-        """Distance (m) from each fingertip sphere to the object surface (0 when touching)."""
-        return self.task.fingertip_gaps_m(self._tips_in_object())[0]
-
     def _tips_in_object(self) -> np.ndarray:
+        """(1, n_fingers, 3) the fingertip centres in the object frame (m)."""
         return self.data.sensordata[self.scene.sensor_tips_in_object].reshape(1, -1, 3)
 
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
