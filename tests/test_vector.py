@@ -10,7 +10,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import dexgym  # noqa: F401 - registers the environments
-from dexgym.vector import GraspVectorEnv, HoldForceVectorEnv
+from dexgym.vector import DexHandVectorEnv, GraspVectorEnv
 from dexgym.vector.batched_physics import BatchedPhysicsVectorEnv
 from dexgym.vector.tactile import BatchTactile
 
@@ -74,7 +74,7 @@ def _compare(env_id: str, n: int, steps: int, seed: int = 0, autoreset_mode=Auto
     sync = gym.make_vec(
         env_id, num_envs=n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": autoreset_mode}, **kwargs
     )
-    assert isinstance(native.unwrapped, GraspVectorEnv | HoldForceVectorEnv | BatchedPhysicsVectorEnv)
+    assert isinstance(native.unwrapped, DexHandVectorEnv | BatchedPhysicsVectorEnv)
     assert native.metadata["autoreset_mode"] == autoreset_mode
     assert native.observation_space == sync.observation_space and native.action_space == sync.action_space
     obs_n, info_n = native.reset(seed=seed)
@@ -490,9 +490,9 @@ def test_collect_num_envs_on_a_batched_physics_id_equals_sequential_collection(t
         ),
     ],
 )
-def test_batched_physics_vector_env_is_bit_identical_to_sync(env_id, n, steps, mode, kwargs):
-    """The in-hand and two-finger ids: the tasks' own code, their physics in one mujoco.batch step (terminations,
-    truncations and both autoreset modes included)."""
+def test_in_hand_and_two_finger_vector_envs_are_bit_identical_to_sync(env_id, n, steps, mode, kwargs):
+    """The in-hand ids (their task on arrays over N, dexgym.vector.tasks) and the two-finger ids (the tasks' own
+    code, their physics in one mujoco.batch step): terminations, truncations and both autoreset modes included."""
     dones = _compare(env_id, n, steps, seed=3, autoreset_mode=mode, **kwargs)
     assert dones >= 2
 

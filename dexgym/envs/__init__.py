@@ -31,10 +31,10 @@ VECTOR_ENTRY_POINTS: dict[str, str] = {
     "dexgym/Grasp-v0": "dexgym.vector.tasks:GraspVectorEnv",
     "dexgym/HoldForce-v0": "dexgym.vector.tasks:HoldForceVectorEnv",
     "dexgym/ReachGrasp-v0": "dexgym.vector.reach_grasp:ReachGraspVectorEnv",
-    # the tasks' own code, their physics batched (dexgym.vector.batched_physics)
-    "dexgym/Translate-v0": "dexgym.vector.batched_physics:TranslateVectorEnv",
-    "dexgym/Rotate-v0": "dexgym.vector.batched_physics:RotateVectorEnv",
-    "dexgym/TranslateRotate-v0": "dexgym.vector.batched_physics:TranslateRotateVectorEnv",
+    "dexgym/Translate-v0": "dexgym.vector.tasks:TranslateVectorEnv",
+    "dexgym/Rotate-v0": "dexgym.vector.tasks:RotateVectorEnv",
+    "dexgym/TranslateRotate-v0": "dexgym.vector.tasks:TranslateRotateVectorEnv",
+    # the two-finger tasks' own code, their physics batched (dexgym.vector.batched_physics)
     "dexgym/TactileRotate-v0": "dexgym.vector.batched_physics:TactileRotateVectorEnv",
     "dexgym/TactileRegrasp-v0": "dexgym.vector.batched_physics:TactileRegraspVectorEnv",
 }

@@ -16,6 +16,7 @@ from gymnasium import spaces
 
 from dexgym.arguments import ArgumentError, Choice, Interval, Real, Vector, fail
 from dexgym.envs.base import DexHandEnv
+from dexgym.envs.in_hand_task import InHandTask, InHandTaskSpec
 from dexgym.envs.start_cache import START_CACHE_ARG, StartCache
 from dexgym.envs.validation import check_arguments, refuse
 from dexgym.hands.model import HandModel
@@ -240,7 +241,7 @@ class InHandEnv(StartCache, DexHandEnv):
         self.start_offset_m = a["start_offset_m"]
         fams = check_families(families, task)
         translation_range_m, rotation_range_rad = a["translation_range_m"], a["rotation_range_rad"]
-        self.task = task
+        self.task_name = task
         self.task_noun = {"translate": "displacement", "rotate": "rotation", "combined": "displacement and rotation"}[
             task
         ]
@@ -258,14 +259,7 @@ class InHandEnv(StartCache, DexHandEnv):
         self._start_rot = np.eye(3)
         self._target_pos = np.zeros(3)
         self._target_rot = np.eye(3)
-        self._pos_err = 0.0
-        self._rot_err = 0.0
-        self._slip_distance = 0.0
-        self._max_slip_speed = 0.0
-        self._n_tips = 0
-        self._thumb = False
-        self._lost_steps = 0
-        self._prev_action = np.zeros(self.action_space.shape)
+        self.task = InHandTask(self.task_spec(), 1)
         self._settle_action = np.zeros(self.action_space.shape, dtype=np.float32)
         self._settle_tries = 0
 
@@ -280,7 +274,7 @@ class InHandEnv(StartCache, DexHandEnv):
         return spaces.Box(lo, hi, dtype=np.float64)
 
     def _goal(self) -> np.ndarray:
-        return np.concatenate([self._command, self._target_pos, mat_to_quat(self._target_rot)])
+        return self.task.goal()[0]
 
     # ------------------------------------------------------------------ the settled grasp
     def starts(self):
@@ -396,64 +390,56 @@ class InHandEnv(StartCache, DexHandEnv):
             self._family = fam
         self._command = cmd
 
-    def _after_reset(self) -> None:
-        self._slip_distance = 0.0
-        self._lost_steps = 0
-        self._prev_action = self._settle_action.astype(np.float64)
-        self._measure()
-
-    # ------------------------------------------------------------------ step
-    def _measure(self) -> None:
-        pos, rot = self._object_pose_palm()
-        self._pos_err = float(np.linalg.norm(pos - self._target_pos))
-        c = 0.5 * (np.trace(self._target_rot.T @ rot) - 1.0)
-        self._rot_err = float(math.acos(min(1.0, max(-1.0, c))))
-        fn = self._force_table[0]
-        touching = fn > self.tactile_options.contact_threshold_n
-        self._n_tips = int(touching.sum())
-        self._thumb = bool(touching[0])
-        speeds = self._force_table[3][touching]
-        self._max_slip_speed = float(speeds.max()) if speeds.size else 0.0
-
-    def _after_physics(self) -> None:
-        self._measure()
-        self._slip_distance += self._max_slip_speed * self.dt
-        self._lost_steps = self._lost_steps + 1 if self._n_tips < 2 else 0
-        if self._pos_err > self.drop_distance_m or self._lost_steps >= self.lost_contact_steps:
-            self._dropped = True
-
-    def _grasp_kept(self) -> bool:
-        return not self._dropped and self._thumb and self._n_tips >= 3 and self._slip_distance <= self.slip_limit_m
-
-    def _success(self) -> bool:
-        return (
-            self._pos_err <= self.position_tolerance_m
-            and self._rot_err <= self.rotation_tolerance_rad
-            and self._grasp_kept()
+    def task_spec(self) -> InHandTaskSpec:
+        """This env's task constants (what :class:`~dexgym.envs.in_hand_task.InHandTask` is built from)."""
+        return InHandTaskSpec(
+            dt=self.dt,
+            position_tolerance_m=self.position_tolerance_m,
+            rotation_tolerance_rad=self.rotation_tolerance_rad,
+            slip_limit_m=self.slip_limit_m,
+            drop_distance_m=self.drop_distance_m,
+            lost_contact_steps=self.lost_contact_steps,
+            contact_threshold_n=self.tactile_options.contact_threshold_n,
+            n_actions=int(self.action_space.shape[0]),
+            reward_weights=self.reward_weights,
+            palm_rot=tuple(map(tuple, self._palm_rot.tolist())),
+            palm_pos=tuple(self._palm_pos.tolist()),
         )
 
+    def _after_reset(self) -> None:
+        self.task.start_row(
+            0, self._command, self._target_pos, self._target_rot, self._settle_action.astype(np.float64)
+        )
+        self.task.measure(*self._pose_and_contacts())
+
+    # ------------------------------------------------------------------ step
+    def _pose_and_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What the task reads, as (1, ...) arrays: object position and quaternion (world), fingertip normal
+        forces and slip speeds."""
+        q = self.data.qpos[self.scene.object_qpos]
+        return q[None, :3], q[None, 3:], self._force_table[0][None], self._force_table[3][None]
+
+    def _after_physics(self) -> None:
+        dropped = self.task.after_physics(*self._pose_and_contacts(), np.array([self._dropped]))
+        self._dropped = bool(dropped[0])
+
+    def _success(self) -> bool:
+        return bool(self.task.success(np.array([self._dropped]))[0])
+
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
-        w = self.reward_weights
-        da = action - self._prev_action
-        self._prev_action = action
-        return {
-            "position": -w["position"] * self._pos_err / 0.01,
-            "rotation": -w["rotation"] * self._rot_err / (10.0 * DEG),
-            "success": w["success"] if self._success() else 0.0,
-            "slip": -w["slip"] * self._max_slip_speed / 0.01,
-            "drop": -w["drop"] if self._dropped else 0.0,
-            "action_rate": -w["action_rate"] * float(da @ da) / da.size,
-        }
+        terms = self.task.reward_terms(action[None], np.array([self._dropped]))
+        return {name: float(v[0]) for name, v in terms.items()}
 
     def _task_info(self) -> dict[str, Any]:
+        t = self.task
         info: dict[str, Any] = {
             "command": self._command.copy(),
             "family": self._family,
-            "position_error_m": self._pos_err,
-            "rotation_error_rad": self._rot_err,
-            "slip_distance_m": self._slip_distance,
-            "n_tip_contacts": self._n_tips,
-            "thumb_contact": self._thumb,
+            "position_error_m": float(t.pos_err[0]),
+            "rotation_error_rad": float(t.rot_err[0]),
+            "slip_distance_m": float(t.slip_distance[0]),
+            "n_tip_contacts": int(t.n_tips[0]),
+            "thumb_contact": bool(t.thumb[0]),
             "settle_action": self._settle_action.astype(np.float32).copy(),
             "settle_attempts": self._settle_tries,
             "start_status": self._start_status,

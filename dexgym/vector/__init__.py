@@ -14,13 +14,12 @@ resets are computed vectorised in numpy -- bit-identical to N single environment
 seeds and actions. Autoreset: ``NEXT_STEP`` by default (Gymnasium's, as ``SyncVectorEnv``),
 ``SAME_STEP`` or ``DISABLED`` via ``autoreset_mode=`` (see :mod:`dexgym.vector.env`).
 
-Every id has one. ``dexgym/Grasp-v0``, ``dexgym/HoldForce-v0`` and ``dexgym/ReachGrasp-v0`` (the
-:class:`~dexgym.envs.base.DexHandEnv` family, every hand, object, observation and control mode) have their tasks
-in numpy over the N simulations -- the single env's own task definitions on arrays (``dexgym.envs.grasp_task``,
-``hold_force_task``, ``reach_grasp_task``) driven by :mod:`dexgym.vector.tasks` and
-:mod:`dexgym.vector.reach_grasp`; the in-hand ids
-(``Translate``, ``Rotate``, ``TranslateRotate``) and the two-finger ids (``TactileRotate``, ``TactileRegrasp``) run
-N single envs' own task code with their physics in one persistent batch
+Every id has one. ``dexgym/Grasp-v0``, ``dexgym/HoldForce-v0``, ``dexgym/ReachGrasp-v0`` and the in-hand ids
+(``Translate``, ``Rotate``, ``TranslateRotate``) -- the :class:`~dexgym.envs.base.DexHandEnv` family, every hand,
+object, observation and control mode -- have their tasks in numpy over the N simulations: the single env's own
+task definitions on arrays (``dexgym.envs.*_task``) driven by :mod:`dexgym.vector.tasks` and
+:mod:`dexgym.vector.reach_grasp`; the two-finger ids (``TactileRotate``, ``TactileRegrasp``) run N single envs'
+own task code with their physics in one persistent batch
 (:class:`~dexgym.vector.batched_physics.BatchedPhysicsVectorEnv`): the same results by construction, the physics
 on several threads, the task code serial.
 

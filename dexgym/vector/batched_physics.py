@@ -12,8 +12,8 @@ released. The batch is *persistent* (a whole ``MjData`` per simulation) and runs
 There is no second copy of any task: the task code is the single env's, so the results are those of N single
 envs by construction -- bit-identical, as ``mujoco.batch`` is to ``mj_step`` (``tests/test_vector.py``). What it
 buys is the physics on several threads without processes; the per-step task code stays serial Python. The ids
-whose tasks also have an array version (Grasp, HoldForce, ReachGrasp: :mod:`dexgym.vector.env`) use that
-instead; this one serves the in-hand and two-finger ids.
+whose tasks are written on arrays (Grasp, HoldForce, ReachGrasp and the in-hand ids: :mod:`dexgym.vector.env`)
+use that instead; this one serves the two-finger ids.
 """
 
 from __future__ import annotations
@@ -258,14 +258,10 @@ def _batched(env_class: type[gym.Env], doc_id: str) -> type[BatchedPhysicsVector
 
 
 def _classes() -> dict[str, type[BatchedPhysicsVectorEnv]]:
-    from dexgym.envs.in_hand import RotateEnv, TranslateEnv, TranslateRotateEnv
     from dexgym.envs.tactile_regrasp import TactileRegraspEnv
     from dexgym.envs.tactile_rotate import TactileRotateEnv
 
     pairs = {
-        "dexgym/Translate-v0": TranslateEnv,
-        "dexgym/Rotate-v0": RotateEnv,
-        "dexgym/TranslateRotate-v0": TranslateRotateEnv,
         "dexgym/TactileRotate-v0": TactileRotateEnv,
         "dexgym/TactileRegrasp-v0": TactileRegraspEnv,
     }
@@ -273,8 +269,5 @@ def _classes() -> dict[str, type[BatchedPhysicsVectorEnv]]:
 
 
 _CLASSES = _classes()
-TranslateVectorEnv = _CLASSES["dexgym/Translate-v0"]
-RotateVectorEnv = _CLASSES["dexgym/Rotate-v0"]
-TranslateRotateVectorEnv = _CLASSES["dexgym/TranslateRotate-v0"]
 TactileRotateVectorEnv = _CLASSES["dexgym/TactileRotate-v0"]
 TactileRegraspVectorEnv = _CLASSES["dexgym/TactileRegrasp-v0"]

@@ -284,6 +284,7 @@ class DexHandVectorEnv(VectorEnv):
         return {}
 
     def _goal(self) -> np.ndarray | None:
+        """The observation's goal: (G,) for every simulation, (N, G) per simulation, or None (no goal key)."""
         return None
 
     # ------------------------------------------------------------------ properties
@@ -633,8 +634,9 @@ class DexHandVectorEnv(VectorEnv):
             if self._tactile.tangential:
                 obs["tactile_tangential"] = self._tangential.copy()
         goal = self._goal()
-        if goal is not None:
-            obs["goal"] = np.broadcast_to(np.asarray(goal, dtype=np.float64), (n, *np.shape(goal))).copy()
+        if goal is not None:  # (G,) for every simulation, or (N, G) per simulation
+            goal = np.asarray(goal, dtype=np.float64)
+            obs["goal"] = goal.copy() if goal.ndim == 2 else np.broadcast_to(goal, (n, *goal.shape)).copy()
         if self._flat:
             return np.concatenate([obs[k].reshape(n, -1) for k in self._obs_keys], axis=1)
         return {k: obs[k] for k in self._obs_keys}

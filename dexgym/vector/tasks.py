@@ -1,6 +1,7 @@
-"""The native vector envs of Grasp-v0 and HoldForce-v0: their tasks over N simulations.
+"""The native vector envs of Grasp-v0, HoldForce-v0 and the in-hand ids: their tasks over N simulations.
 
-Each task is written once, on arrays (:mod:`dexgym.envs.grasp_task`, :mod:`dexgym.envs.hold_force_task`): the
+Each task is written once, on arrays (:mod:`dexgym.envs.grasp_task`, :mod:`dexgym.envs.hold_force_task`,
+:mod:`dexgym.envs.in_hand_task`): the
 single env runs it with N = 1, the classes here with N, around :class:`~dexgym.vector.env.DexHandVectorEnv`'s
 batched physics, contacts, tactile readings and observations. A reset is the worker's (the single env's own
 reset), its task state copied into row i by the task's public ``capture`` / ``restore``.
@@ -17,6 +18,8 @@ from dexgym.envs.grasp import GraspEnv
 from dexgym.envs.grasp_task import GraspTask
 from dexgym.envs.hold_force import HoldForceEnv
 from dexgym.envs.hold_force_task import HoldForceTask
+from dexgym.envs.in_hand import InHandEnv, RotateEnv, TranslateEnv, TranslateRotateEnv
+from dexgym.envs.in_hand_task import InHandTask
 from dexgym.vector.env import DexHandVectorEnv
 
 
@@ -94,3 +97,53 @@ class HoldForceVectorEnv(DexHandVectorEnv):
 
     def _task_info(self) -> dict[str, np.ndarray]:
         return self.task.info(self._time)
+
+
+class InHandVectorEnv(DexHandVectorEnv):
+    """The in-hand tasks for N simulations: the single env's own task (:class:`~dexgym.envs.in_hand_task.InHandTask`)
+    on (N, ...) arrays; each reset (the start grasp: an NLP solve, or a ``start_cache`` draw) is the worker's (see
+    :class:`~dexgym.envs.in_hand.InHandEnv` for the task)."""
+
+    env_class: ClassVar[type[InHandEnv]] = InHandEnv
+
+    def _task_init(self) -> None:
+        spec = self.worker.task_spec()
+        self.task = InHandTask(replace(spec, reward_weights=self.reward_weights), self.num_envs)
+        self._object_qpos = self.scene.object_qpos
+
+    def _capture_task(self, i: int) -> None:
+        self.task.restore(i, self.worker.task.capture(0))
+
+    def _goal(self) -> np.ndarray:
+        return self.task.goal()
+
+    def _after_physics(self) -> None:
+        q, f = self._qpos[:, self._object_qpos], self._force_table
+        self._dropped = self.task.after_physics(q[:, :3], q[:, 3:], f[:, 0], f[:, 3], self._dropped)
+
+    def _success(self) -> np.ndarray:
+        return self.task.success(self._dropped)
+
+    def _reward_terms(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        return self.task.reward_terms(action, self._dropped)
+
+    def _task_info(self) -> dict[str, np.ndarray]:
+        return self.task.info()
+
+
+class TranslateVectorEnv(InHandVectorEnv):
+    """``dexgym/Translate-v0`` for N simulations (:class:`InHandVectorEnv`)."""
+
+    env_class: ClassVar[type[InHandEnv]] = TranslateEnv
+
+
+class RotateVectorEnv(InHandVectorEnv):
+    """``dexgym/Rotate-v0`` for N simulations (:class:`InHandVectorEnv`)."""
+
+    env_class: ClassVar[type[InHandEnv]] = RotateEnv
+
+
+class TranslateRotateVectorEnv(InHandVectorEnv):
+    """``dexgym/TranslateRotate-v0`` for N simulations (:class:`InHandVectorEnv`)."""
+
+    env_class: ClassVar[type[InHandEnv]] = TranslateRotateEnv
