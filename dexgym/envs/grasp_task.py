@@ -11,10 +11,10 @@ for the task's spec.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from dexgym.envs.array_task import ArrayTask
 from dexgym.envs.batch_math import column_sum, row_dots
 from dexgym.objects import ObjectSpec
 
@@ -49,7 +49,7 @@ class GraspTaskSpec:
         return int(round(self.hold_window_s / self.dt)) + 1
 
 
-class GraspTask:
+class GraspTask(ArrayTask):
     """Episode state and per-step functions of Grasp-v0 for N simulations.
 
     State (per simulation): the object's positions over the trailing hold window (a ring buffer written at
@@ -82,15 +82,6 @@ class GraspTask:
         self.support_z0[i] = support_z
         self.release_pos[i] = object_pos
         self.prev_action[i] = 0.0
-
-    def capture(self, i: int) -> dict[str, np.ndarray]:
-        """Simulation ``i``'s episode state (copies)."""
-        return {name: np.array(getattr(self, name)[i]) for name in self.state_names}
-
-    def restore(self, i: int, state: dict[str, Any]) -> None:
-        """Set simulation ``i``'s episode state from :meth:`capture`'s output (of this or another task)."""
-        for name in self.state_names:
-            getattr(self, name)[i] = state[name]
 
     # ------------------------------------------------------------------ per step
     def support_removed(self, t: np.ndarray) -> np.ndarray:

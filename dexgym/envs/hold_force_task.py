@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from dexgym.envs.array_task import ArrayTask
 from dexgym.envs.batch_math import row_dots
 
 
@@ -113,7 +114,7 @@ class Schedule(NamedTuple):
     has_pulses: np.ndarray  #: (N,) rows with force pulses (``force`` is theirs)
 
 
-class HoldForceTask:
+class HoldForceTask(ArrayTask):
     """Episode state and per-step functions of HoldForce-v0 for N simulations.
 
     State (per simulation): the drawn schedule as arrays (mass ramp; force pulses; carrying amplitudes,
@@ -186,9 +187,7 @@ class HoldForceTask:
 
     def capture(self, i: int) -> dict[str, Any]:
         """Simulation ``i``'s episode state (array copies; the draw itself by reference: it is not modified)."""
-        out: dict[str, Any] = {name: np.array(getattr(self, name)[i]) for name in self.state_names}
-        out["drawn"] = self.drawn[i]
-        return out
+        return super().capture(i) | {"drawn": self.drawn[i]}
 
     def restore(self, i: int, state: dict[str, Any]) -> None:
         """Set simulation ``i``'s episode state from :meth:`capture`'s output (of this or another task)."""

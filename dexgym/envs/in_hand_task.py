@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from dexgym.envs.array_task import ArrayTask
 from dexgym.envs.batch_math import column_sum, row_dots
 from dexgym.transforms import mat_to_quat
 
@@ -48,7 +48,7 @@ def quats_to_mats(q: np.ndarray) -> np.ndarray:
     return out
 
 
-class InHandTask:
+class InHandTask(ArrayTask):
     """Episode state and per-step functions of the in-hand tasks for N simulations.
 
     State (per simulation): the target pose in the palm frame, the errors to it, the fingertips touching (how
@@ -87,15 +87,6 @@ class InHandTask:
         self.slip_distance[i] = 0.0
         self.lost_steps[i] = 0
         self.prev_action[i] = action
-
-    def capture(self, i: int) -> dict[str, np.ndarray]:
-        """Simulation ``i``'s episode state (copies)."""
-        return {name: np.array(getattr(self, name)[i]) for name in self.state_names}
-
-    def restore(self, i: int, state: dict[str, Any]) -> None:
-        """Set simulation ``i``'s episode state from :meth:`capture`'s output (of this or another task)."""
-        for name in self.state_names:
-            getattr(self, name)[i] = state[name]
 
     def goal(self) -> np.ndarray:
         """(N, 13) the observation's goal: the command, the target position (palm frame, m) and orientation

@@ -10,10 +10,10 @@ flags, the action). Its episode state has a public :meth:`ReachGraspTask.capture
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from dexgym.envs.array_task import ArrayTask
 from dexgym.envs.batch_math import row_dots
 
 
@@ -32,7 +32,7 @@ class ReachGraspTaskSpec:
     reward_weights: dict[str, float]
 
 
-class ReachGraspTask:
+class ReachGraspTask(ArrayTask):
     """Episode state and per-step functions of ReachGrasp-v0 for N simulations.
 
     State (per simulation): the object's start height and table position, its lift now and at most, the
@@ -67,15 +67,6 @@ class ReachGraspTask:
         self.table_contact[i] = table_contact
         self.distance[i] = _norm(np.asarray(grasp_offset, dtype=float)[None])[0]
         self.prev_action[i] = 0.0
-
-    def capture(self, i: int) -> dict[str, np.ndarray]:
-        """Simulation ``i``'s episode state (copies)."""
-        return {name: np.array(getattr(self, name)[i]) for name in self.state_names}
-
-    def restore(self, i: int, state: dict[str, Any]) -> None:
-        """Set simulation ``i``'s episode state from :meth:`capture`'s output (of this or another task)."""
-        for name in self.state_names:
-            getattr(self, name)[i] = state[name]
 
     def after_physics(
         self, object_pos: np.ndarray, grasp_offset: np.ndarray, table_contact: np.ndarray, dropped: np.ndarray

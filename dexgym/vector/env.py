@@ -44,6 +44,7 @@ simulation and step; off by default); rendering.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
@@ -55,6 +56,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from dexgym.arguments import fail
+from dexgym.envs.array_task import ArrayTask
 from dexgym.envs.base import DexHandEnv
 from dexgym.envs.common import EXPERT_INFO_DEFAULTS, expert_info
 from dexgym.envs.episode import DIVERGENCE_WARNINGS, MUJOCO_WARNING_NAMES
@@ -260,10 +262,17 @@ class DexHandVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------ task hooks (vectorised)
     def _task_init(self) -> None:
-        """Allocate the task's per-simulation arrays."""
+        """The task over N simulations: the worker's task class (``dexgym.envs.*_task``) built from its
+        ``task_spec()`` with this env's reward weights (a task without one: nothing to allocate)."""
+        worker_task = getattr(self.worker, "task", None)
+        if isinstance(worker_task, ArrayTask):
+            spec = dataclasses.replace(self.worker.task_spec(), reward_weights=self.reward_weights)
+            self.task = type(worker_task)(spec, self.num_envs)
 
     def _capture_task(self, i: int) -> None:
         """Copy the task's episode state of simulation ``i`` from the worker right after its reset."""
+        if isinstance(getattr(self, "task", None), ArrayTask):
+            self.task.restore(i, self.worker.task.capture(0))
 
     def _before_physics(self) -> None:
         """Per step, before physics: write the task's schedules into the batch (all simulations)."""

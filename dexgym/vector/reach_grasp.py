@@ -8,14 +8,12 @@ observation), so observations match too.
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import ClassVar
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from dexgym.envs.reach_grasp import ReachGraspEnv, vision_estimate
-from dexgym.envs.reach_grasp_task import ReachGraspTask
 from dexgym.vector.env import DexHandVectorEnv
 
 
@@ -25,13 +23,9 @@ class ReachGraspVectorEnv(DexHandVectorEnv):
     env_class: ClassVar[type[ReachGraspEnv]] = ReachGraspEnv
 
     def _task_init(self) -> None:
-        spec = self.worker.task_spec()
-        self.task = ReachGraspTask(replace(spec, reward_weights=self.reward_weights), self.num_envs)
+        super()._task_init()
         self._grasp_slice = self.scene.sensor_grasp_centre
         self._table_adr = self.scene.sensor_table_contact
-
-    def _capture_task(self, i: int) -> None:
-        self.task.restore(i, self.worker.task.capture(0))
 
     def _after_physics(self) -> None:
         sd = self._sensordata

@@ -9,17 +9,13 @@ reset), its task state copied into row i by the task's public ``capture`` / ``re
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import ClassVar
 
 import numpy as np
 
 from dexgym.envs.grasp import GraspEnv
-from dexgym.envs.grasp_task import GraspTask
 from dexgym.envs.hold_force import HoldForceEnv
-from dexgym.envs.hold_force_task import HoldForceTask
 from dexgym.envs.in_hand import InHandEnv, RotateEnv, TranslateEnv, TranslateRotateEnv
-from dexgym.envs.in_hand_task import InHandTask
 from dexgym.vector.env import DexHandVectorEnv
 
 
@@ -30,13 +26,9 @@ class GraspVectorEnv(DexHandVectorEnv):
     env_class: ClassVar[type[GraspEnv]] = GraspEnv
 
     def _task_init(self) -> None:
-        spec = self.worker.task_spec()
-        self.task = GraspTask(replace(spec, reward_weights=self.reward_weights), self.num_envs)
+        super()._task_init()
         self._support = self.scene.support_mocap
         self._tips_slice = self.scene.sensor_tips_in_object
-
-    def _capture_task(self, i: int) -> None:
-        self.task.restore(i, self.worker.task.capture(0))
 
     def _before_physics(self) -> None:
         moves, z = self.task.support_heights(self._time, self.object_pos)
@@ -66,12 +58,8 @@ class HoldForceVectorEnv(DexHandVectorEnv):
     env_class: ClassVar[type[HoldForceEnv]] = HoldForceEnv
 
     def _task_init(self) -> None:
-        spec = self.worker.task_spec()
-        self.task = HoldForceTask(replace(spec, reward_weights=self.reward_weights), self.num_envs)
+        super()._task_init()
         self._obj_body = self.scene.object_body
-
-    def _capture_task(self, i: int) -> None:
-        self.task.restore(i, self.worker.task.capture(0))
 
     def _goal(self) -> np.ndarray:
         return np.array([self.task.spec.grip_target_n])
@@ -107,12 +95,8 @@ class InHandVectorEnv(DexHandVectorEnv):
     env_class: ClassVar[type[InHandEnv]] = InHandEnv
 
     def _task_init(self) -> None:
-        spec = self.worker.task_spec()
-        self.task = InHandTask(replace(spec, reward_weights=self.reward_weights), self.num_envs)
+        super()._task_init()
         self._object_qpos = self.scene.object_qpos
-
-    def _capture_task(self, i: int) -> None:
-        self.task.restore(i, self.worker.task.capture(0))
 
     def _goal(self) -> np.ndarray:
         return self.task.goal()
