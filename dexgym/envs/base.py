@@ -469,8 +469,9 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
         return pos, quat
 
-    def _set_object_mass(self, scale: float) -> None:
-        """Scale the object's mass and inertia, and refresh the model constants derived from them.
+    def set_object_mass_scale(self, scale: float) -> None:
+        """Scale the object's mass and inertia by ``scale`` (relative to the model's), and refresh the model constants
+        derived from them.
 
         ``mj_setConst`` recomputes what the constraint solver derives from masses (e.g. the
         bodies' inverse weights); it overwrites the data it is given, hence a scratch ``MjData``.
@@ -511,7 +512,7 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         m.opt.gravity[:] = self._gravity0
-        self._set_object_mass(1.0 + self.np_random.uniform(-1.0, 1.0) * self.mass_noise)
+        self.set_object_mass_scale(1.0 + self.np_random.uniform(-1.0, 1.0) * self.mass_noise)
         pos, quat = self._draw_object_pose()
         qa = self.scene.object_qpos
         d.qpos[qa[:3]] = pos

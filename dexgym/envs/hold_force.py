@@ -249,7 +249,7 @@ class HoldForceEnv(StartCache, DexHandEnv):
         """Write the disturbances at time ``t`` (s) into the model and data (:meth:`HoldForceTask.schedule`)."""
         sch = self.task.schedule(np.array([t]))
         if sch.mass_changed[0]:
-            self._set_object_mass(float(sch.mass_scale[0]))
+            self.set_object_mass_scale(float(sch.mass_scale[0]))
         if sch.gravity is not None:
             self.model.opt.gravity[:] = sch.gravity[0]
         if sch.force is not None:

@@ -317,7 +317,7 @@ class ReachGraspEnv(DexHandEnv):
         m, d, sc = self.model, self.data, self.scene
         mujoco.mj_resetData(m, d)
         m.opt.gravity[:] = self._gravity0
-        self._set_object_mass(1.0 + self.np_random.uniform(-1.0, 1.0) * self.mass_noise)
+        self.set_object_mass_scale(1.0 + self.np_random.uniform(-1.0, 1.0) * self.mass_noise)
         pos, quat = self._draw_object_pose()
         placed = self._placed_pose(options)
         if placed is not None:  # drawn all the same: the episode's other randomness does not depend on it

@@ -88,7 +88,7 @@ class StartCache:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         m.opt.gravity[:] = self._gravity0
-        self._set_object_mass(start.mass_scale)
+        self.set_object_mass_scale(start.mass_scale)
         mujoco.mj_setState(m, d, start.state, START_STATE_SPEC)
         d.xfrc_applied[:] = 0.0
         self._restore_start_task(start.task)

@@ -298,7 +298,7 @@ def lift_trials(
         torque = float(rng.uniform(*torque_range_nm))
         mass = float(rng.uniform(*mass_range_kg))
         obs, _ = rig.reset(seed=int(seed) * 100003 + k)
-        rig._set_object_mass(mass / nominal)
+        rig.set_object_mass_scale(mass / nominal)
         # the constraint solver's inverse weights follow the new mass (a scratch MjData: mj_setConst resets its data)
         mujoco.mj_setConst(rig.model, mujoco.MjData(rig.model))
         rows: dict[str, list] = {k_: [] for k_ in ("t", "T", "fn", "ft", "p", "v")}

@@ -409,7 +409,7 @@ class DexHandVectorEnv(VectorEnv):
         fresh_buffers(w.tactile)
         if self._quality is not None:
             w._quality = self._quality[i]
-        w._policy_diagnostics = {}
+        w.set_policy_diagnostics({})
         obs, info = w.reset(seed=seed, options=options)
         self._rngs[i], self._rng_seeds[i] = w._np_random, w._np_random_seed
         mujoco.mj_getState(w.model, w.data, self.batch.state[i], _STATE_SPEC)
@@ -448,12 +448,12 @@ class DexHandVectorEnv(VectorEnv):
                 arr = self._model_fields[f] = self.batch.expand(f)  # every simulation keeps the base values
             arr[i] = value
 
-    def _set_object_mass(self, rows: np.ndarray, scales: np.ndarray) -> None:
+    def _set_object_mass_scales(self, rows: np.ndarray, scales: np.ndarray) -> None:
         """Scale the object's mass in simulations ``rows`` with the scalar env's own code (and its constants)."""
         w = self.worker
         for i, scale in zip(rows.tolist(), scales.tolist(), strict=True):
             w.model.opt.gravity[:] = self._gravity[i]
-            w._set_object_mass(scale)
+            w.set_object_mass_scale(scale)
             self._mirror_model(i)
 
     # ------------------------------------------------------------------ step

@@ -66,9 +66,9 @@ class HoldForceVectorEnv(DexHandVectorEnv):
 
     def _before_physics(self) -> None:
         sch = self.task.schedule(self._time)
-        if sch.mass_changed.any():  # the scalar env's own _set_object_mass per changed simulation (and its constants)
+        if sch.mass_changed.any():  # the scalar env's own set_object_mass_scale per changed simulation
             rows = np.flatnonzero(sch.mass_changed)
-            self._set_object_mass(rows, sch.mass_scale[rows])
+            self._set_object_mass_scales(rows, sch.mass_scale[rows])
         if sch.gravity is not None:
             self._gravity[:] = sch.gravity
         if sch.force is not None:
