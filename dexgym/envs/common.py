@@ -1,6 +1,7 @@
 """What every dexgym env shares, whichever family (the five-finger :class:`~dexgym.envs.base.DexHandEnv` and its
-subclasses, the two-finger :class:`~dexgym.envs.tactile_two_finger.TactileTwoFingerEnv`): the control period and
-episode length, the clock, the acting policy's report in ``info``, the observation packing, closing and pickling.
+subclasses, the two-finger :class:`~dexgym.envs.tactile_two_finger.TactileTwoFingerEnv`): the ``info`` keys every env
+returns (:data:`COMMON_INFO_KEYS`, one meaning each) and the acting policy's report in them, the control period and
+episode length, the clock, the observation's packing, rendering, closing and pickling.
 """
 
 from __future__ import annotations
