@@ -130,6 +130,22 @@ def friction_usage(env: gym.Env) -> float:
     return out
 
 
+def seed003_env(grasp: str, mass_noise: float, scenario: dict = SEED003) -> gym.Env:
+    """HoldForce-v0 with the liquid-filled bottle turned by ``scenario`` (default :data:`SEED003`)."""
+    return gym.make(
+        "dexgym/HoldForce-v0", object="bottle", disturbances=scenario, quality_info=False, grasp=grasp,
+        mass_noise=mass_noise,
+    )  # fmt: skip
+
+
+def sample_times(env: gym.Env, scenario: dict = SEED003) -> list[float]:
+    """When each pose is sampled (s): late in its dwell (the liquid has settled), and at the end of the continuous
+    turn."""
+    turn, u = scenario["turn"], env.unwrapped
+    dwell, tilt_s = turn["dwell_s"], turn["tilt_s"]
+    return [tilt_s + (k + 0.9) * dwell for k in range(len(turn["angles_deg"]))] + [u.episode_seconds - 2 * u.dt]
+
+
 def seed003(
     seeds: int, configs: list[str] | None = None, mass_noise: float = 0.1, step_s: float | None = None
 ) -> list[dict]:
@@ -141,20 +157,10 @@ def seed003(
         options = SEED003_EXPERTS[config]
         grasp = options.get("grasp", "closing")
         if grasp not in envs:
-            envs[grasp] = gym.make(
-                "dexgym/HoldForce-v0",
-                object="bottle",
-                disturbances=scenario,
-                quality_info=False,
-                grasp=grasp,
-                mass_noise=mass_noise,
-            )
+            envs[grasp] = seed003_env(grasp, mass_noise, scenario)
         env = envs[grasp]
         u = env.unwrapped
-        turn = scenario["turn"]
-        dwell, tilt_s = turn["dwell_s"], turn["tilt_s"]
-        # sampled late in each pose's dwell (the liquid has settled), and at the end of the continuous turn
-        poses = [tilt_s + (k + 0.9) * dwell for k in range(len(turn["angles_deg"]))] + [u.episode_seconds - 2 * u.dt]
+        poses = sample_times(env, scenario)
         for seed in range(seeds):
             obs, info = env.reset(seed=seed)
             if options.get("expert", "hold_qp") == "hold_qp":
@@ -263,14 +269,9 @@ def force_budget(seeds: int, mass_noise: float = 0.1) -> list[dict]:
     the expert really does (:data:`BUDGET_STAGES`), each as a ratio to the optimum.
     """
     options = SEED003_EXPERTS["robust_grasp"]
-    env = gym.make(
-        "dexgym/HoldForce-v0", object="bottle", disturbances=SEED003, quality_info=False, grasp=options["grasp"],
-        mass_noise=mass_noise,
-    )  # fmt: skip
+    env = seed003_env(options["grasp"], mass_noise)
     u = env.unwrapped
-    turn = SEED003["turn"]
-    poses = [turn["tilt_s"] + (k + 0.9) * turn["dwell_s"] for k in range(len(turn["angles_deg"]))]
-    poses.append(u.episode_seconds - 2 * u.dt)
+    poses = sample_times(env)
     rows = []
     for seed in range(seeds):
         obs, info = env.reset(seed=seed)
