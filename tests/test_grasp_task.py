@@ -82,3 +82,14 @@ def test_capture_restore_round_trip_and_the_env_is_its_n1_case():
     for name, value in other.capture(2).items():
         np.testing.assert_array_equal(value, state[name], err_msg=name)
     assert env.unwrapped.task.n == 1 and int(state["window_written"]) > 1
+
+
+def test_row_values_gives_a_single_envs_python_scalars_and_rows():
+    from dexgym.envs.array_task import row_values
+
+    out = row_values(
+        {"b": np.array([True, False]), "k": np.array([3, 4]), "x": np.array([0.5, 1.5]), "v": np.ones((2, 3))}, 1
+    )
+    assert out == {"b": False, "k": 4, "x": 1.5, "v": out["v"]}
+    assert type(out["b"]) is bool and type(out["k"]) is int and type(out["x"]) is float
+    np.testing.assert_array_equal(out["v"], [1.0, 1.0, 1.0])

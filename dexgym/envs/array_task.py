@@ -8,6 +8,7 @@ row into its own (:meth:`ArrayTask.capture` / :meth:`ArrayTask.restore`). No cla
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -28,3 +29,20 @@ class ArrayTask:
         """Set simulation ``i``'s episode state from :meth:`capture`'s output (of this or another task)."""
         for name in self.state_names:
             getattr(self, name)[i] = state[name]
+
+
+def row_values(values: Mapping[str, np.ndarray], i: int = 0) -> dict[str, Any]:
+    """Simulation ``i``'s entries of a task's (N, ...) outputs, as a single env returns them: a Python ``bool``,
+    ``int`` or ``float`` (by dtype) from each (N,) array, the row (a copy) of each (N, ...) one."""
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        v = np.asarray(value)
+        if v.ndim > 1:
+            out[name] = v[i].copy()
+        elif v.dtype == np.bool_:
+            out[name] = bool(v[i])
+        elif v.dtype.kind in "iu":
+            out[name] = int(v[i])
+        else:
+            out[name] = float(v[i])
+    return out

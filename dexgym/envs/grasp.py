@@ -6,6 +6,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from dexgym.envs.array_task import row_values
 from dexgym.envs.base import DexHandEnv
 from dexgym.envs.grasp_start import check_grasp_start, start_hand
 from dexgym.envs.grasp_task import GraspTask, GraspTaskSpec
@@ -142,9 +143,7 @@ class GraspEnv(DexHandEnv):
             self.object_pos[None],
             np.array([self._dropped]),
         )
-        return {name: float(v[0]) for name, v in terms.items()}
+        return row_values(terms)
 
     def _task_info(self) -> dict[str, Any]:
-        info = self.task.info(self._now())
-        return {"support_removed": bool(info["support_removed"][0]), "time_s": self.time_s,
-                "window_motion": float(info["window_motion"][0])}  # fmt: skip
+        return row_values(self.task.info(self._now()))

@@ -10,6 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.arguments import Real
+from dexgym.envs.array_task import row_values
 from dexgym.envs.base import DexHandEnv
 from dexgym.envs.grasp_start import check_grasp_start, start_hand
 from dexgym.envs.hold_force_task import DrawnDisturbances, HoldForceTask, HoldForceTaskSpec, rotation_about
@@ -359,9 +360,7 @@ class HoldForceEnv(StartCache, DexHandEnv):
 
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
         terms = self.task.reward_terms(action[None], np.array([self._dropped]))
-        return {name: float(v[0]) for name, v in terms.items()}
+        return row_values(terms)
 
     def _task_info(self) -> dict[str, Any]:
-        info: dict[str, Any] = {k: v[0] if v.ndim > 1 else float(v[0]) for k, v in self.task.info(self._now()).items()}
-        info["settle_action"] = self._settle_action.copy()
-        return info
+        return row_values(self.task.info(self._now())) | {"settle_action": self._settle_action.copy()}

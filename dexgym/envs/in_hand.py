@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.arguments import ArgumentError, Choice, Interval, Real, Vector, fail
+from dexgym.envs.array_task import row_values
 from dexgym.envs.base import DexHandEnv
 from dexgym.envs.in_hand_task import InHandTask, InHandTaskSpec
 from dexgym.envs.start_cache import START_CACHE_ARG, StartCache
@@ -428,18 +429,13 @@ class InHandEnv(StartCache, DexHandEnv):
 
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
         terms = self.task.reward_terms(action[None], np.array([self._dropped]))
-        return {name: float(v[0]) for name, v in terms.items()}
+        return row_values(terms)
 
     def _task_info(self) -> dict[str, Any]:
-        t = self.task
         info: dict[str, Any] = {
             "command": self._command.copy(),
             "family": self._family,
-            "position_error_m": float(t.pos_err[0]),
-            "rotation_error_rad": float(t.rot_err[0]),
-            "slip_distance_m": float(t.slip_distance[0]),
-            "n_tip_contacts": int(t.n_tips[0]),
-            "thumb_contact": bool(t.thumb[0]),
+            **row_values(self.task.info()),
             "settle_action": self._settle_action.astype(np.float32).copy(),
             "settle_attempts": self._settle_tries,
             "start_status": self._start_status,

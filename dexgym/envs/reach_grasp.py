@@ -23,6 +23,7 @@ from dexgym.arms.workspace import (
     region_contains,
 )
 from dexgym.envs.action_map import ActionMap
+from dexgym.envs.array_task import row_values
 from dexgym.envs.base import DexHandEnv
 from dexgym.envs.common import pack_observation
 from dexgym.envs.reach_grasp_task import ReachGraspTask, ReachGraspTaskSpec
@@ -364,7 +365,7 @@ class ReachGraspEnv(DexHandEnv):
 
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
         terms = self.task.reward_terms(action[None], self.tactile_frame.in_contact[None], np.array([self._dropped]))
-        return {name: float(v[0]) for name, v in terms.items()}
+        return row_values(terms)
 
     def _success(self) -> bool:
         return bool(self.task.succeeded[0])
@@ -373,14 +374,7 @@ class ReachGraspEnv(DexHandEnv):
         return bool(self.task.terminated(np.array([self._dropped]))[0])
 
     def _task_info(self) -> dict[str, Any]:
-        info = self.task.info(self._now())
-        return {
-            "time_s": self.time_s,
-            "lift_m": float(info["lift_m"][0]),
-            "hold_time_s": float(info["hold_time_s"][0]),
-            "grasp_distance_m": float(info["grasp_distance_m"][0]),
-            "table_contact": bool(info["table_contact"][0]),
-        }
+        return row_values(self.task.info(self._now()))
 
     # ------------------------------------------------------------------ helpers for experts
     def _make_action_map(self, control: str, ctrl_low: np.ndarray, ctrl_high: np.ndarray) -> ActionMap:
