@@ -45,3 +45,16 @@ def test_every_env_family_maps_its_actions_through_it(env_id, kwargs):
     assert u.action_map.shape == u.action_space.shape and u.action_names() == u.action_map.names
     a = np.linspace(-1, 1, u.action_space.shape[0])
     np.testing.assert_allclose(u.action_map.from_ctrl(u.action_to_ctrl(a)), a, atol=1e-6)
+
+
+def test_row_methods_map_each_row_as_the_single_methods():
+    plain = ActionMap(np.array([-1.0, 0.0]), np.array([1.0, 2.0]), ["act.a", "act.b"])
+    synergy = ActionMap(np.zeros(2), np.ones(2), ["synergy.0"], (np.array([0.1, 0.2]), np.array([[1.0], [-1.0]])))
+    rows = np.array([[0.5, -2.0], [0.25, 0.0]])
+    np.testing.assert_array_equal(plain.to_ctrl_rows(rows), [plain.to_ctrl(r) for r in rows])
+    np.testing.assert_array_equal(synergy.to_ctrl_rows(rows[:, :1]), [synergy.to_ctrl(r) for r in rows[:, :1]])
+    clipped, counts = plain.validate_rows(rows)
+    np.testing.assert_array_equal(clipped, [[0.5, -1.0], [0.25, 0.0]])
+    np.testing.assert_array_equal(counts, [1, 0])
+    with pytest.raises(ValueError, match=r"actions\[1\] has non-finite"):
+        plain.validate_rows(np.array([[0.0, 0.0], [np.inf, 0.0]]))

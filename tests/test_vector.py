@@ -220,7 +220,10 @@ def test_tactile_sensor_model_per_simulation_matches(pads):
     _compare("dexgym/Grasp-v0", 2, 8, seed=1, quality_info=False, tactile=tactile)
 
 
-@pytest.mark.parametrize(("hand", "obj"), [("four_finger", "box"), ("dlr_hit2", "sphere"), ("dlr_hit2", "bottle")])
+@pytest.mark.parametrize(
+    ("hand", "obj"),
+    [("four_finger", "box"), ("dlr_hit2", "sphere"), ("dlr_hit2", "bottle"), ("dlr_hit2_synergy", "cylinder")],
+)
 def test_other_hands_and_objects_bit_identical(hand, obj, pads):
     _compare("dexgym/Grasp-v0", 2, 8, seed=4, hand=hand, object=obj, quality_info=False, max_episode_steps=5)
 

@@ -76,6 +76,12 @@ class ActionMap:
             return (self.pinv @ (np.asarray(ctrl, dtype=float) - self.offset)).astype(np.float32)
         return ((np.asarray(ctrl, dtype=float) - self.ctrl_mid) / self.ctrl_half).astype(np.float32)
 
+    def to_ctrl_rows(self, actions: np.ndarray) -> np.ndarray:
+        """(M, n) controls of (M, k) actions, each row exactly as :meth:`to_ctrl` maps it (the vector env's)."""
+        if self.matrix is not None:
+            return np.array([self.offset + self.matrix @ a for a in actions]).reshape(len(actions), -1)
+        return self.ctrl_mid + self.ctrl_half * actions
+
     def validate(self, action: Any) -> tuple[np.ndarray, int]:
         """``(action as float64 clipped to [-1, 1], how many components were outside)``.
 
@@ -92,6 +98,25 @@ class ActionMap:
                 f"{a[bad].tolist()}; expected finite values in [-1, 1]"
             )
         return np.clip(a, -1.0, 1.0), int(np.count_nonzero(np.abs(a) > 1.0))
+
+    def validate_rows(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`validate` for (N, k) float64 actions of the right shape: ``(clipped, (N,) clipped counts)``.
+
+        Raises:
+            ValueError: a non-finite component (naming the first row that has one).
+        """
+        n = len(actions)
+        if actions.min() >= -1.0 and actions.max() <= 1.0:
+            return actions, np.zeros(n, dtype=np.int64)
+        bad = ~np.isfinite(actions)
+        if bad.any():
+            i = int(np.flatnonzero(bad.any(axis=1))[0])
+            cols = np.nonzero(bad[i])[0]
+            raise ValueError(
+                f"actions[{i}] has non-finite component(s) at index {cols.tolist()}: {actions[i, cols].tolist()}; "
+                "expected finite values in [-1, 1]"
+            )
+        return np.clip(actions, -1.0, 1.0), np.count_nonzero(np.abs(actions) > 1.0, axis=1).astype(np.int64)
 
 
 def hand_action_transform(

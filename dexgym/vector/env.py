@@ -207,9 +207,7 @@ class DexHandVectorEnv(VectorEnv):
         self.dt = w.dt
         self.n_fingers = nf = sc.n_fingers
         layout = w.pipeline_layout()
-        am = layout.action_map
-        self._ctrl_mid, self._ctrl_half = am.ctrl_mid, am.ctrl_half
-        self._action_offset, self._action_matrix = am.offset, am.matrix
+        self._action_map = layout.action_map
         self._n_act = int(w.action_space.shape[0])
         self._jq, self._jv = layout.joint_qpos, layout.joint_dof
         self._obj_qpos3 = sc.object_qpos[:3]
@@ -480,15 +478,11 @@ class DexHandVectorEnv(VectorEnv):
         stepping = ~resetting
         if resetting.any():
             a[resetting] = 0.0  # their actions are ignored (and may be anything)
-        a, clipped = self._validate_actions(a)
+        a, clipped = self._action_map.validate_rows(a)
         self._clipped_total += clipped
         ids = None if not resetting.any() else np.flatnonzero(stepping).astype(np.int32)
         if ids is None or ids.size:
-            if self._action_matrix is None:
-                self._ctrl[stepping] = self._ctrl_mid + self._ctrl_half * a[stepping]
-            else:  # the hand's action transform, per row as the scalar env computes it
-                for i in np.flatnonzero(stepping):
-                    self._ctrl[i] = self._action_offset + self._action_matrix @ a[i]
+            self._ctrl[stepping] = self._action_map.to_ctrl_rows(a[stepping])  # the hand's transform, if any
             self._before_physics()
             self.batch.step(ids, nstep=self.frame_skip)
             self._physics_divergence(stepping)
@@ -567,20 +561,6 @@ class DexHandVectorEnv(VectorEnv):
             info[f"_{key}"][rows] = False
             if not info[f"_{key}"].any():  # no environment reports it (as SyncVectorEnv: the key is absent)
                 del info[key], info[f"_{key}"]
-
-    def _validate_actions(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Clip to [-1, 1] and count the clipped components per row; refuse non-finite actions."""
-        if a.min() >= -1.0 and a.max() <= 1.0:
-            return a, np.zeros(self.num_envs, dtype=np.int64)
-        bad = ~np.isfinite(a)
-        if bad.any():
-            i = int(np.flatnonzero(bad.any(axis=1))[0])
-            cols = np.nonzero(bad[i])[0]
-            raise ValueError(
-                f"actions[{i}] has non-finite component(s) at index {cols.tolist()}: {a[i, cols].tolist()}; "
-                "expected finite values in [-1, 1]"
-            )
-        return np.clip(a, -1.0, 1.0), np.count_nonzero(np.abs(a) > 1.0, axis=1).astype(np.int64)
 
     # ------------------------------------------------------------------ bookkeeping (vectorised)
     def _update_contacts(self, stepping: np.ndarray) -> None:
