@@ -8,7 +8,9 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.arguments import Choice, Real, Vector
-from dexgym.envs.tactile_two_finger import TactileTwoFingerEnv, common_reward_terms
+from dexgym.envs.array_task import row_values
+from dexgym.envs.tactile_two_finger import TactileTwoFingerEnv
+from dexgym.envs.two_finger_task import RegraspTask, TwoFingerTaskSpec
 
 
 class TactileRegraspEnv(TactileTwoFingerEnv):
@@ -59,10 +61,13 @@ class TactileRegraspEnv(TactileTwoFingerEnv):
         else:
             self.weights = self._check_weights(weights)
         self.improvement = Real(0.0, 1.0, low_open=True, high_open=True).check("improvement", improvement)
-        self._weights_episode = np.array(self.GOALS[2]) if self.weights is None else self.weights.copy()
-        self._i_cq0 = 1.0
-        self._prev_action = np.zeros(4)
         super().__init__(**kwargs)
+        self.task.weights[0] = np.array(self.GOALS[2]) if self.weights is None else self.weights
+
+    task: RegraspTask
+
+    def _make_task(self, spec: TwoFingerTaskSpec) -> RegraspTask:
+        return RegraspTask(spec, 1, self.improvement)
 
     reset_options: ClassVar[tuple[str, ...]] = ("object", "weights")
 
@@ -72,43 +77,40 @@ class TactileRegraspEnv(TactileTwoFingerEnv):
         return w / w.sum()
 
     def _goal(self) -> np.ndarray:
-        return self._weights_episode
+        return self.task.weights[0].copy()
 
     def _goal_space(self) -> spaces.Box:
         return spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float64)
 
-    def combined_index(self) -> float:
+    def _true_indices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(1,) each: the true I_hc and I_gq of the current step."""
         idx = self._indices
-        w = self._weights_episode
-        return float(w[0] * idx["I_hc"] + w[1] * idx["I_gq"])
+        return np.array([idx["I_hc"]]), np.array([idx["I_gq"]])
+
+    def combined_index(self) -> float:
+        """The true I_cq of the current step (eq. 24, with this episode's weights)."""
+        return float(self.task.combined_index(*self._true_indices())[0])
 
     def _reset_task(self, options: dict) -> None:
         if "weights" in options:
-            self._weights_episode = self._check_weights(options["weights"], "options['weights']")
+            self.task.weights[0] = self._check_weights(options["weights"], "options['weights']")
         elif self.weights is None:
-            self._weights_episode = np.array(self.GOALS[int(self.np_random.integers(len(self.GOALS)))])
+            self.task.weights[0] = self.GOALS[int(self.np_random.integers(len(self.GOALS)))]
         else:
-            self._weights_episode = self.weights.copy()
-        self._i_cq0 = max(self.combined_index(), 1e-6)
-        self._prev_action = self._grasp_action.astype(np.float64)
+            self.task.weights[0] = self.weights
+        self.task.set_start(np.array([0]), *self._true_indices())
 
-    def _on_grasp(self) -> None:
-        self._i_cq0 = max(self.combined_index(), 1e-6)
+    def _on_grasp(self, made: np.ndarray) -> None:
+        self.task.set_start(made, *self._true_indices())
 
     def _success(self) -> bool:
-        if self._dropped or not self._grasped_ever or self._reading is None or not self.reading.in_contact.all():
-            return False
-        return self.combined_index() <= (1.0 - self.improvement) * self._i_cq0
+        _, both, _, _, dropped = self._step_arrays()
+        return bool(self.task.success(self.task.combined_index(*self._true_indices()), both, dropped)[0])
 
-    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
-        w = self.reward_weights
-        terms = {
-            "index": -w["index"] * min(2.0, self.combined_index() / self._i_cq0),
-            "success": w["success"] if self._success() else 0.0,
-            **common_reward_terms(self, action, self._prev_action),
-        }
-        self._prev_action = action
-        return terms
+    def _reward_terms(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        _, both, grip, slip, dropped = self._step_arrays()
+        i_cq = self.task.combined_index(*self._true_indices())
+        return self.task.reward_terms(action, i_cq, both, grip, slip, dropped)
 
     def _task_info(self) -> dict[str, Any]:
-        return {"I_cq": self.combined_index(), "I_cq_initial": self._i_cq0, "weights": self._weights_episode.copy()}
+        return row_values(self.task.info(self.task.combined_index(*self._true_indices())))

@@ -9,9 +9,10 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.arguments import Interval, Real
-from dexgym.envs.tactile_two_finger import TactileTwoFingerEnv, common_reward_terms
+from dexgym.envs.array_task import row_values
+from dexgym.envs.tactile_two_finger import TactileTwoFingerEnv
+from dexgym.envs.two_finger_task import RotateTask, TwoFingerTaskSpec
 from dexgym.sdh2.hand import DEG
-from dexgym.sdh2.indices import orientation_index
 
 
 class TactileRotateEnv(TactileTwoFingerEnv):
@@ -61,13 +62,20 @@ class TactileRotateEnv(TactileTwoFingerEnv):
         )
         self.gamma_range_rad = (lo * DEG, hi * DEG)
         self.orientation_tolerance_rad = orientation_tolerance_deg * DEG
-        self.gamma_d = 0.0
-        self.gamma_i = 0.0
-        self._prev_action = np.zeros(4)
         super().__init__(**kwargs)
 
+    task: RotateTask
+
+    def _make_task(self, spec: TwoFingerTaskSpec) -> RotateTask:
+        return RotateTask(spec, 1, self.orientation_tolerance_rad)
+
+    @property
+    def gamma_d(self) -> float:
+        """The commanded orientation (rad, relative to the blind grasp)."""
+        return float(self.task.gamma_d[0])
+
     def _goal(self) -> np.ndarray:
-        return np.array([self.gamma_d])
+        return self.task.gamma_d.copy()
 
     def _goal_space(self) -> spaces.Box:
         return spaces.Box(-math.pi / 2, math.pi / 2, shape=(1,), dtype=np.float64)
@@ -79,8 +87,7 @@ class TactileRotateEnv(TactileTwoFingerEnv):
         """
         if not (np.isfinite(gamma_d_rad) and abs(gamma_d_rad) <= math.pi / 2):
             raise ValueError(f"gamma_d_rad={gamma_d_rad!r} must be an angle within +-pi/2 rad")
-        self.gamma_d = float(gamma_d_rad)
-        self.gamma_i = self.gamma if self._grasped_ever else 0.0
+        self.task.set_gamma_d(0, float(gamma_d_rad), self.gamma)
         return self._observation() if self._reading is not None else None
 
     reset_options: ClassVar[tuple[str, ...]] = ("object", "gamma_d_deg", "gamma_d")
@@ -98,34 +105,17 @@ class TactileRotateEnv(TactileTwoFingerEnv):
             lo, hi = self.gamma_range_rad
             sign = 1.0 if self.np_random.random() < 0.5 else -1.0
             self.set_gamma_d(sign * float(self.np_random.uniform(lo, hi)))
-        self._prev_action = self._grasp_action.astype(np.float64)
 
-    def _on_grasp(self) -> None:
-        self.gamma_i = 0.0
-
-    def _error(self) -> float:
-        return self.gamma_d - self.gamma if self._grasped_ever else self.gamma_d
+    def _on_grasp(self, made: np.ndarray) -> None:
+        self.task.on_grasps(made)
 
     def _success(self) -> bool:
-        if self._dropped or not self._grasped_ever or self._reading is None or not self.reading.in_contact.all():
-            return False
-        return abs(self._error()) <= self.orientation_tolerance_rad
+        angle, both, _, _, dropped = self._step_arrays()
+        return bool(self.task.success(self.task.gamma(angle), both, dropped)[0])
 
-    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
-        w = self.reward_weights
-        i_oe = orientation_index(self.gamma_d, self.gamma_d - self._error(), self.gamma_i)
-        terms = {
-            "orientation": -w["orientation"] * min(2.0, i_oe),
-            "success": w["success"] if self._success() else 0.0,
-            **common_reward_terms(self, action, self._prev_action),
-        }
-        self._prev_action = action
-        return terms
+    def _reward_terms(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        angle, both, grip, slip, dropped = self._step_arrays()
+        return self.task.reward_terms(action, self.task.gamma(angle), both, grip, slip, dropped)
 
     def _task_info(self) -> dict[str, Any]:
-        err = self._error()
-        return {
-            "gamma_d": self.gamma_d,
-            "I_oe": orientation_index(self.gamma_d, self.gamma_d - err, self.gamma_i),
-            "orientation_error": err,
-        }
+        return row_values(self.task.info(self.task.gamma(self._object_angle())))

@@ -21,8 +21,10 @@ from gymnasium import spaces
 
 from dexgym.arguments import Choice
 from dexgym.envs.action_map import ActionMap
+from dexgym.envs.array_task import row_values
 from dexgym.envs.common import EnvCommon, PolicyReports, common_info, pack_observation
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
+from dexgym.envs.two_finger_task import TwoFingerTask, TwoFingerTaskSpec
 from dexgym.envs.validation import (
     TWO_FINGER_SCHEMA,
     check_arguments,
@@ -227,11 +229,9 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self._beta = np.zeros(2)
         self._indices = {"I_hc": 0.0, "I_gq": 0.0}
         self._net = np.zeros(2)
-        self._grasped_ever = False
-        self._no_contact = 0
         self._dropped = False
-        self._gamma_ref = 0.0
-        self._pos_ref = np.zeros(2)
+        #: the task's episode state and per-step functions, on arrays (N = 1; :mod:`dexgym.envs.two_finger_task`)
+        self.task = self._make_task(self.task_spec())
         self._grasp_action = np.zeros(4, dtype=np.float32)
         self._q_hold = np.zeros(4)
         self.object: UnknownObject | None = None
@@ -251,7 +251,15 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
     @property
     def gamma(self) -> float:
         """True object orientation since the blind grasp (rad, counter-clockwise about the plane's Z)."""
-        return float(self.data.qpos[self.scene.object_qpos[2]] - self._gamma_ref)
+        return float(self.task.gamma(self._object_angle())[0])
+
+    def _object_xy(self) -> np.ndarray:
+        """(1, 2) the object's slide coordinates (m) -- the task's planar position."""
+        return self.data.qpos[self.scene.object_qpos[:2]][None]
+
+    def _object_angle(self) -> np.ndarray:
+        """(1,) the object's hinge angle (rad)."""
+        return self.data.qpos[self.scene.object_qpos[2:3]]
 
     def object_plane_pose(self) -> np.ndarray:
         """(3,) object frame origin in the plane frame (m) and gamma (rad)."""
@@ -264,6 +272,21 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         return self.task_template.format(object=family, hand=self.hand.name, env=self)
 
     # ------------------------------------------------------------------ task hooks
+    def task_spec(self) -> TwoFingerTaskSpec:
+        """The constants the task is built from."""
+        return TwoFingerTaskSpec(
+            drop_distance_m=self.drop_distance_m,
+            lost_contact_steps=self.lost_contact_steps,
+            grip_force_n=self.grip_force_n,
+            slip_speed_threshold=self.slip_speed_threshold,
+            open_start=self.start == "open",
+            reward_weights=dict(self.reward_weights),
+        )
+
+    def _make_task(self, spec: TwoFingerTaskSpec) -> TwoFingerTask:
+        """The task's arrays for one simulation (a subclass builds its own task)."""
+        return TwoFingerTask(spec, 1)
+
     def _goal(self) -> np.ndarray:
         raise NotImplementedError
 
@@ -273,14 +296,26 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
     def _reset_task(self, options: dict) -> None:
         """Task state at the start of the episode (after the blind grasp)."""
 
-    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
-        return {}
+    def _reward_terms(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        """The task's reward terms for the (1, 4) action, (1,) each."""
+        return self.task.common_reward_terms(action, *self._step_arrays()[2:])
 
     def _success(self) -> bool:
         return False
 
     def _task_info(self) -> dict[str, Any]:
         return {}
+
+    def _step_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What the task's hooks read, (1, ...) each: the object's angle (rad), both pads touching, the grip
+        force (N), the pads' slip speeds (m/s), dropped."""
+        return (
+            self._object_angle(),
+            np.array([self._reading is not None and bool(self.reading.in_contact.all())]),
+            np.array([self.grip_force()]),
+            self._slip()[None],
+            np.array([self._dropped]),
+        )
 
     # ------------------------------------------------------------------ spaces and control
     def _make_dict_space(self) -> spaces.Dict:
@@ -468,23 +503,16 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self._step_count = 0
         self._clipped_total = 0
         self._dropped = False
-        self._no_contact = 0
-        self._grasped_ever = self.start == "grasped"
-        self._set_references()
         if self.control == "position":
             self._grasp_action = self.joint_targets_to_action(self._q_hold)
         else:
             torques = d.actuator_force[self.scene.planar_actuators]
             self._grasp_action = np.clip(torques / self.action_map.ctrl_half, -1, 1).astype(np.float32)
+        self.task.reset_row(0, self._object_xy()[0], float(self._object_angle()[0]), self._grasp_action)
         self.tactile.reset(self.np_random)  # the latency buffer starts from the grasp
         self._update()
         self._reset_task(options)
         return self._observation(), self._info(dict.fromkeys(self.reward_weights, 0.0), 0)
-
-    def _set_references(self) -> None:
-        sc, d = self.scene, self.data
-        self._gamma_ref = float(d.qpos[sc.object_qpos[2]])
-        self._pos_ref = d.qpos[sc.object_qpos[:2]].copy()
 
     # ------------------------------------------------------------------ step
     def step(self, action: Any):
@@ -507,15 +535,13 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self._physics_warning = physics_divergence(self.data)
         self._step_count += 1
         self._update()
-        if not self._grasped_ever and self.start == "open":
-            r = self.reading
-            if r.in_contact.all() and r.total_n.mean() >= self.grip_force_n:
-                self._grasped_ever = True
-                self.model.opt.gravity[:] = self._gravity0
-                self._set_references()
-                self._on_grasp()
-        self._after_step()
-        terms = self._reward_terms(a)
+        r = self.reading
+        made = self.task.grasps_made(np.array([r.in_contact.all()]), np.array([r.total_n.mean()]))
+        if made[0]:  # an open start's blind grasp: gravity on, gamma = 0 from here
+            self.model.opt.gravity[:] = self._gravity0
+            self.task.set_references(made, self._object_xy(), self._object_angle())
+            self._on_grasp(made)
+        terms = row_values(self._reward_terms(a[None]))
         reward = float(sum(terms.values()))
         info = self._info(terms, n_clipped)
         if self._policy_diagnostics:  # an expert's report of the action just applied (PolicyReports)
@@ -525,11 +551,8 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
             terminated, truncated = False, True
         return self._observation(), reward, terminated, truncated, info
 
-    def _on_grasp(self) -> None:
-        """Hook: the agent's blind grasp was just made (``start="open"``)."""
-
-    def _after_step(self) -> None:
-        """Hook: task bookkeeping after the contact update."""
+    def _on_grasp(self, made: np.ndarray) -> None:
+        """Hook: the agent's blind grasp was just made in the rows ``made`` (``start="open"``)."""
 
     def _update(self) -> None:
         """Tactile reading, solver contact totals, drop detection."""
@@ -542,19 +565,13 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
             "I_hc": hand_configuration_index(self.joint_pos, Q0_RAD, self.planar.q_min, self.planar.q_max),
             "I_gq": grasp_quality_index(self._beta),
         }
-        if self._grasped_ever:
-            self._no_contact = 0 if r.in_contact.any() else self._no_contact + 1
-            disp = float(np.linalg.norm(self.data.qpos[self.scene.object_qpos[:2]] - self._pos_ref))
-            if disp > self.drop_distance_m or self._no_contact >= self.lost_contact_steps:
-                self._dropped = True
-        elif self.start == "open":
-            disp = float(np.linalg.norm(self.data.qpos[self.scene.object_qpos[:2]] - self._pos_ref))
-            if disp > 2 * self.drop_distance_m:
-                self._dropped = True
+        dropped = self.task.update_drops(self._object_xy(), np.array([r.in_contact.any()]), np.array([self._dropped]))
+        self._dropped = bool(dropped[0])
 
     # ------------------------------------------------------------------ measures
     def object_displacement(self) -> float:
-        return float(np.linalg.norm(self.data.qpos[self.scene.object_qpos[:2]] - self._pos_ref))
+        """The object's distance from its grasp position (m)."""
+        return float(self.task.displacement(self._object_xy())[0])
 
     def contact_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """True per-pad contact points (2, 2) and normals (2, 2) in the plane, and whether each pad touches."""
@@ -661,17 +678,3 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         from dexgym.rendering import tactile_heatmap
 
         return tactile_heatmap(self.reading.texels[:, ::-1], width=self.width, full_scale_n=1.5)
-
-
-def common_reward_terms(env: TactileTwoFingerEnv, action: np.ndarray, prev: np.ndarray) -> dict[str, float]:
-    """The reward terms both two-finger tasks share: grip-force error, slip, drop, action rate (the docstrings'
-    ``grip``, ``slip``, ``drop``, ``action_rate``); ``prev`` is the last action."""
-    w = env.reward_weights
-    grip = env.grip_force()
-    da = action - prev
-    return {
-        "grip": -w["grip"] * min(1.0, abs(grip - env.grip_force_n) / env.grip_force_n),
-        "slip": -w["slip"] * float(np.count_nonzero(env._slip() > env.slip_speed_threshold)) / 2.0,
-        "drop": -w["drop"] if env._dropped else 0.0,
-        "action_rate": -w["action_rate"] * float(da @ da) / da.size,
-    }

@@ -11,9 +11,10 @@ released. The batch is *persistent* (a whole ``MjData`` per simulation) and runs
 
 There is no second copy of any task: the task code is the single env's, so the results are those of N single
 envs by construction -- bit-identical, as ``mujoco.batch`` is to ``mj_step`` (``tests/test_vector.py``). What it
-buys is the physics on several threads without processes; the per-step task code stays serial Python. The ids
-whose tasks are written on arrays (Grasp, HoldForce, ReachGrasp and the in-hand ids: :mod:`dexgym.vector.env`)
-use that instead; this one serves the two-finger ids.
+buys is the physics on several threads without processes; the per-step task code stays serial Python. The
+five-finger ids, whose whole pipeline (contacts, pads, task) runs on arrays, use :mod:`dexgym.vector.env`
+instead; this one serves the two-finger ids, whose tasks are on arrays (:mod:`dexgym.envs.two_finger_task`, each
+env running its own with N = 1) but whose SDH2 pads are read env by env.
 """
 
 from __future__ import annotations
