@@ -10,7 +10,7 @@ import pytest
 
 import dexgym  # noqa: F401 - registers the environments
 from dexgym.experts import make_expert
-from dexgym.sdh2.friction import GripReleaseProbe, force_angles, friction_ratio, predicted_force_angles
+from dexgym.sdh2.friction import FrictionStop, GripReleaseProbe, force_angles, friction_ratio, predicted_force_angles
 from dexgym.sdh2.objects import generate_object
 
 DEG = math.pi / 180
@@ -23,6 +23,42 @@ def test_force_angles_and_their_prediction_by_hand():
     psi = predicted_force_angles(np.array([15.0, -3.0]) * DEG, np.array([10.0, -8.0]) * DEG, [20 * DEG, -8 * DEG])
     np.testing.assert_allclose(np.degrees(psi), [25.0, -3.0])
     assert friction_ratio([4.0, 0.01], [2.0, 5.0]) == pytest.approx(0.5)  # a pad that barely touches is ignored
+
+
+def test_friction_stop_by_hand():
+    """The paper's stop on beta at atan(0.4) = 21.8 deg; the estimate's on the predicted force angle, with the
+    last iteration's change as a margin and recoveries that shrink |beta|."""
+    paper = FrictionStop(mu_assumed=0.4, safety_factor=1.15, allow_recovery=False, paper_mu=0.4)
+    diag: dict = {}
+    assert not paper.violated(np.array([10, 0]) * DEG, np.array([21, 0]) * DEG, None, diag)
+    assert paper.violated(np.array([10, 0]) * DEG, np.array([22, 0]) * DEG, None, diag)
+    est = FrictionStop(mu_assumed=None, safety_factor=1.0, allow_recovery=True, paper_mu=0.4)
+    assert est.limit == 0.4  # no estimate yet: the paper's coefficient
+    est.mu_estimate = math.tan(30 * DEG)
+    # the weight tilts contact 1's force 5 deg past beta_1 = 10 deg (psi 15 deg): a move to beta 20 deg gives
+    # psi 25 deg (inside 30 deg), to 26 deg gives 31 deg (outside)
+    reading = (np.array([5.0, 5.0]), np.array([5.0 * math.tan(15 * DEG), 0.0]), np.zeros(2))
+    beta = np.array([10.0, 0.0]) * DEG
+    assert not est.violated(beta, np.array([20.0, 0.0]) * DEG, reading, diag)
+    np.testing.assert_allclose(np.degrees(diag["psi_next"]), [25.0, 0.0], atol=1e-9)
+    assert est.violated(beta, np.array([26.0, 0.0]) * DEG, reading, diag)
+    # psi 22 deg at beta 10 deg: a move to beta 12 deg predicts psi 24 deg, inside; but the last iteration
+    # moved psi by 10 deg with beta still: a margin of 10 - 2 deg, 32 deg, outside
+    tilted = (reading[0], np.array([5.0 * math.tan(22 * DEG), 0.0]), np.zeros(2))
+    est.reset_run()
+    assert not est.violated(beta, np.array([12.0, 0.0]) * DEG, tilted, diag)
+    est.remember(beta, (reading[0], np.array([5.0 * math.tan(12 * DEG), 0.0]), np.zeros(2)))
+    assert est.violated(beta, np.array([12.0, 0.0]) * DEG, tilted, diag)
+    # past the limit (psi 32 deg): only a recovery that lowers |beta| moves, and not at the cone itself
+    est.reset_run()
+    past = (np.array([5.0, 5.0]), np.array([5.0 * math.tan(32 * DEG), 0.0]), np.zeros(2))
+    beta = np.array([27.0, 0.0]) * DEG
+    assert est.past_limit(beta, past).tolist() == [True, False]
+    assert est.violated(beta, np.array([26.0, 0.0]) * DEG, past, diag)
+    est.mu_estimate = math.tan(34 * DEG)  # the cone 2 deg beyond psi
+    est.safety_factor = math.tan(34 * DEG) / math.tan(30 * DEG)  # the limit still 30 deg
+    assert not est.violated(beta, np.array([26.0, 0.0]) * DEG, past, diag, recovering=True)
+    assert est.violated(beta, np.array([28.0, 0.0]) * DEG, past, diag, recovering=True)
 
 
 def test_probe_paces_the_release_and_reads_the_ratio_at_slip():

@@ -11,7 +11,14 @@ import pytest
 
 import dexgym  # noqa: F401 - registers the environments
 from dexgym.experts import make_expert
-from dexgym.experts.tactile_two_finger import distance_step
+from dexgym.experts.two_finger_steps import (
+    along_grasp,
+    combine,
+    descent_step,
+    distance_gradient,
+    distance_step,
+    step_hc,
+)
 from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
 from dexgym.sdh2.objects import generate_object
 
@@ -122,6 +129,23 @@ def test_indices_by_hand():
     assert beta[0] == pytest.approx(-10 * DEG) and grasp_quality_index(beta) == pytest.approx(5 * DEG)
     assert orientation_index(10 * DEG, 5 * DEG, 0.0) == pytest.approx(0.5)
     assert orientation_index(0.0, 0.0, 0.0) == 0.0
+
+
+def test_index_steps_by_hand():
+    """eq. 10: 2 deg from Q0 on one joint gives a tanh(2) deg step; eq. 25's weights scale by the rates; a step
+    along the grasp drops its component along grad d_k and keeps its length."""
+    q0 = np.zeros(4)
+    lo, hi = -np.ones(4) * math.pi / 2, np.ones(4) * math.pi / 2
+    step, rate = step_hc(np.array([-2.0, 0.0, 0.0, 0.0]) * math.pi / 180, q0, lo, hi)
+    np.testing.assert_allclose(np.degrees(step), [math.tanh(2.0), 0.0, 0.0, 0.0])
+    assert rate > 0  # it lowers I_hc
+    assert step_hc(q0, q0, lo, hi)[1] == 0.0
+    weights = combine({"hc": 0.5, "gq": 0.5}, {"hc": 3.0, "gq": 1.0}, "sensitivity")
+    assert weights == pytest.approx({"hc": 0.75, "gq": 0.25})
+    assert combine({"hc": 0.5, "gq": 0.5}, {"hc": 3.0, "gq": 1.0}, "paper") == {"hc": 0.5, "gq": 0.5}
+    assert combine({"hc": 0.5, "gq": 0.5}, {"hc": -1.0, "gq": 0.0}, "sensitivity") == {"hc": 0.5, "gq": 0.5}
+    out = along_grasp(np.array([1.0, 1.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0, 0.0]))
+    np.testing.assert_allclose(out, [0.0, math.sqrt(2.0), 0.0, 0.0])
 
 
 def test_distance_step_reads_eq4_with_its_intent():
@@ -296,13 +320,14 @@ def test_descent_step_lowers_the_models_combined_index_and_keeps_the_grip_distan
         return 0.5 * hc + 0.5 * grasp_quality_index(contact_angles(c, n))
 
     c, n = planar.contacts(q, s, comp)
-    grad_d = expert._distance_gradient(q, s, comp)
-    dq = expert._descent_step(q, s, comp, contact_angles(c, n), grad_d)
+    grad_d = distance_gradient(planar, q, s, comp)
+    bounds = (expert.q0, expert.q_min, expert.q_max, expert.tolerances["gq"])
+    dq = descent_step(planar, q, s, comp, contact_angles(c, n), grad_d, {"hc": 0.5, "gq": 0.5}, *bounds)
     assert 0 < np.linalg.norm(dq) <= math.radians(1.0) + 1e-12
     assert abs(grad_d @ dq) < 1e-9 * max(1.0, np.linalg.norm(grad_d))
     assert model_index(q + dq) < model_index(q)
-    expert.begin({"hc": 1.0, "gq": 1e-12})  # I_gq's weight ~0: the step is I_hc's own descent, towards Q0
-    dq = expert._descent_step(q, s, comp, contact_angles(c, n), np.zeros(4))
+    # I_gq's weight ~0: the step is I_hc's own descent, towards Q0
+    dq = descent_step(planar, q, s, comp, contact_angles(c, n), np.zeros(4), {"hc": 1.0, "gq": 1e-12}, *bounds)
     to_q0 = expert.q0 - q
     assert dq @ to_q0 / (np.linalg.norm(dq) * np.linalg.norm(to_q0)) > 0.999
 

@@ -5,6 +5,10 @@ The expert is the paper's robot: it reads the joint angles and the tactile pads 
 and stiffness). To measure the friction instead of assuming it, it also reads what a 3-axis skin would
 give -- each pad's tangential force and slip speed, from ``info`` -- see :class:`TactileTwoFingerExpert`.
 It never reads the object model or the simulator state.
+
+This module runs the algorithm (its phases, stop conditions and moves); the strategies' joint steps on the
+hand's model are :mod:`dexgym.experts.two_finger_steps`, the friction probe and the friction stop
+:mod:`dexgym.sdh2.friction`.
 """
 
 from __future__ import annotations
@@ -18,36 +22,31 @@ import gymnasium as gym
 import numpy as np
 
 from dexgym.experts.base import ExpertBase, register_expert
-from dexgym.sdh2.friction import GripReleaseProbe, force_angles, predicted_force_angles
+from dexgym.experts.two_finger_steps import (
+    COMBINATIONS,
+    STRATEGIES,
+    along_grasp,
+    combine,
+    descent_step,
+    distance_gradient,
+    distance_step,
+    rotation_increment,
+    step_gq,
+    step_hc,
+    step_oe,
+)
+from dexgym.sdh2.friction import FrictionStop, GripReleaseProbe
 from dexgym.sdh2.hand import DEG
 from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
 from dexgym.sdh2.pad import PAD_LENGTH_M, ROW_PITCH_M, TEXEL_MASK, row_centres_m
 from dexgym.sdh2.planar import PlanarHand
 from dexgym.sdh2.scene import PAD_STIFFNESS_N_PER_M
 
-STRATEGIES = ("hc", "gq", "oe")
 STOP_REASONS = ("optimal", "no_improvement", "friction", "workspace")
-COMBINATIONS = ("descent", "sensitivity", "paper")
 #: a move whose ``gq`` weight exceeds this is a grasp-quality recovery (step 6 of the expert's docstring)
 RECOVERY_GQ_WEIGHT = 0.8
 #: seed 004's assumed friction coefficient (section 4.2), used when the pads give no tangential reading
 PAPER_MU = 0.4
-
-
-def distance_step(e_n: float, lam_m_per_n: float) -> float:
-    """Change of the contact distance (m) for a force error ``e = F_k - F_d`` (N) (seed 004, eq. 4).
-
-    ``2 lambda (e - e^2)`` for ``e <= 0`` (the paper prints ``e + e^2``, which changes sign at e = -1 and
-    would open the grasp when it is weakest; ``e - e^2`` keeps its stated intent: a larger gain, the
-    larger the deficit), ``lambda e`` for ``e > 0``. Negative: close; positive: open.
-    """
-    if e_n <= 0:
-        return 2.0 * lam_m_per_n * (e_n - e_n * e_n)
-    return lam_m_per_n * e_n
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> float:
-    return float(a[0] * b[1] - a[1] * b[0])
 
 
 @register_expert(
@@ -313,7 +312,7 @@ class TactileTwoFingerExpert(ExpertBase):
         self._prev: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._q_cmd: np.ndarray | None = None
         self.probe.reset()
-        self.mu_estimate: float | None = None
+        self.friction = FrictionStop(self.mu_assumed, self.safety_factor, self.allow_recovery, PAPER_MU)
         self.friction_source = "assumed" if self.mu_assumed is not None else "not measured yet"
         self._regrip_steps = 0
         self._q_pre_probe = np.zeros(4)
@@ -323,11 +322,12 @@ class TactileTwoFingerExpert(ExpertBase):
     @property
     def friction_limit(self) -> float:
         """The coefficient the friction stop uses: ``mu_assumed``, or the estimate / ``safety_factor``."""
-        if self.mu_assumed is not None:
-            return self.mu_assumed
-        if self.mu_estimate is None:
-            return PAPER_MU
-        return self.mu_estimate / self.safety_factor
+        return self.friction.limit
+
+    @property
+    def mu_estimate(self) -> float | None:
+        """The friction coefficient the probe measured (None before it ends, or with ``mu_assumed``)."""
+        return self.friction.mu_estimate
 
     def begin(self, strategy: str | Mapping[str, float] | None = None, gamma_d: float | None = None) -> None:
         """Start a new manipulation run from the current grasp (as a change of set-point does)."""
@@ -349,8 +349,7 @@ class TactileTwoFingerExpert(ExpertBase):
         self.since_best = 0
         self.stop_reason: str | None = None
         self._returning = False
-        self._beta_prev: np.ndarray | None = None
-        self._psi_prev: np.ndarray | None = None
+        self.friction.reset_run()
         self._at_start = True  # no move of the run yet but recoveries: a start past the limit may recover
 
     # ------------------------------------------------------------------ perception
@@ -464,7 +463,7 @@ class TactileTwoFingerExpert(ExpertBase):
     def _track(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray) -> None:
         """Orientation estimate (section 3.3.2, exact no-slip form) from the last measured state to this one."""
         if self._prev is not None:
-            self.gamma += self._rotation_increment(*self._prev, q, s, comp)
+            self.gamma += rotation_increment(self.planar, *self._prev, q, s, comp, self.substeps)
         self._prev = (q.copy(), s.copy(), comp.copy())
 
     def _hold(
@@ -502,7 +501,7 @@ class TactileTwoFingerExpert(ExpertBase):
             diag["probe_ratio"] = self.probe.history[-1][1] if self.probe.history else 0.0
         if target is None:  # onset of slip, a bound reached, or the reading/contact lost: measure, then regrip
             self.probe.done = True
-            self.mu_estimate = max(self.probe.mu, 1e-3)
+            self.friction.mu_estimate = max(self.probe.mu, 1e-3)
             self.friction_source = "lower bound (no slip in the probe)" if self.probe.bounded else "probe"
             self.phase = "regrip"
             self._regrip_steps = 0
@@ -599,20 +598,20 @@ class TactileTwoFingerExpert(ExpertBase):
         steps: dict[str, np.ndarray] = {}
         if self._descends():
             weights = dict(self.strategy)  # eq. 24's weights, on the indices themselves
-            dq = self._descent_step(q, s, comp, beta, self._distance_gradient(q, s, comp))
+            dq = self._descent(q, s, comp, beta)
         else:
             rates = {}
             for name in self.strategy:
-                out = getattr(self, f"_step_{name}")(q, s, comp, c, beta)
+                out = self._strategy_step(name, q, s, comp, c, beta)
                 if out is None:
                     self._stop("workspace")
                     return
                 steps[name], rates[name] = out
             if self.tangent_steps:
-                grad_d = self._distance_gradient(q, s, comp)
+                grad_d = distance_gradient(self.planar, q, s, comp)
                 for name in steps.keys() & {"hc"}:
-                    steps[name] = self._along_grasp(steps[name], grad_d)
-            weights = self._combine(rates)
+                    steps[name] = along_grasp(steps[name], grad_d)
+            weights = combine(self.strategy, rates, self.combination)
             dq = sum((weights[j] * steps[j] for j in steps), np.zeros(4))
         self.weights = dict(weights)
         moved = self._move(q, s, comp, d_k, forces, saturated, dq, diag)
@@ -621,13 +620,13 @@ class TactileTwoFingerExpert(ExpertBase):
             return
         q_next, beta_next = moved
         # Friction stop: the grasp expected at the targets must stay inside the friction cones.
-        if self._friction_violated(beta, beta_next, reading, diag, weights.get("gq", 0.0) > RECOVERY_GQ_WEIGHT):
+        if self.friction.violated(beta, beta_next, reading, diag, weights.get("gq", 0.0) > RECOVERY_GQ_WEIGHT):
             avoided = self._avoid_friction(q, s, comp, d_k, c, beta, forces, saturated, dq, steps, reading, diag)
             if avoided is None:
                 self._stop("friction")
                 if self.run_k == 0:  # the run has not moved: it stands at its best, nothing to walk back
                     self._returning = False
-                self._remember(beta, reading)
+                self.friction.remember(beta, reading)
                 return
             q_next = avoided
             recovered = diag["friction_blend"] > RECOVERY_GQ_WEIGHT
@@ -638,7 +637,7 @@ class TactileTwoFingerExpert(ExpertBase):
                 self.best, self.best_q, self.since_best = math.inf, None, 0
         else:
             self._at_start = False
-        self._remember(beta, reading)
+        self.friction.remember(beta, reading)
         self._q_cmd = q_next
         self.run_k += 1
 
@@ -646,10 +645,6 @@ class TactileTwoFingerExpert(ExpertBase):
         """End the run on a motion constraint; go back to its best configuration (``return_to_best``)."""
         self.stop_reason = reason
         self._returning = self.return_to_best and self.best_q is not None
-
-    def _remember(self, beta: np.ndarray, reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> None:
-        self._beta_prev = beta.copy()
-        self._psi_prev = None if reading is None else force_angles(reading[0], reading[1])
 
     def _move(
         self,
@@ -686,132 +681,27 @@ class TactileTwoFingerExpert(ExpertBase):
         diag["beta_next"] = beta_next.copy()
         return q_next, beta_next
 
-    def _distance_gradient(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray) -> np.ndarray:
-        """(4,) d d_k / d q with the contacts fixed on the pads (central differences)."""
-        h = 1e-4
-        out = np.zeros(4)
-        for j in range(4):
-            dq = np.zeros(4)
-            dq[j] = h
-            cp, _ = self.planar.contacts(q + dq, s, comp)
-            cm, _ = self.planar.contacts(q - dq, s, comp)
-            out[j] = (np.linalg.norm(cp[1] - cp[0]) - np.linalg.norm(cm[1] - cm[0])) / (2 * h)
-        return out
-
-    @staticmethod
-    def _along_grasp(step: np.ndarray, grad_d: np.ndarray) -> np.ndarray:
-        """``step`` without its change of the contact distance, kept as long (``tangent_steps``)."""
-        g2 = float(grad_d @ grad_d)
-        norm = float(np.linalg.norm(step))
-        if g2 < 1e-12 or norm < 1e-12:
-            return step
-        out = step - (grad_d @ step) / g2 * grad_d
-        out_norm = float(np.linalg.norm(out))
-        return out * (norm / out_norm) if out_norm > 1e-3 * norm else step
-
     def _descends(self) -> bool:
         """Whether this run's step is the descent of I_cq (``combination="descent"``, ``hc`` with ``gq``)."""
         return self.combination == "descent" and len(self.strategy) > 1 and self.strategy.keys() <= {"hc", "gq"}
 
-    def _descent_step(
-        self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, beta: np.ndarray, grad_d: np.ndarray
-    ) -> np.ndarray:
-        """One majorise-minimise step of I_cq = w_hc I_hc + w_gq I_gq (eq. 24) on the hand's model.
+    def _descent(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, beta: np.ndarray) -> np.ndarray:
+        """The combined strategy's step: the descent of I_cq (:func:`~dexgym.experts.two_finger_steps.descent_step`)."""
+        grad_d = distance_gradient(self.planar, q, s, comp)
+        return descent_step(
+            self.planar, q, s, comp, beta, grad_d, self.strategy, self.q0, self.q_min, self.q_max, self.tolerances["gq"]
+        )
 
-        I_hc (eq. 6) is quadratic in q; each |beta_i| of I_gq (eq. 11) is majorised at the current
-        angle by ``(beta_i + J_i dq)^2 / (2 b_i) + b_i / 2`` with ``b_i = max(|beta_i|, tol_gq)`` and
-        ``J_i = d beta_i / d q`` (the contacts fixed on the pads); the quadratic is minimised with the
-        contact distance kept to first order (``grad_d . dq = 0``, eq. 4 regulates it) and the step
-        bounded to 1 deg (the paper's step). The minimiser lowers the model's I_cq whenever the
-        current grasp is not a stationary point of it, and moves along the grasps as good as the
-        current one where the contact angles are already small.
-        """
-        w_hc, w_gq = self.strategy.get("hc", 0.0), self.strategy.get("gq", 0.0)
-        jac = self._beta_jacobian(q, s, comp)
-        r = self.q_max - self.q_min
-        b = np.maximum(np.abs(beta), self.tolerances["gq"])
-        hess = 2.0 * w_hc * np.diag(1.0 / r**2) + 0.5 * w_gq * (jac.T / b) @ jac + 1e-9 * np.eye(4)
-        grad = 2.0 * w_hc * (q - self.q0) / r**2 + 0.5 * w_gq * jac.T @ (beta / b)
-        kkt = np.zeros((5, 5))
-        kkt[:4, :4], kkt[:4, 4], kkt[4, :4] = hess, grad_d, grad_d
-        try:
-            dq = np.linalg.solve(kkt, np.concatenate([-grad, [0.0]]))[:4]
-        except np.linalg.LinAlgError:
-            dq = -np.linalg.lstsq(hess, grad, rcond=None)[0]
-        norm = float(np.linalg.norm(dq))
-        return dq * (DEG / norm) if norm > DEG else dq
-
-    def _beta_jacobian(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray) -> np.ndarray:
-        """(2, 4) d beta_i / d q (rad/rad) by central differences, the contacts fixed on the pads."""
-        h = 1e-4
-        grad = np.zeros((2, 4))
-        for j in range(4):
-            dq = np.zeros(4)
-            dq[j] = h
-            cp, np_ = self.planar.contacts(q + dq, s, comp)
-            cm, nm = self.planar.contacts(q - dq, s, comp)
-            grad[:, j] = (contact_angles(cp, np_) - contact_angles(cm, nm)) / (2 * h)
-        return grad
-
-    def _combine(self, rates: dict[str, float]) -> dict[str, float]:
-        """The weights of eq. 25 (see step 4 of the class docstring)."""
-        if self.combination == "paper" or len(self.strategy) == 1:
-            return dict(self.strategy)
-        scaled = {j: self.strategy[j] * max(rates[j], 0.0) for j in self.strategy}
-        total = sum(scaled.values())
-        if total <= 1e-12:
-            return dict(self.strategy)
-        return {j: v / total for j, v in scaled.items()}
-
-    def _friction_violated(
-        self,
-        beta: np.ndarray,
-        beta_next: np.ndarray,
-        reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
-        diag: dict[str, Any],
-        recovering: bool = False,
-    ) -> bool:
-        """Whether the move to ``beta_next`` leaves the friction cones (step 6).
-
-        ``recovering``: the move is mostly a ``gq`` step (designed to lower |beta|), so with
-        ``allow_recovery`` it may start outside the safety limit if it is predicted to move inwards.
-
-        With the estimate: the predicted force angle (the measured one moved by the predicted change of
-        beta) must stay below ``atan(mu_est / safety_factor)``. The prediction keeps the contacts fixed
-        on the pads; where they roll, beta changes faster than predicted, so the change observed over
-        the last iteration, when larger, is added as a margin. A move back towards the cone is allowed
-        (``allow_recovery``) when beta is predicted to shrink and the contact is not already at its cone.
-        """
-        alpha = math.atan(self.friction_limit)
-        beyond = self._past_limit(beta, reading)
-        if self._measures_force_angles(reading):
-            psi = force_angles(reading[0], reading[1])
-            nxt = predicted_force_angles(psi, beta, beta_next)
-            prev = self._beta_prev if self._beta_prev is not None else beta
-            psi_prev = self._psi_prev if self._psi_prev is not None else psi
-            # the model moves psi with beta; the last iteration's own change bounds what it misses
-            # (contacts rolling, the weight's share shifting as the object turns)
-            margin = np.maximum(np.maximum(np.abs(beta - prev), np.abs(psi - psi_prev)) - np.abs(beta_next - beta), 0.0)
-            at_cone = np.abs(psi) >= math.atan(self.mu_estimate) - 0.5 * DEG
-        else:  # the paper's two-force model: the contact forces lie on the line C_1 C_2
-            nxt = beta_next
-            margin, at_cone = np.zeros(2), np.zeros(2, dtype=bool)
-        diag["psi_next"] = nxt.copy()
-        outside = np.abs(nxt) + margin >= alpha
-        if self.allow_recovery and recovering:  # a grasp-quality move back towards the cone's axis
-            outside &= (np.abs(beta_next) > np.abs(beta) - 1e-9) | at_cone
-        elif self.mu_assumed is None:
-            outside |= beyond  # already past the limit: only a recovery may move
-        return bool(outside.any())
-
-    def _measures_force_angles(self, reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> bool:
-        """Whether the friction stop uses the measured force angles (the estimate) or beta (the paper)."""
-        return self.mu_assumed is None and reading is not None and self.mu_estimate is not None
-
-    def _past_limit(self, beta: np.ndarray, reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> np.ndarray:
-        """(2,) bool: contacts already at or past the friction stop's limit (force angle, or beta for the paper)."""
-        angle = force_angles(reading[0], reading[1]) if self._measures_force_angles(reading) else beta
-        return np.abs(angle) >= math.atan(self.friction_limit)
+    def _strategy_step(
+        self, name: str, q: np.ndarray, s: np.ndarray, comp: np.ndarray, c: np.ndarray, beta: np.ndarray
+    ) -> tuple[np.ndarray, float] | None:
+        """Strategy ``name``'s joint step and its rate (:mod:`dexgym.experts.two_finger_steps`); None where the
+        ``oe`` step finds no joints."""
+        if name == "hc":
+            return step_hc(q, self.q0, self.q_min, self.q_max)
+        if name == "gq":
+            return step_gq(self.planar, q, s, comp, beta)
+        return step_oe(self.planar, q, s, comp, c, self.gamma_d, self.gamma, self.gamma_i, self.dgamma)
 
     def _avoid_friction(
         self,
@@ -838,9 +728,9 @@ class TactileTwoFingerExpert(ExpertBase):
         """
         if not self.friction_blends or "gq" in self.strategy:
             return None
-        out = self._step_gq(q, s, comp, c, beta)
+        out = step_gq(self.planar, q, s, comp, beta)
         dq_gq = out[0]
-        past_limit = bool(self._past_limit(beta, reading).any())
+        past_limit = bool(self.friction.past_limit(beta, reading).any())
         for w in self.friction_blends:
             trial = (1.0 - w) * dq + w * dq_gq
             scratch: dict[str, Any] = {}
@@ -848,7 +738,7 @@ class TactileTwoFingerExpert(ExpertBase):
             # from a start past the limit, a mostly-``gq`` blend is a recovery move (as the run's own gq steps);
             # later in a run a contact past the limit stops it: the estimate is a lower bound (slip seen there)
             recovering = w > RECOVERY_GQ_WEIGHT and past_limit and self._at_start
-            if moved is None or self._friction_violated(beta, moved[1], reading, scratch, recovering=recovering):
+            if moved is None or self.friction.violated(beta, moved[1], reading, scratch, recovering=recovering):
                 continue
             if w < 1.0 and not self._advances(q, s, comp, moved[0]):
                 continue  # a pure ``gq`` step (w = 1) only restores the margin: the run goes on after it
@@ -860,7 +750,7 @@ class TactileTwoFingerExpert(ExpertBase):
     def _advances(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, q_next: np.ndarray) -> bool:
         """Whether moving to ``q_next`` is predicted to lower the run's index (I_oe, or I_hc)."""
         if "oe" in self.strategy:
-            turn = self._rotation_increment(q, s, comp, q_next, s, comp)
+            turn = rotation_increment(self.planar, q, s, comp, q_next, s, comp, self.substeps)
             return turn * (self.gamma_d - self.gamma) > 0.0
         if "hc" in self.strategy:
             now = hand_configuration_index(q, self.q0, self.q_min, self.q_max)
@@ -890,73 +780,3 @@ class TactileTwoFingerExpert(ExpertBase):
             self._returning = False
             return
         self._q_cmd = moved[0]
-
-    # -- strategies: joint steps in rad (their magnitudes are set in degrees, as the paper), and the rate
-    # (index units per rad) at which each step lowers its own index
-    def _rotation_increment(
-        self, q0: np.ndarray, s0: np.ndarray, c0: np.ndarray, q1: np.ndarray, s1: np.ndarray, c1: np.ndarray
-    ) -> float:
-        """Object rotation (rad) between two measured states, if the contacts do not slip.
-
-        The rate ``omega = (C_2 - C_1) x (u_2 - u_1) / |C_2 - C_1|^2`` integrated along the straight
-        path between the two states (joints, contact positions and compressions interpolated) in
-        ``substeps`` midpoint steps. ``u_i`` is the velocity of the pad's surface material at the contact:
-        the finger's motion and the rubber layer's, which slides along the pad frame's x (on the pad's
-        curved part that has a component along the surface: a pad unloading from 5 to 2.5 N turns an
-        object held 15 deg up the curve by about 0.3 deg).
-        """
-        total = 0.0
-        n = self.substeps
-        for j in range(n):
-            ta, tb, tm = j / n, (j + 1) / n, (j + 0.5) / n
-            sm = s0 + tm * (s1 - s0)
-            pa, _ = self.planar.contacts(q0 + ta * (q1 - q0), sm, c0 + ta * (c1 - c0))
-            pb, _ = self.planar.contacts(q0 + tb * (q1 - q0), sm, c0 + tb * (c1 - c0))
-            du = pb - pa
-            v = 0.5 * ((pa[1] - pa[0]) + (pb[1] - pb[0]))
-            total += _cross(v, du[1] - du[0]) / float(v @ v)
-        return total
-
-    def _step_hc(
-        self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, c: np.ndarray, beta: np.ndarray
-    ) -> tuple[np.ndarray, float]:
-        diff = (self.q0 - q) / DEG
-        norm = float(np.linalg.norm(diff))
-        grad = 2.0 * (q - self.q0) / (self.q_max - self.q_min) ** 2  # d I_hc / d q (eq. 6), per rad
-        if norm < 1e-9:
-            return np.zeros(4), 0.0
-        step = math.tanh(norm) / norm * diff * DEG  # eq. 10
-        return step, float(-grad @ step / np.linalg.norm(step))
-
-    def _step_gq(
-        self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, c: np.ndarray, beta: np.ndarray
-    ) -> tuple[np.ndarray, float]:
-        grad = self._beta_jacobian(q, s, comp)
-        step = np.zeros(4)
-        for i in range(2):
-            g = float(np.linalg.norm(grad[i]))
-            if g > 1e-12:
-                step -= 0.5 * math.tanh(beta[i] / DEG) * grad[i] / g  # eq. 15, descent of |beta_i|
-        step *= DEG
-        norm = float(np.linalg.norm(step))
-        grad_index = 0.5 * (np.sign(beta) @ grad)  # d I_gq / d q (eq. 11), per rad
-        return step, (float(-grad_index @ step / norm) if norm > 1e-12 else 0.0)
-
-    def _step_oe(
-        self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, c: np.ndarray, beta: np.ndarray
-    ) -> tuple[np.ndarray, float] | None:
-        step = math.tanh((self.gamma_d - self.gamma) / DEG) * self.dgamma  # eq. 23
-        r = 0.5 * (c[0] + c[1])  # R_k
-        v = c[1] - c[0]
-        half = 0.5 * float(np.linalg.norm(v))
-        ang = math.atan2(v[1], v[0]) + step
-        u = np.array([math.cos(ang), math.sin(ang)])
-        c_star = np.stack([r - half * u, r + half * u])  # eqs. 19-22, on the circle of diameter d_k
-        q_star = self.planar.ik(c_star, s, q, comp)
-        if q_star is None:
-            return None
-        dq = q_star - q
-        norm = float(np.linalg.norm(dq))
-        den = abs(self.gamma_d - self.gamma_i)
-        rate = abs(step) / den / norm if norm > 1e-12 and den > 1e-12 else 0.0  # d I_oe per rad of the step
-        return dq, rate

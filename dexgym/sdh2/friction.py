@@ -38,6 +38,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dexgym.sdh2.hand import DEG
+
 
 def force_angles(normal_n: np.ndarray, shear_n: np.ndarray) -> np.ndarray:
     """Per contact the angle psi (rad) from the inward normal to the contact force, counter-clockwise."""
@@ -130,3 +132,95 @@ class GripReleaseProbe:
             return None
         self.steps += 1
         return grip / (1.0 + self.ratio_step)
+
+
+#: a pad's reading as the friction stop takes it: (normal (2,), signed shear (2,), slip speed (2,)), N and m/s
+Reading = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+class FrictionStop:
+    """The friction stop of a two-finger grasp (seed 004, step 6): whether a move keeps the contacts in their cones.
+
+    With ``mu_assumed`` (the paper): a predicted contact angle |beta_i| must stay below ``atan(mu_assumed)`` (the
+    two-force model). With a measured ``mu_estimate`` and a reading: the predicted force angle
+    (:func:`predicted_force_angles`) plus the last iteration's own change must stay below
+    ``atan(mu_estimate / safety_factor)``. Before any estimate, the paper's ``paper_mu``.
+
+    Args:
+        mu_assumed: the paper's assumed coefficient, or None to use :attr:`mu_estimate` (set by the owner).
+        safety_factor: the estimate is divided by this (>= 1).
+        allow_recovery: a ``recovering`` move (mostly a grasp-quality step) may start beyond the limit if it is
+            predicted to lower |beta| and the contact is not already at its cone.
+        paper_mu: the coefficient used before an estimate exists.
+    """
+
+    def __init__(self, mu_assumed: float | None, safety_factor: float, allow_recovery: bool, paper_mu: float) -> None:
+        self.mu_assumed, self.safety_factor = mu_assumed, float(safety_factor)
+        self.allow_recovery, self.paper_mu = bool(allow_recovery), float(paper_mu)
+        self.mu_estimate: float | None = None
+        self.reset_run()
+
+    def reset_run(self) -> None:
+        """Forget the last iteration (a new manipulation run)."""
+        self._beta_prev: np.ndarray | None = None
+        self._psi_prev: np.ndarray | None = None
+
+    @property
+    def limit(self) -> float:
+        """The coefficient the stop uses: ``mu_assumed``, or the estimate / ``safety_factor``."""
+        if self.mu_assumed is not None:
+            return self.mu_assumed
+        if self.mu_estimate is None:
+            return self.paper_mu
+        return self.mu_estimate / self.safety_factor
+
+    def measures_force_angles(self, reading: Reading | None) -> bool:
+        """Whether the stop uses the measured force angles (the estimate) or beta (the paper)."""
+        return self.mu_assumed is None and reading is not None and self.mu_estimate is not None
+
+    def past_limit(self, beta: np.ndarray, reading: Reading | None) -> np.ndarray:
+        """(2,) bool: contacts already at or past the limit (force angle, or beta for the paper)."""
+        angle = force_angles(reading[0], reading[1]) if self.measures_force_angles(reading) else beta
+        return np.abs(angle) >= math.atan(self.limit)
+
+    def violated(
+        self, beta: np.ndarray, beta_next: np.ndarray, reading: Reading | None, diag: dict, recovering: bool = False
+    ) -> bool:
+        """Whether the move from contact angles ``beta`` to ``beta_next`` (rad) leaves the friction cones.
+
+        ``recovering``: the move is mostly a ``gq`` step (designed to lower |beta|), so with ``allow_recovery``
+        it may start outside the safety limit if it is predicted to move inwards.
+
+        With the estimate: the predicted force angle (the measured one moved by the predicted change of
+        beta) must stay below ``atan(mu_est / safety_factor)``. The prediction keeps the contacts fixed
+        on the pads; where they roll, beta changes faster than predicted, so the change observed over
+        the last iteration, when larger, is added as a margin. A move back towards the cone is allowed
+        (``allow_recovery``) when beta is predicted to shrink and the contact is not already at its cone.
+        ``diag["psi_next"]`` gets the predicted angles.
+        """
+        alpha = math.atan(self.limit)
+        beyond = self.past_limit(beta, reading)
+        if self.measures_force_angles(reading):
+            psi = force_angles(reading[0], reading[1])
+            nxt = predicted_force_angles(psi, beta, beta_next)
+            prev = self._beta_prev if self._beta_prev is not None else beta
+            psi_prev = self._psi_prev if self._psi_prev is not None else psi
+            # the model moves psi with beta; the last iteration's own change bounds what it misses
+            # (contacts rolling, the weight's share shifting as the object turns)
+            margin = np.maximum(np.maximum(np.abs(beta - prev), np.abs(psi - psi_prev)) - np.abs(beta_next - beta), 0.0)
+            at_cone = np.abs(psi) >= math.atan(self.mu_estimate) - 0.5 * DEG
+        else:  # the paper's two-force model: the contact forces lie on the line C_1 C_2
+            nxt = beta_next
+            margin, at_cone = np.zeros(2), np.zeros(2, dtype=bool)
+        diag["psi_next"] = nxt.copy()
+        outside = np.abs(nxt) + margin >= alpha
+        if self.allow_recovery and recovering:  # a grasp-quality move back towards the cone's axis
+            outside &= (np.abs(beta_next) > np.abs(beta) - 1e-9) | at_cone
+        elif self.mu_assumed is None:
+            outside |= beyond  # already past the limit: only a recovery may move
+        return bool(outside.any())
+
+    def remember(self, beta: np.ndarray, reading: Reading | None) -> None:
+        """Keep this iteration's contact and force angles (the next iteration's margin)."""
+        self._beta_prev = beta.copy()
+        self._psi_prev = None if reading is None else force_angles(reading[0], reading[1])
