@@ -111,3 +111,21 @@ def test_env_is_the_tasks_n1_case_and_state_restores(env_id):
     other.restore(1, state)
     for name in u.task.state_names:
         np.testing.assert_array_equal(getattr(other, name)[1], getattr(u.task, name)[0])
+
+
+def test_blind_grasp_start_on_its_own():
+    """The start (dexgym.starts.two_finger) closes the open fingers onto a placed disc until the mean pad force
+    reaches F_d: the open pose is clear of the object, the closed pose is not, and the settled grasp is valid."""
+    from dexgym.sdh2.objects import generate_object
+
+    env = gym.make("dexgym/TactileRotate-v0")
+    u = env.unwrapped
+    start, data = u.start_maker, u.data
+    start.place(data, np.random.default_rng(0), generate_object(np.random.default_rng(1), "disc"))
+    assert u.model.opt.gravity[2] == 0.0  # placed as on a support
+    assert not start.touches(data, u.hand.open_pose) and start.touches(data, u.hand.close_pose)
+    q_hold = start.grasp(data)
+    assert q_hold is not None and u.model.opt.gravity[2] < 0
+    _, reading = start.read(data)
+    assert reading.in_contact.all() and reading.total_n.mean() > 0.5 * u.grip_force_n
+    assert start.valid(data)

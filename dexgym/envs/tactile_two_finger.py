@@ -35,9 +35,10 @@ from dexgym.envs.validation import (
 from dexgym.sdh2.hand import DEG, two_finger_view
 from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index
 from dexgym.sdh2.objects import FAMILIES, UnknownObject, generate_object
-from dexgym.sdh2.pad import N_COLS, N_ROWS, N_TEXELS, PAD_LENGTH_M, ROW_PITCH_M, PadReading, PadSensor
+from dexgym.sdh2.pad import N_COLS, N_ROWS, N_TEXELS, PadReading, PadSensor
 from dexgym.sdh2.planar import PlanarHand
 from dexgym.sdh2.scene import ACC_SIZE, SDH2Scene
+from dexgym.starts.two_finger import BlindGraspStart
 from dexgym.tactile import TactileOptions
 
 OBS_MODES = ("tactile", "state", "state+tactile")
@@ -59,7 +60,8 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
     grasp holds it up and a failed grasp drops it. Each pad (13 x 6 cells, 68 texels, 12 bits over
     0-3 N per texel) sits on a 2 N/mm rubber layer; the servos are stiff.
 
-    **Start** (``start="grasped"``, default): the object is drawn (``object``), placed between the
+    **Start** (``start="grasped"``, default; made by :class:`dexgym.starts.two_finger.BlindGraspStart`): the
+    object is drawn (``object``), placed between the
     open fingers at a random position (+-4 mm across, +-6 mm in height) and orientation (any angle),
     and -- gravity off, as if resting on a support -- both fingers close along the predefined path
     (proximal joints closing, distal joints opening at the same rate, so the distal phalanges keep a
@@ -207,15 +209,16 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self.planar = PlanarHand(self.hand)
         self.tactile = PadSensor(self.tactile_options)
         self._gravity0 = self.model.opt.gravity.copy()
-        self._act_ctrl = np.nonzero(self.model.actuator_actadr >= 0)[0]  # actuators with a filtered set-point
 
         lo_q, hi_q = self.planar.q_min, self.planar.q_max
         limits = np.array([a.torque_limit_nm for a in self.hand.actuators])
         lo, hi = (lo_q, hi_q) if control == "position" else (-limits, limits)
         self.action_map = ActionMap(lo, hi, [f"act.{a.joint}" for a in self.hand.actuators])
-        self._kp = np.array([a.kp_nm_per_rad for a in self.hand.actuators])
-        self._kd = 2.0 * np.sqrt(self._kp * 0.021)
-        self._torque_limits = limits
+        #: how a start is reached: the object placed between the open fingers, seed 004's blind grasp
+        self.start_maker = BlindGraspStart(
+            self.scene, self.full_hand, self.hand, control, self.tactile, self.grip_force_n,
+            self.object_pos_noise_m, self.object_yaw_noise_rad, self.settle_s,
+        )  # fmt: skip
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self._init_observation_space(self._make_dict_space())
         self._observe_tactile = "tactile" in obs_mode
@@ -355,112 +358,6 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         family = None if choice == "random" else choice
         return generate_object(self.np_random, family, self.friction, mass_range_kg=self.mass_range_kg)
 
-    def _servo(self, targets: np.ndarray, steps: int) -> None:
-        """Hold planar joint targets for ``steps`` physics steps (torque mode: a PD law in torques)."""
-        m, d, sc = self.model, self.data, self.scene
-        if self.control == "position":
-            d.ctrl[sc.planar_actuators] = targets
-            mujoco.mj_step(m, d, nstep=steps)
-            return
-        for _ in range(steps):
-            q, v = d.qpos[sc.joint_qpos], d.qvel[sc.joint_dof]
-            d.ctrl[sc.planar_actuators] = np.clip(
-                self._kp * (targets - q) - self._kd * v, -self._torque_limits, self._torque_limits
-            )
-            mujoco.mj_step(m, d)
-
-    def _place(self, obj: UnknownObject) -> None:
-        """Reset the state: hand open, axis 0 and thumb parked, ``obj`` at a random pose, gravity off."""
-        m, d, sc = self.model, self.data, self.scene
-        mujoco.mj_resetData(m, d)
-        sc.set_object(d, obj)
-        self.tactile.set_thickness(obj.thickness_m)
-        hand = self.full_hand
-        q_open = hand.open_pose
-        for name, val in zip(hand.joint_names, q_open, strict=True):
-            d.qpos[sc.all_qpos[name]] = val
-        d.ctrl[sc.park_actuators] = sc.park_targets
-        q_planar = self.hand.open_pose
-        d.ctrl[sc.planar_actuators] = q_planar if self.control == "position" else 0.0
-        if m.na:  # filtered set-points start at the commands
-            d.act[m.actuator_actadr[self._act_ctrl]] = d.ctrl[self._act_ctrl]
-        rng = self.np_random
-        dx, dz = rng.uniform(-1.0, 1.0, 2) * self.object_pos_noise_m
-        d.qpos[sc.object_qpos] = [dx, dz, rng.uniform(-1.0, 1.0) * self.object_yaw_noise_rad]
-        m.opt.gravity[:] = 0.0
-        mujoco.mj_forward(m, d)
-
-    def _touches(self, q: np.ndarray) -> bool:
-        """Whether the planar fingers at joint angles ``q`` would penetrate the object (collision only)."""
-        m, d, sc = self.model, self.data, self.scene
-        saved = d.qpos[sc.joint_qpos].copy()
-        d.qpos[sc.joint_qpos] = q
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_collision(m, d)
-        n = d.ncon
-        hit = False
-        if n:
-            geom = d.contact.geom[:n]
-            obj = self.scene.geom_is_object
-            hit = bool(np.any((obj[geom[:, 0]] | obj[geom[:, 1]]) & (d.contact.dist[:n] < 0)))
-        d.qpos[sc.joint_qpos] = saved
-        mujoco.mj_forward(m, d)
-        return hit
-
-    def _blind_grasp(self) -> bool:
-        """Close along the predefined path until the mean pad force reaches F_d (seed 004, Alg. 1 lines 2-4).
-
-        The free-space part of the path is skipped: the first touching point of the path is found by
-        collision checks (bisection), the fingers are put 0.6 deg before it, and from there they close
-        in simulation -- 6.5 deg/s until both pads touch, then 3.3 deg/s -- until ``F_k >= F_d``.
-        """
-        q_open, q_close = self.hand.open_pose, self.hand.close_pose
-        path = q_close - q_open
-        lo, hi = 0.0, 1.0
-        if self._touches(q_open):
-            return False
-        if not self._touches(q_close):
-            return False
-        for _ in range(14):
-            mid = 0.5 * (lo + hi)
-            if self._touches(q_open + mid * path):
-                hi = mid
-            else:
-                lo = mid
-        s = max(0.0, lo - 0.01)
-        m, d, sc = self.model, self.data, self.scene
-        d.qpos[sc.joint_qpos] = q_open + s * path
-        d.ctrl[sc.planar_actuators] = q_open + s * path if self.control == "position" else 0.0
-        if m.na:
-            d.act[m.actuator_actadr[self._act_ctrl]] = d.ctrl[self._act_ctrl]
-        mujoco.mj_forward(m, d)
-        both, substeps = False, 5
-        while s < 1.0:
-            s += 0.0005 if both else 0.0010
-            self._servo(q_open + s * path, substeps)
-            r = self._read(ideal=True)
-            both = bool(r.in_contact.all())
-            if both and r.total_n.mean() >= self.grip_force_n:
-                self._q_hold = q_open + s * path
-                return True
-        return False
-
-    def _valid_grasp(self) -> bool:
-        """A blind grasp the task starts from: both pads press the object (at least 40 % of F_d each) on
-        their sensing area (the solver's contact centroid at least one row inside it), and no other
-        finger link touches it."""
-        r = self._read(ideal=True)
-        s = self._pad_state.centroid_s()
-        margin = ROW_PITCH_M
-        nets = self.data.sensordata[self.scene.sensor_nets].reshape(2, 3, 3)
-        link = np.linalg.norm(nets[:, 0] - nets[:, 1] - nets[:, 2], axis=1)
-        return bool(
-            np.all(r.total_n > 0.4 * self.grip_force_n)
-            and np.all(np.isfinite(s))
-            and np.all((s > margin) & (s < PAD_LENGTH_M - margin))
-            and np.all(link < 0.1 * self.grip_force_n)
-        )
-
     def _read(self, ideal: bool = False) -> PadReading:
         """The pads' reading now (``ideal``: without noise, dead texels and latency -- the start's blind
         grasp uses it, so that the start does not depend on the sensor's imperfections)."""
@@ -476,19 +373,17 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         options = check_reset_options(type(self).__name__, options, self.reset_options)
         super().reset(seed=check_seed(seed))
-        m, d = self.model, self.data
+        d = self.data
         self.tactile.reset(self.np_random)
         for _attempt in range(20):
             obj = self._draw_object(options)
-            self._place(obj)
+            self.start_maker.place(d, self.np_random, obj)
             if self.start == "open":
                 self._q_hold = self.hand.open_pose.copy()
                 break
-            if not self._blind_grasp():
-                continue
-            m.opt.gravity[:] = self._gravity0
-            self._servo(self._q_hold, int(round(self.settle_s / m.opt.timestep)))
-            if self._valid_grasp():
+            q_hold = self.start_maker.grasp(d)
+            if q_hold is not None:
+                self._q_hold = q_hold
                 break
         else:
             raise RuntimeError(
