@@ -62,10 +62,10 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
 
     **Start** (``start="grasped"``, default; made by :class:`dexgym.starts.two_finger.BlindGraspStart`): the
     object is drawn (``object``), placed between the open fingers at a random position (+-4 mm across, +-6 mm
-    in height) and orientation (any angle), and -- gravity off, as if resting on a support -- both fingers close along the predefined path
-    (proximal joints closing, distal joints opening at the same rate, so the distal phalanges keep a
-    15 deg pinch) until the mean pad force reaches ``grip_force_n`` (seed 004's blind grasp, Algorithm 1
-    lines 2-4; the free-space part of the path is skipped by collision checks). Then gravity is
+    in height) and orientation (any angle), and -- gravity off, as if resting on a support -- both fingers
+    close along the predefined path (proximal joints closing, distal joints opening at the same rate, so the
+    distal phalanges keep a 15 deg pinch) until the mean pad force reaches ``grip_force_n`` (seed 004's blind
+    grasp, Algorithm 1 lines 2-4; the free-space part of the path is skipped by collision checks). Then gravity is
     switched on and the grasp settles for 0.3 s. Draws that do not end in a valid grasp -- both pads
     pressing the object with at least 40 % of F_d each on their sensing area (the contact centroid at
     least one row inside it) and no other finger link touching it -- are redrawn. The episode starts

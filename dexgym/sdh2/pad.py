@@ -88,11 +88,13 @@ def surface_point(s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     theta = np.maximum(s - FLAT_LENGTH_M, 0.0) / CURVE_RADIUS_M
     on_arc = s > FLAT_LENGTH_M
     z_top = PAD_START_M + FLAT_LENGTH_M
-    x = np.where(on_arc, PAD_OFFSET_M - CURVE_RADIUS_M * (1.0 - np.cos(theta)), PAD_OFFSET_M)
-    z = np.where(on_arc, z_top + CURVE_RADIUS_M * np.sin(theta), PAD_START_M + s)
-    nx = np.where(on_arc, np.cos(theta), 1.0)
-    nz = np.where(on_arc, np.sin(theta), 0.0)
-    return np.stack([x, z], axis=-1), np.stack([nx, nz], axis=-1)
+    cos, sin = np.cos(theta), np.sin(theta)
+    points, normals = np.empty((*s.shape, 2)), np.empty((*s.shape, 2))
+    points[..., 0] = np.where(on_arc, PAD_OFFSET_M - CURVE_RADIUS_M * (1.0 - cos), PAD_OFFSET_M)
+    points[..., 1] = np.where(on_arc, z_top + CURVE_RADIUS_M * sin, PAD_START_M + s)
+    normals[..., 0] = np.where(on_arc, cos, 1.0)
+    normals[..., 1] = np.where(on_arc, sin, 0.0)
+    return points, normals
 
 
 def chart_s(x_m: np.ndarray, z_m: np.ndarray) -> np.ndarray:

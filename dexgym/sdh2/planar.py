@@ -135,6 +135,14 @@ class PlanarHand:
             q_range = tuple(j.range_rad for j in f.joints)
             fingers.append(PlanarFinger((float(base[0]), float(base[1])), l1, phi0, sigma, kappa, q_range))
         self.fingers = tuple(fingers)
+        # the fingers' constants as arrays (f1, f3) for :meth:`contacts`
+        self._phi0 = np.array([f.phi0 for f in self.fingers])
+        self._sigma = np.array([f.sigma for f in self.fingers])
+        self._kappa = np.array([f.kappa for f in self.fingers])
+        self._l1 = np.array([f.l1 for f in self.fingers])
+        self._base = np.array([f.base for f in self.fingers])
+        self._profile_key: tuple | None = None
+        self._profile_value: tuple[np.ndarray, np.ndarray] = (np.zeros((2, 2)), np.zeros((2, 2)))
         rng = self.view.joint_ranges
         self.q_min, self.q_max = rng[:, 0].copy(), rng[:, 1].copy()
 
@@ -156,13 +164,33 @@ class PlanarHand:
         ``compression_m`` (2,): how far each pad's rubber layer is pressed in (m, along pad-frame -x);
         the contact then lies on the compressed surface.
         """
-        xz, nxz = surface_point(np.asarray(s_m, dtype=float))
-        if compression_m is not None:
-            xz = xz.copy()
-            xz[:, 0] -= compression_m
-        pts = np.stack([f.point(q[2 * i : 2 * i + 2], xz[i]) for i, f in enumerate(self.fingers)])
-        nrm = np.stack([f.direction(q[2 * i : 2 * i + 2], nxz[i]) for i, f in enumerate(self.fingers)])
+        xz, nxz = self._profile(s_m, compression_m)
+        # both fingers at once, each as PlanarFinger.point / .direction computes it (the same operations in the
+        # same order: the expert's hot path, called a few dozen times a control step)
+        q = np.asarray(q, dtype=float)
+        t1 = self._phi0 + self._sigma * q[0::2]
+        t2 = t1 + self._sigma * q[1::2]
+        angles = np.concatenate([t1, t2 + self._kappa * math.pi / 2, t2])
+        u = np.empty((6, 2))
+        u[:, 0], u[:, 1] = np.cos(angles), np.sin(angles)
+        u1, u_normal, u_along = u[0:2], u[2:4], u[4:6]
+        d = self._base + self._l1[:, None] * u1
+        pts = d + xz[:, 0:1] * u_normal + xz[:, 1:2] * u_along
+        nrm = nxz[:, 0:1] * u_normal + nxz[:, 1:2] * u_along
         return pts, nrm
+
+    def _profile(self, s_m: np.ndarray, compression_m: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Pad-frame contact points (2, 2), compressed, and normals (2, 2) at arc lengths ``s_m``; the last
+        answer is kept (the expert's derivatives move the joints about one grasp: the same ``s`` and compression)."""
+        s = np.asarray(s_m, dtype=float)
+        comp = None if compression_m is None else np.asarray(compression_m, dtype=float)
+        key = (s.tobytes(), None if comp is None else comp.tobytes())
+        if key != self._profile_key:
+            xz, nxz = surface_point(s)
+            if comp is not None:
+                xz[:, 0] -= comp
+            self._profile_key, self._profile_value = key, (xz, nxz)
+        return self._profile_value
 
     def ik(
         self, targets: np.ndarray, s_m: np.ndarray, q_ref: np.ndarray, compression_m: np.ndarray | None = None
