@@ -34,6 +34,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from dexgym.grasp.hand_clearance import link_points, neighbour_ordering, palm_points
 from dexgym.grasp.icr import ICRResult, edge_wrenches, independent_contact_regions, largest_inscribed_disc
 from dexgym.grasp.matrices import grasp_matrix
 from dexgym.grasp.quality import primitive_wrenches, q_distance
@@ -317,54 +318,6 @@ class GraspSynthesis:
         return np.clip(theta, lo, hi)
 
     # ------------------------------------------------------------------ shared expressions
-    def _finger_splay_offsets(self) -> np.ndarray:
-        """Base splay angle of every finger about the palm normal (seed 002, eq. 4.13 / seed 003, eq. 9.13)."""
-        frames = self.kin.finger_frames(np.zeros(self.hand.n_joints))
-        out = np.zeros(self.n_f)
-        for i, fr in enumerate(frames):
-            d = fr[2][:3, 3] - fr[1][:3, 3] if len(fr) > 3 else fr[-1][:3, 3] - fr[0][:3, 3]
-            out[i] = np.arctan2(d[1], d[2])
-        return out
-
-    def _aa_sign(self, finger: int, col: int) -> float:
-        theta = self.theta_mid.copy()
-        p0 = self.kin.fingertip_positions(self.C @ theta)[finger]
-        theta[col] += 1e-4
-        p1 = self.kin.fingertip_positions(self.C @ theta)[finger]
-        return 1.0 if p1[1] >= p0[1] else -1.0
-
-    @staticmethod
-    def _link_points(frames: list[Any], finger: Any) -> list[Any]:
-        """Sampled phalanx points: the middle and end of every inner link, the middle of the distal one."""
-        pts = []
-        origins = [fr[:3, 3] for fr in frames]
-        n = len(frames) - 1
-        lengths = [np.linalg.norm(j.dh.a_m) + abs(j.dh.d_m) for j in finger.joints[1:]] + [
-            sum(abs(r.a_m) + abs(r.d_m) for r in finger.tip)
-        ]
-        for k in range(n):
-            if lengths[k] < 1e-3:
-                continue
-            start, end = origins[k], origins[k + 1]
-            if k == n - 1:
-                frac = 1.0 - float(finger.tip_radius_m) / lengths[k]
-                pts.append(start + 0.5 * frac * (end - start))
-            else:
-                pts.append(start + 0.5 * (end - start))
-                pts.append(end)
-        return pts
-
-    def _palm_points(self) -> list[np.ndarray]:
-        out = []
-        for box in self.hand.palm:
-            h, c = np.asarray(box.half_size_m), np.asarray(box.pos_m)
-            for sx in (-1, 0, 1):
-                for sy in (-1, 0, 1):
-                    for sz in (-1, 0, 1):
-                        if (sx, sy, sz) != (0, 0, 0):
-                            out.append(c + h * np.array([sx, sy, sz]))
-        return out
-
     def _contacts(self, theta: Any, pose: Any) -> dict[str, Any]:
         """Symbolic contact geometry for actuated angles ``theta`` and object placement ``pose`` (palm-frame
         position (3), yaw about the world vertical (rad))."""
@@ -417,22 +370,18 @@ class GraspSynthesis:
             rows.append((ca.dot(n_palm, pad_palm), float(np.cos(opt.pad_cone_rad)), ca.inf, f"pad[{i}]"))
             # seed 003, eq. 9.14: sampled link points outside the object
             clearance = finger.link_radius_m + opt.link_clearance_m
-            for pt in self._link_points(fr, finger):
+            for pt in link_points(fr, finger):
                 local = ca.mtimes(rot.T, pt - pos)
                 rows.append((self.geometry.signed_distance(local, ops), clearance, ca.inf, f"links[{i}]"))
-        for pt in self._palm_points():
+        for pt in palm_points(self.hand):
             local = ca.mtimes(rot.T, ca.DM(pt) - pos)
             rows.append((self.geometry.signed_distance(local, ops), opt.palm_clearance_m, ca.inf, "palm"))
         # seed 003, eq. 9.13: abduction ordering of neighbouring fingers opposed to the thumb; tips apart
-        splay = self._finger_splay_offsets()
-        opposed = list(range(1, self.n_f))
-        for i, j in zip(opposed[:-1], opposed[1:], strict=True):
-            ci, cj = (int(np.nonzero(self.act_finger == k)[0][0]) for k in (i, j))
-            psi_i = splay[i] + self._aa_sign(i, ci) * theta[ci]
-            psi_j = splay[j] + self._aa_sign(j, cj) * theta[cj]
-            rows.append((psi_i - psi_j, -ca.inf, 0.0, f"ordering[{i},{j}]"))
-            gap = self.hand.fingers[i].tip_radius_m + self.hand.fingers[j].tip_radius_m + opt.tip_gap_m
-            rows.append((ca.sumsqr(geo["tip"][i] - geo["tip"][j]) - gap**2, 0.0, ca.inf, f"tip_gap[{i},{j}]"))
+        for (i, j), order, gap in neighbour_ordering(
+            self.kin, self.C, self.theta_mid, self.act_finger, theta, geo["tip"], opt.tip_gap_m
+        ):
+            rows.append((order, -ca.inf, 0.0, f"ordering[{i},{j}]"))
+            rows.append((gap, 0.0, ca.inf, f"tip_gap[{i},{j}]"))
         return rows
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:

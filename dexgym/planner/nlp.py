@@ -70,6 +70,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from dexgym.grasp.hand_clearance import link_points, neighbour_ordering
 from dexgym.hands.model import HandModel
 from dexgym.hands.synergy import SynergyActuation
 from dexgym.kinematics import CasadiOps, HandKinematics, point_jacobian
@@ -308,24 +309,6 @@ class GraspNLP:
             m *= np.sqrt(max(np.linalg.det(j @ j.T), 1e-30))
         return float(m)
 
-    def _finger_splay_offsets(self) -> np.ndarray:
-        """Base splay angle of every finger (rad): the angle of its proximal phalanx in the palm's y-z
-        plane at zero joint angles, about the palm normal; its a/a angle adds to it (seed 002, eq. 4.13)."""
-        frames = self.kin.finger_frames(np.zeros(self.hand.n_joints))
-        out = np.zeros(self.n_f)
-        for i, fr in enumerate(frames):
-            d = fr[2][:3, 3] - fr[1][:3, 3] if len(fr) > 3 else fr[-1][:3, 3] - fr[0][:3, 3]
-            out[i] = np.arctan2(d[1], d[2])
-        return out
-
-    def _aa_sign(self, finger: int, aa_col: int) -> float:
-        """+1 if increasing the finger's first actuated joint moves its tip towards +y (palm)."""
-        theta = self.theta_mid.copy()
-        p0 = self.kin.fingertip_positions(self.C @ theta)[finger]
-        theta[aa_col] += 1e-4
-        p1 = self.kin.fingertip_positions(self.C @ theta)[finger]
-        return 1.0 if p1[1] >= p0[1] else -1.0
-
     def _build(self) -> None:
         lay, opt, w = self.layout, self.options, self.weights
         n_f, n_a = self.n_f, self.n_a
@@ -407,7 +390,7 @@ class GraspNLP:
             det_i = ca.det(j_act) ** 2 if j_act.shape[0] == j_act.shape[1] else ca.det(ca.mtimes(j_act, j_act.T))
             log_m += 0.5 * ca.log(det_i + 1e-40)
             # seed 002, eq. 4.14: sampled link points stay outside the object
-            for pt in self._link_points(fr, finger):
+            for pt in link_points(fr, finger):
                 local = ca.mtimes(rot.T, pt - pos)
                 clearance = float(self.link_radius[i]) + opt.link_clearance_m
                 groups["links"].append((self.surface.signed_distance(local, CA), clearance, ca.inf))
@@ -425,17 +408,12 @@ class GraspNLP:
             groups["equilibrium"].append((f_total[k] + weight[k], 0.0, 0.0))
         for k in range(3):
             groups["equilibrium"].append((moment[k] / MOMENT_SCALE_M, 0.0, 0.0))
-        # seed 002, eq. 4.13: abduction ordering of neighbouring fingers opposed to the thumb
-        splay = self._finger_splay_offsets()
-        opposed = list(range(1, n_f))  # finger 0 is the thumb
-        for i, j in zip(opposed[:-1], opposed[1:], strict=True):
-            ci, cj = (int(np.nonzero(self.act_finger == k)[0][0]) for k in (i, j))
-            si, sj = self._aa_sign(i, ci), self._aa_sign(j, cj)
-            psi_i = splay[i] + si * theta[ci]
-            psi_j = splay[j] + sj * theta[cj]
-            groups["ordering"].append((psi_i - psi_j, -ca.inf, -opt.ordering_margin_rad))
-            gap = float(self.tip_radius[i] + self.tip_radius[j]) + opt.tip_gap_m
-            groups["tip_gap"].append((ca.sumsqr(tips[i] - tips[j]) - gap**2, 0.0, ca.inf))
+        # seed 002, eq. 4.13: abduction ordering of neighbouring fingers opposed to the thumb, tips apart
+        for _, order, gap in neighbour_ordering(
+            self.kin, self.C, self.theta_mid, self.act_finger, theta, tips, opt.tip_gap_m
+        ):
+            groups["ordering"].append((order, -ca.inf, -opt.ordering_margin_rad))
+            groups["tip_gap"].append((gap, 0.0, ca.inf))
         lim = opt.torque_fraction * self.tau_max
         for k in range(n_a):
             groups["torque"].append((tau[k], -float(lim[k]), float(lim[k])))
@@ -508,27 +486,6 @@ class GraspNLP:
         self._details_eval = BufferedFunction(
             "details_eval", [x, p], list(self.f_details(x, p)), tuple(self.f_details.name_out())
         )
-
-    def _link_points(self, frames: list[Any], finger: Any) -> list[Any]:
-        """Sampled points on the phalanges (palm frame): the middle and end of every inner link,
-        the middle of the distal capsule (which stops a tip radius short of the fingertip centre)."""
-        pts = []
-        origins = [fr[:3, 3] for fr in frames]
-        n = len(frames) - 1  # joint frames; the last entry is the tip
-        lengths = [np.linalg.norm(j.dh.a_m) + abs(j.dh.d_m) for j in finger.joints[1:]] + [
-            sum(abs(r.a_m) + abs(r.d_m) for r in finger.tip)
-        ]
-        for k in range(n):
-            if lengths[k] < 1e-3:
-                continue
-            start, end = origins[k], origins[k + 1]
-            if k == n - 1:
-                frac = 1.0 - float(finger.tip_radius_m) / lengths[k]
-                pts.append(start + 0.5 * frac * (end - start))
-            else:
-                pts.append(start + 0.5 * (end - start))
-                pts.append(end)
-        return pts
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lay, opt = self.layout, self.options
