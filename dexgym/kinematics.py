@@ -22,10 +22,16 @@ from dexgym.hands.model import DHRow, FingerSpec, HandModel
 
 
 class NumpyOps:
-    """numpy backend for the generic kinematics."""
+    """numpy backend of the expressions written once for numbers and symbols: the kinematics, the contact
+    geometry (:mod:`dexgym.grasp.surface`) and the planner's surfaces (:mod:`dexgym.planner.surfaces`)."""
 
     sin = staticmethod(np.sin)
     cos = staticmethod(np.cos)
+    sqrt = staticmethod(np.sqrt)
+
+    @staticmethod
+    def vec(*xs: Any) -> np.ndarray:
+        return np.array(xs, dtype=float)
 
     @staticmethod
     def matrix(rows: Sequence[Sequence[Any]]) -> np.ndarray:
@@ -65,6 +71,12 @@ class CasadiOps:
 
     def cos(self, x: Any) -> Any:
         return self.ca.cos(x)
+
+    def sqrt(self, x: Any) -> Any:
+        return self.ca.sqrt(x)
+
+    def vec(self, *xs: Any) -> Any:
+        return self.ca.vertcat(*xs)
 
     def matrix(self, rows: Sequence[Sequence[Any]]) -> Any:
         return self.ca.vertcat(*[self.ca.horzcat(*row) for row in rows])

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from dexgym.kinematics import NumpyOps
 from dexgym.objects import ObjectSpec
 
 #: smoothing length (m) of the conservative signed distance
@@ -149,38 +150,6 @@ def sample_surface(spec: ObjectSpec, spacing_m: float = 0.002) -> SampledSurface
 
 
 # ---------------------------------------------------------------------------------------------- contact geometry
-class NumpyOps:
-    """numpy backend of :class:`ContactGeometry`."""
-
-    sqrt = staticmethod(np.sqrt)
-
-    @staticmethod
-    def vec(*xs: Any) -> np.ndarray:
-        return np.array(xs, dtype=float)
-
-    @staticmethod
-    def cross(a: Any, b: Any) -> np.ndarray:
-        return np.cross(a, b)
-
-
-class CasadiOps:
-    """CasADi backend of :class:`ContactGeometry`."""
-
-    def __init__(self) -> None:
-        import casadi
-
-        self.ca = casadi
-
-    def sqrt(self, x: Any) -> Any:
-        return self.ca.sqrt(x)
-
-    def vec(self, *xs: Any) -> Any:
-        return self.ca.vertcat(*xs)
-
-    def cross(self, a: Any, b: Any) -> Any:
-        return self.ca.cross(a, b)
-
-
 NP = NumpyOps()
 
 

@@ -38,10 +38,9 @@ from dexgym.grasp.hand_clearance import link_points, neighbour_ordering, palm_po
 from dexgym.grasp.icr import ICRResult, edge_wrenches, independent_contact_regions, largest_inscribed_disc
 from dexgym.grasp.matrices import grasp_matrix
 from dexgym.grasp.quality import primitive_wrenches, q_distance
-from dexgym.grasp.surface import CasadiOps, ContactGeometry, sample_surface
+from dexgym.grasp.surface import ContactGeometry, sample_surface
 from dexgym.hands.model import HandModel
-from dexgym.kinematics import CasadiOps as KinematicsOps
-from dexgym.kinematics import HandKinematics, point_jacobian
+from dexgym.kinematics import CasadiOps, HandKinematics, point_jacobian
 from dexgym.objects import ObjectSpec
 
 DEG = np.pi / 180.0
@@ -480,7 +479,7 @@ class GraspSynthesis:
         for i in range(self.n_f):
             # compatibility index c_i = sum_k [u_k^T J_i J_i^T u_k]^-1 (seed 003, section 9.4.2)
             cols = np.nonzero(self.act_finger == i)[0]
-            jp, _ = point_jacobian(geo["frames"][i], geo["c_palm"][i], KinematicsOps())
+            jp, _ = point_jacobian(geo["frames"][i], geo["c_palm"][i], CasadiOps())
             j_act = ca.mtimes(jp, ca.DM(self.C[slices[i]][:, cols]))
             jj = ca.mtimes(j_act, j_act.T)
             n_in = ca.mtimes(rot, geo["n_in"][i])

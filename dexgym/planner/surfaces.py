@@ -32,60 +32,13 @@ from typing import Any
 
 import numpy as np
 
+from dexgym.grasp.surface import BOX_FACES, SMOOTH_M, smooth_abs, smooth_max
+from dexgym.kinematics import CasadiOps, NumpyOps
 from dexgym.objects import ObjectSpec
 
-#: smoothing length of the signed distances (m)
-SMOOTH_M = 1e-3
-
-
-class _NumpyOps:
-    sin = staticmethod(np.sin)
-    cos = staticmethod(np.cos)
-    sqrt = staticmethod(np.sqrt)
-
-    @staticmethod
-    def vec(*xs: Any) -> np.ndarray:
-        return np.array(xs, dtype=float)
-
-    @staticmethod
-    def cross(a: Any, b: Any) -> np.ndarray:
-        return np.cross(a, b)
-
-
-class _CasadiOps:
-    def __init__(self) -> None:
-        import casadi
-
-        self.ca = casadi
-
-    def sin(self, x: Any) -> Any:
-        return self.ca.sin(x)
-
-    def cos(self, x: Any) -> Any:
-        return self.ca.cos(x)
-
-    def sqrt(self, x: Any) -> Any:
-        return self.ca.sqrt(x)
-
-    def vec(self, *xs: Any) -> Any:
-        return self.ca.vertcat(*xs)
-
-    def cross(self, a: Any, b: Any) -> Any:
-        return self.ca.cross(a, b)
-
-
-NP = _NumpyOps()
-CA = _CasadiOps()
-
-
-def smooth_abs(x: Any, ops: Any = NP, eps: float = SMOOTH_M) -> Any:
-    """``x^2 / sqrt(x^2 + eps^2)``: smooth, never above ``|x|``, within ``eps`` of it (``eps^2 / 2|x|`` far from 0)."""
-    return x * x / ops.sqrt(x * x + eps * eps)
-
-
-def smooth_max(a: Any, b: Any, ops: Any = NP, eps: float = SMOOTH_M) -> Any:
-    """Smooth ``max(a, b) = (a + b)/2 + |a - b|/2`` with :func:`smooth_abs`: never above the exact value."""
-    return 0.5 * (a + b) + smooth_abs(0.5 * (a - b), ops, eps)
+#: the numpy and CasADi backends the surfaces are written for (:class:`dexgym.kinematics.NumpyOps`, ``CasadiOps``)
+NP = NumpyOps()
+CA = CasadiOps()
 
 
 @dataclass(frozen=True)
@@ -212,16 +165,12 @@ class SphereSurface(Surface):
         return np.array([np.arctan2(p[1], p[0]), np.clip(psi, lo[1], hi[1])])
 
 
-#: box faces: (outward normal axis, sign); the face's edge directions are the other two axes
-_BOX_FACES = ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0), (2, -1.0))
-
-
 @dataclass(frozen=True)
 class BoxSurface(Surface):
     """A box of half sizes (hx, hy, hz): one face per finger, ``u = (s, t)`` along its two edges (m).
 
     Attributes:
-        faces: per finger, an index into ``_BOX_FACES`` (+x, -x, +y, -y, +z, -z).
+        faces: per finger, an index into ``BOX_FACES`` (+x, -x, +y, -y, +z, -z).
         edge_margin_m: contacts stay this far from the face's edges.
     """
 
@@ -229,7 +178,7 @@ class BoxSurface(Surface):
     edge_margin_m: float = 0.008
 
     def _axes(self, finger: int) -> tuple[int, float, int, int]:
-        axis, sign = _BOX_FACES[self.faces[finger]]
+        axis, sign = BOX_FACES[self.faces[finger]]
         a, b = (k for k in range(3) if k != axis)
         return axis, sign, a, b
 
@@ -274,7 +223,7 @@ class BoxSurface(Surface):
     def nearest_face(spec: ObjectSpec, p: np.ndarray) -> int:
         """Index of the face whose plane is nearest an object-frame point outside the box."""
         h = np.asarray(spec.size_m, dtype=float)
-        scores = [sign * p[axis] - h[axis] for axis, sign in _BOX_FACES]
+        scores = [sign * p[axis] - h[axis] for axis, sign in BOX_FACES]
         return int(np.argmax(scores))
 
 
