@@ -232,6 +232,7 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self._indices = {"I_hc": 0.0, "I_gq": 0.0}
         self._net = np.zeros(2)
         self._dropped = False
+        self._arrays: tuple[np.ndarray, ...] | None = None
         #: the task's episode state and per-step functions, on arrays (N = 1; :mod:`dexgym.envs.two_finger_task`)
         self.task = self._make_task(self.task_spec())
         self._grasp_action = np.zeros(4, dtype=np.float32)
@@ -310,14 +311,16 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
 
     def _step_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """What the task's hooks read, (1, ...) each: the object's angle (rad), both pads touching, the grip
-        force (N), the pads' slip speeds (m/s), dropped."""
-        return (
-            self._object_angle(),
-            np.array([self._reading is not None and bool(self.reading.in_contact.all())]),
-            np.array([self.grip_force()]),
-            self._slip()[None],
-            np.array([self._dropped]),
-        )
+        force (N), the pads' slip speeds (m/s), dropped -- made once per update of the step's state."""
+        if self._arrays is None:
+            self._arrays = (
+                self._object_angle(),
+                np.array([self._reading is not None and bool(self.reading.in_contact.all())]),
+                np.array([self.grip_force()]),
+                self._slip()[None],
+                np.array([self._dropped]),
+            )
+        return self._arrays
 
     # ------------------------------------------------------------------ spaces and control
     def _make_dict_space(self) -> spaces.Dict:
@@ -461,6 +464,7 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         }
         dropped = self.task.update_drops(self._object_xy(), np.array([r.in_contact.any()]), np.array([self._dropped]))
         self._dropped = bool(dropped[0])
+        self._arrays = None  # the task's inputs of this state (_step_arrays), made when first asked for
 
     # ------------------------------------------------------------------ measures
     def object_displacement(self) -> float:
