@@ -103,8 +103,10 @@ SEED003_EXPERTS = {
     # configured for the target, which compares the applied forces with the LP optimum (the defaults are what
     # HoldForce's episodes use): no squeeze beyond the LP's forces (default 3 % of the grip), no transient squeeze
     # after a pose change (the poses ramp: there is no impact to brace for), no cone narrowing for the normals'
-    # uncertainty (touch locates them within 1-2 deg here; the seed's torque margin stays), and the impedance's
-    # reference drifting after the bottle with 0.5 s (it resists a slip, not the settled offset of a moved liquid)
+    # uncertainty (touch locates them within 1-2 deg here; the seed's torque margin stays), the impedance's
+    # reference drifting after the bottle with 0.5 s (it resists a slip, not the settled offset of a moved liquid),
+    # and the bottle weighed in the hand for the first 2 s of the hold (mass_noise: the nominal mass is 0.91-1.09 of
+    # the true; later pushes are the turn's, not weight). Chosen on seeds 0-29 (2026-12-24), checked on 30-59.
     "robust_grasp": {
         "expert": "robust_grasp",
         "grasp": "robust",
@@ -114,6 +116,7 @@ SEED003_EXPERTS = {
             "transient_squeeze": 0.0,
             "normal_uncertainty_rad": 0.0,
             "object_reference_s": 0.5,
+            "mass_estimate_s": 2.0,
         },
     },
 }

@@ -86,3 +86,29 @@ def test_impedance_reference_drifts_after_a_settled_offset():
     for kwargs, name in bad:
         with pytest.raises(ValueError, match=name):
             make_expert("robust_grasp", env, **kwargs)
+
+
+def test_mass_estimate_integrates_the_push_along_gravity_then_keeps_it():
+    """mass_estimate_s: the impedance's push along gravity, a share dt / tau a step, becomes mass (within 0.7-1.3 of
+    the nominal) while the hold is young; after the window it is kept."""
+    env = gym.make("dexgym/HoldForce-v0", object="bottle", quality_info=False, disturbances=())
+    expert = make_expert("robust_grasp", env, mass_estimate_s=1.0, mass_estimate_tau_s=0.5)
+    env.reset(seed=0)
+    expert.reset(0)
+    u, m0 = env.unwrapped, expert.mass_nominal
+    g = expert.gravity_now()
+    expert._estimate_mass(0.02 * g)  # a push of 0.02 kg x g: the load lacks 20 g
+    share = u.dt / 0.5
+    assert expert.mass_scale == pytest.approx(1.0 + share * 0.02 / m0)
+    expert._estimate_mass(-1.0 * g)  # a push that would halve the mass: clipped at 0.7
+    assert expert.mass_scale == pytest.approx(max(0.7, 1.0 + share * (0.02 - 1.0) / m0))
+    before = expert.mass_scale
+    expert._hold_start_s = u.time_s - 1.5  # the window is over: kept
+    expert._estimate_mass(0.5 * g)
+    assert expert.mass_scale == before
+    off = make_expert("robust_grasp", env)
+    off.reset(0)
+    off._estimate_mass(0.5 * g)
+    assert off.mass_scale == 1.0
+    with pytest.raises(ValueError, match="mass_estimate_s"):
+        make_expert("robust_grasp", env, mass_estimate_s=0.0)

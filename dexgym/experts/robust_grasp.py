@@ -13,7 +13,10 @@
    eq. 4.2's ``K_p dp``) pulling it back to where the hold began. On HoldForce-v0 an in-cone squeeze (in N(G): the
    object's balance unchanged) brings the grip to the task's target; elsewhere a squeeze of ``squeeze_fraction``
    of the LP's grip, raised for a moment after the hand's gravity turns (a pose change), and the grip is let go by
-   at most ``release_rate`` a step (a new LP vertex may hold the object with other contacts).
+   at most ``release_rate`` a step (a new LP vertex may hold the object with other contacts). Optionally
+   (``mass_estimate_s``) the object is weighed in the hand: for the first seconds of the hold the impedance's
+   steady push along gravity -- the share of the weight the nominal mass leaves out, or puts in too much -- is
+   integrated into the load's mass, which is then kept (later pushes are manipulation, not weight).
 3. **Forces the hand applies** (:mod:`dexgym.experts.force_tracking`): the servo set-points of eq. 9.27 with the
    flexible-joint stiffness identified from the simulated servos, about the angles where the hold began (the
    servos' stiffness holds the fingers), and an inner loop integrating each fingertip's planned-minus-sensed
@@ -85,6 +88,10 @@ class RobustGraspExpert(TactileForceController):
             pushing against a settled offset (a liquid that has moved, a grasp that has rolled).
         transient_squeeze: the squeeze share added after the hand's gravity turns by more than 2 deg in a step (a
             pose change), decaying with a 0.15 s time constant (0: none).
+        mass_estimate_s: None (default): the load is the nominal mass. A duration (s): for that long after the
+            hold begins the load's mass follows the impedance's push along gravity (time constant
+            ``mass_estimate_tau_s``), within 0.7-1.3 of the nominal; then it is kept.
+        mass_estimate_tau_s: the mass estimate's time constant (s).
         **kwargs: :class:`~dexgym.experts.grasp_force.TactileForceController` options (``n_edges``, ``close_speed``,
             ``contact_threshold_n``, ...).
     """
@@ -109,6 +116,8 @@ class RobustGraspExpert(TactileForceController):
         object_damping_ns_per_m: float = 3.0,
         object_reference_s: float | None = None,
         transient_squeeze: float = 0.5,
+        mass_estimate_s: float | None = None,
+        mass_estimate_tau_s: float = 0.3,
         **kwargs: Any,
     ) -> None:
         self.uncertainty = Uncertainty(contact_uncertainty_m, com_uncertainty_m)
@@ -146,6 +155,12 @@ class RobustGraspExpert(TactileForceController):
         if not (np.isfinite(transient_squeeze) and 0 <= transient_squeeze <= 1):
             raise ValueError(f"transient_squeeze={transient_squeeze!r} must be in [0, 1]")
         self.transient_squeeze = float(transient_squeeze)
+        if mass_estimate_s is not None and not (np.isfinite(mass_estimate_s) and mass_estimate_s > 0):
+            raise ValueError(f"mass_estimate_s={mass_estimate_s!r} must be None or a duration > 0 (s)")
+        if not (np.isfinite(mass_estimate_tau_s) and mass_estimate_tau_s > 0):
+            raise ValueError(f"mass_estimate_tau_s={mass_estimate_tau_s!r} must be a time constant > 0 (s)")
+        self.mass_estimate_s = None if mass_estimate_s is None else float(mass_estimate_s)
+        self.mass_estimate_tau_s = float(mass_estimate_tau_s)
         self._closing_speed = self.close_speed
         self.mu_plan = float(np.tan(max(0.0, np.arctan(self.mu_nominal) - self.normal_uncertainty_rad)))
         u = self.unwrapped
@@ -159,6 +174,9 @@ class RobustGraspExpert(TactileForceController):
         super().reset(seed)
         self.close_speed = getattr(self, "_closing_speed", self.close_speed)
         self.load_scale = 1.0
+        #: the object's mass as estimated in the hand, a share of the nominal (1 without ``mass_estimate_s``)
+        self.mass_scale = 1.0
+        self._hold_start_s: float | None = None
         self._planned_grip_n = 0.0
         self._hold_centre: np.ndarray | None = None
         self._last_centre: np.ndarray | None = None
@@ -211,6 +229,8 @@ class RobustGraspExpert(TactileForceController):
         # the object's drift from where the hold began, pushed back (seed 002, eq. 4.2's K_p dp): the inner loop
         # holds the normal forces to the plan, so the servos' stiffness alone no longer holds the object's position
         restoring = self._restoring_force(obs, tc)
+        self._estimate_mass(restoring)
+        w[:3] *= self.mass_scale
         w[:3] += restoring
         self.last_plan_inputs = PlanInputs(tc, q.copy(), centre, restoring)
         key = tuple(tc.fingers.tolist())
@@ -263,6 +283,7 @@ class RobustGraspExpert(TactileForceController):
             f = f + extra * unit
         self._planned_grip_n = 0.5 * float(f[0::3].sum())
         diag["planned_sum_normal_n"] = float(f[0::3].sum())
+        diag["mass_estimate_kg"] = self.mass_scale * self.mass_nominal
         diag["mean_normal_force_n"] = float(f[0::3].mean())
         if self.track_forces:
             # the inner loop: the integral of planned - sensed normal force, added to the command; it starts
@@ -320,6 +341,21 @@ class RobustGraspExpert(TactileForceController):
             f_k = np.linalg.lstsq(jt, (tau_m - g_act)[cols], rcond=None)[0]
             sensed[k] = max(sensed[k], float(f_k[0]))
         return sensed
+
+    def _estimate_mass(self, restoring_n: np.ndarray) -> None:
+        """Weigh the object in the hand (``mass_estimate_s``): while the hold is young, the impedance's push along
+        gravity (N) -- what the load's weight lacks -- is integrated into the mass, within 0.7-1.3 of the nominal."""
+        t = self.unwrapped.time_s
+        if self._hold_start_s is None:
+            self._hold_start_s = t
+        if self.mass_estimate_s is None or t - self._hold_start_s > self.mass_estimate_s:
+            return
+        g = self.gravity_now()
+        g2 = float(g @ g)
+        if g2 > 0:
+            share = min(1.0, self.unwrapped.dt / self.mass_estimate_tau_s)
+            missing_kg = float(restoring_n @ g) / g2
+            self.mass_scale = float(np.clip(self.mass_scale + share * missing_kg / self.mass_nominal, 0.7, 1.3))
 
     def _restoring_force(self, obs: dict[str, np.ndarray], tc: TactileContacts) -> np.ndarray:
         """A force (world, N) the contacts add to pull the object back to where the hold began (from the observed
