@@ -227,7 +227,6 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self._clipped_total = 0
         self._reading: PadReading | None = None
         self._acc = [[0.0] * ACC_SIZE, [0.0] * ACC_SIZE]
-        self._pad_state = None
         self._beta = np.zeros(2)
         self._indices = {"I_hc": 0.0, "I_gq": 0.0}
         self._net = np.zeros(2)
@@ -360,13 +359,11 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         family = None if choice == "random" else choice
         return generate_object(self.np_random, family, self.friction, mass_range_kg=self.mass_range_kg)
 
-    def _read(self, ideal: bool = False) -> PadReading:
-        """The pads' reading now (``ideal``: without noise, dead texels and latency -- the start's blind
-        grasp uses it, so that the start does not depend on the sensor's imperfections)."""
+    def _read(self) -> PadReading:
+        """The pads' reading now, through the sensor model (the start reads them ideal: dexgym.starts.two_finger)."""
         state = self.scene.read_pads(self.data)
-        self._pad_state = state
         self._acc = state.acc
-        self._reading = self.tactile.read_groups(state.groups, ideal=ideal)
+        self._reading = self.tactile.read_groups(state.groups)
         return self._reading
 
     #: the keys ``reset(options=...)`` accepts (the task adds its own)

@@ -28,10 +28,6 @@ from dexgym.sdh2.hand import two_finger_view
 from dexgym.sdh2.pad import surface_point
 
 
-def _u(a: np.ndarray) -> np.ndarray:
-    return np.stack([np.cos(a), np.sin(a)], axis=-1)
-
-
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
@@ -46,30 +42,6 @@ class PlanarFinger:
     sigma: float
     kappa: float
     q_range: tuple[tuple[float, float], tuple[float, float]]
-
-    def angles(self, q1: float, q2: float) -> tuple[float, float]:
-        """Plane angles of the proximal and distal phalanges (rad)."""
-        t1 = self.phi0 + self.sigma * q1
-        return t1, t1 + self.sigma * q2
-
-    def point(self, q: np.ndarray, xz: np.ndarray) -> np.ndarray:
-        """Plane position (2,) of the pad-frame point ``xz = (x, z)`` at joint angles ``q = (q1, q2)``."""
-        t1, t2 = self.angles(q[0], q[1])
-        d = np.asarray(self.base) + self.l1 * _u(t1)
-        return d + xz[0] * _u(t2 + self.kappa * math.pi / 2) + xz[1] * _u(t2)
-
-    def direction(self, q: np.ndarray, nxz: np.ndarray) -> np.ndarray:
-        """Plane direction (2,) of the pad-frame vector ``nxz`` (e.g. a pad normal)."""
-        _, t2 = self.angles(q[0], q[1])
-        return nxz[0] * _u(t2 + self.kappa * math.pi / 2) + nxz[1] * _u(t2)
-
-    def jacobian(self, q: np.ndarray, xz: np.ndarray) -> np.ndarray:
-        """(2, 2) d point / d (q1, q2) of a point fixed on the distal phalanx."""
-        c = self.point(q, xz)
-        t1, _ = self.angles(q[0], q[1])
-        d = np.asarray(self.base) + self.l1 * _u(t1)
-        perp = np.array([[0.0, -1.0], [1.0, 0.0]])
-        return self.sigma * np.stack([perp @ (c - np.asarray(self.base)), perp @ (c - d)], axis=1)
 
     def ik(self, target: np.ndarray, xz: np.ndarray, q_ref: np.ndarray) -> np.ndarray | None:
         """Joint angles (2,) placing the pad point ``xz`` at ``target``, the branch nearest ``q_ref``.
@@ -165,8 +137,8 @@ class PlanarHand:
         the contact then lies on the compressed surface.
         """
         xz, nxz = self._profile(s_m, compression_m)
-        # both fingers at once, each as PlanarFinger.point / .direction computes it (the same operations in the
-        # same order: the expert's hot path, called a few dozen times a control step)
+        # both fingers at once (the module docstring's chain: B + l1 u(theta1) + x u(theta2 + kappa pi/2) +
+        # z u(theta2)); the expert's hot path, called a few dozen times a control step
         q = np.asarray(q, dtype=float)
         t1 = self._phi0 + self._sigma * q[0::2]
         t2 = t1 + self._sigma * q[1::2]
@@ -196,10 +168,7 @@ class PlanarHand:
         self, targets: np.ndarray, s_m: np.ndarray, q_ref: np.ndarray, compression_m: np.ndarray | None = None
     ) -> np.ndarray | None:
         """Joints (4,) putting the pad points at ``s_m`` on ``targets`` (2, 2); None outside the workspace."""
-        xz, _ = surface_point(np.asarray(s_m, dtype=float))
-        if compression_m is not None:
-            xz = xz.copy()
-            xz[:, 0] -= compression_m
+        xz, _ = self._profile(s_m, compression_m)
         out = []
         for i, f in enumerate(self.fingers):
             sol = f.ik(targets[i], xz[i], q_ref[2 * i : 2 * i + 2])
