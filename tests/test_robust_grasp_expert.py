@@ -97,18 +97,18 @@ def test_mass_estimate_integrates_the_push_along_gravity_then_keeps_it():
     expert.reset(0)
     u, m0 = env.unwrapped, expert.mass_nominal
     g = expert.gravity_now()
-    expert._estimate_mass(0.02 * g)  # a push of 0.02 kg x g: the load lacks 20 g
+    expert._estimate_mass(0.02 * g, g)  # a push of 0.02 kg x g: the load lacks 20 g
     share = u.dt / 0.5
     assert expert.mass_scale == pytest.approx(1.0 + share * 0.02 / m0)
-    expert._estimate_mass(-1.0 * g)  # a push that would halve the mass: clipped at 0.7
+    expert._estimate_mass(-1.0 * g, g)  # a push that would halve the mass: clipped at 0.7
     assert expert.mass_scale == pytest.approx(max(0.7, 1.0 + share * (0.02 - 1.0) / m0))
     before = expert.mass_scale
     expert._hold_start_s = u.time_s - 1.5  # the window is over: kept
-    expert._estimate_mass(0.5 * g)
+    expert._estimate_mass(0.5 * g, g)
     assert expert.mass_scale == before
     off = make_expert("robust_grasp", env)
     off.reset(0)
-    off._estimate_mass(0.5 * g)
+    off._estimate_mass(0.5 * g, g)
     assert off.mass_scale == 1.0
     with pytest.raises(ValueError, match="mass_estimate_s"):
         make_expert("robust_grasp", env, mass_estimate_s=0.0)

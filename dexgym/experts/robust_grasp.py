@@ -202,7 +202,8 @@ class RobustGraspExpert(TactileForceController):
 
     def _plan(self, obs: dict[str, np.ndarray], target: float | None) -> tuple[np.ndarray | None, dict[str, Any]]:
         q, _, _ = self.actuated_state(obs)
-        self.dyn.set_gravity(self.gravity_now())
+        gravity = self.gravity_now()
+        self.dyn.set_gravity(gravity)
         tc = tactile_contacts(
             self.kin, q, self.palm_pose, obs["tactile_centroid"], obs["tactile_total"], self.threshold
         )
@@ -222,14 +223,14 @@ class RobustGraspExpert(TactileForceController):
         J = contact_hand_jacobian(jacp[tc.fingers], frames, coupling=self.C)
         g_act = self.C.T @ self.dyn.gravity_torques(q)
         w = np.zeros(6)
-        w[:3] = self.mass_nominal * self.gravity_now()
+        w[:3] = self.mass_nominal * gravity
         if self.track_load:
             self._weight_scale(G, J, g_act, w, obs)
         w[:3] *= self.load_scale
         # the object's drift from where the hold began, pushed back (seed 002, eq. 4.2's K_p dp): the inner loop
         # holds the normal forces to the plan, so the servos' stiffness alone no longer holds the object's position
         restoring = self._restoring_force(obs, tc)
-        self._estimate_mass(restoring)
+        self._estimate_mass(restoring, gravity)
         w[:3] *= self.mass_scale
         w[:3] += restoring
         self.last_plan_inputs = PlanInputs(tc, q.copy(), centre, restoring)
@@ -342,15 +343,15 @@ class RobustGraspExpert(TactileForceController):
             sensed[k] = max(sensed[k], float(f_k[0]))
         return sensed
 
-    def _estimate_mass(self, restoring_n: np.ndarray) -> None:
+    def _estimate_mass(self, restoring_n: np.ndarray, g: np.ndarray) -> None:
         """Weigh the object in the hand (``mass_estimate_s``): while the hold is young, the impedance's push along
-        gravity (N) -- what the load's weight lacks -- is integrated into the mass, within 0.7-1.3 of the nominal."""
+        gravity ``g`` (the hand's, m/s^2) -- what the load's weight lacks (N) -- is integrated into the mass,
+        within 0.7-1.3 of the nominal."""
         t = self.unwrapped.time_s
         if self._hold_start_s is None:
             self._hold_start_s = t
         if self.mass_estimate_s is None or t - self._hold_start_s > self.mass_estimate_s:
             return
-        g = self.gravity_now()
         g2 = float(g @ g)
         if g2 > 0:
             share = min(1.0, self.unwrapped.dt / self.mass_estimate_tau_s)
