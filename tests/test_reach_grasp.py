@@ -7,6 +7,7 @@ random rollout and make_vec.)"""
 from __future__ import annotations
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from conftest import run_episode
@@ -24,7 +25,8 @@ def test_spaces_and_start_state():
     env = wrapped.unwrapped
     obs, info = env.reset(seed=0)
     assert env.action_space.shape == (22,)
-    keys = ["joint_pos", "joint_vel", "object_pos", "object_quat", "tactile", "tactile_centroid", "tactile_total"]
+    keys = ["joint_pos", "joint_vel", "object_pos", "object_quat", "palm_pos", "palm_quat"]
+    keys += ["tactile", "tactile_centroid", "tactile_total"]
     assert list(obs) == list(env.observation_space.spaces) == keys + ["time"]  # the space's (sorted) key order
     assert obs["joint_pos"].shape == (27,)
     assert wrapped.spec.max_episode_steps == env.max_episode_steps == 200
@@ -52,6 +54,19 @@ def test_bad_arguments_name_the_value(kwargs, names):
         gym.make(ENV, **kwargs)
     for n in names:
         assert n in str(err.value)
+
+
+def test_palm_pose_observation_is_the_grasp_centre_site():
+    env = gym.make(ENV).unwrapped
+    obs, _ = env.reset(seed=4)
+    for _ in range(3):
+        obs, *_ = env.step(env.action_space.sample())
+    site = env.scene.grasp_site
+    np.testing.assert_allclose(obs["palm_pos"], env.data.site_xpos[site], atol=1e-12)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, env.data.site_xmat[site])
+    assert abs(float(obs["palm_quat"] @ quat)) == pytest.approx(1.0, abs=1e-9)  # the same rotation (q or -q)
+    assert env.observation_space["palm_pos"].contains(obs["palm_pos"])
 
 
 def test_object_pose_reset_option_places_the_object():
@@ -223,6 +238,21 @@ def test_expert_in_torque_mode_acts_validly_and_reports_its_phase():
         assert info["expert_status"] == ex.diagnostics["status"]
         if term or trunc:
             break
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.01, float("nan"), float("inf")])
+def test_expert_palm_tolerance_names_a_bad_value(bad):
+    with pytest.raises(ValueError, match=f"palm_tol_m={bad!r}"):
+        make_expert("nf_reach_grasp", gym.make(ENV), palm_tol_m=bad)
+
+
+def test_expert_without_palm_tolerance_ends_the_reach_on_its_plan():
+    """``palm_tol_m=None`` (the DAgger labeller): the reach ends when the reference converges, the task still done."""
+    env = gym.make(ENV, object="cylinder")
+    ex = make_expert("nf_reach_grasp", env, palm_tol_m=None)
+    assert ex.palm_tol_m is None
+    info = run_episode(env, ex, seed=11)
+    assert info["is_success"] and not info["dropped"]
 
 
 def test_expert_refuses_another_env():

@@ -120,6 +120,9 @@ def build_arm_scene(
         name="grasp_centre_in_object", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=site,
         objname="grasp_centre", reftype=xbody, refname="object",
     )  # fmt: skip
+    # the palm's world pose at the grasp centre (the arm's forward kinematics from its joint encoders)
+    for name, kind in (("palm_pos_world", "mjSENS_FRAMEPOS"), ("palm_quat_world", "mjSENS_FRAMEQUAT")):
+        spec.add_sensor(name=name, type=getattr(mujoco.mjtSensor, kind), objtype=site, objname="grasp_centre")
     world.add_light(name="key", pos=[0.4, -0.8, 1.6], dir=[0.1, 0.5, -1.0], diffuse=[0.8, 0.8, 0.8])
     eye = np.array([1.25, -0.85, 0.75])
     look = np.array([0.45, -0.05, 0.15])
@@ -145,6 +148,7 @@ class ArmHandScene(Scene):
         stand_mocap: mocap index of the object's stand.
         sensor_object: slice of the object's *world* pose and twist (13).
         sensor_grasp_centre: slice of the grasp centre in the object frame (3).
+        sensor_palm: slice of the grasp centre's *world* position (3) and the palm's orientation (4, w x y z).
         sensor_table_contact: address of the number of arm/hand contacts with the table.
         grasp_site: site id of the grasp centre.
     """
@@ -190,6 +194,8 @@ class ArmHandScene(Scene):
         self.sensor_object = slice(pose0, pose0 + 13)
         g0 = int(adr[m.sensor("grasp_centre_in_object").id])
         self.sensor_grasp_centre = slice(g0, g0 + 3)
+        p0 = int(adr[m.sensor("palm_pos_world").id])
+        self.sensor_palm = slice(p0, p0 + 7)
         self.grasp_site = m.site("grasp_centre").id
         self.sensor_table_contact = int(adr[m.sensor("table_contact").id])
         self.table_geom = m.geom("table").id

@@ -6,7 +6,9 @@ Features (LeRobot v3; numeric, plus optional camera images):
 feature                            shape                         content
 =================================  ============================  ===========================================
 ``observation.state``              (n_state,) float32            what the robot senses: joint angles and rates,
-                                                                 and each pad's total force, contact centroid
+                                                                 the palm's world pose (an arm's forward
+                                                                 kinematics, ReachGrasp), and each pad's
+                                                                 total force, contact centroid
                                                                  (and tangential force) -- the keys of
                                                                  ``STATE_KEYS`` the env observes, in that order
 ``observation.environment_state``  (n_env,) float32              what only the simulator or the task knows:
@@ -63,7 +65,9 @@ import numpy as np
 LAYOUT_VERSION = 2
 TACTILE_KEY = "tactile"
 #: Observation keys that go into ``observation.state``, in this order (those the env observes).
-STATE_KEYS = ("joint_pos", "joint_vel", "tactile_total", "tactile_centroid", "tactile_tangential")
+STATE_KEYS = (
+    "joint_pos", "joint_vel", "palm_pos", "palm_quat", "tactile_total", "tactile_centroid", "tactile_tangential",
+)  # fmt: skip
 #: The order of the known ``observation.environment_state`` keys; other keys follow, sorted.
 ENV_STATE_ORDER = ("time", "goal", "object_pos", "object_quat", "object_vel", "object_pose")
 STATUS_CODES = {"ok": 0, "infeasible": 1, "fallback": 2, "replay": 3, "none": 4, "error": 5}
@@ -74,6 +78,10 @@ TACTILE_PREFIX, IMAGE_PREFIX = "observation.tactile.", "observation.images."
 def _names(key: str, size: int, joints: list[str], fingers: list[str]) -> list[str]:
     if key in ("joint_pos", "joint_vel") and size == len(joints):
         return [f"{key}.{j}" for j in joints]
+    if key == "palm_pos" and size == 3:
+        return [f"{key}.{a}" for a in "xyz"]
+    if key == "palm_quat" and size == 4:
+        return [f"{key}.{a}" for a in "wxyz"]
     if key in ("tactile_total",) and size == len(fingers):
         return [f"{key}.{f}" for f in fingers]
     if key in ("tactile_centroid", "tactile_tangential") and size == 3 * len(fingers):

@@ -124,8 +124,10 @@ class ReachGraspEnv(DexHandEnv):
 
     Observation (``obs_mode``; a ``Dict``, or one ``Box`` with ``flat_obs=True``):
     ``joint_pos`` / ``joint_vel`` (27: the arm's 7 joints, then the hand's 20, coupled distal joints
-    included; rad, rad/s), ``time`` (1); with ``state``: ``object_pos`` (3, m) and ``object_quat`` (4, w x y
-    z) in the *world* frame as the vision system reports them -- the true pose plus Gaussian noise of
+    included; rad, rad/s), ``palm_pos`` (3, m) / ``palm_quat`` (4, w x y z): the palm's *world* pose at its
+    grasp centre, as the arm's forward kinematics gives it from the joint encoders (exact), ``time`` (1);
+    with ``state``: ``object_pos`` (3, m) and ``object_quat`` (4, w x y z) in the *world* frame as the
+    vision system reports them -- the true pose plus Gaussian noise of
     ``object_pose_noise`` = (2 mm per axis, 0.02 rad per rotation-vector axis) drawn every step, ``(0, 0)``
     for the exact pose; with ``tactile``: ``tactile`` (5, 4, 4: N per taxel), ``tactile_total`` (5, N),
     ``tactile_centroid`` (5, 3: seed 003's eq. 9.19 centroid, fingertip frame, m), as every dexgym env.
@@ -261,6 +263,8 @@ class ReachGraspEnv(DexHandEnv):
         d: dict[str, spaces.Space] = {
             "joint_pos": spaces.Box(ranges[:, 0] - 0.5, ranges[:, 1] + 0.5, dtype=np.float64),
             "joint_vel": spaces.Box(-np.inf, np.inf, shape=(len(sc.joint_qpos),), dtype=np.float64),
+            "palm_pos": spaces.Box(-np.inf, np.inf, shape=(3,), dtype=np.float64),
+            "palm_quat": spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float64),
         }
         for key, space in base.spaces.items():
             if key not in d and key != "object_vel":
@@ -278,6 +282,8 @@ class ReachGraspEnv(DexHandEnv):
             "joint_vel": d.qvel[self._jv].copy(),
             "time": np.array([min(1.0, self._step_count / self._episode_steps)]),
         }
+        palm = d.sensordata[self.scene.sensor_palm]
+        obs["palm_pos"], obs["palm_quat"] = palm[0:3].copy(), palm[3:7].copy()
         if self._observe_state:
             so = d.sensordata[self.scene.sensor_object]
             sp, sr = self.object_pose_noise

@@ -626,9 +626,13 @@ class DexHandVectorEnv(VectorEnv):
         if goal is not None:  # (G,) for every simulation, or (N, G) per simulation
             goal = np.asarray(goal, dtype=np.float64)
             obs["goal"] = goal.copy() if goal.ndim == 2 else np.broadcast_to(goal, (n, *goal.shape)).copy()
+        self._task_observation(obs)
         if self._flat:
             return np.concatenate([obs[k].reshape(n, -1) for k in self._obs_keys], axis=1)
         return {k: obs[k] for k in self._obs_keys}
+
+    def _task_observation(self, obs: dict[str, np.ndarray]) -> None:
+        """A task's own observation keys (added to ``obs`` in place, (N, ...) each) and changes (none here)."""
 
     def _info(self, terms: dict[str, np.ndarray], clipped: np.ndarray, stepping: np.ndarray) -> dict[str, Any]:
         f = self._force_table

@@ -21,6 +21,7 @@ class ReachGraspVectorEnv(DexHandVectorEnv):
     """``dexgym/ReachGrasp-v0`` for N simulations (see :class:`~dexgym.envs.reach_grasp.ReachGraspEnv`)."""
 
     env_class: ClassVar[type[ReachGraspEnv]] = ReachGraspEnv
+    computed_obs_keys = DexHandVectorEnv.computed_obs_keys | {"palm_pos", "palm_quat"}
 
     def _task_init(self) -> None:
         super()._task_init()
@@ -45,12 +46,9 @@ class ReachGraspVectorEnv(DexHandVectorEnv):
     def _task_info(self) -> dict[str, np.ndarray]:
         return self.task.info(self._time)
 
-    def _observation(self):
-        flat, self._flat = self._flat, False
-        try:
-            obs = super()._observation()
-        finally:
-            self._flat = flat
+    def _task_observation(self, obs: dict[str, np.ndarray]) -> None:
+        palm = self._sensordata[:, self.scene.sensor_palm]
+        obs["palm_pos"], obs["palm_quat"] = palm[:, 0:3].copy(), palm[:, 3:7].copy()
         sp, sr = self.worker.object_pose_noise
         if self._observe_state and (sp > 0 or sr > 0):
             # rows about to be reset (NEXT_STEP) get the reset's own observation: no draw from their stream
@@ -58,7 +56,3 @@ class ReachGraspVectorEnv(DexHandVectorEnv):
             pos, quat = obs["object_pos"], obs["object_quat"]
             for i in np.flatnonzero(~skip):
                 pos[i], quat[i] = vision_estimate(self._rngs[i], pos[i], quat[i], sp, sr)
-        if flat:
-            n = self.num_envs
-            return np.concatenate([obs[k].reshape(n, -1) for k in self._obs_keys], axis=1)
-        return obs
