@@ -28,9 +28,10 @@ finishes (a killed run keeps what it finished):
   paired measurement).
 * ``learning`` -- BC clones of ``nf_reach_grasp`` (``dexgym.collect`` then ``train.py configs/bc/reach_grasp.yaml``,
   evaluated with the common evaluator on seeds 1000+; target >= 0.8 x the expert): plain BC on ``--bc-demos``
-  episodes, and the recipe ``benchmarks/learning.py`` found for closed-loop tasks (as many DART episodes --
-  the env executes the expert's action plus AR(1) noise, the label stays the expert's -- added, the previous
-  action as an input); and PPO from ``configs/sb3/ppo_reach_grasp_native.yaml`` (reported as measured); on
+  episodes, and DART (for each ``--dart-sigma`` as many episodes more in which the env executes the expert's
+  action plus AR(1) noise of that std while the label stays the expert's; the noise is sized to the clone's own
+  errors, 0.1-0.2 % of the arm's ranges: the expert's grasp fails on a few millimetres of palm error, so larger
+  noise records failures); and PPO from ``configs/sb3/ppo_reach_grasp_native.yaml`` (reported as measured); on
   the cylinder (the default object).
 
 Usage (the issue's sizes are the defaults; 8-12 h on 2 heavily shared cores)::
@@ -334,7 +335,7 @@ def part_learning(
     n_eval: int,
     ppo_steps: int,
     expert_success: float | None,
-    dart_sigma: float,
+    dart_sigmas: list[float],
     commit_row,
     log,
     dagger_rounds: int = 0,
@@ -350,12 +351,16 @@ def part_learning(
     data = ROOT / "datasets"
     runs = ROOT / "runs" / "reach_grasp"
     collect = ["-m", "dexgym.collect", "--env", ENV, "--expert", "nf_reach_grasp", "--no-progress"]
-    ds, dart = data / "nf_reach_grasp", data / "nf_reach_grasp_dart"
+    ds = data / "nf_reach_grasp"
     t_collect = sh([*collect, "--episodes", str(n_demos), "--out", str(ds)], out / "collect.log")
-    t_dart = sh(
-        [*collect, "--episodes", str(n_demos), "--seed", "5000", "--action-noise", str(dart_sigma), "--out", str(dart)],
-        out / "collect_dart.log",
-    )
+    darts, t_dart = [], 0.0
+    for k, sigma in enumerate(dart_sigmas):  # episode seeds 5000+, 6000+, ...: none shared with the plain demos
+        darts.append(data / f"nf_reach_grasp_dart_{sigma:g}")
+        t_dart += sh(
+            [*collect, "--episodes", str(n_demos), "--seed", str(5000 + 1000 * k), "--action-noise", str(sigma),
+             "--out", str(darts[-1])],
+            out / f"collect_dart_{sigma:g}.log",
+        )  # fmt: skip
 
     def clone(label: str, sets_: list[str], n_eps: int, t_data: float) -> Path:
         """Train and evaluate one clone (or keep it, with ``reuse_clones``), merge its row; its run folder."""
@@ -381,21 +386,25 @@ def part_learning(
         return bc_out
 
     clone("bc", [f"dataset={ds}"], n_demos, t_collect)
-    dart_recipe = ["model.use_prev_action=true", "training.only_success=false"]
-    datasets = [ds, dart]
-    last = clone("bc, DART", [f"dataset=[{ds}, {dart}]", *dart_recipe], 2 * n_demos, t_collect + t_dart)
+    dart_recipe = ["training.only_success=false"]  # a DART episode the noise made fail still labels its states
+    datasets = [ds, *darts]
+    label = f"bc, DART {'/'.join(f'{s:g}' for s in dart_sigmas)}"
+    last = clone(
+        label, [f"dataset=[{', '.join(str(d) for d in datasets)}]", *dart_recipe], len(datasets) * n_demos,
+        t_collect + t_dart,
+    )  # fmt: skip
     for r in range(1, dagger_rounds + 1):  # the last clone acts, the expert labels; retrain on everything
         agg = data / f"nf_reach_grasp_dagger{r}"
         t_agg = sh(
             [*collect, "--episodes", str(dagger_episodes), "--seed", str(9000 + 1000 * (r - 1)),
-             "--executor", str(last / "policy.pt"), "--out", str(agg)],
+             "--executor", str(last / "policy.pt"), "--expert-set", "palm_tol_m=null", "--out", str(agg)],
             out / f"collect_{agg.name}.log",
         )  # fmt: skip
         datasets.append(agg)
         last = clone(
-            f"bc, DART + DAgger x{r}",
+            f"{label} + DAgger x{r}",
             [f"dataset=[{', '.join(str(d) for d in datasets)}]", *dart_recipe],
-            2 * n_demos + r * dagger_episodes,
+            (1 + len(darts)) * n_demos + r * dagger_episodes,
             t_collect + t_dart + t_agg,
         )
     if ppo_steps <= 0:
@@ -433,7 +442,13 @@ def main() -> None:
         "--reuse-clones", action="store_true", help="learning: keep a clone whose run folder holds its evaluation"
     )
     parser.add_argument("--ppo-steps", type=int, default=65_536, help="PPO's budget (0: no PPO row, the old one kept)")
-    parser.add_argument("--dart-sigma", type=float, default=0.02, help="DART action-noise std (normalised units)")
+    parser.add_argument(
+        "--dart-sigma",
+        type=float,
+        nargs="+",
+        default=[0.001, 0.002],
+        help="DART action-noise stds (normalised units): one DART dataset of --bc-demos episodes each",
+    )
     args = parser.parse_args()
     path = RESULTS_DIR / f"{RESULT}.json"
     current = json.loads(path.read_text()) if path.exists() else {}

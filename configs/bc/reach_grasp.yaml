@@ -6,7 +6,9 @@ model:
   hidden: [512, 512]
   activation: relu
   use_tactile: true
-  use_prev_action: true
+  # no previous action as an input: with it the clone copies its own last command and drifts (10 % against
+  # 55 % without, 20 episodes each, the same DART data; benchmarks/README.md)
+  use_prev_action: false
   # the set-point's lead over the observed posture, standardised (as the in-hand clones): with absolute targets
   # over each joint's range the clone's errors were the size of the NF law's per-step increments
   action_head: mean_std

@@ -144,7 +144,11 @@ class ReachGraspExpert(ExpertBase):
         approach_s: the approach's duration (s).
         settle_steps: control steps the force solution must hold before the lift.
         converge_tol: the reach's convergence tolerance on the commanded configuration (rad).
-        palm_tol_m: ... and on the palm's position (m).
+        palm_tol_m: ... and on the palm's position (m). ``None``: the reach ends when the commanded reference
+            has converged, wherever the palm is -- every phase then follows the expert's own plan and touch, not
+            where another policy put the arm, which is what labelling that policy's states needs (DAgger:
+            ``dexgym collect --executor ... --expert-set palm_tol_m=null``); its own execution still succeeds
+            (40/40 seeded episodes on the cylinder, 2026-12-24).
         **grasp: options of :class:`ArmHandGraspController` (``method``, ``torque_margin``, ``mu_safety``, ...).
     """
 
@@ -156,7 +160,7 @@ class ReachGraspExpert(ExpertBase):
         approach_s: float = 0.8,
         settle_steps: int = 5,
         converge_tol: float = 0.01,
-        palm_tol_m: float = 0.005,
+        palm_tol_m: float | None = 0.005,
         **grasp: Any,
     ) -> None:
         super().__init__(env)
@@ -183,7 +187,10 @@ class ReachGraspExpert(ExpertBase):
         self.kp_torque, self.kd_torque = w * w * inertia, 2.0 * w * inertia
         self.lift_m, self.lift_s, self.approach_s = float(lift_m), float(lift_s), float(approach_s)
         self.settle_steps = int(settle_steps)
-        self.converge_tol, self.palm_tol_m = float(converge_tol), float(palm_tol_m)
+        if palm_tol_m is not None and not (np.isfinite(palm_tol_m) and palm_tol_m > 0):
+            raise ValueError(f"palm_tol_m={palm_tol_m!r} must be None or a distance > 0 (m)")
+        self.converge_tol = float(converge_tol)
+        self.palm_tol_m = None if palm_tol_m is None else float(palm_tol_m)
         self.g_world = np.array(u.model.opt.gravity, dtype=float)
         self.reset()
 
@@ -367,6 +374,8 @@ class ReachGraspExpert(ExpertBase):
     def reach_converged(self, obs: dict[str, np.ndarray]) -> bool:
         if np.max(np.abs(self.x_ref - self.goal)) > self.converge_tol:
             return False
+        if self.palm_tol_m is None:  # the plan alone (a labeller of another policy's states)
+            return True
         palm = self.kin.palm_pose(np.asarray(obs["joint_pos"])[: self.n_arm])
         goal_palm = self.kin.palm_pose(self.goal[: self.n_arm])
         return float(np.linalg.norm(palm[:3, 3] - goal_palm[:3, 3])) < self.palm_tol_m
