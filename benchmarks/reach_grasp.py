@@ -31,10 +31,12 @@ finishes (a killed run keeps what it finished):
   episodes, and DART (for each ``--dart-sigma`` as many episodes more in which the env executes the expert's
   action plus AR(1) noise of that std while the label stays the expert's; the noise is sized to the clone's own
   errors, 0.1-0.2 % of the arm's ranges: the expert's grasp fails on a few millimetres of palm error, so larger
-  noise records failures); and PPO from ``configs/sb3/ppo_reach_grasp_native.yaml`` (reported as measured); on
-  the cylinder (the default object).
+  noise records failures); then ``--dagger-rounds`` DAgger rounds (default 1 of ``--dagger-episodes`` 100: the
+  last clone acts, ``nf_reach_grasp`` with ``palm_tol_m=None`` labels -- its reach ends on its own plan, not on
+  where the clone put the palm); and PPO from ``configs/sb3/ppo_reach_grasp_native.yaml`` (reported as
+  measured); on the cylinder (the default object).
 
-Usage (the issue's sizes are the defaults; 8-12 h on 2 heavily shared cores)::
+Usage (the issue's sizes are the defaults; ~1.5 h on 2 cores, 2026-12-24)::
 
     python benchmarks/reach_grasp.py
     python benchmarks/reach_grasp.py --parts expert humanlike --episodes 20   # a smaller run
@@ -338,8 +340,8 @@ def part_learning(
     dart_sigmas: list[float],
     commit_row,
     log,
-    dagger_rounds: int = 0,
-    dagger_episodes: int = 60,
+    dagger_rounds: int = 1,
+    dagger_episodes: int = 100,
     reuse_clones: bool = False,
 ) -> None:
     """BC clones of nf_reach_grasp (plain, the DART recipe of ``benchmarks/learning.py``, then ``dagger_rounds``
@@ -364,7 +366,7 @@ def part_learning(
 
     def clone(label: str, sets_: list[str], n_eps: int, t_data: float) -> Path:
         """Train and evaluate one clone (or keep it, with ``reuse_clones``), merge its row; its run folder."""
-        bc_out = runs / label.replace(", ", "_").replace(" + ", "_").replace(" ", "_")
+        bc_out = runs / label.replace(", ", "_").replace(" + ", "_").replace(" ", "_").replace("/", "-")
         metrics = bc_out / "metrics.json"
         if reuse_clones and metrics.exists() and "evaluation" in json.loads(metrics.read_text()):
             log(f"{label}: reusing the clone in {bc_out}")
@@ -436,8 +438,8 @@ def main() -> None:
     parser.add_argument("--throughput-steps", type=int, default=600)
     parser.add_argument("--bc-demos", type=int, default=200)
     parser.add_argument("--eval-episodes", type=int, default=100)
-    parser.add_argument("--dagger-rounds", type=int, default=0, help="learning: DAgger rounds after the DART clone")
-    parser.add_argument("--dagger-episodes", type=int, default=60, help="learning: episodes per DAgger round")
+    parser.add_argument("--dagger-rounds", type=int, default=1, help="learning: DAgger rounds after the DART clone")
+    parser.add_argument("--dagger-episodes", type=int, default=100, help="learning: episodes per DAgger round")
     parser.add_argument(
         "--reuse-clones", action="store_true", help="learning: keep a clone whose run folder holds its evaluation"
     )

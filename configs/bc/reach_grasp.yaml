@@ -1,5 +1,7 @@
 # Behaviour cloning of the nf_reach_grasp expert on ReachGrasp-v0 (default kwargs: the cylinder, position control).
 # Collect first:  python -m dexgym.collect --env dexgym/ReachGrasp-v0 --expert nf_reach_grasp --episodes 200 --out datasets/nf_reach_grasp
+# The clone at 0.92 x the expert (DART at sigma 0.001/0.002 and one DAgger round on top of this config's
+# defaults): python benchmarks/reach_grasp.py --parts learning (benchmarks/README.md, reach-to-grasp)
 kind: bc
 dataset: datasets/nf_reach_grasp
 model:
