@@ -60,7 +60,6 @@ Arguments are checked before anything is built (:mod:`dexgym.envs.validation`): 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -70,9 +69,12 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.arguments import Choice
-from dexgym.envs.action_map import ActionMap
-from dexgym.envs.common import EnvCommon, PolicyReports, common_info, pack_observation
+from dexgym.envs.common import EnvCommon, PolicyReports
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
+from dexgym.envs.fingertip_reader import FingertipReader
+from dexgym.envs.hand_control import HandControl
+from dexgym.envs.hand_readout import HandReadout
+from dexgym.envs.object_draw import ObjectDraw
 from dexgym.envs.step_state import PipelineLayout, StepState
 from dexgym.envs.validation import (
     BASE_SCHEMA,
@@ -85,15 +87,14 @@ from dexgym.hands.builder import CONTROL_MODES
 from dexgym.hands.library import make_hand
 from dexgym.hands.model import HandModel
 from dexgym.objects import ObjectSpec, make_object
-from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH, ContactSet, Scene
-from dexgym.tactile import TactileFrame, TactileOptions, TactileSensor
-from dexgym.transforms import mat_to_quat
+from dexgym.scene import Scene
+from dexgym.tactile import TactileOptions, TactileSensor
 
 OBS_MODES = ("state", "tactile", "state+tactile")
 DEFAULT_OBJECT_CENTRE_M = (0.0, 0.0, 0.30)
 
 
-class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
+class DexHandEnv(HandControl, HandReadout, ObjectDraw, EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
     """Base environment: see the module docstring for control, observations and info.
 
     Args:
@@ -164,34 +165,13 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         height: int = 360,
         episode_seconds: float | None = None,
     ) -> None:
-        a = check_arguments(
-            {
-                **BASE_SCHEMA,
-                "control": Choice(tuple(self.control_modes)),  # a task may add modes (ReachGrasp: the arm's)
-                "reward_weights": reward_weights_spec(self.default_reward_weights),
-            },
-            {
-                "hand": hand,
-                "object": object,
-                "obs_mode": obs_mode,
-                "control": control,
-                "tactile": tactile,
-                "frame_skip": frame_skip,
-                "friction": friction,
-                "flat_obs": flat_obs,
-                "object_pos_noise_m": object_pos_noise_m,
-                "object_yaw_noise_rad": object_yaw_noise_rad,
-                "mass_noise": mass_noise,
-                "slip_speed_threshold": slip_speed_threshold,
-                "quality_info": quality_info,
-                "noslip": noslip,
-                "reward_weights": reward_weights,
-                "render_mode": render_mode,
-                "width": width,
-                "height": height,
-                "episode_seconds": episode_seconds,
-            },
-        )
+        arguments = {k: v for k, v in locals().items() if k not in ("self", "__class__")}  # exactly the parameters
+        schema = {
+            **BASE_SCHEMA,
+            "control": Choice(tuple(self.control_modes)),  # a task may add modes (ReachGrasp: the arm's)
+            "reward_weights": reward_weights_spec(self.default_reward_weights),
+        }
+        a = check_arguments(schema, arguments)
         hand = make_hand(a["hand"]) if isinstance(a["hand"], str) else a["hand"]
         obj = make_object(a["object"], friction=a["friction"])
         self._check_supported(hand, obj, a)
@@ -218,6 +198,7 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self.data = mujoco.MjData(self.model)
         self.tactile_options = tactile
         self.tactile = TactileSensor(self.hand, self.tactile_options)
+        self._reader = FingertipReader(self.scene, self.tactile)
         self._init_episode(a["episode_seconds"], tactile, int(np.prod(self.tactile.shape[1:])))
         self._init_rendering(render_mode, a["width"], a["height"])
 
@@ -240,17 +221,7 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=self.action_map.shape, dtype=np.float32)
         self._init_observation_space(self._make_dict_space())
 
-        # Hot-path constants: index ranges, palm frame, which observation parts to compute.
-        self._observe_state = "state" in obs_mode
-        self._observe_tactile = "tactile" in obs_mode
-        jq, jv = self.scene.joint_qpos, self.scene.joint_dof
-        contiguous = np.all(np.diff(jq) == 1) and np.all(np.diff(jv) == 1)
-        self._jq = slice(int(jq[0]), int(jq[-1]) + 1) if contiguous else jq
-        self._jv = slice(int(jv[0]), int(jv[-1]) + 1) if contiguous else jv
-        self._object_dof0 = int(self.scene.object_dof[0])
-        self._palm_rot_t = self._palm_rot.T.copy()
-        self._palm_quat_conj = mat_to_quat(self._palm_rot) * np.array([1.0, -1.0, -1.0, -1.0])
-        self._n_taxels = int(np.prod(self.tactile.shape))
+        self._init_readout(obs_mode)
 
         self._quality = None
         if self.quality_info:
@@ -260,10 +231,6 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self._policy_diagnostics: dict[str, Any] = {}
         self._step_count = 0
         self._clipped_total = 0
-        self._tactile_frame: TactileFrame | None = None
-        self._force_table = np.zeros((4, self.scene.n_fingers))
-        self._fn_tip = [0.0] * self.scene.n_fingers
-        self._tangential = np.zeros((self.scene.n_fingers, 3))
         self._ref_object_pos = np.zeros(3)
         self._ref_object_list = [0.0, 0.0, 0.0]
         self._dropped = False
@@ -283,39 +250,6 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
             np.array(self._fn_tip, dtype=float), self._force_table.copy(), self._tactile_frame,
             np.array(self._tangential, dtype=float),
         )  # fmt: skip
-
-    @property
-    def object_pos(self) -> np.ndarray:
-        """Object centre, world frame (m)."""
-        return self.data.qpos[self.scene.object_qpos[:3]]
-
-    @property
-    def object_quat(self) -> np.ndarray:
-        return self.data.qpos[self.scene.object_qpos[3:]]
-
-    @property
-    def joint_pos(self) -> np.ndarray:
-        return self.data.qpos[self.scene.joint_qpos]
-
-    @property
-    def joint_vel(self) -> np.ndarray:
-        return self.data.qvel[self.scene.joint_dof]
-
-    @property
-    def contacts(self) -> ContactSet:
-        """All hand-object contacts of the current state with their solver forces (computed on demand)."""
-        return self.scene.contacts(self.data)
-
-    @property
-    def tactile_tangential(self) -> np.ndarray:
-        """(n_fingers, 3) the tangential-force channel of the current step (fingertip frames, N; zeros if off)."""
-        return self._tangential
-
-    @property
-    def tactile_frame(self) -> TactileFrame:
-        """The tactile reading of the current step."""
-        assert self._tactile_frame is not None, "call reset() first"
-        return self._tactile_frame
 
     def describe_task(self) -> str:
         """A one-sentence description of the task (the LeRobot task string)."""
@@ -362,131 +296,11 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
     def _task_info(self) -> dict[str, Any]:
         return {}
 
-    # ------------------------------------------------------------------ spaces
-    def _make_dict_space(self) -> spaces.Dict:
-        n_j, n_f = self.hand.n_joints, self.hand.fingers.__len__()
-        ranges = self.hand.joint_ranges
-        d: dict[str, spaces.Space] = {
-            # limits plus a margin: the mechanical stops are stiff but not rigid
-            "joint_pos": spaces.Box(ranges[:, 0] - 0.5, ranges[:, 1] + 0.5, dtype=np.float64),
-            "joint_vel": spaces.Box(-np.inf, np.inf, shape=(n_j,), dtype=np.float64),
-            "time": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float64),
-        }
-        if "state" in self.obs_mode:
-            d["object_pos"] = spaces.Box(-np.inf, np.inf, shape=(3,), dtype=np.float64)
-            d["object_quat"] = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float64)
-            d["object_vel"] = spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float64)
-        if "tactile" in self.obs_mode:
-            d["tactile"] = spaces.Box(0.0, np.inf, shape=self.tactile.shape, dtype=np.float64)
-            d["tactile_total"] = spaces.Box(0.0, np.inf, shape=(n_f,), dtype=np.float64)
-            r = max(f.tip_radius_m for f in self.hand.fingers)
-            d["tactile_centroid"] = spaces.Box(-1.001 * r, 1.001 * r, shape=(n_f, 3), dtype=np.float64)
-            if self.tactile.tangential:
-                d["tactile_tangential"] = spaces.Box(-np.inf, np.inf, shape=(n_f, 3), dtype=np.float64)
-        goal = self._goal_space()
-        if goal is not None:
-            d["goal"] = goal
-        return spaces.Dict(d)
-
     def _task_hand(self, hand: HandModel) -> HandModel:
         """Hook: the hand the task builds its scene with (e.g. posed for a synthesised grasp; default ``hand``)."""
         return hand
 
-    # ------------------------------------------------------------------ control mapping
-    def _make_action_map(self, control: str, ctrl_low: np.ndarray, ctrl_high: np.ndarray) -> ActionMap:
-        """Hook: the action map of the scene's actuators (default: the hand's, :meth:`ActionMap.for_hand`)."""
-        return ActionMap.for_hand(self.hand, control, ctrl_low, ctrl_high)
-
-    def action_to_ctrl(self, action: np.ndarray) -> np.ndarray:
-        """Actuator controls (rad targets or N m) of a normalised action (through the hand's action transform)."""
-        return self.action_map.to_ctrl(action)
-
-    def ctrl_to_action(self, ctrl: np.ndarray) -> np.ndarray:
-        """Normalised action (unclipped) of actuator controls (rad targets or N m).
-
-        With an action transform: the least-squares action, whose controls are the realisable ones
-        nearest to ``ctrl``.
-        """
-        return self.action_map.from_ctrl(ctrl)
-
-    def joint_targets_to_action(self, theta_rad: np.ndarray) -> np.ndarray:
-        """Position mode: the action commanding actuated-joint targets ``theta_rad``."""
-        if self.control != "position":
-            raise ValueError("joint_targets_to_action needs control='position'")
-        return np.clip(self.ctrl_to_action(theta_rad), -1.0, 1.0)
-
-    def action_names(self) -> list[str]:
-        """One name per action component: ``act.<joint>`` per actuator, or ``synergy.<k>`` through a hand's
-        action transform (the dataset's and LeRobot's ``action`` names)."""
-        return list(self.action_map.names)
-
-    def posture_action_map(self) -> tuple[np.ndarray, np.ndarray]:
-        """Position mode: ``(matrix, offset)`` with ``matrix @ obs["joint_pos"] + offset`` the (unclipped)
-        action whose servo targets are the observed joint angles (least squares on q = C theta, then
-        :meth:`ctrl_to_action`): the reference a joint-position-relative policy adds its output to.
-
-        Raises:
-            ValueError: not in position control, or the hand has tendon actuators (their controls are not
-                joint angles).
-        """
-        if self.control != "position":
-            raise ValueError(f"posture_action_map needs control='position', not {self.control!r}")
-        if self.hand.tendon_actuators.size:
-            raise ValueError(
-                f"posture_action_map: hand {self.hand.name!r} has tendon actuators, whose controls are not joint angles"
-            )
-        theta_of_q = np.linalg.pinv(self.scene.coupling)  # (n_actuated, n_joints)
-        n_ctrl = theta_of_q.shape[0]
-        offset = self.ctrl_to_action(np.zeros(n_ctrl)).astype(float)
-        per_ctrl = np.stack([self.ctrl_to_action(e).astype(float) - offset for e in np.eye(n_ctrl)], axis=1)
-        return per_ctrl @ theta_of_q, offset
-
-    def torques_to_action(self, tau_nm: np.ndarray) -> np.ndarray:
-        """Torque mode: the action commanding actuator torques ``tau_nm`` (N m)."""
-        if self.control != "torque":
-            raise ValueError("torques_to_action needs control='torque'")
-        return np.clip(self.ctrl_to_action(tau_nm), -1.0, 1.0)
-
-    def actuated_joint_pos(self) -> np.ndarray:
-        """Actuated coordinates theta (rad) of the current joint angles (least squares on q = C theta)."""
-        c = self.scene.coupling
-        return np.linalg.lstsq(c, self.joint_pos, rcond=None)[0]
-
     # ------------------------------------------------------------------ reset / step
-    def _object_offset_m(self) -> np.ndarray:
-        """World offset of the object's nominal centre from the hand's grasp centre (task hook)."""
-        return np.zeros(3)
-
-    def _object_yaw_rad(self) -> float:
-        """Nominal yaw (rad) of the object about world z (task hook; the drawn noise is added to it)."""
-        return 0.0
-
-    def _draw_object_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        rng = self.np_random
-        centre = self.scene.object_centre_m + self._object_offset_m()
-        pos = centre + rng.uniform(-1.0, 1.0, 3) * self.object_pos_noise_m
-        yaw = self._object_yaw_rad() + rng.uniform(-1.0, 1.0) * self.object_yaw_noise_rad
-        quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-        return pos, quat
-
-    def set_object_mass_scale(self, scale: float) -> None:
-        """Scale the object's mass and inertia by ``scale`` (relative to the model's), and refresh the model constants
-        derived from them.
-
-        ``mj_setConst`` recomputes what the constraint solver derives from masses (e.g. the
-        bodies' inverse weights); it overwrites the data it is given, hence a scratch ``MjData``.
-        """
-        m = self.model
-        for b in self.scene.object_bodies:
-            m.body_mass[b] = self._mass0[b] * scale
-            m.body_inertia[b] = self._inertia0[b] * scale
-        if self._const_data is None:
-            self._const_data = mujoco.MjData(m)
-        mujoco.mj_setConst(m, self._const_data)
-
-    def object_mass_kg(self) -> float:
-        return float(self.model.body_mass[self.scene.object_bodies].sum())
-
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         options = check_reset_options(type(self).__name__, options, self.reset_options) or None
         super().reset(seed=check_seed(seed))
@@ -527,19 +341,6 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
 
     def _after_reset(self) -> None:
         """Hook: after the initial state is final (e.g. to set reference positions)."""
-
-    def _set_ctrl_for_pose(self, q: np.ndarray) -> None:
-        """Position mode: servo targets at the pose q; torque mode: zero torque.
-
-        Tendon actuators go to the bottom of their range: no pull (the fingers rest on their springs).
-        """
-        if self.control == "position":
-            self.data.ctrl[:] = np.linalg.lstsq(self.scene.coupling, q, rcond=None)[0]
-        else:
-            self.data.ctrl[:] = 0.0
-        tendon_acts = self.hand.tendon_actuators
-        if tendon_acts.size:
-            self.data.ctrl[tendon_acts] = self.model.actuator_ctrlrange[self.scene.actuator_id[tendon_acts], 0]
 
     def step(self, action: Any):
         token = self.begin_step(action)
@@ -584,118 +385,8 @@ class DexHandEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self._update_contacts()
 
     def _update_contacts(self) -> None:
-        """Per-fingertip forces, slip and tactile readings from the contact sensors.
-
-        Plain Python over the sensor slots: a handful of contacts per step, where numpy's
-        per-call overhead would cost more than the arithmetic.
-        """
-        sc, d = self.scene, self.data
-        n_f = sc.n_fingers
-        slots = d.sensordata[sc.sensor_tip_contact].tolist()
-        nets = d.sensordata[sc.sensor_nets].tolist()
-        stride, width = TIP_CONTACT_SLOTS * TIP_CONTACT_WIDTH, TIP_CONTACT_WIDTH
-        sqrt = math.sqrt
-        fn_tip, ft, slip, link = [0.0] * n_f, [0.0] * n_f, [0.0] * n_f, [0.0] * n_f
-        any_contact = False
-        for f in range(n_f):
-            b = f * stride
-            found = int(slots[b])
-            if found:
-                any_contact = True
-                for s_ in range(min(found, TIP_CONTACT_SLOTS)):
-                    o = b + s_ * width
-                    fn = slots[o + 1] if slots[o + 1] > 0.0 else 0.0
-                    fn_tip[f] += fn
-                    ft[f] += sqrt(slots[o + 2] ** 2 + slots[o + 3] ** 2)
-                    slip[f] += fn * sqrt(slots[o + 14] ** 2 + slots[o + 15] ** 2)
-                if fn_tip[f] > 0.0:
-                    slip[f] /= fn_tip[f]
-            n = f * 6  # (tip net force, whole-finger net force), world frame
-            lx, ly, lz = nets[n + 3] - nets[n], nets[n + 4] - nets[n + 1], nets[n + 5] - nets[n + 2]
-            link[f] = sqrt(lx * lx + ly * ly + lz * lz)
-        self._fn_tip = fn_tip
-        # rows: fingertip normal force, tangential force, other-link force (N), slip speed (m/s)
-        self._force_table = np.array([fn_tip, ft, link, slip])
-        tip_xmat = d.site_xmat[sc.tip_site].tolist() if any_contact else []
-        self._tactile_frame, tangential = self.tactile.read_contacts(
-            slots, tip_xmat, stride, width, centroids=self._observe_tactile
-        )
-        if tangential is not None:
-            self._tangential = tangential
-
-    def _point_velocity(self, bodies: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """World linear velocity of points rigidly attached to bodies (from MuJoCo's cvel)."""
-        d, m = self.data, self.model
-        cvel = d.cvel[bodies]
-        origin = d.subtree_com[m.body_rootid[bodies]]
-        return cvel[:, 3:] + np.cross(cvel[:, :3], points - origin)
-
-    def grip_force(self) -> float:
-        """Grip force (N): half the sum of the fingertip normal forces.
-
-        The squeeze of the equivalent two-finger (antipodal) grasp: for two fingers it is seed
-        004's F_k = (F_1 + F_2) / 2 (eq. 2); for a thumb opposing several fingers it is about the
-        thumb's normal force. 0 without contact.
-        """
-        thr = self.tactile_options.contact_threshold_n
-        return 0.5 * sum(x for x in self._fn_tip if x > thr)
-
-    def object_displacement(self) -> float:
-        """Distance (m) of the object centre from the episode's reference position."""
-        q = self.scene.object_qpos[0]
-        x, y, z = self.data.qpos[q : q + 3].tolist()
-        rx, ry, rz = self._ref_object_list
-        return math.sqrt((x - rx) ** 2 + (y - ry) ** 2 + (z - rz) ** 2)
-
-    def _observation(self) -> dict[str, np.ndarray] | np.ndarray:
-        d = self.data
-        obs: dict[str, np.ndarray] = {
-            "joint_pos": d.qpos[self._jq].copy(),
-            "joint_vel": d.qvel[self._jv].copy(),
-            "time": np.array([min(1.0, self._step_count / self._episode_steps)]),
-        }
-        if self._observe_state:
-            so = d.sensordata[self.scene.sensor_object]
-            obs["object_pos"] = so[0:3].copy()
-            obs["object_quat"] = so[3:7].copy()
-            obs["object_vel"] = so[7:13].copy()
-        if self._observe_tactile:
-            tf = self._tactile_frame
-            obs["tactile"] = tf.taxels
-            obs["tactile_total"] = tf.total_n
-            obs["tactile_centroid"] = tf.centroid_tip
-            if self.tactile.tangential:
-                obs["tactile_tangential"] = self._tangential
-        goal = self._goal()
-        if goal is not None:
-            obs["goal"] = np.asarray(goal, dtype=np.float64)
-        return pack_observation(obs, self._obs_keys, self.flat_obs)
-
-    def _info(self, reward_terms: dict[str, float], clipped: int) -> dict[str, Any]:
-        f = self._force_table
-        info = common_info(
-            success=self._success(), normal_n=f[0], tangential_n=f[1], link_n=f[2], slip_speed=f[3],
-            slip_threshold=self.slip_speed_threshold, grip_n=self.grip_force(),
-            displacement_m=self.object_displacement(), dropped=self._dropped, clipped=clipped,
-            clipped_total=self._clipped_total, physics_warning=self._physics_warning,
-        )  # fmt: skip
-        if self._quality is not None:
-            info.update(self._quality(self.data.sensordata, self.data.xipos[self.scene.object_body]))
-        for k, v in reward_terms.items():
-            info[f"reward_{k}"] = v
-        info.update(self._task_info())
-        return info
-
-    # ------------------------------------------------------------------ rendering
-    render_camera: ClassVar[str] = "overview"
-
-    def _render_heatmap(self) -> np.ndarray:
-        from dexgym.rendering import tactile_heatmap
-
-        return tactile_heatmap(self.tactile_frame.taxels, width=self.width)
-
-    def render_tactile(self, width: int | None = None) -> np.ndarray:
-        """RGB heat map of the current tactile reading, one panel per fingertip."""
-        from dexgym.rendering import tactile_heatmap
-
-        return tactile_heatmap(self.tactile_frame.taxels, width=width or self.width)
+        """Per-fingertip forces, slip and tactile readings from the contact sensors (:class:`FingertipReader`)."""
+        r = self._reader.read(self.data, centroids=self._observe_tactile)
+        self._fn_tip, self._force_table, self._tactile_frame = r.fn_tip, r.force_table, r.tactile_frame
+        if r.tangential is not None:
+            self._tangential = r.tangential
