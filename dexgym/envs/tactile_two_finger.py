@@ -22,8 +22,9 @@ from gymnasium import spaces
 from dexgym.arguments import Choice
 from dexgym.envs.action_map import ActionMap
 from dexgym.envs.array_task import row_values
-from dexgym.envs.common import EnvCommon, PolicyReports, common_info, pack_observation
+from dexgym.envs.common import EnvCommon, PolicyReports
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
+from dexgym.envs.two_finger_readout import TwoFingerReadout
 from dexgym.envs.two_finger_task import TwoFingerTask, TwoFingerTaskSpec
 from dexgym.envs.validation import (
     TWO_FINGER_SCHEMA,
@@ -33,11 +34,11 @@ from dexgym.envs.validation import (
     reward_weights_spec,
 )
 from dexgym.sdh2.hand import DEG, two_finger_view
-from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index
+from dexgym.sdh2.indices import grasp_quality_index, hand_configuration_index
 from dexgym.sdh2.objects import FAMILIES, UnknownObject, generate_object
-from dexgym.sdh2.pad import N_COLS, N_ROWS, N_TEXELS, PadReading, PadSensor
+from dexgym.sdh2.pad import N_TEXELS, PadReading, PadSensor
 from dexgym.sdh2.planar import PlanarHand
-from dexgym.sdh2.scene import ACC_SIZE, SDH2Scene
+from dexgym.sdh2.scene import SDH2Scene
 from dexgym.starts.two_finger import BlindGraspStart
 from dexgym.tactile import TactileOptions
 
@@ -47,7 +48,7 @@ STARTS = ("grasped", "open")
 Q0_RAD = np.array([-45.0, 45.0, -45.0, 45.0]) * DEG
 
 
-class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
+class TactileTwoFingerEnv(TwoFingerReadout, EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
     """Shared base of the two-finger tasks (see :class:`~dexgym.envs.tactile_rotate.TactileRotateEnv` and
     :class:`~dexgym.envs.tactile_regrasp.TactileRegraspEnv`).
 
@@ -162,29 +163,9 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         height: int = 360,
         episode_seconds: float | None = None,
     ) -> None:
-        a = check_arguments(
-            {**TWO_FINGER_SCHEMA, "reward_weights": reward_weights_spec(self.default_reward_weights)},
-            {
-                "object": object,
-                "obs_mode": obs_mode,
-                "control": control,
-                "tactile": tactile,
-                "frame_skip": frame_skip,
-                "friction": friction,
-                "grip_force_n": grip_force_n,
-                "start": start,
-                "flat_obs": flat_obs,
-                "object_pos_noise_m": object_pos_noise_m,
-                "object_yaw_noise_rad": object_yaw_noise_rad,
-                "mass_range_kg": mass_range_kg,
-                "slip_speed_threshold": slip_speed_threshold,
-                "reward_weights": reward_weights,
-                "render_mode": render_mode,
-                "width": width,
-                "height": height,
-                "episode_seconds": episode_seconds,
-            },
-        )
+        arguments = {k: v for k, v in locals().items() if k not in ("self", "__class__")}  # exactly the parameters
+        schema = {**TWO_FINGER_SCHEMA, "reward_weights": reward_weights_spec(self.default_reward_weights)}
+        a = check_arguments(schema, arguments)
         noise, (lo, hi) = a["object_pos_noise_m"], a["mass_range_kg"]
         self.object_choice = object
         self.obs_mode, self.control, self.start = obs_mode, control, start
@@ -220,16 +201,10 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         )  # fmt: skip
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self._init_observation_space(self._make_dict_space())
-        self._observe_tactile = "tactile" in obs_mode
-        self._observe_state = "state" in obs_mode
+        self._init_readout(obs_mode)
 
         self._step_count = 0
         self._clipped_total = 0
-        self._reading: PadReading | None = None
-        self._acc = [[0.0] * ACC_SIZE, [0.0] * ACC_SIZE]
-        self._beta = np.zeros(2)
-        self._indices = {"I_hc": 0.0, "I_gq": 0.0}
-        self._net = np.zeros(2)
         self._dropped = False
         self._arrays: tuple[np.ndarray, ...] | None = None
         #: the task's episode state and per-step functions, on arrays (N = 1; :mod:`dexgym.envs.two_finger_task`)
@@ -237,37 +212,6 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         self._grasp_action = np.zeros(4, dtype=np.float32)
         self._q_hold = np.zeros(4)
         self.object: UnknownObject | None = None
-
-    # ------------------------------------------------------------------ properties
-    @property
-    def joint_pos(self) -> np.ndarray:
-        """(4,) planar joint angles (rad): f1 prox, f1 dist, f3 prox, f3 dist."""
-        return self.data.qpos[self.scene.joint_qpos]
-
-    @property
-    def reading(self) -> PadReading:
-        """The tactile reading of the current step."""
-        assert self._reading is not None, "call reset() first"
-        return self._reading
-
-    @property
-    def gamma(self) -> float:
-        """True object orientation since the blind grasp (rad, counter-clockwise about the plane's Z)."""
-        return float(self.task.gamma(self._object_angle())[0])
-
-    def _object_xy(self) -> np.ndarray:
-        """(1, 2) the object's slide coordinates (m) -- the task's planar position."""
-        return self.data.qpos[self.scene.object_qpos[:2]][None]
-
-    def _object_angle(self) -> np.ndarray:
-        """(1,) the object's hinge angle (rad)."""
-        return self.data.qpos[self.scene.object_qpos[2:3]]
-
-    def object_plane_pose(self) -> np.ndarray:
-        """(3,) object frame origin in the plane frame (m) and gamma (rad)."""
-        sc, d = self.scene, self.data
-        world = sc.object_centre_m + np.array([d.qpos[sc.object_qpos[0]], 0.0, d.qpos[sc.object_qpos[1]]])
-        return np.array([*self.planar.to_plane(world), self.gamma])
 
     def describe_task(self) -> str:
         family = self.object.family if self.object is not None else str(self.object_choice)
@@ -321,20 +265,7 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
             )
         return self._arrays
 
-    # ------------------------------------------------------------------ spaces and control
-    def _make_dict_space(self) -> spaces.Dict:
-        lo, hi = self.planar.q_min - 0.5, self.planar.q_max + 0.5
-        full = self.tactile_options.full_scale_n
-        d: dict[str, spaces.Space] = {"joint_pos": spaces.Box(lo, hi, dtype=np.float64)}
-        if "state" in self.obs_mode:
-            d["joint_vel"] = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float64)
-            d["object_pose"] = spaces.Box(-np.inf, np.inf, shape=(3,), dtype=np.float64)
-            d["object_vel"] = spaces.Box(-np.inf, np.inf, shape=(3,), dtype=np.float64)
-        if "tactile" in self.obs_mode:
-            d["tactile"] = spaces.Box(0.0, full, shape=(2, N_ROWS, N_COLS), dtype=np.float64)
-        d["goal"] = self._goal_space()
-        return spaces.Dict(d)
-
+    # ------------------------------------------------------------------ control
     def action_names(self) -> list[str]:
         """One name per action component: ``act.<joint>`` of the four planar actuators (the dataset's and LeRobot's
         ``action`` names, as :meth:`dexgym.envs.base.DexHandEnv.action_names`)."""
@@ -462,114 +393,3 @@ class TactileTwoFingerEnv(EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
         dropped = self.task.update_drops(self._object_xy(), np.array([r.in_contact.any()]), np.array([self._dropped]))
         self._dropped = bool(dropped[0])
         self._arrays = None  # the task's inputs of this state (_step_arrays), made when first asked for
-
-    # ------------------------------------------------------------------ measures
-    def object_displacement(self) -> float:
-        """The object's distance from its grasp position (m)."""
-        return float(self.task.displacement(self._object_xy())[0])
-
-    def contact_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """True per-pad contact points (2, 2) and normals (2, 2) in the plane, and whether each pad touches."""
-        pts, nrm, ok = np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2, dtype=bool)
-        for i, q in enumerate(self._acc):
-            if q[0] > self.tactile_options.contact_threshold_n:
-                ok[i] = True
-                pts[i] = self.planar.to_plane(np.array(q[3:6]) / q[0])
-                n = self.planar.dir_to_plane(np.array(q[6:9]))
-                nrm[i] = n / max(np.linalg.norm(n), 1e-12)
-        return pts, nrm, ok
-
-    def true_beta(self) -> np.ndarray:
-        """True contact angles (2,) (rad) of the current step; pi/2 for a pad without contact."""
-        return self._beta.copy()
-
-    def _true_beta(self) -> np.ndarray:
-        pts, nrm, ok = self.contact_state()
-        if not ok.all():
-            return np.where(ok, 0.0, math.pi / 2)
-        return contact_angles(pts, nrm)
-
-    def indices(self) -> dict[str, float]:
-        """The true I_hc and I_gq of the current step (seed 004, eqs. 6 and 11)."""
-        return dict(self._indices)
-
-    def grip_force(self) -> float:
-        """Grip force (N): half the sum of the pads' solver normal forces above the contact threshold -- seed 004's
-        F_k = (F_1 + F_2) / 2 (eq. 2), and what ``grip_force`` means in every dexgym env
-        (:meth:`dexgym.envs.base.DexHandEnv.grip_force`); 0 without contact."""
-        thr = self.tactile_options.contact_threshold_n
-        return 0.5 * sum(q[0] for q in self._acc if q[0] > thr)
-
-    def contact_shear(self) -> np.ndarray:
-        """(2,) signed in-plane tangential force of each pad on the object (N, solver).
-
-        Along ``tau_i``, the inward contact normal turned +90 deg about the plane's Z, so that
-        ``atan2(shear_i, normal_i)`` is the angle from the normal to the contact force, counter-clockwise
-        -- the same convention as beta_i (with no weight to carry, the two forces lie on the line
-        C_1 C_2 and that angle *is* beta_i). 0 for a pad without contact.
-        """
-        out = np.zeros(2)
-        for i, q in enumerate(self._acc):
-            if q[0] <= 0.0:
-                continue
-            n = self.planar.dir_to_plane(np.array(q[6:9]))
-            norm = float(np.hypot(n[0], n[1]))
-            if norm < 1e-12:
-                continue
-            t = self.planar.dir_to_plane(np.array(q[10:13]))
-            out[i] = (n[0] * t[1] - n[1] * t[0]) / norm
-        return out
-
-    def _slip(self) -> np.ndarray:
-        return np.array([q[2] / q[0] if q[0] > 0 else 0.0 for q in self._acc])
-
-    # ------------------------------------------------------------------ observation and info
-    def _observation(self) -> dict[str, np.ndarray] | np.ndarray:
-        d, sc = self.data, self.scene
-        obs: dict[str, np.ndarray] = {"joint_pos": d.qpos[sc.joint_qpos].copy()}
-        if self._observe_state:
-            obs["joint_vel"] = d.qvel[sc.joint_dof].copy()
-            obs["object_pose"] = self.object_plane_pose()
-            v = d.qvel[sc.object_dof]
-            obs["object_vel"] = np.array([*self.planar.dir_to_plane(np.array([v[0], 0.0, v[1]])), v[2]])
-        if self._observe_tactile:
-            obs["tactile"] = self.reading.texels.copy()
-        obs["goal"] = np.array(self._goal(), dtype=np.float64)
-        return pack_observation(obs, self._obs_keys, self.flat_obs)
-
-    def _info(self, reward_terms: dict[str, float], clipped: int) -> dict[str, Any]:
-        r = self.reading
-        acc = self._acc
-        slip = self._slip()
-        idx = self._indices
-        info = common_info(
-            success=self._success(), normal_n=[acc[0][0], acc[1][0]], tangential_n=[acc[0][1], acc[1][1]],
-            link_n=self._net.copy(), slip_speed=slip, slip_threshold=self.slip_speed_threshold,
-            grip_n=self.grip_force(), displacement_m=self.object_displacement(), dropped=self._dropped,
-            clipped=clipped, clipped_total=self._clipped_total, physics_warning=self._physics_warning,
-        )  # fmt: skip
-        info |= {
-            "contact_shear_force": self.contact_shear(),
-            "tactile_force": r.total_n.copy(),
-            "F_k": float(r.total_n.mean()),
-            "gamma": self.gamma,
-            "beta": self._beta.copy(),
-            "I_hc": idx["I_hc"],
-            "I_gq": idx["I_gq"],
-            "grasped": bool(r.in_contact.all()),
-            "object_family": self.object.family if self.object is not None else "",
-            "time_s": self.time_s,
-            "grasp_action": self._grasp_action.copy(),
-        }
-        for k, v in reward_terms.items():
-            info[f"reward_{k}"] = v
-        info.update(self._task_info())
-        return info
-
-    # ------------------------------------------------------------------ rendering
-    render_camera: ClassVar[str] = "plane"
-
-    def _render_heatmap(self) -> np.ndarray:
-        from dexgym.rendering import tactile_heatmap
-
-        return tactile_heatmap(self.reading.texels[:, ::-1], width=self.width, full_scale_n=1.5)
