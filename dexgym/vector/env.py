@@ -45,7 +45,6 @@ simulation and step; off by default); rendering.
 from __future__ import annotations
 
 import dataclasses
-import os
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
@@ -55,66 +54,35 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from dexgym.arguments import fail
 from dexgym.envs.array_task import ArrayTask
 from dexgym.envs.base import DexHandEnv
 from dexgym.envs.common import EXPERT_INFO_DEFAULTS, expert_info
 from dexgym.envs.episode import DIVERGENCE_WARNINGS, MUJOCO_WARNING_NAMES
 from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
 from dexgym.vector._exact import masked_add, py_square, py_sum
+
+# the argument checks are importable from here too (their home before dexgym.vector.arguments)
+from dexgym.vector.arguments import (
+    available_cpus,
+    check_steppable,
+    check_vector_arguments,
+    parse_autoreset_mode,
+    reset_options,
+    reset_seeds,
+    step_actions,
+)
+from dexgym.vector.batch_rows import clear_rows, copy_obs, empty_obs, info_row, obs_row, write_obs_row
 from dexgym.vector.tactile import BatchTactile, SensorState, TactileBatch, fresh_buffers
 
+__all__ = [
+    "DexHandVectorEnv",
+    "available_cpus",
+    "check_steppable",
+    "check_vector_arguments",
+    "parse_autoreset_mode",
+]
+
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
-_AUTORESET_NAMES = {
-    **{m.value.lower(): m for m in AutoresetMode},
-    **{m.name.lower(): m for m in AutoresetMode},
-}
-
-
-def parse_autoreset_mode(value: AutoresetMode | str) -> AutoresetMode:
-    """An :class:`AutoresetMode` from itself or a name (``"next_step"``, ``"NextStep"``, ...)."""
-    if isinstance(value, AutoresetMode):
-        return value
-    if isinstance(value, str) and value.lower() in _AUTORESET_NAMES:
-        return _AUTORESET_NAMES[value.lower()]
-    raise ValueError(
-        f"autoreset_mode={value!r} is not valid; expected an AutoresetMode or one of "
-        f"{sorted({m.value for m in AutoresetMode} | {m.name.lower() for m in AutoresetMode})}"
-    )
-
-
-def available_cpus() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
-def check_vector_arguments(num_envs: Any, nthread: Any, max_episode_steps: Any) -> None:
-    """The arguments every dexgym vector env takes: ``ValueError`` naming the bad one."""
-    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-        raise ValueError(f"num_envs={num_envs!r} is invalid; expected an integer >= 1")
-    if nthread is not None and (isinstance(nthread, bool) or not isinstance(nthread, int | np.integer) or nthread < 0):
-        raise ValueError(f"nthread={nthread!r} is invalid; expected None, 0 (all CPUs) or a positive integer")
-    if max_episode_steps is not None and (
-        isinstance(max_episode_steps, bool)
-        or not isinstance(max_episode_steps, int | np.integer)
-        or max_episode_steps < 1
-    ):
-        raise ValueError(f"max_episode_steps={max_episode_steps!r} is invalid; expected None or an integer >= 1")
-
-
-def check_steppable(has_reset: np.ndarray, finished: np.ndarray, mode: AutoresetMode) -> None:
-    """Refuse a ``step`` before every sub-env was reset, or of a finished one under ``DISABLED`` autoresets."""
-    if not has_reset.all():
-        raise RuntimeError(
-            f"call reset() before step(): environment(s) {np.flatnonzero(~has_reset).tolist()} were never reset"
-        )
-    if mode == AutoresetMode.DISABLED and finished.any():
-        raise RuntimeError(
-            f"environment(s) {np.flatnonzero(finished).tolist()} finished their episodes and "
-            "autoreset_mode is DISABLED: reset them with reset(options={'reset_mask': mask}) before stepping"
-        )
 
 
 class DexHandVectorEnv(VectorEnv):
@@ -368,36 +336,19 @@ class DexHandVectorEnv(VectorEnv):
             with ``_<key>`` masks.
         """
         n = self.num_envs
-        if seed is None:
-            seeds: list[int | None] = [None] * n
-        elif isinstance(seed, int | np.integer) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = [None if s is None else int(s) for s in seed]
-            if len(seeds) != n:
-                raise ValueError(f"seed has {len(seeds)} entries; a list of seeds must have num_envs={n} entries")
-        options = dict(options) if options is not None else None
-        mask = np.ones(n, dtype=bool)
-        if options is not None and "reset_mask" in options:
-            mask = options.pop("reset_mask")
-            if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,):
-                raise ValueError(
-                    f"options['reset_mask'] must be a numpy bool array of shape ({n},), got {type(mask).__name__} "
-                    f"{getattr(mask, 'dtype', '')} {getattr(mask, 'shape', '')}"
-                )
-            if not mask.any():
-                raise ValueError("options['reset_mask'] must select at least one environment")
+        seeds = reset_seeds(seed, n)
+        options, mask = reset_options(options, n)
         if self._obs is None or mask.all():
-            self._obs = self._empty_obs()
+            self._obs = empty_obs(n, self._flat, self.single_observation_space, self.dict_observation_space)
         else:
-            self._obs = self._copy_obs(self._obs)
+            self._obs = copy_obs(self._obs)
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask):
             obs_i, info_i = self._reset_one(int(i), seeds[i], options)
-            self._write_obs_row(self._obs, int(i), obs_i)
+            write_obs_row(self._obs, int(i), obs_i)
             infos = self._add_info(infos, info_i, int(i))
         self._autoreset[mask] = False
-        return self._copy_obs(self._obs), infos
+        return copy_obs(self._obs), infos
 
     def _reset_one(self, i: int, seed: int | None, options: dict | None) -> tuple[Any, dict[str, Any]]:
         """Reset simulation ``i`` with the worker and copy its state into the batch."""
@@ -467,12 +418,7 @@ class DexHandVectorEnv(VectorEnv):
         """
         n = self.num_envs
         check_steppable(self._has_reset, self._autoreset, self.autoreset_mode)
-        try:
-            a = np.array(actions, dtype=np.float64)
-        except (TypeError, ValueError):
-            fail("actions", actions, f"numbers of shape (num_envs, n_actuators) = {(n, self._n_act)}", type_error=True)
-        if a.shape != (n, self._n_act):
-            raise ValueError(f"actions has shape {a.shape}; expected (num_envs, n_actuators) = {(n, self._n_act)}")
+        a = step_actions(actions, n, self._n_act)
         mode = self.autoreset_mode
         resetting = self._autoreset.copy() if mode == AutoresetMode.NEXT_STEP else np.zeros(n, dtype=bool)
         stepping = ~resetting
@@ -518,26 +464,26 @@ class DexHandVectorEnv(VectorEnv):
             reward[resetting] = 0.0
             terminated[resetting] = False
             truncated[resetting] = False
-            self._clear_rows(info, resetting)
+            clear_rows(info, resetting)
             for i in np.flatnonzero(resetting):
                 obs_i, info_i = self._reset_one(int(i), None, None)
-                self._write_obs_row(obs, int(i), obs_i)
+                write_obs_row(obs, int(i), obs_i)
                 info = self._add_info(info, info_i, int(i))
         done = terminated | truncated
         if mode == AutoresetMode.SAME_STEP and done.any():
             for i in np.flatnonzero(done):
                 i = int(i)
-                final_info = self._info_row(info, i)
-                info = self._add_info(info, {"final_obs": self._obs_row(obs, i), "final_info": final_info}, i)
-                self._clear_rows(info, i, keep=("final_obs", "final_info"))
+                final_info = info_row(info, i)
+                info = self._add_info(info, {"final_obs": obs_row(obs, i), "final_info": final_info}, i)
+                clear_rows(info, i, keep=("final_obs", "final_info"))
                 obs_i, info_i = self._reset_one(i, None, None)
-                self._write_obs_row(obs, i, obs_i)
+                write_obs_row(obs, i, obs_i)
                 info = self._add_info(info, info_i, i)
             self._autoreset[:] = False
         else:
             self._autoreset = done.copy()
         self._obs = obs
-        return self._copy_obs(obs), reward, terminated, truncated, info
+        return copy_obs(obs), reward, terminated, truncated, info
 
     def _physics_divergence(self, stepping: np.ndarray) -> None:
         """Per simulation, MuJoCo's divergence warnings of this step (``DexHandEnv._physics_divergence``)."""
@@ -550,17 +496,6 @@ class DexHandVectorEnv(VectorEnv):
                 MUJOCO_WARNING_NAMES[w] for w, c in zip(DIVERGENCE_WARNINGS, counts[i], strict=True) if c
             )
             self.batch.warning[i, DIVERGENCE_WARNINGS, 1] = 0
-
-    @staticmethod
-    def _clear_rows(info: dict[str, Any], rows: Any, keep: tuple[str, ...] = ()) -> None:
-        """Unset ``rows`` of every top-level info key (mask False, value zero), as an env that did not report it."""
-        for key in [k for k in info if not k.startswith("_") and k not in keep]:
-            value = info[key]
-            if isinstance(value, np.ndarray):
-                value[rows] = None if value.dtype == object else 0
-            info[f"_{key}"][rows] = False
-            if not info[f"_{key}"].any():  # no environment reports it (as SyncVectorEnv: the key is absent)
-                del info[key], info[f"_{key}"]
 
     # ------------------------------------------------------------------ bookkeeping (vectorised)
     def _update_contacts(self, stepping: np.ndarray) -> None:
@@ -682,42 +617,8 @@ class DexHandVectorEnv(VectorEnv):
                 self._add_info(info, expert_info(diag), i)
         self._diagnostics = [None] * self.num_envs
 
-    # ------------------------------------------------------------------ observation rows
-    def _empty_obs(self) -> dict[str, np.ndarray] | np.ndarray:
-        n = self.num_envs
-        if self._flat:
-            return np.zeros((n, *self.single_observation_space.shape))
-        return {k: np.zeros((n, *sp.shape), dtype=sp.dtype) for k, sp in self.dict_observation_space.items()}
-
-    def _copy_obs(self, obs: Any) -> Any:
-        return {k: v.copy() for k, v in obs.items()} if isinstance(obs, dict) else obs.copy()
-
-    @staticmethod
-    def _write_obs_row(obs: Any, i: int, row: Any) -> None:
-        if isinstance(obs, dict):
-            for k, v in obs.items():
-                v[i] = row[k]
-        else:
-            obs[i] = row
-
-    @staticmethod
-    def _obs_row(obs: Any, i: int) -> Any:
-        if isinstance(obs, dict):
-            return {k: v[i].copy() for k, v in obs.items()}
-        return obs[i].copy()
-
-    @staticmethod
-    def _info_row(info: dict[str, Any], i: int) -> dict[str, Any]:
-        """Simulation ``i``'s entries of a vector info, as a single env's info (Python scalars)."""
-        out: dict[str, Any] = {}
-        for k, v in info.items():
-            if k.startswith("_") or not info.get(f"_{k}", np.zeros(i + 1, bool))[i]:
-                continue
-            if isinstance(v, dict):
-                continue
-            x = v[i]
-            out[k] = x.item() if isinstance(x, np.generic) else (x.copy() if isinstance(x, np.ndarray) else x)
-        return out
+    # ------------------------------------------------------------------ info rows
+    _info_row = staticmethod(info_row)
 
     def info_rows(self, info: dict[str, Any]) -> list[dict[str, Any]]:
         """A vector ``info`` as N single-env info dicts (the keys each simulation has)."""
