@@ -56,10 +56,8 @@ from gymnasium.vector.utils import batch_space
 
 from dexgym.envs.array_task import ArrayTask
 from dexgym.envs.base import DexHandEnv
-from dexgym.envs.common import EXPERT_INFO_DEFAULTS, expert_info
-from dexgym.envs.episode import DIVERGENCE_WARNINGS, MUJOCO_WARNING_NAMES
 from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
-from dexgym.vector._exact import masked_add, py_square, py_sum
+from dexgym.vector._exact import py_sum
 
 # the argument checks are importable from here too (their home before dexgym.vector.arguments)
 from dexgym.vector.arguments import (
@@ -67,12 +65,12 @@ from dexgym.vector.arguments import (
     check_steppable,
     check_vector_arguments,
     parse_autoreset_mode,
-    reset_options,
-    reset_seeds,
     step_actions,
 )
-from dexgym.vector.batch_rows import clear_rows, copy_obs, empty_obs, info_row, obs_row, write_obs_row
-from dexgym.vector.tactile import BatchTactile, SensorState, TactileBatch, fresh_buffers
+from dexgym.vector.batch_rows import copy_obs, info_row
+from dexgym.vector.pipeline import SharedPipelineMixin
+from dexgym.vector.reset import WorkerResetMixin, setconst_fields
+from dexgym.vector.tactile import BatchTactile, SensorState, TactileBatch
 
 __all__ = [
     "DexHandVectorEnv",
@@ -82,10 +80,8 @@ __all__ = [
     "parse_autoreset_mode",
 ]
 
-_STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
-
-class DexHandVectorEnv(VectorEnv):
+class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
     """N simulations of one dexgym task, stepped by ``mujoco.batch`` (see the module docstring).
 
     Args:
@@ -104,6 +100,10 @@ class DexHandVectorEnv(VectorEnv):
     Attributes:
         worker: the scalar environment that computes resets (and renders).
         batch: the ``mujoco.batch.Batch``.
+
+    Resets are :class:`~dexgym.vector.reset.WorkerResetMixin`'s, the per-step computations every task shares
+    :class:`~dexgym.vector.pipeline.SharedPipelineMixin`'s; the tasks (:mod:`dexgym.vector.tasks`,
+    :mod:`dexgym.vector.reach_grasp`) override the task hooks below.
     """
 
     #: the scalar task class this vector env reproduces
@@ -157,14 +157,7 @@ class DexHandVectorEnv(VectorEnv):
         self._gravity = self._model_fields["opt.gravity"]
         self._body_mass = self._model_fields["body_mass"]
         self._body_inertia = self._model_fields["body_inertia"]
-        # Constants mj_setConst derives from masses (inverse weights, subtree masses, ...): expanded
-        # the first time the worker's model holds other values than the batch's (a task that refreshes
-        # them when it changes a mass), then mirrored from the worker at every reset / mass change.
-        self._const_fields = [
-            f
-            for f in getattr(mujoco.MjModel, "_setconst_outputs", ())
-            if f in mujoco.batch.MODEL_FIELDS and getattr(m, f).dtype.kind == "f" and getattr(m, f).size
-        ]
+        self._const_fields = setconst_fields(m)  # expanded when a task first changes them (see there)
         self._const_base = {f: getattr(m, f).copy() for f in self._const_fields}
 
         # ---------------------------------------------------------------- constants
@@ -262,12 +255,10 @@ class DexHandVectorEnv(VectorEnv):
         """The observation's goal: (G,) for every simulation, (N, G) per simulation, or None (no goal key)."""
         return None
 
-    # ------------------------------------------------------------------ properties
-    @property
-    def object_pos(self) -> np.ndarray:
-        """(N, 3) object centres, world frame (m)."""
-        return self._qpos[:, self._obj_qpos3]
+    def _task_observation(self, obs: dict[str, np.ndarray]) -> None:
+        """A task's own observation keys (added to ``obs`` in place, (N, ...) each) and changes (none here)."""
 
+    # ------------------------------------------------------------------ properties
     @property
     def time_s(self) -> np.ndarray:
         """(N,) simulation times (s)."""
@@ -299,111 +290,12 @@ class DexHandVectorEnv(VectorEnv):
             out["act"] = self._act[i].copy()
         return out
 
-    def grip_force(self) -> np.ndarray:
-        """(N,) grip forces (N): half the sum of the fingertip normal forces above the contact threshold."""
-        fn = self._fn_tip
-        cols = [fn[:, f] for f in range(self.n_fingers)]
-        return 0.5 * py_sum(cols, [c > self._contact_thr for c in cols])
-
-    def object_displacement(self) -> np.ndarray:
-        """(N,) distances (m) of the object centres from the episodes' reference positions."""
-        p, r = self.object_pos, self._ref_pos
-        return np.sqrt(py_square(p[:, 0] - r[:, 0]) + py_square(p[:, 1] - r[:, 1]) + py_square(p[:, 2] - r[:, 2]))
-
     def set_policy_diagnostics(self, diagnostics: Sequence[Mapping[str, Any] | None]) -> None:
         """Per simulation, the acting policy's diagnostics for the next ``info`` (``expert_solve_time_s`` and
         ``expert_status``, as :func:`dexgym.envs.base.expert_info`)."""
         if len(diagnostics) != self.num_envs:
             raise ValueError(f"diagnostics has {len(diagnostics)} entries; expected num_envs={self.num_envs}")
         self._diagnostics = [dict(d) if d else None for d in diagnostics]
-
-    # ------------------------------------------------------------------ reset
-    def reset(
-        self,
-        *,
-        seed: int | Sequence[int | None] | None = None,
-        options: dict[str, Any] | None = None,
-    ):
-        """Reset all simulations, or those of ``options["reset_mask"]``.
-
-        Args:
-            seed: ``None`` (continue each simulation's random stream, or draw a fresh one), an int
-                (simulation i gets ``seed + i``) or a list of N seeds/None.
-            options: passed to each reset; ``"reset_mask"`` ((N,) bool numpy array) resets only those.
-
-        Returns:
-            (observations, info) as ``SyncVectorEnv``: batched observations and a dict of arrays
-            with ``_<key>`` masks.
-        """
-        n = self.num_envs
-        seeds = reset_seeds(seed, n)
-        options, mask = reset_options(options, n)
-        if self._obs is None or mask.all():
-            self._obs = empty_obs(n, self._flat, self.single_observation_space, self.dict_observation_space)
-        else:
-            self._obs = copy_obs(self._obs)
-        infos: dict[str, Any] = {}
-        for i in np.flatnonzero(mask):
-            obs_i, info_i = self._reset_one(int(i), seeds[i], options)
-            write_obs_row(self._obs, int(i), obs_i)
-            infos = self._add_info(infos, info_i, int(i))
-        self._autoreset[mask] = False
-        return copy_obs(self._obs), infos
-
-    def _reset_one(self, i: int, seed: int | None, options: dict | None) -> tuple[Any, dict[str, Any]]:
-        """Reset simulation ``i`` with the worker and copy its state into the batch."""
-        w = self.worker
-        if seed is None:
-            w._np_random, w._np_random_seed = self._rngs[i], self._rng_seeds[i]
-        fresh_buffers(w.tactile)
-        if self._quality is not None:
-            w._quality = self._quality[i]
-        w.set_policy_diagnostics({})
-        obs, info = w.reset(seed=seed, options=options)
-        self._rngs[i], self._rng_seeds[i] = w._np_random, w._np_random_seed
-        mujoco.mj_getState(w.model, w.data, self.batch.state[i], _STATE_SPEC)
-        self.batch.warning[i, :, 1] = 0  # the state is the worker's: this simulation starts with no warnings
-        self._mirror_model(i)
-        st = w.step_state()
-        self._step_count[i] = st.step_count
-        self._clipped_total[i] = st.clipped_total
-        self._dropped[i] = st.dropped
-        self._ref_pos[i] = st.ref_object_pos
-        self._fn_tip[i] = st.fn_tip
-        self._force_table[i] = st.force_table
-        self._tac.set_row(i, st.tactile_frame)
-        if self._tactile.tangential:
-            self._tangential[i] = st.tangential
-        if self._sensor_states is not None:
-            self._sensor_states[i].save(w.tactile)
-        self._diagnostics[i] = None
-        self._has_reset[i] = True
-        self._reset_infos[i] = info
-        self._capture_task(i)
-        return obs, info
-
-    def _mirror_model(self, i: int) -> None:
-        """Copy the worker model's per-episode fields (gravity, masses, derived constants) into simulation ``i``."""
-        wm = self.worker.model
-        self._gravity[i] = wm.opt.gravity
-        self._body_mass[i] = wm.body_mass
-        self._body_inertia[i] = wm.body_inertia
-        for f in self._const_fields:
-            value = getattr(wm, f)
-            arr = self._model_fields.get(f)
-            if arr is None:
-                if np.array_equal(value, self._const_base[f]):
-                    continue
-                arr = self._model_fields[f] = self.batch.expand(f)  # every simulation keeps the base values
-            arr[i] = value
-
-    def _set_object_mass_scales(self, rows: np.ndarray, scales: np.ndarray) -> None:
-        """Scale the object's mass in simulations ``rows`` with the scalar env's own code (and its constants)."""
-        w = self.worker
-        for i, scale in zip(rows.tolist(), scales.tolist(), strict=True):
-            w.model.opt.gravity[:] = self._gravity[i]
-            w.set_object_mass_scale(scale)
-            self._mirror_model(i)
 
     # ------------------------------------------------------------------ step
     def step(self, actions: Any):
@@ -447,175 +339,21 @@ class DexHandVectorEnv(VectorEnv):
             truncated |= self._diverged
         obs = self._observation()
         info = self._info(terms, clipped, stepping)
-        n_envs = self.num_envs  # the expert keys of every step's info, as DexHandEnv (0.0 / "none" when none acted)
-        info["expert_solve_time_s"] = np.full(n_envs, EXPERT_INFO_DEFAULTS["expert_solve_time_s"])
-        info["expert_status"] = np.full(n_envs, EXPERT_INFO_DEFAULTS["expert_status"], dtype=object)
-        info["_expert_solve_time_s"] = np.ones(n_envs, dtype=bool)
-        info["_expert_status"] = np.ones(n_envs, dtype=bool)
+        self._add_expert_defaults(info)
         if any(d is not None for d in self._diagnostics):
             self._add_diagnostics(info, stepping)
-        step_keys = set(info)  # the keys this step computed; the reset's other keys are carried, as in DexHandEnv
-        for i in np.flatnonzero(stepping):
-            kept = {k: v for k, v in self._reset_infos[i].items() if k not in step_keys and not k.startswith("_")}
-            if kept:
-                info = self._add_info(info, kept, int(i))
+        info = self._carry_reset_info(info, stepping)
 
         if resetting.any():
-            reward[resetting] = 0.0
-            terminated[resetting] = False
-            truncated[resetting] = False
-            clear_rows(info, resetting)
-            for i in np.flatnonzero(resetting):
-                obs_i, info_i = self._reset_one(int(i), None, None)
-                write_obs_row(obs, int(i), obs_i)
-                info = self._add_info(info, info_i, int(i))
+            info = self._autoreset_next_step(obs, info, reward, terminated, truncated, resetting)
         done = terminated | truncated
         if mode == AutoresetMode.SAME_STEP and done.any():
-            for i in np.flatnonzero(done):
-                i = int(i)
-                final_info = info_row(info, i)
-                info = self._add_info(info, {"final_obs": obs_row(obs, i), "final_info": final_info}, i)
-                clear_rows(info, i, keep=("final_obs", "final_info"))
-                obs_i, info_i = self._reset_one(i, None, None)
-                write_obs_row(obs, i, obs_i)
-                info = self._add_info(info, info_i, i)
+            info = self._autoreset_same_step(obs, info, done)
             self._autoreset[:] = False
         else:
             self._autoreset = done.copy()
         self._obs = obs
         return copy_obs(obs), reward, terminated, truncated, info
-
-    def _physics_divergence(self, stepping: np.ndarray) -> None:
-        """Per simulation, MuJoCo's divergence warnings of this step (``DexHandEnv._physics_divergence``)."""
-        counts = self.batch.warning[:, DIVERGENCE_WARNINGS, 1]
-        bad = (counts != 0).any(axis=1) & stepping
-        self._diverged = bad
-        self._physics_warning = np.full(self.num_envs, "", dtype=object)
-        for i in np.flatnonzero(bad):
-            self._physics_warning[i] = ",".join(
-                MUJOCO_WARNING_NAMES[w] for w, c in zip(DIVERGENCE_WARNINGS, counts[i], strict=True) if c
-            )
-            self.batch.warning[i, DIVERGENCE_WARNINGS, 1] = 0
-
-    # ------------------------------------------------------------------ bookkeeping (vectorised)
-    def _update_contacts(self, stepping: np.ndarray) -> None:
-        """Per-fingertip forces, slip and tactile readings of every simulation (``DexHandEnv._update_contacts``)."""
-        n, nf = self.num_envs, self.n_fingers
-        sd = self._sensordata
-        slots = sd[:, self._tip_slice].reshape(n, nf, TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH)
-        nets = sd[:, self._nets_slice].reshape(n, nf, 6)
-        found = slots[:, :, 0, 0].astype(np.int64)
-        n_read = np.minimum(found, TIP_CONTACT_SLOTS)
-        fn_tip = np.zeros((n, nf))
-        ft = np.zeros((n, nf))
-        slip = np.zeros((n, nf))
-        for s in range(TIP_CONTACT_SLOTS):
-            visit = s < n_read
-            if not visit.any():
-                continue
-            sl = slots[:, :, s]
-            fn = np.where(sl[..., 1] > 0.0, sl[..., 1], 0.0)
-            fn_tip = masked_add(fn_tip, fn, visit)
-            t_sq = np.zeros((n, nf))
-            v_sq = np.zeros((n, nf))
-            t_sq[visit] = py_square(sl[..., 2][visit]) + py_square(sl[..., 3][visit])
-            v_sq[visit] = py_square(sl[..., 14][visit]) + py_square(sl[..., 15][visit])
-            ft = masked_add(ft, np.sqrt(t_sq), visit)
-            slip = masked_add(slip, fn * np.sqrt(v_sq), visit)
-        touching = (found != 0) & (fn_tip > 0.0)
-        slip = np.where(touching, slip / np.where(touching, fn_tip, 1.0), slip)
-        lx = nets[:, :, 3] - nets[:, :, 0]
-        ly = nets[:, :, 4] - nets[:, :, 1]
-        lz = nets[:, :, 5] - nets[:, :, 2]
-        link = np.sqrt(lx * lx + ly * ly + lz * lz)
-        self._fn_tip = fn_tip
-        self._force_table = np.stack([fn_tip, ft, link, slip], axis=1)
-        any_contact = (found != 0).any(axis=1)
-        xmat = self._site_xmat[:, self._tip_site]
-        self._tac, tangential = self._tactile.read_all(
-            slots, xmat, any_contact, self._observe_tactile, self._sensor_states, active=stepping
-        )
-        if tangential is not None:
-            self._tangential = tangential
-
-    def _observation(self) -> dict[str, np.ndarray] | np.ndarray:
-        n = self.num_envs
-        obs: dict[str, np.ndarray] = {
-            "joint_pos": self._qpos[:, self._jq].copy(),
-            "joint_vel": self._qvel[:, self._jv].copy(),
-            "time": np.minimum(1.0, self._step_count / self._episode_steps)[:, None],
-        }
-        if self._observe_state:
-            so = self._sensordata[:, self._obj_slice]
-            obs["object_pos"] = so[:, 0:3].copy()
-            obs["object_quat"] = so[:, 3:7].copy()
-            obs["object_vel"] = so[:, 7:13].copy()
-        if self._observe_tactile:
-            tb = self._tac
-            obs["tactile"] = tb.taxels.copy()
-            obs["tactile_total"] = tb.total_n.copy()
-            obs["tactile_centroid"] = tb.centroid_tip.copy()
-            if self._tactile.tangential:
-                obs["tactile_tangential"] = self._tangential.copy()
-        goal = self._goal()
-        if goal is not None:  # (G,) for every simulation, or (N, G) per simulation
-            goal = np.asarray(goal, dtype=np.float64)
-            obs["goal"] = goal.copy() if goal.ndim == 2 else np.broadcast_to(goal, (n, *goal.shape)).copy()
-        self._task_observation(obs)
-        if self._flat:
-            return np.concatenate([obs[k].reshape(n, -1) for k in self._obs_keys], axis=1)
-        return {k: obs[k] for k in self._obs_keys}
-
-    def _task_observation(self, obs: dict[str, np.ndarray]) -> None:
-        """A task's own observation keys (added to ``obs`` in place, (N, ...) each) and changes (none here)."""
-
-    def _info(self, terms: dict[str, np.ndarray], clipped: np.ndarray, stepping: np.ndarray) -> dict[str, Any]:
-        f = self._force_table
-        info: dict[str, Any] = {
-            "is_success": self._success(),
-            "contact_normal_force": f[:, 0].copy(),
-            "contact_tangential_force": f[:, 1].copy(),
-            "link_contact_force": f[:, 2].copy(),
-            "slip_speed": f[:, 3].copy(),
-            "slip": f[:, 3] > self._slip_thr,
-            "grip_force": self.grip_force(),
-            "object_displacement": self.object_displacement(),
-            "dropped": self._dropped.copy(),
-            "action_clipped": clipped,
-            "action_clipped_total": self._clipped_total.copy(),
-            "physics_diverged": self._diverged.copy(),
-            "physics_warning": self._physics_warning.copy(),
-        }
-        info["is_success"] = info["is_success"] & ~self._diverged
-        if self._quality is not None:
-            info.update(self._quality_info(stepping))
-        for k, v in terms.items():
-            info[f"reward_{k}"] = v
-        info.update(self._task_info())
-        for k in list(info):
-            info[f"_{k}"] = stepping.copy()
-        return info
-
-    def _quality_info(self, stepping: np.ndarray) -> dict[str, np.ndarray]:
-        n = self.num_envs
-        out = {
-            "force_closure": np.zeros(n, dtype=bool),
-            "epsilon": np.zeros(n),
-            "epsilon_error_bound": np.zeros(n),
-            "friction_margin": np.zeros(n),
-        }
-        body = self.scene.object_body
-        for i in np.flatnonzero(stepping):
-            q = self._quality[i](self._sensordata[i], self._xipos[i, body])
-            for k, v in q.items():
-                out[k][i] = v
-        return out
-
-    def _add_diagnostics(self, info: dict[str, Any], stepping: np.ndarray) -> None:
-        for i, diag in enumerate(self._diagnostics):
-            if diag and stepping[i]:
-                self._add_info(info, expert_info(diag), i)
-        self._diagnostics = [None] * self.num_envs
 
     # ------------------------------------------------------------------ info rows
     _info_row = staticmethod(info_row)
