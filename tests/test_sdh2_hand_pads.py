@@ -90,7 +90,7 @@ def test_point_load_is_spread_and_conserved():
     sensor = PadSensor(TactileOptions())  # no quantisation
     r = sensor.read(np.array([0]), np.array([0.008]), np.array([4.0]))
     assert r.total_n[0] == pytest.approx(4.0, rel=1e-2)
-    assert r.active[0] >= 6 and r.texels[0].max() < 0.5 * 4.0  # several texels, not one
+    assert r.active[0] >= 6 and r.taxels[0].max() < 0.5 * 4.0  # several texels, not one
     assert r.s_m[0] == pytest.approx(0.008, abs=1e-4)  # barycentre of the active texels
     assert r.total_n[1] == 0.0 and not r.in_contact[1]
     # the line load across a 10 mm object: columns 2-5 of the 6-wide rows carry it, symmetric
@@ -104,9 +104,9 @@ def test_twelve_bit_quantisation_and_saturation():
     sensor = PadSensor()  # the SDH2 default: 12 bits over 0-3 N
     r = sensor.read(np.array([0, 0]), np.array([0.01, 0.0101]), np.array([20.0, 20.0]))
     lsb = 3.0 / 4095
-    assert r.texels.max() == pytest.approx(3.0) and r.saturated[0]
-    np.testing.assert_allclose(r.texels / lsb, np.round(r.texels / lsb), atol=1e-6)
-    assert np.all(r.texels[0][~TEXEL_MASK] == 0.0)
+    assert r.taxels.max() == pytest.approx(3.0) and r.saturated[0]
+    np.testing.assert_allclose(r.taxels / lsb, np.round(r.taxels / lsb), atol=1e-6)
+    assert np.all(r.taxels[0][~TEXEL_MASK] == 0.0)
 
 
 def test_patch_pressure_resultant_and_centroid():

@@ -142,7 +142,7 @@ def test_env_with_noisy_tactile_runs():
 
 def test_read_contacts_without_touch_is_the_zero_reading_read_makes():
     """Nothing touching and nothing corrupting: the fast all-zero frame equals what ``read`` summarises."""
-    from dexgym.envs.base import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
+    from dexgym.scene import TIP_CONTACT_SLOTS, TIP_CONTACT_WIDTH
 
     sensor = TactileSensor(make_hand("dlr_hit2"))
     stride = TIP_CONTACT_SLOTS * TIP_CONTACT_WIDTH
@@ -155,3 +155,41 @@ def test_read_contacts_without_touch_is_the_zero_reading_read_makes():
         np.testing.assert_array_equal(a, b)
     again, _ = sensor.read_contacts(slots, [], stride, TIP_CONTACT_WIDTH)
     assert again.taxels is not fast.taxels  # a fresh array each step: observations are not aliased
+
+
+# ---------------------------------------------------------------- one reading type, one sensor protocol
+def test_both_pad_models_follow_the_protocol_and_return_one_reading_type():
+    """The 4x4 fingertip pads and the SDH2 68-texel pads are both a TactileSensorModel whose summary is a
+    TactileReading: per pad the taxel sum and the contact flag, checked on a load placed by hand."""
+    from dexgym.sdh2.pad import PadReading, PadSensor
+    from dexgym.tactile import TactileFrame, TactileReading, TactileSensorModel
+
+    fingertip = TactileSensor(make_hand("dlr_hit2"), TactileOptions(contact_threshold_n=0.1))
+    sdh2 = PadSensor(TactileOptions(contact_threshold_n=0.1, full_scale_n=3.0))
+    for sensor, kind in ((fingertip, TactileFrame), (sdh2, PadReading)):
+        assert isinstance(sensor, TactileSensorModel)
+        taxels = np.zeros(sensor.shape)
+        taxels[0, 2, 1] = 0.25  # 0.25 N + 0.5 N on the first pad, 0.05 N (below the threshold) on the second
+        taxels[0, 3, 2] = 0.5
+        taxels[1, 1, 3] = 0.05
+        reading = sensor.summarise(taxels)
+        assert isinstance(reading, TactileReading) and isinstance(reading, kind)
+        np.testing.assert_allclose(reading.total_n, [0.75, 0.05] + [0.0] * (sensor.shape[0] - 2))
+        assert reading.in_contact.tolist()[:2] == [True, False]
+        np.testing.assert_array_equal(reading.taxels, taxels)
+
+
+@pytest.mark.parametrize("env_id", ["dexgym/Grasp-v0", "dexgym/TactileRotate-v0"])
+def test_every_env_exposes_its_reading_as_tactile_reading(env_id):
+    """``env.unwrapped.tactile_reading`` is the step's TactileReading in both env families, equal to the
+    observation's ``tactile``."""
+    from dexgym.tactile import TactileReading
+
+    env = gym.make(env_id, obs_mode="state+tactile")
+    obs, _ = env.reset(seed=0)
+    for _ in range(3):
+        obs, *_ = env.step(env.action_space.sample())
+    reading = env.unwrapped.tactile_reading
+    assert isinstance(reading, TactileReading)
+    np.testing.assert_array_equal(reading.taxels, obs["tactile"])
+    env.close()

@@ -127,13 +127,9 @@ def write_mp4(path: str | Path, frames: Iterable[np.ndarray], fps: float) -> Pat
 
 
 def live_taxels(env) -> np.ndarray | None:
-    """The (fingers, rows, cols) taxel forces a dexgym env reads now (N), or None without tactile pads."""
-    u = env.unwrapped
-    frame = getattr(u, "tactile_frame", None)
-    if frame is not None:
-        return np.asarray(frame.taxels)
-    reading = getattr(u, "reading", None)
-    return None if reading is None else np.asarray(reading.texels)
+    """The (pads, rows, cols) taxel forces a dexgym env reads now (N), or None without tactile pads."""
+    reading = getattr(env.unwrapped, "tactile_reading", None)  # a dexgym.tactile.TactileReading
+    return None if reading is None else np.asarray(reading.taxels)
 
 
 class EnvFilm:

@@ -72,6 +72,12 @@ class HandReadout:
         assert self._tactile_frame is not None, "call reset() first"
         return self._tactile_frame
 
+    @property
+    def tactile_reading(self) -> TactileFrame:
+        """The tactile reading of the current step, under the name every dexgym env gives it
+        (:class:`~dexgym.tactile.reading.TactileReading`)."""
+        return self.tactile_frame
+
     def _make_dict_space(self) -> spaces.Dict:
         n_j, n_f = self.hand.n_joints, self.hand.fingers.__len__()
         ranges = self.hand.joint_ranges

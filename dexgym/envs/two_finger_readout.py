@@ -45,6 +45,12 @@ class TwoFingerReadout:
         return self._reading
 
     @property
+    def tactile_reading(self) -> PadReading:
+        """The tactile reading of the current step, under the name every dexgym env gives it
+        (:class:`~dexgym.tactile.reading.TactileReading`)."""
+        return self.reading
+
+    @property
     def gamma(self) -> float:
         """True object orientation since the blind grasp (rad, counter-clockwise about the plane's Z)."""
         return float(self.task.gamma(self._object_angle())[0])
@@ -145,7 +151,7 @@ class TwoFingerReadout:
             v = d.qvel[sc.object_dof]
             obs["object_vel"] = np.array([*self.planar.dir_to_plane(np.array([v[0], 0.0, v[1]])), v[2]])
         if self._observe_tactile:
-            obs["tactile"] = self.reading.texels.copy()
+            obs["tactile"] = self.reading.taxels.copy()
         obs["goal"] = np.array(self._goal(), dtype=np.float64)
         return pack_observation(obs, self._obs_keys, self.flat_obs)
 
@@ -184,4 +190,4 @@ class TwoFingerReadout:
     def _render_heatmap(self) -> np.ndarray:
         from dexgym.rendering import tactile_heatmap
 
-        return tactile_heatmap(self.reading.texels[:, ::-1], width=self.width, full_scale_n=1.5)
+        return tactile_heatmap(self.reading.taxels[:, ::-1], width=self.width, full_scale_n=1.5)

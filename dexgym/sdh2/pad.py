@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dexgym.tactile import TactileOptions, erf, erf_fast
+from dexgym.tactile import TactileOptions, TactileReading, erf, erf_fast
 
 PAD_OFFSET_M = 0.013
 PAD_START_M = 0.015
@@ -293,24 +293,20 @@ def _tables(sigma_m: float) -> RowTables:
 
 
 @dataclass
-class PadReading:
-    """One reading of both pads (f1 first).
+class PadReading(TactileReading):
+    """One reading of both pads (f1 first): a :class:`~dexgym.tactile.reading.TactileReading` (``taxels``: (2, 13, 6)
+    normal force per texel in N, masked cells 0; ``total_n``: (2,) the sum over each pad, the contact force of
+    seed 004, section 2.2; ``in_contact``: (2,) the pad total above the contact threshold) and the pad's extras.
 
     Attributes:
-        texels: (2, 13, 6) normal force per texel (N); masked cells are 0.
-        total_n: (2,) sum over each pad (N): the contact force of seed 004, section 2.2.
         s_m: (2,) force-weighted barycentre of the active texels along the pad (arc length, m);
             0 without contact.
         active: (2,) number of active texels (above the contact threshold).
-        in_contact: (2,) pad total above the contact threshold.
         saturated: (2,) some active texel reads its full scale.
     """
 
-    texels: np.ndarray
-    total_n: np.ndarray
     s_m: np.ndarray
     active: np.ndarray
-    in_contact: np.ndarray
     saturated: np.ndarray
 
 
@@ -421,7 +417,10 @@ class PadSensor:
         in_contact = total > o.contact_threshold_n
         s = np.where(in_contact, rows @ self._row_centres / np.maximum(total, 1e-12), 0.0)
         saturated = (taxels >= o.full_scale_n - 0.5 * max(self._lsb, 1e-9)).any(axis=(1, 2)) & in_contact
-        return PadReading(taxels, total, s, active.sum(axis=(1, 2)), in_contact, saturated)
+        return PadReading(
+            taxels=taxels, total_n=total, in_contact=in_contact, s_m=s, active=active.sum(axis=(1, 2)),
+            saturated=saturated,
+        )  # fmt: skip
 
     def metadata(self) -> dict:
         """Texel layout (pad frame of each finger), for datasets: positions, normals, mask."""

@@ -57,11 +57,11 @@ class TactileBatch:
 
     def row(self, i: int) -> TactileFrame:
         return TactileFrame(
-            self.taxels[i].copy(),
-            self.total_n[i].copy(),
-            self.centroid_uv[i].copy(),
-            self.centroid_tip[i].copy(),
-            self.in_contact[i].copy(),
+            taxels=self.taxels[i].copy(),
+            total_n=self.total_n[i].copy(),
+            in_contact=self.in_contact[i].copy(),
+            centroid_uv=self.centroid_uv[i].copy(),
+            centroid_tip=self.centroid_tip[i].copy(),
         )
 
 

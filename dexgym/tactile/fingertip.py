@@ -42,91 +42,18 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from dexgym.arguments import Boolean, Integer, Nullable, Real, Spec, check_kwargs
 from dexgym.hands.model import HandModel, PadSpec
+from dexgym.tactile.options import TactileOptions, erf, erf_fast
+from dexgym.tactile.reading import TactileReading
 
 _SQRT2 = np.sqrt(2.0)
 
 
-def erf(x: np.ndarray) -> np.ndarray:
-    """Vectorised error function (Abramowitz & Stegun 7.1.26, |error| < 1.5e-7)."""
-    x = np.asarray(x, dtype=float)
-    s = np.sign(x)
-    a = np.abs(x)
-    t = 1.0 / (1.0 + 0.3275911 * a)
-    y = 1.0 - (
-        ((((1.061405429 * t - 1.453152027) * t) + 1.421413741) * t - 0.284496736) * t + 0.254829592
-    ) * t * np.exp(-a * a)
-    return s * y
-
-
-# erf tabulated for the hot path: linear interpolation on a 2.5e-3 grid is within 1e-6 of erf,
-# and one np.interp call costs less than the dozen array operations of the formula.
-_ERF_X = np.linspace(-5.0, 5.0, 4001)
-_ERF_Y = erf(_ERF_X)
-
-
 _TABLE_STEP = 0.004
-
-
-def erf_fast(x: np.ndarray) -> np.ndarray:
-    """erf by table interpolation (|error| < 1e-6), for the per-step tactile computation."""
-    return np.interp(x, _ERF_X, _ERF_Y)
-
-
-@dataclass(frozen=True)
-class TactileOptions:
-    """Sensor imperfections and thresholds.
-
-    Attributes:
-        noise_std_n: standard deviation of additive Gaussian noise per taxel (N).
-        bits: quantisation resolution; 0 disables quantisation.
-        full_scale_n: reading that maps to the top code (saturation), N per taxel.
-        dead_fraction: fraction of taxels that read zero, drawn anew at every reset.
-        latency_steps: readings are delayed by this many control steps.
-        contact_threshold_n: a fingertip is "in contact" when its pad total exceeds this.
-        tangential: read the tangential-force channel (``True``/``False``); ``None`` (default):
-            where every pad has ``measures_tangential``.
-    """
-
-    noise_std_n: float = 0.0
-    bits: int = 0
-    full_scale_n: float = 10.0
-    dead_fraction: float = 0.0
-    latency_steps: int = 0
-    contact_threshold_n: float = 0.05
-    tangential: bool | None = None
-
-    def __post_init__(self) -> None:
-        for key, spec in TACTILE_SCHEMA.items():
-            object.__setattr__(self, key, spec.check(f"tactile[{key!r}]", getattr(self, key)))
-
-    @classmethod
-    def from_kwargs(cls, options: TactileOptions | Mapping | None) -> TactileOptions:
-        """Options from ``None`` (the defaults), a :class:`TactileOptions` or a dict of some of its fields."""
-        if options is None:
-            return cls()
-        if isinstance(options, TactileOptions):
-            return options
-        return cls(**check_kwargs("tactile", options, TACTILE_SCHEMA))
-
-
-#: the sensor options and their valid values (see :class:`TactileOptions`)
-TACTILE_SCHEMA: dict[str, Spec] = {
-    "noise_std_n": Real(0.0, unit="N"),
-    "bits": Integer(0, 32),
-    "full_scale_n": Real(0.0, low_open=True, unit="N per taxel"),
-    "dead_fraction": Real(0.0, 1.0, high_open=True),
-    #: delays beyond 1000 control steps (tens of seconds) are refused: no episode is that long
-    "latency_steps": Integer(0, 1000, unit="control steps"),
-    "contact_threshold_n": Real(0.0, unit="N"),
-    "tangential": Nullable(Boolean(), "as the pads say"),
-}
 
 
 class PadGeometry:
@@ -182,22 +109,17 @@ class PadGeometry:
 
 
 @dataclass
-class TactileFrame:
-    """One reading of every pad.
+class TactileFrame(TactileReading):
+    """One reading of every fingertip pad: a :class:`~dexgym.tactile.reading.TactileReading` (``taxels``,
+    ``total_n``, ``in_contact``; one row per finger) and the contact centroid.
 
     Attributes:
-        taxels: (n_fingers, rows, cols) normal force per taxel (N).
-        total_n: (n_fingers,) sum over each pad (N).
         centroid_uv: (n_fingers, 2) contact centroid in the chart, eq. 9.19 (m); 0 without contact.
         centroid_tip: (n_fingers, 3) the centroid mapped onto the fingertip surface (fingertip frame, m).
-        in_contact: (n_fingers,) bool, total above the contact threshold.
     """
 
-    taxels: np.ndarray
-    total_n: np.ndarray
     centroid_uv: np.ndarray
     centroid_tip: np.ndarray
-    in_contact: np.ndarray
 
 
 class TactileSensor:
@@ -350,8 +272,9 @@ class TactileSensor:
         else:  # nothing touches, nothing corrupts it: the all-zero reading that read() would summarise
             n = self.n_fingers
             frame = TactileFrame(
-                np.zeros(self.shape), np.zeros(n), np.zeros((n, 2)), np.zeros((n, 3)), np.zeros(n, dtype=bool)
-            )
+                taxels=np.zeros(self.shape), total_n=np.zeros(n), in_contact=np.zeros(n, dtype=bool),
+                centroid_uv=np.zeros((n, 2)), centroid_tip=np.zeros((n, 3)),
+            )  # fmt: skip
         tangential = self.read_tangential(slots, tip_xmat, stride, width) if self.tangential else None
         return frame, tangential
 
@@ -447,7 +370,10 @@ class TactileSensor:
                     r * (cp * ny + sp * (u * ay + v * by)),
                     r * (cp * nz + sp * (u * az + v * bz)),
                 ]
-        return TactileFrame(taxels, np.array(total), np.array(uv), np.array(tip), np.array(contact))
+        return TactileFrame(
+            taxels=taxels, total_n=np.array(total), in_contact=np.array(contact), centroid_uv=np.array(uv),
+            centroid_tip=np.array(tip),
+        )  # fmt: skip
 
     def from_world_contacts(
         self, finger: np.ndarray, normal_world: np.ndarray, force_n: np.ndarray, tip_xmat: np.ndarray
@@ -496,7 +422,10 @@ class TactileSensor:
         in_contact = total > self.options.contact_threshold_n
         if not centroids or not in_contact.any():
             z2 = np.zeros((self.n_fingers, 2))
-            return TactileFrame(taxels, total, z2, np.zeros((self.n_fingers, 3)), in_contact)
+            return TactileFrame(
+                taxels=taxels, total_n=total, in_contact=in_contact, centroid_uv=z2,
+                centroid_tip=np.zeros((self.n_fingers, 3)),
+            )  # fmt: skip
         inv = np.where(in_contact, 1.0 / np.maximum(total, 1e-12), 0.0)
         # seed 003, eq. 9.19: x_cof = sum_i x_i sum_j p_ij / sum_ij p_ij, y_cof likewise.
         uv = np.stack([rows @ self._u_centres, taxels.sum(axis=1) @ self._v_centres], axis=1) * inv[:, None]
@@ -507,7 +436,7 @@ class TactileSensor:
         a = self._axes
         d = np.cos(phi)[:, None] * a[:, 0] + np.sin(phi)[:, None] * (t[:, :1] * a[:, 1] + t[:, 1:] * a[:, 2])
         tip = d * (self._radius * in_contact)[:, None]
-        return TactileFrame(taxels, total, uv, tip, in_contact)
+        return TactileFrame(taxels=taxels, total_n=total, in_contact=in_contact, centroid_uv=uv, centroid_tip=tip)
 
     def metadata(self) -> dict:
         """Taxel layout for dataset metadata: positions and normals per fingertip (fingertip frame)."""
