@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 from dexgym.experts.base import ExpertBase, register_expert
+from dexgym.experts.two_finger_pads import TwoFingerPadReader
 from dexgym.experts.two_finger_steps import (
     COMBINATIONS,
     STRATEGIES,
@@ -38,7 +39,7 @@ from dexgym.experts.two_finger_steps import (
 from dexgym.sdh2.friction import FrictionStop, GripReleaseProbe
 from dexgym.sdh2.hand import DEG
 from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
-from dexgym.sdh2.pad import PAD_LENGTH_M, ROW_PITCH_M, TEXEL_MASK, row_centres_m
+from dexgym.sdh2.pad import PAD_LENGTH_M, ROW_PITCH_M
 from dexgym.sdh2.planar import PlanarHand
 from dexgym.sdh2.scene import PAD_STIFFNESS_N_PER_M
 
@@ -267,14 +268,7 @@ class TactileTwoFingerExpert(ExpertBase):
         self.q_min, self.q_max = self.planar.q_min, self.planar.q_max
         path = u.hand.close_pose - u.hand.open_pose
         self.closing = path / np.linalg.norm(path)
-        self._rows = row_centres_m()
-        self._mask = TEXEL_MASK
-        self._threshold_n = 0.005
-        self._contact_n = 0.05
-        # texels count above the sensor's noise: only those reading over 3 noise standard deviations (the
-        # pads' datasheet noise, TactileOptions.noise_std_n; 0 for a noise-free sensor), so that the noise of
-        # the untouched texels neither fakes a contact nor drags the barycentre to the pad's middle
-        self._floor_n = 3.0 * float(u.tactile_options.noise_std_n)
+        self.pads = TwoFingerPadReader(u)
         self.reset()
 
     # ------------------------------------------------------------------ configuration
@@ -353,50 +347,17 @@ class TactileTwoFingerExpert(ExpertBase):
         self._at_start = True  # no move of the run yet but recoveries: a start past the limit may recover
 
     # ------------------------------------------------------------------ perception
-    def _parse_obs(self, obs: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if not isinstance(obs, Mapping):
-            obs = gym.spaces.unflatten(self.unwrapped.dict_observation_space, np.asarray(obs, dtype=np.float64))
-        return (
-            np.asarray(obs["joint_pos"], dtype=float),
-            np.asarray(obs["tactile"], dtype=float),
-            np.asarray(obs["goal"], dtype=float),
-        )
-
     def contacts_from_tactile(self, tactile: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per pad: total force F_i (N), barycentre s_i of the active texels (m), in contact, saturated."""
-        raw = np.where(self._mask, tactile, 0.0)
-        t = np.where(raw > self._floor_n, raw, 0.0) if self._floor_n > 0 else raw
-        active = t > self._threshold_n
-        f = np.where(active, t, 0.0)
-        rows = f.sum(axis=2)
-        total = rows.sum(axis=1)
-        touching = total > self._contact_n
-        s = np.where(touching, rows @ self._rows / np.maximum(total, 1e-12), 0.0)
-        full = self.unwrapped.tactile_options.full_scale_n
-        saturated = (raw >= 0.999 * full).any(axis=(1, 2))
-        return total, s, touching, saturated
-
-    @staticmethod
-    def _shear_reading(info: Mapping[str, Any] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """``(normal, shear, slip speed)`` per pad from ``info`` (what a 3-axis skin would read), or None."""
-        if not info:
-            return None
-        try:
-            return (
-                np.asarray(info["contact_normal_force"], dtype=float).reshape(2),
-                np.asarray(info["contact_shear_force"], dtype=float).reshape(2),
-                np.asarray(info["slip_speed"], dtype=float).reshape(2),
-            )
-        except (KeyError, ValueError):
-            return None
+        return self.pads.contacts_from_tactile(tactile)
 
     # ------------------------------------------------------------------ the algorithm
     def act(self, obs: Any, info: dict[str, Any] | None = None) -> np.ndarray:
         t0 = time.perf_counter()
-        q, tactile, goal = self._parse_obs(obs)
+        q, tactile, goal = self.pads.parse_obs(obs)
         forces, s, touching, saturated = self.contacts_from_tactile(tactile)
         f_k = float(forces.mean())  # eq. 2
-        reading = self._shear_reading(info if info else self._last_info)
+        reading = self.pads.shear_reading(info if info else self._last_info)
         if self._q_cmd is None:
             self._q_cmd = q.copy()
         if self._goal is None or not np.array_equal(goal, self._goal):
