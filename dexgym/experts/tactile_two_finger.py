@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 from dexgym.experts.base import ExpertBase, register_expert
+from dexgym.experts.two_finger_grasp import PAPER_MU, GraspPhases
 from dexgym.experts.two_finger_pads import TwoFingerPadReader
 from dexgym.experts.two_finger_steps import (
     COMBINATIONS,
@@ -46,8 +47,6 @@ from dexgym.sdh2.scene import PAD_STIFFNESS_N_PER_M
 STOP_REASONS = ("optimal", "no_improvement", "friction", "workspace")
 #: a move whose ``gq`` weight exceeds this is a grasp-quality recovery (step 6 of the expert's docstring)
 RECOVERY_GQ_WEIGHT = 0.8
-#: seed 004's assumed friction coefficient (section 4.2), used when the pads give no tangential reading
-PAPER_MU = 0.4
 
 
 @register_expert(
@@ -55,7 +54,7 @@ PAPER_MU = 0.4
     ("dexgym/TactileRotate-v0", "dexgym/TactileRegrasp-v0"),
     "seed 004 Algorithm 1: tactile + kinematic manipulation of unknown objects (I_hc, I_gq, I_oe and combinations)",
 )
-class TactileTwoFingerExpert(ExpertBase):
+class TactileTwoFingerExpert(GraspPhases, ExpertBase):
     """Reactive tactile manipulation of an unknown object with two fingers (seed 004, Algorithm 1).
 
     Reads: ``obs["joint_pos"]`` (measured joint angles), ``obs["tactile"]`` (texel forces) and
@@ -366,30 +365,13 @@ class TactileTwoFingerExpert(ExpertBase):
         diag: dict[str, Any] = {"F_k": f_k, "touching": touching.copy()}
         comp = forces / self.pad_stiffness  # the rubber layer's compression (m): the hand's own pads
         if self.phase == "blind_grasp":
-            if f_k >= self.grasp_fraction * self.grip_force_n and touching.all():
-                self.gamma, self._prev = 0.0, None
-                if self.mu_assumed is not None:
-                    self._start_manipulation(goal)
-                elif reading is None:  # no tangential reading: the paper's assumption, said so
-                    self.friction_source = f"assumed mu = {PAPER_MU} (no shear reading in info)"
-                    self._start_manipulation(goal)
-                else:
-                    self.phase = "probe"
-                    self.probe.reset()
-                    self._q_pre_probe = self._q_cmd.copy()
-            else:  # Algorithm 1, lines 2-4: close the fingers along the predefined path
-                step = (0.05 if touching.any() else 1.0) * DEG
-                self._q_cmd = np.clip(self._q_cmd + step * self.closing, self.q_min, self.q_max)
+            self._blind_grasp_step(f_k, touching, reading, goal)
         if self.phase in ("probe", "regrip", "manipulate") and touching.all():
             self._track(q, s, comp)
         if self.phase == "probe":
             self._probe_step(q, s, comp, forces, touching, reading, goal, diag)
         if self.phase == "regrip":
-            self._regrip_steps += 1
-            if (abs(f_k - self.grip_force_n) <= 0.1 * self.grip_force_n and touching.all()) or self._regrip_steps > 20:
-                self._start_manipulation(goal)
-            elif touching.all() and self._regrip_steps > 2:  # not back at F_d yet: eq. 4
-                self._hold(q, s, comp, forces, distance_step(f_k - self.grip_force_n, self.lam), saturated)
+            self._regrip_step(q, s, comp, forces, f_k, touching, saturated, goal)
         if self.phase == "manipulate":
             self._iterate(q, s, comp, forces, saturated, touching, reading, diag)
         self.k += 1
@@ -415,72 +397,6 @@ class TactileTwoFingerExpert(ExpertBase):
         self.diagnostics = diag
         self.unwrapped.set_policy_diagnostics(diag)  # info["expert_solve_time_s"], info["expert_status"]
         return self.unwrapped.joint_targets_to_action(self._q_cmd)
-
-    def _start_manipulation(self, goal: np.ndarray) -> None:
-        self.phase = "manipulate"
-        self._begin_run(self._strategy_from_goal(goal), goal)
-        self.gamma_i = self.gamma
-
-    def _track(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray) -> None:
-        """Orientation estimate (section 3.3.2, exact no-slip form) from the last measured state to this one."""
-        if self._prev is not None:
-            self.gamma += rotation_increment(self.planar, *self._prev, q, s, comp, self.substeps)
-        self._prev = (q.copy(), s.copy(), comp.copy())
-
-    def _hold(
-        self, q: np.ndarray, s: np.ndarray, comp: np.ndarray, forces: np.ndarray, dd: float, saturated: np.ndarray
-    ) -> None:
-        """Keep the contacts where they are and change their distance by ``dd`` (m) (eqs. 3 and 5, no strategy)."""
-        c, _ = self.planar.contacts(q, s, comp)
-        r = 0.5 * (c[0] + c[1])
-        delta = c - r
-        d_k = float(np.linalg.norm(c[1] - c[0]))
-        delta /= np.maximum(np.linalg.norm(delta, axis=1, keepdims=True), 1e-12)
-        if dd < 0 and saturated.any():
-            dd = 0.0
-        dd = float(np.clip(dd, -self.max_dd, self.max_dd))
-        q_next = self.planar.ik(r + 0.5 * (d_k + dd) * delta, s, q, comp)
-        if q_next is not None:
-            self._q_cmd = q_next
-
-    def _probe_step(
-        self,
-        q: np.ndarray,
-        s: np.ndarray,
-        comp: np.ndarray,
-        forces: np.ndarray,
-        touching: np.ndarray,
-        reading: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
-        goal: np.ndarray,
-        diag: dict[str, Any],
-    ) -> None:
-        """Step 1b: release the grip towards the probe's next target, or end the probe (see the class doc)."""
-        target = None
-        if reading is not None and touching.all():
-            normal, shear, slip = reading
-            target = self.probe.update(normal, shear, slip)
-            diag["probe_ratio"] = self.probe.history[-1][1] if self.probe.history else 0.0
-        if target is None:  # onset of slip, a bound reached, or the reading/contact lost: measure, then regrip
-            self.probe.done = True
-            self.friction.mu_estimate = max(self.probe.mu, 1e-3)
-            self.friction_source = "lower bound (no slip in the probe)" if self.probe.bounded else "probe"
-            self.phase = "regrip"
-            self._regrip_steps = 0
-            self._q_cmd = self._q_pre_probe.copy()  # the probe only opened the grip: its start holds F_d
-            if not self.probe.bounded and touching.all():
-                # it slipped: squeeze harder at once -- an object sliding where the pads diverge loses grip
-                # as it slides (the pinch's pads converge upwards); eq. 4 lowers the excess afterwards
-                c, _ = self.planar.contacts(q, s, comp)
-                r = 0.5 * (c[0] + c[1])
-                delta = (c - r) / np.maximum(np.linalg.norm(c - r, axis=1, keepdims=True), 1e-12)
-                d_k = float(np.linalg.norm(c[1] - c[0]))
-                closer = self.planar.ik(r + 0.5 * (d_k - self.max_dd) * delta, s, q, comp)
-                if closer is not None:
-                    self._q_cmd = self._q_cmd + (closer - q)
-            return
-        grip = float(np.mean(reading[0]))
-        # open by the pads' compression change: each pad decompresses by dd/2 (the hand's own pad stiffness)
-        self._hold(q, s, comp, forces, 2.0 * (grip - target) / self.pad_stiffness, np.zeros(2, dtype=bool))
 
     def _indices(self, q: np.ndarray, beta: np.ndarray) -> dict[str, float]:
         return {
