@@ -6,9 +6,12 @@ and stiffness). To measure the friction instead of assuming it, it also reads wh
 give -- each pad's tangential force and slip speed, from ``info`` -- see :class:`TactileTwoFingerExpert`.
 It never reads the object model or the simulator state.
 
-This module runs the algorithm (its phases, stop conditions and moves); the strategies' joint steps on the
-hand's model are :mod:`dexgym.experts.two_finger_steps`, the friction probe and the friction stop
-:mod:`dexgym.sdh2.friction`.
+This module holds the expert (its options, episode state and the step that sequences Algorithm 1's phases);
+its parts are modules of their own: what it reads of the observation and the pads
+(:mod:`dexgym.experts.two_finger_pads`), the blind grasp, friction probe and regrip
+(:mod:`dexgym.experts.two_finger_grasp`), one manipulation run -- its iterations, stop conditions, moves and the
+walk back to its best (:mod:`dexgym.experts.two_finger_run`), the strategies' joint steps on the hand's model
+(:mod:`dexgym.experts.two_finger_steps`), the friction probe and the friction stop (:mod:`dexgym.sdh2.friction`).
 """
 
 from __future__ import annotations
@@ -31,7 +34,55 @@ from dexgym.sdh2.pad import ROW_PITCH_M
 from dexgym.sdh2.planar import PlanarHand
 from dexgym.sdh2.scene import PAD_STIFFNESS_N_PER_M
 
-__all__ = ["PAPER_MU", "RECOVERY_GQ_WEIGHT", "STOP_REASONS", "TactileTwoFingerExpert"]
+__all__ = ["PAPER_MU", "RECOVERY_GQ_WEIGHT", "STOP_REASONS", "TactileTwoFingerExpert", "parse_strategy"]
+
+
+def parse_strategy(strategy: str | Mapping[str, float]) -> dict[str, float]:
+    """A strategy name or a dict of weights as eq. 25's weights (normalised to sum 1; zero weights dropped)."""
+    if isinstance(strategy, str):
+        if strategy not in STRATEGIES:
+            raise ValueError(f"strategy={strategy!r} is not a strategy; expected one of {list(STRATEGIES)} or a dict")
+        return {strategy: 1.0}
+    weights = {k: float(v) for k, v in dict(strategy).items()}
+    unknown = set(weights) - set(STRATEGIES)
+    if unknown or not weights or any(v < 0 for v in weights.values()) or sum(weights.values()) <= 0:
+        raise ValueError(
+            f"strategy={strategy!r} must map some of {list(STRATEGIES)} to non-negative weights with a positive sum"
+        )
+    total = sum(weights.values())
+    return {k: v / total for k, v in weights.items() if v > 0}  # eq. 25: the weights sum to 1
+
+
+def _check_options(
+    u: Any,
+    grip_force_n: float,
+    lam_m_per_n: float,
+    mu_assumed: float | None,
+    safety_factor: float,
+    combination: str,
+    patience: int,
+) -> None:
+    """Raise ValueError for an environment the expert cannot drive or an option out of its range."""
+    if getattr(u, "control", None) != "position":
+        raise ValueError(
+            f"tactile_two_finger needs control='position' (seed 004's hand is position-controlled), "
+            f"got control={getattr(u, 'control', None)!r}"
+        )
+    if "tactile" not in getattr(u, "obs_mode", ""):
+        raise ValueError(
+            f"tactile_two_finger reads the tactile pads: obs_mode must include 'tactile', got {u.obs_mode!r}"
+        )
+    for key, value in (("grip_force_n", grip_force_n), ("lam_m_per_n", lam_m_per_n)):
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"{key}={value!r} must be positive")
+    if mu_assumed is not None and not (np.isfinite(mu_assumed) and mu_assumed > 0):
+        raise ValueError(f"mu_assumed={mu_assumed!r} must be None (measure it) or a positive coefficient")
+    if not (np.isfinite(safety_factor) and safety_factor >= 1.0):
+        raise ValueError(f"safety_factor={safety_factor!r} must be a number >= 1")
+    if combination not in COMBINATIONS:
+        raise ValueError(f"combination={combination!r} is not valid; expected one of {list(COMBINATIONS)}")
+    if not (isinstance(patience, int) and patience >= 1):
+        raise ValueError(f"patience={patience!r} must be a positive integer")
 
 
 @register_expert(
@@ -200,26 +251,7 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
     ) -> None:
         super().__init__(env)
         u = self.unwrapped
-        if getattr(u, "control", None) != "position":
-            raise ValueError(
-                f"tactile_two_finger needs control='position' (seed 004's hand is position-controlled), "
-                f"got control={getattr(u, 'control', None)!r}"
-            )
-        if "tactile" not in getattr(u, "obs_mode", ""):
-            raise ValueError(
-                f"tactile_two_finger reads the tactile pads: obs_mode must include 'tactile', got {u.obs_mode!r}"
-            )
-        for key, value in (("grip_force_n", grip_force_n), ("lam_m_per_n", lam_m_per_n)):
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{key}={value!r} must be positive")
-        if mu_assumed is not None and not (np.isfinite(mu_assumed) and mu_assumed > 0):
-            raise ValueError(f"mu_assumed={mu_assumed!r} must be None (measure it) or a positive coefficient")
-        if not (np.isfinite(safety_factor) and safety_factor >= 1.0):
-            raise ValueError(f"safety_factor={safety_factor!r} must be a number >= 1")
-        if combination not in COMBINATIONS:
-            raise ValueError(f"combination={combination!r} is not valid; expected one of {list(COMBINATIONS)}")
-        if not (isinstance(patience, int) and patience >= 1):
-            raise ValueError(f"patience={patience!r} must be a positive integer")
+        _check_options(u, grip_force_n, lam_m_per_n, mu_assumed, safety_factor, combination, patience)
         self.task = "rotate" if hasattr(u, "set_gamma_d") else "regrasp"
         self.fixed_strategy = None if strategy is None else self._parse_strategy(strategy)
         self.grip_force_n = float(grip_force_n)
@@ -256,22 +288,7 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         self.reset()
 
     # ------------------------------------------------------------------ configuration
-    @staticmethod
-    def _parse_strategy(strategy: str | Mapping[str, float]) -> dict[str, float]:
-        if isinstance(strategy, str):
-            if strategy not in STRATEGIES:
-                raise ValueError(
-                    f"strategy={strategy!r} is not a strategy; expected one of {list(STRATEGIES)} or a dict"
-                )
-            return {strategy: 1.0}
-        weights = {k: float(v) for k, v in dict(strategy).items()}
-        unknown = set(weights) - set(STRATEGIES)
-        if unknown or not weights or any(v < 0 for v in weights.values()) or sum(weights.values()) <= 0:
-            raise ValueError(
-                f"strategy={strategy!r} must map some of {list(STRATEGIES)} to non-negative weights with a positive sum"
-            )
-        total = sum(weights.values())
-        return {k: v / total for k, v in weights.items() if v > 0}  # eq. 25: the weights sum to 1
+    _parse_strategy = staticmethod(parse_strategy)
 
     def _strategy_from_goal(self, goal: np.ndarray) -> dict[str, float]:
         if self.fixed_strategy is not None:
