@@ -49,13 +49,14 @@ forces come back with ``feasible=False``, ``relaxed=True``, ``wrench_residual`` 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from dexgym.grasp._checks import as_array, friction_coefficients, positive_float, positive_int
 from dexgym.grasp._clarabel import ClarabelForm
 from dexgym.grasp._conic import BufferedConic
+from dexgym.grasp.force_clarabel import ClarabelPath
+from dexgym.grasp.force_solution import ForceSolution, _Problem
 from dexgym.grasp.friction import pyramid_halfspaces, stacked_pyramid_halfspaces
 
 #: method -> (objective, cone model)
@@ -78,57 +79,7 @@ DAQP_SETTINGS: dict[str, dict[str, float]] = {
 }
 
 
-@dataclass
-class ForceSolution:
-    """The result of one force-distribution problem.
-
-    Attributes:
-        forces: (n_c, 3) contact forces on the object in the contact frames, ``(f_n, f_t1, f_t2)`` (N).
-        tau: (n_j,) joint torques ``J^T f + tau_u`` (N m).
-        objective: ``1/2 |tau|^2`` (N^2 m^2) for ``qp``/``socp_qp``, ``sum f_n`` (N) for ``lp``/``socp``,
-            evaluated at ``forces``.
-        status: ``optimal``; or the solver's word for why not (``infeasible``, ``iteration_limit``, ...).
-        feasible: whether ``forces`` satisfy every constraint (within ``feas_tol``). False for an
-            infeasible problem, whose ``forces`` are then the relaxed (least-infeasible) ones.
-        relaxed: ``forces`` come from the relaxed problem (see the module docstring).
-        method: the method solved; ``solver``: which solver produced ``forces``.
-        solve_time_s: wall time spent in solver calls (s), checks and assembly excluded.
-        iterations: solver iterations (Clarabel); ``None`` for DAQP, whose CasADi interface does not report them.
-        wrench_residual: (6,) ``G f + w`` (N, N m): zero when the object is held.
-        torque_excess: (n_j,) ``max(|tau| - tau_lim, 0)`` (N m).
-        max_violation: the largest constraint violation of ``forces`` (N or N m).
-        solver_status: the raw status of the solver(s) consulted, for diagnosis.
-    """
-
-    forces: np.ndarray
-    tau: np.ndarray
-    objective: float
-    status: str
-    feasible: bool
-    relaxed: bool
-    method: str
-    solver: str
-    solve_time_s: float
-    iterations: int | None
-    wrench_residual: np.ndarray
-    torque_excess: np.ndarray
-    max_violation: float
-    solver_status: dict[str, str] = field(default_factory=dict)
-
-
-@dataclass
-class _Problem:
-    """Validated data of one solve (stacked force ordering)."""
-
-    g: np.ndarray
-    j: np.ndarray
-    w: np.ndarray
-    mu: np.ndarray
-    tau_lim: np.ndarray
-    tau_offset: np.ndarray
-
-
-class ForceOptimizer:
+class ForceOptimizer(ClarabelPath):
     """Contact-force distribution for a fixed problem structure, solved many times.
 
     Args:
@@ -375,71 +326,6 @@ class ForceOptimizer:
         sol.solve_time_s += t_solve
         sol.solver_status = {**raw, **sol.solver_status}
         return sol
-
-    def _infeasible_unrelaxed(self, p: _Problem, t_solve: float, raw: dict[str, str]) -> ForceSolution:
-        """The result of ``solve(..., relax=False)`` for a problem DAQP reports infeasible: no forces."""
-        nan = np.full(self.n_vars, np.nan)
-        sol = self._result(
-            p,
-            nan,
-            np.full(self.n_joints, np.nan),
-            np.full(6, np.nan),
-            "infeasible",
-            False,
-            False,
-            "daqp",
-            t_solve,
-            None,
-            np.inf,
-            raw,
-        )
-        sol.torque_excess = np.full(self.n_joints, np.nan)
-        return sol
-
-    # ------------------------------------------------------------------ Clarabel (exact cones, fallback)
-    def _run_clarabel(self, p: _Problem, relaxed: bool) -> tuple[np.ndarray, str, float, int]:
-        form = self._forms.get(relaxed)
-        if form is None:
-            form = ClarabelForm(self.n_contacts, self.n_joints, self.n_edges, self.cone, self.objective_kind, relaxed)
-            self._forms[relaxed] = form
-        lever = self._lever_arm(p.g) if relaxed else 1.0
-        return form.solve(p.g, p.j, p.w, p.mu, p.tau_lim, p.tau_offset, lever, self.relax_weight)
-
-    def _solve_clarabel(self, p: _Problem) -> ForceSolution:
-        x, status, elapsed, iters = self._run_clarabel(p, relaxed=False)
-        raw = {"clarabel": status}
-        f = x[: self.n_vars]
-        viol = self._violation(p, f)
-        if status in ("optimal", "almost_optimal") and viol <= self.feas_tol * (1.0 + np.max(np.abs(f))):
-            tau = p.j.T @ f + p.tau_offset
-            res = p.g @ f + p.w
-            return self._result(p, f, tau, res, status, True, False, "clarabel", elapsed, iters, viol, raw)
-        return self._solve_clarabel_relaxed(p, status, elapsed, iters, raw)
-
-    def _solve_clarabel_relaxed(
-        self, p: _Problem, status: str, elapsed: float, iters: int, raw: dict[str, str]
-    ) -> ForceSolution:
-        """The least-infeasible forces (Clarabel, relaxed problem) after a solver's verdict ``status``."""
-        xr, status_r, elapsed_r, iters_r = self._run_clarabel(p, relaxed=True)
-        raw = {**raw, "clarabel_relaxed": status_r}
-        f = xr[: self.n_vars]
-        tau = p.j.T @ f + p.tau_offset
-        viol = self._violation(p, f)
-        out_status = "infeasible" if status in ("infeasible", "almost_infeasible") else status
-        feasible = viol <= self.feas_tol * (1.0 + np.max(np.abs(f)))
-        if feasible and out_status == "infeasible":
-            feasible = False  # the solver proved infeasibility; the residual is below tolerance only
-        res = p.g @ f + p.w
-        t_all, it_all = elapsed + elapsed_r, iters + iters_r
-        return self._result(p, f, tau, res, out_status, bool(feasible), True, "clarabel", t_all, it_all, viol, raw)
-
-    # ------------------------------------------------------------------ helpers
-    @staticmethod
-    def _lever_arm(g: np.ndarray) -> float:
-        """Largest contact lever arm |c_i - p| (m) read off G (|S(r)|_F = sqrt(2) |r|), at least 1 mm."""
-        n = g.shape[1] // 3
-        blocks = g[3:].reshape(3, n, 3)
-        return max(float(np.sqrt((blocks**2).sum(axis=(0, 2))).max()) / np.sqrt(2.0), 1e-3)
 
     def _violation(self, p: _Problem, f: np.ndarray) -> float:
         """Largest constraint violation (N, N m) of stacked forces ``f``."""
