@@ -27,6 +27,10 @@ What it reads that a real robot would not have: as ``grasp_qp`` / ``hold_qp`` (:
 the hand's own model, joint angles, tactile pads, its commands, gravity in the hand's frame, the object's nominal
 mass, friction and shape, and the object's pose where the observation has it (``obs_mode="tactile"``: no hovering
 contacts, the impedance sees the contacts' centroid). It needs the pads: an observation without them is refused.
+
+The expert's own module holds its options and the plan (step 2's LP, the squeeze, the inner loop's start);
+the contacts it plans at are :mod:`dexgym.experts.robust_contacts`, the load and the grip
+:mod:`dexgym.experts.robust_load`.
 """
 
 from __future__ import annotations
@@ -41,11 +45,11 @@ from dexgym.experts.base import register_expert
 from dexgym.experts.force_tracking import NormalForceTracker, identify_flexible_joints
 from dexgym.experts.grasp_force import TactileForceController
 from dexgym.experts.perception import TactileContacts, tactile_contacts
+from dexgym.experts.robust_contacts import PlanContactsMixin
+from dexgym.experts.robust_load import LoadAndGripMixin
 from dexgym.grasp import contact_frames, contact_hand_jacobian, grasp_matrix
 from dexgym.grasp.closure import squeeze_force
-from dexgym.grasp.surface import ContactGeometry
 from dexgym.grasp.uncertainty import Uncertainty, contact_joint_map, torque_margin
-from dexgym.transforms import quat_to_mat
 
 
 class PlanInputs(NamedTuple):
@@ -63,7 +67,7 @@ class PlanInputs(NamedTuple):
     "seed 003: closes onto the (robust) pre-grasp; the LP with the uncertainty torque margin; an inner loop on "
     "the tactile normal forces",
 )
-class RobustGraspExpert(TactileForceController):
+class RobustGraspExpert(PlanContactsMixin, LoadAndGripMixin, TactileForceController):
     """See :mod:`dexgym.experts.robust_grasp`.
 
     Args:
@@ -189,17 +193,6 @@ class RobustGraspExpert(TactileForceController):
             self.tracker.reset()
 
     # ------------------------------------------------------------------ the step
-    def _weight_scale(self, G: np.ndarray, J: np.ndarray, g_act: np.ndarray, w: np.ndarray, obs: dict) -> None:
-        """Update the load scale from the weight the grasp carries along gravity (motor torques, least squares)."""
-        q, theta, theta_dot = self.actuated_state(obs)
-        tau_m = self.motor_torques(theta, theta_dot)
-        norm = float(np.linalg.norm(w[:3]))
-        if tau_m is None or norm == 0 or self.theta_ref is None:
-            return
-        f_est = np.linalg.lstsq(J.T, tau_m - g_act, rcond=None)[0]
-        along = float(-(G @ f_est)[:3] @ w[:3]) / norm**2
-        self.load_scale = float(np.clip(0.8 * self.load_scale + 0.2 * along, 0.7, 1.5))
-
     def _plan(self, obs: dict[str, np.ndarray], target: float | None) -> tuple[np.ndarray | None, dict[str, Any]]:
         q, _, _ = self.actuated_state(obs)
         gravity = self.gravity_now()
@@ -297,181 +290,6 @@ class RobustGraspExpert(TactileForceController):
         tau = J.T @ f + g_act
         self.last_feasible = (key, tau)
         return tau, diag
-
-    #: share by which the planned grip (half the summed normal forces) may fall in a control step
-    release_rate = 0.15
-    #: after the hand's gravity turns by more than ``turn_threshold_rad`` in a step (a pose change), the squeeze
-    #: share rises by ``transient_squeeze`` (an option) and decays back with time constant ``transient_s``
-    transient_s = 0.15
-    turn_threshold_rad = np.deg2rad(2.0)
-
-    def _squeeze_share(self) -> float:
-        """The squeeze (share of the LP's grip) now: ``squeeze_fraction`` plus a transient after a pose change."""
-        g = self.gravity_now()
-        t = self.unwrapped.time_s
-        last = getattr(self, "_last_gravity", None)
-        if last is not None:
-            c = float(g @ last) / max(float(np.linalg.norm(g) * np.linalg.norm(last)), 1e-12)
-            if np.arccos(np.clip(c, -1.0, 1.0)) > self.turn_threshold_rad:
-                self._turned_at = t
-        self._last_gravity = g
-        since = t - getattr(self, "_turned_at", -np.inf)
-        return self.squeeze_fraction + self.transient_squeeze * float(np.exp(-since / self.transient_s))
-
-    #: a pad's reading is trusted where its centroid lies within this of the pad's centre (rad); farther out part of
-    #: the contact falls off the pad, which then reads too little
-    pad_trust_rad = np.deg2rad(20.0)
-
-    def _sensed_normal_forces(
-        self, obs: dict[str, np.ndarray], tc: TactileContacts, J: np.ndarray, g_act: np.ndarray
-    ) -> np.ndarray:
-        """Each contact's normal force as sensed: the pad's total where the contact is well on the pad, else the
-        force the finger's servos exert by the flexible-joint model, ``J_i^T f_i = K (theta_cmd - q) - g(q)``
-        (eq. 9.26; the hand's own joint-torque sensing)."""
-        sensed = np.asarray(tc.forces_n, dtype=float).copy()
-        _, theta, theta_dot = self.actuated_state(obs)
-        tau_m = self.motor_torques(theta, theta_dot)
-        centroids = np.asarray(obs["tactile_centroid"], dtype=float)
-        for k, finger in enumerate(tc.fingers):
-            if not self._off_pad(finger, centroids[finger]) and np.linalg.norm(centroids[finger]) > 0:
-                continue
-            if tau_m is None or sensed[k] <= 0:
-                continue
-            cols = self.act_finger == finger
-            jt = J[3 * k : 3 * k + 3][:, cols].T
-            f_k = np.linalg.lstsq(jt, (tau_m - g_act)[cols], rcond=None)[0]
-            sensed[k] = max(sensed[k], float(f_k[0]))
-        return sensed
-
-    def _estimate_mass(self, restoring_n: np.ndarray, g: np.ndarray) -> None:
-        """Weigh the object in the hand (``mass_estimate_s``): while the hold is young, the impedance's push along
-        gravity ``g`` (the hand's, m/s^2) -- what the load's weight lacks (N) -- is integrated into the mass,
-        within 0.7-1.3 of the nominal."""
-        t = self.unwrapped.time_s
-        if self._hold_start_s is None:
-            self._hold_start_s = t
-        if self.mass_estimate_s is None or t - self._hold_start_s > self.mass_estimate_s:
-            return
-        g2 = float(g @ g)
-        if g2 > 0:
-            share = min(1.0, self.unwrapped.dt / self.mass_estimate_tau_s)
-            missing_kg = float(restoring_n @ g) / g2
-            self.mass_scale = float(np.clip(self.mass_scale + share * missing_kg / self.mass_nominal, 0.7, 1.3))
-
-    def _restoring_force(self, obs: dict[str, np.ndarray], tc: TactileContacts) -> np.ndarray:
-        """A force (world, N) the contacts add to pull the object back to where the hold began (from the observed
-        object position, else the contacts' centroid: then only the drift relative to the fingers is seen)."""
-        if "object_pos" in obs:
-            centre = self.palm_pose[:3, :3] @ np.asarray(obs["object_pos"]) + self.palm_pose[:3, 3]
-        else:
-            centre = tc.points.mean(axis=0)
-        if self._hold_centre is None:
-            self._hold_centre = centre.copy()
-        velocity = np.zeros(3) if self._last_centre is None else (centre - self._last_centre) / self.unwrapped.dt
-        self._last_centre = centre
-        force = self.hold_stiffness_n_per_m * (centre - self._hold_centre) + self.hold_damping_ns_per_m * velocity
-        if self.object_reference_s is not None:  # the reference drifts after the object: a settled offset is let be
-            share = min(1.0, self.unwrapped.dt / self.object_reference_s)
-            self._hold_centre = self._hold_centre + share * (centre - self._hold_centre)
-        return force
-
-    #: a finger whose fingertip is within this of the object's surface (and that the pad does not feel) is
-    #: planned as a contact at the surface point nearest its fingertip (where the observation has the object's pose)
-    hover_gap_m = 0.003
-
-    def _pad_normals_where_degenerate(self, q: np.ndarray, tc: TactileContacts) -> TactileContacts:
-        """A contact whose centroid sits at the fingertip's centre (a noisy pad reading) has no direction: it is
-        taken at the pad's centre instead."""
-        bad = np.linalg.norm(tc.normals, axis=1) < 0.5
-        if not bad.any():
-            return tc
-        poses = self.kin.fingertip_poses(q, self.palm_pose)
-        normals, points = tc.normals.copy(), tc.points.copy()
-        for k in np.nonzero(bad)[0]:
-            finger = tc.fingers[k]
-            pad = self.hand.fingers[finger].pad
-            n_tip = np.asarray(pad.normal_tip if pad is not None else (1.0, 0.0, 0.0), dtype=float)
-            normals[k] = poses[finger, :3, :3] @ n_tip
-            points[k] = poses[finger, :3, 3] + self.hand.fingers[finger].tip_radius_m * normals[k]
-        return TactileContacts(tc.fingers, points, normals, tc.forces_n)
-
-    def _object_frame(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
-        """``(world <- object rotation, object centre (world))`` from the observation, None where it has no pose."""
-        if "object_pos" not in obs or "object_quat" not in obs:
-            return None
-        rot_w = self.palm_pose[:3, :3]
-        return rot_w @ quat_to_mat(obs["object_quat"]), rot_w @ np.asarray(obs["object_pos"]) + self.palm_pose[:3, 3]
-
-    def _surface_contact(self, r_wo: np.ndarray, p_w: np.ndarray, tip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The object's surface point nearest a fingertip centre and the inward normal there (world)."""
-        local = r_wo.T @ (tip - p_w)
-        geo = ContactGeometry.for_points(self.obj, local[None])
-        return r_wo @ geo.project(local, 0) + p_w, -(r_wo @ np.asarray(geo.normal(local, 0)))
-
-    def _geometric_where_off_pad(
-        self, obs: dict[str, np.ndarray], q: np.ndarray, tc: TactileContacts
-    ) -> TactileContacts:
-        """Contacts whose pad centroid lies beyond :attr:`pad_trust_rad` from the pad's centre: the pad sees only
-        part of them and its centroid is pulled to its rim, so where the observation has the object's pose the
-        contact is taken where the fingertip meets the object's surface instead."""
-        frame = self._object_frame(obs)
-        if frame is None or tc.n == 0:
-            return tc
-        centroids = np.asarray(obs["tactile_centroid"], dtype=float)
-        tips = self.kin.fingertip_positions(q, self.palm_pose)
-        points, normals, changed = tc.points.copy(), tc.normals.copy(), False
-        for k, finger in enumerate(tc.fingers):
-            if not self._off_pad(finger, centroids[finger]):
-                continue
-            points[k], normals[k] = self._surface_contact(*frame, tips[finger])
-            changed = True
-        return TactileContacts(tc.fingers, points, normals, tc.forces_n) if changed else tc
-
-    def _off_pad(self, finger: int, centroid: np.ndarray) -> bool:
-        pad = self.hand.fingers[finger].pad
-        norm = float(np.linalg.norm(centroid))
-        if pad is None or norm == 0:
-            return False
-        c = float(centroid @ np.asarray(pad.normal_tip)) / norm
-        return bool(np.arccos(np.clip(c, -1.0, 1.0)) > self.pad_trust_rad)
-
-    def _with_hovering(self, obs: dict[str, np.ndarray], q: np.ndarray, tc: TactileContacts) -> TactileContacts:
-        """``tc`` plus the fingers hovering on the object (:attr:`hover_gap_m`), as contacts sensing 0 N.
-
-        The LP's least forces leave some fingers unloaded; the inner loop then holds them just on the surface,
-        where the pads feel nothing. Planned as contacts, the LP can load them again when the load turns (the
-        inner loop presses them in); otherwise the plan would have the touching fingers alone.
-        """
-        if self.hover_gap_m <= 0 or "object_pos" not in obs or "object_quat" not in obs:
-            return tc
-        rot_w = self.palm_pose[:3, :3]
-        r_wo = rot_w @ quat_to_mat(obs["object_quat"])
-        p_w = rot_w @ np.asarray(obs["object_pos"]) + self.palm_pose[:3, 3]
-        tips = self.kin.fingertip_positions(q, self.palm_pose)
-        fingers, points, normals = list(tc.fingers), list(tc.points), list(tc.normals)
-        forces = list(tc.forces_n)
-        for k in range(self.n_fingers):
-            if k in fingers:
-                continue
-            local = r_wo.T @ (tips[k] - p_w)
-            gap = float(self.obj.surface_distance(local)[0]) - self.hand.fingers[k].tip_radius_m
-            if gap > self.hover_gap_m:
-                continue
-            geo = ContactGeometry.for_points(self.obj, local[None])
-            n_out = np.asarray(geo.normal(local, 0))
-            fingers.append(k)
-            points.append(r_wo @ geo.project(local, 0) + p_w)
-            normals.append(-(r_wo @ n_out))
-            forces.append(0.0)
-        if len(fingers) == tc.n:
-            return tc
-        order = np.argsort(fingers)
-        return TactileContacts(
-            np.asarray(fingers)[order],
-            np.asarray(points)[order],
-            np.asarray(normals)[order],
-            np.asarray(forces)[order],
-        )
 
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
         if self.last_feasible is not None:
