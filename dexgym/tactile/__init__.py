@@ -5,9 +5,10 @@ The SDH2-like hand's 68-texel pads, whose geometry is the hand's, are :mod:`dexg
 protocol and return the same reading type.
 """
 
-from dexgym.tactile.fingertip import _TABLE_STEP, PadGeometry, TactileFrame, TactileSensor
+from dexgym.tactile.fingertip import PadGeometry, TactileSensor
 from dexgym.tactile.options import TACTILE_SCHEMA, TactileOptions, erf, erf_fast
-from dexgym.tactile.reading import TactileReading, TactileSensorModel
+from dexgym.tactile.reading import TactileFrame, TactileReading, TactileSensorModel
+from dexgym.tactile.slots import _TABLE_STEP
 
 __all__ = [
     "TACTILE_SCHEMA",

@@ -35,6 +35,20 @@ class TactileReading:
     in_contact: np.ndarray
 
 
+@dataclass
+class TactileFrame(TactileReading):
+    """One reading of every fingertip pad: a :class:`~dexgym.tactile.reading.TactileReading` (``taxels``,
+    ``total_n``, ``in_contact``; one row per finger) and the contact centroid.
+
+    Attributes:
+        centroid_uv: (n_fingers, 2) contact centroid in the chart, eq. 9.19 (m); 0 without contact.
+        centroid_tip: (n_fingers, 3) the centroid mapped onto the fingertip surface (fingertip frame, m).
+    """
+
+    centroid_uv: np.ndarray
+    centroid_tip: np.ndarray
+
+
 @runtime_checkable
 class TactileSensorModel(Protocol):
     """What a pad model offers every consumer: its options and layout, a per-episode reset of its imperfections
