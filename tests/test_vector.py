@@ -66,10 +66,25 @@ def _policy(space: gym.Space, seed: int):
     return act
 
 
-def _compare(env_id: str, n: int, steps: int, seed: int = 0, autoreset_mode=AutoresetMode.NEXT_STEP, **kwargs):
-    """Step the native vector env and SyncVectorEnv side by side; everything must be equal. Returns #dones."""
+def _compare(
+    env_id: str,
+    n: int,
+    steps: int,
+    seed: int = 0,
+    autoreset_mode=AutoresetMode.NEXT_STEP,
+    native_kwargs: dict | None = None,
+    **kwargs,
+):
+    """Step the native vector env (with ``native_kwargs``, e.g. its reset processes) and SyncVectorEnv side by side;
+    everything must be equal. Returns #dones."""
     native = gym.make_vec(
-        env_id, num_envs=n, vectorization_mode="vector_entry_point", nthread=2, autoreset_mode=autoreset_mode, **kwargs
+        env_id,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        nthread=2,
+        autoreset_mode=autoreset_mode,
+        **(native_kwargs or {}),
+        **kwargs,
     )
     sync = gym.make_vec(
         env_id, num_envs=n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": autoreset_mode}, **kwargs
@@ -518,3 +533,57 @@ def test_batched_physics_refuses_bad_arguments():
     with pytest.raises(ValueError, match="seed"):
         env.reset(seed=[1, 2, 3])
     env.close()
+
+
+# ---------------------------------------------------------------- resets in worker processes (dexgym.vector.reset_pool)
+def test_resets_in_worker_processes_bit_identical_next_step():
+    """Several simulations reset in one call (the first here, the others in a worker process): the same episodes as
+    SyncVectorEnv, with HoldForce's settle, tactile noise and dead taxels (the generator the env and its sensor share
+    crosses the process boundary as one object) and NEXT_STEP autoresets of all rows at once."""
+    kw = {"max_episode_steps": 5, "tactile": {"noise_std_n": 0.02, "dead_fraction": 0.1}}
+    dones = _compare("dexgym/HoldForce-v0", 3, 12, seed=4, native_kwargs={"reset_workers": 1}, **kw)
+    assert dones >= 6
+
+
+def test_resets_in_worker_processes_bit_identical_same_step_and_quality():
+    dones = _compare(
+        "dexgym/Grasp-v0", 3, 14, seed=6, autoreset_mode=AutoresetMode.SAME_STEP,
+        native_kwargs={"reset_workers": 2}, quality_info=True, max_episode_steps=4,
+    )  # fmt: skip
+    assert dones >= 6
+
+
+def test_reset_workers_default_and_masked_reset():
+    """HoldForce's costly reset gets worker processes by default where there are spare cores, Grasp's cheap one
+    none; a masked reset with seeds through the workers equals the serial one; a bad count is refused."""
+    from dexgym.vector.env import available_cpus
+
+    hold = gym.make_vec("dexgym/HoldForce-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    assert hold.unwrapped.reset_workers == (max(available_cpus() - 1, 1) if available_cpus() > 1 else 0)
+    hold.close()
+    grasp = gym.make_vec("dexgym/Grasp-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    assert grasp.unwrapped.reset_workers == 0
+    grasp.close()
+    kw = {
+        "num_envs": 4,
+        "vectorization_mode": "vector_entry_point",
+        "autoreset_mode": "disabled",
+        "quality_info": False,
+    }
+    pooled = gym.make_vec("dexgym/Grasp-v0", reset_workers=1, **kw)
+    serial = gym.make_vec("dexgym/Grasp-v0", reset_workers=0, **kw)
+    _assert_same(pooled.reset(seed=3), serial.reset(seed=3), "reset")
+    mask = np.array([True, False, True, True])
+    options = {"reset_mask": mask}
+    _assert_same(
+        pooled.reset(seed=[9, None, None, 11], options=options),
+        serial.reset(seed=[9, None, None, 11], options=options),
+        "masked reset",
+    )
+    a = np.zeros((4, *pooled.single_action_space.shape), dtype=np.float32)
+    _assert_same(pooled.step(a), serial.step(a), "step after the masked reset")
+    pooled.close()
+    serial.close()
+    for bad in (-1, 1.5, "2"):
+        with pytest.raises(ValueError, match="reset_workers"):
+            gym.make_vec("dexgym/Grasp-v0", num_envs=2, vectorization_mode="vector_entry_point", reset_workers=bad)

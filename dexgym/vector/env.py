@@ -45,6 +45,7 @@ simulation and step; off by default); rendering.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
@@ -70,6 +71,7 @@ from dexgym.vector.arguments import (
 from dexgym.vector.batch_rows import copy_obs, info_row
 from dexgym.vector.pipeline import SharedPipelineMixin
 from dexgym.vector.reset import WorkerResetMixin, setconst_fields
+from dexgym.vector.reset_pool import ResetPool
 from dexgym.vector.tactile import BatchTactile, SensorState, TactileBatch
 
 __all__ = [
@@ -94,6 +96,10 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
             value); ``None`` for the task's ``episode_seconds / dt``.
         persistent: keep one ``MjData`` per simulation in the batch (``mujoco.batch`` semantics;
             results are identical either way, the default ``False`` measured ~5 % faster here).
+        reset_workers: processes that reset simulations in parallel when a call resets several
+            (:mod:`dexgym.vector.reset_pool`; results identical); ``0``: every reset in this process; ``None``
+            (default): one per available CPU core but one where the task's reset is costly (:attr:`costly_reset`:
+            HoldForce's settled grasp, the in-hand NLP), else 0.
         **env_kwargs: the task's keyword arguments (hand, object, obs_mode, control, tactile,
             frame_skip, flat_obs, ...), exactly those of the single environment.
 
@@ -108,6 +114,8 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
 
     #: the scalar task class this vector env reproduces
     env_class: ClassVar[type[DexHandEnv]] = DexHandEnv
+    #: whether the task's reset simulates or solves (tens of ms or more): ``reset_workers=None`` then starts a pool
+    costly_reset: ClassVar[bool] = False
     #: model fields given per-simulation values (the reset and the tasks change them)
     expanded_fields: ClassVar[tuple[str, ...]] = ("opt.gravity", "body_mass", "body_inertia")
     #: observation keys the vectorised pipeline computes (a task adding others must compute them too)
@@ -124,9 +132,12 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         max_episode_steps: int | None = None,
         persistent: bool = False,
+        reset_workers: int | None = None,
         **env_kwargs: Any,
     ) -> None:
         check_vector_arguments(num_envs, nthread, max_episode_steps)
+        if reset_workers is not None and not (isinstance(reset_workers, int | np.integer) and reset_workers >= 0):
+            raise ValueError(f"reset_workers={reset_workers!r} must be None (the task's default) or an integer >= 0")
         self.autoreset_mode = parse_autoreset_mode(autoreset_mode)
         self.num_envs = n = int(num_envs)
         self.env_kwargs = dict(env_kwargs)
@@ -140,6 +151,23 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
         self.action_space = batch_space(w.action_space, n)
         self.dict_observation_space = w.dict_observation_space
         self.max_episode_steps = int(max_episode_steps) if max_episode_steps is not None else w.max_episode_steps
+
+        # ------------------------------------------------------- the reset processes (before the batch's threads)
+        if reset_workers is None:
+            reset_workers = max(available_cpus() - 1, 1) if self.costly_reset and available_cpus() > 1 else 0
+        self.reset_workers = int(reset_workers)
+        self._reset_pool: ResetPool | None = None
+        if self.reset_workers:
+            self._reset_pool = ResetPool(self.env_class, self.env_kwargs, self.reset_workers, setconst_fields(w.model))
+            if not self._reset_pool.start():
+                warnings.warn(
+                    f"{type(self).__name__}: its {self.reset_workers} reset worker process(es) could not start (they "
+                    "rebuild the env from its class and kwargs, which must pickle without __main__); resetting in "
+                    "this process instead (the same results, serially)",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+                self._reset_pool, self.reset_workers = None, 0
 
         # ---------------------------------------------------------------- the batch
         m = w.model
@@ -377,6 +405,8 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
         return tuple(frames)
 
     def close_extras(self, **kwargs: Any) -> None:
+        if self._reset_pool is not None:
+            self._reset_pool.close()
         self.worker.close()
 
     def __repr__(self) -> str:

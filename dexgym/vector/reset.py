@@ -18,9 +18,10 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
+from dexgym.envs.array_task import ArrayTask
 from dexgym.vector.arguments import reset_options, reset_seeds
 from dexgym.vector.batch_rows import clear_rows, copy_obs, empty_obs, info_row, obs_row, write_obs_row
-from dexgym.vector.tactile import fresh_buffers
+from dexgym.vector.reset_pool import ResetResult, reset_worker_env
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -65,10 +66,10 @@ class WorkerResetMixin:
         else:
             self._obs = copy_obs(self._obs)
         infos: dict[str, Any] = {}
-        for i in np.flatnonzero(mask):
-            obs_i, info_i = self._reset_one(int(i), seeds[i], options)
-            write_obs_row(self._obs, int(i), obs_i)
-            infos = self._add_info(infos, info_i, int(i))
+        rows = np.flatnonzero(mask).tolist()
+        for i, (obs_i, info_i) in zip(rows, self._reset_rows(rows, [seeds[i] for i in rows], options), strict=True):
+            write_obs_row(self._obs, i, obs_i)
+            infos = self._add_info(infos, info_i, i)
         self._autoreset[mask] = False
         return copy_obs(self._obs), infos
 
@@ -96,39 +97,61 @@ class WorkerResetMixin:
         terminated[resetting] = False
         truncated[resetting] = False
         clear_rows(info, resetting)
-        for i in np.flatnonzero(resetting):
-            obs_i, info_i = self._reset_one(int(i), None, None)
-            write_obs_row(obs, int(i), obs_i)
-            info = self._add_info(info, info_i, int(i))
-        return info
-
-    def _autoreset_same_step(self, obs: Any, info: dict[str, Any], done: np.ndarray) -> dict[str, Any]:
-        """``SAME_STEP``: reset the ``done`` rows in place, their last obs and info kept in ``info["final_*"]``."""
-        for i in np.flatnonzero(done):
-            i = int(i)
-            final_info = info_row(info, i)
-            info = self._add_info(info, {"final_obs": obs_row(obs, i), "final_info": final_info}, i)
-            clear_rows(info, i, keep=("final_obs", "final_info"))
-            obs_i, info_i = self._reset_one(i, None, None)
+        rows = np.flatnonzero(resetting).tolist()
+        for i, (obs_i, info_i) in zip(rows, self._reset_rows(rows, [None] * len(rows), None), strict=True):
             write_obs_row(obs, i, obs_i)
             info = self._add_info(info, info_i, i)
         return info
 
+    def _autoreset_same_step(self, obs: Any, info: dict[str, Any], done: np.ndarray) -> dict[str, Any]:
+        """``SAME_STEP``: reset the ``done`` rows in place, their last obs and info kept in ``info["final_*"]``."""
+        rows = np.flatnonzero(done).tolist()
+        finals = [(obs_row(obs, i), info_row(info, i)) for i in rows]  # before any row is overwritten
+        resets = self._reset_rows(rows, [None] * len(rows), None)
+        for i, (final_obs, final_info), (obs_i, info_i) in zip(rows, finals, resets, strict=True):
+            info = self._add_info(info, {"final_obs": final_obs, "final_info": final_info}, i)
+            clear_rows(info, i, keep=("final_obs", "final_info"))
+            write_obs_row(obs, i, obs_i)
+            info = self._add_info(info, info_i, i)
+        return info
+
+    def _reset_rows(
+        self, rows: Sequence[int], seeds: Sequence[int | None], options: dict | None
+    ) -> list[tuple[Any, dict[str, Any]]]:
+        """Reset simulations ``rows`` (seeds per row); ``(obs, info)`` per row. With a reset pool and more than one
+        row, the first is reset here and the others in the pool's processes at the same time
+        (:mod:`dexgym.vector.reset_pool`); bit-identical to resetting them one after another."""
+        rows, seeds = [int(i) for i in rows], list(seeds)
+        pool = self._reset_pool
+        if pool is None or len(rows) < 2:
+            return [self._reset_one(i, s, options) for i, s in zip(rows, seeds, strict=True)]
+        jobs = []
+        for i, s in zip(rows[1:], seeds[1:], strict=True):
+            jobs.append((self._rngs[i], self._rng_seeds[i], s, options) if s is None else (None, None, s, options))
+        pending = pool.submit_many(jobs)
+        out = [self._reset_one(rows[0], seeds[0], options)]
+        for i, result in zip(rows[1:], pool.collect(pending), strict=True):
+            if self._quality is not None:
+                self._quality[i].reset()
+            out.append(self._apply_reset(i, result))
+        return out
+
     def _reset_one(self, i: int, seed: int | None, options: dict | None) -> tuple[Any, dict[str, Any]]:
-        """Reset simulation ``i`` with the worker and copy its state into the batch."""
+        """Reset simulation ``i`` with the local worker and copy its state into the batch."""
         w = self.worker
         if seed is None:
             w._np_random, w._np_random_seed = self._rngs[i], self._rng_seeds[i]
-        fresh_buffers(w.tactile)
         if self._quality is not None:
             w._quality = self._quality[i]
-        w.set_policy_diagnostics({})
-        obs, info = w.reset(seed=seed, options=options)
-        self._rngs[i], self._rng_seeds[i] = w._np_random, w._np_random_seed
-        mujoco.mj_getState(w.model, w.data, self.batch.state[i], _STATE_SPEC)
+        return self._apply_reset(i, reset_worker_env(w, seed, options, self._const_fields))
+
+    def _apply_reset(self, i: int, r: ResetResult) -> tuple[Any, dict[str, Any]]:
+        """Put a reset's result (made here or in a pool process) into simulation ``i``'s row."""
+        self._rngs[i], self._rng_seeds[i] = r.rng, r.rng_seed
+        self.batch.state[i] = r.state
         self.batch.warning[i, :, 1] = 0  # the state is the worker's: this simulation starts with no warnings
-        self._mirror_model(i)
-        st = w.step_state()
+        self._mirror_fields(i, r.gravity, r.body_mass, r.body_inertia, r.const)
+        st = r.step_state
         self._step_count[i] = st.step_count
         self._clipped_total[i] = st.clipped_total
         self._dropped[i] = st.dropped
@@ -139,21 +162,33 @@ class WorkerResetMixin:
         if self._tactile.tangential:
             self._tangential[i] = st.tangential
         if self._sensor_states is not None:
-            self._sensor_states[i].save(w.tactile)
+            ss = self._sensor_states[i]
+            ss.dead, ss.history, ss.rng, tangential_history = r.sensor
+            if tangential_history is not None:
+                ss.tangential_history = tangential_history
         self._diagnostics[i] = None
         self._has_reset[i] = True
-        self._reset_infos[i] = info
-        self._capture_task(i)
-        return obs, info
+        self._reset_infos[i] = r.info
+        if r.task is not None and isinstance(getattr(self, "task", None), ArrayTask):
+            self.task.restore(i, r.task)
+        return r.obs, r.info
 
     def _mirror_model(self, i: int) -> None:
         """Copy the worker model's per-episode fields (gravity, masses, derived constants) into simulation ``i``."""
         wm = self.worker.model
-        self._gravity[i] = wm.opt.gravity
-        self._body_mass[i] = wm.body_mass
-        self._body_inertia[i] = wm.body_inertia
+        self._mirror_fields(
+            i, wm.opt.gravity, wm.body_mass, wm.body_inertia, {f: getattr(wm, f) for f in self._const_fields}
+        )
+
+    def _mirror_fields(
+        self, i: int, gravity: np.ndarray, body_mass: np.ndarray, body_inertia: np.ndarray, const: dict[str, np.ndarray]
+    ) -> None:
+        """Simulation ``i``'s per-episode model fields: gravity, masses, and the constants ``mj_setConst`` derives."""
+        self._gravity[i] = gravity
+        self._body_mass[i] = body_mass
+        self._body_inertia[i] = body_inertia
         for f in self._const_fields:
-            value = getattr(wm, f)
+            value = const[f]
             arr = self._model_fields.get(f)
             if arr is None:
                 if np.array_equal(value, self._const_base[f]):

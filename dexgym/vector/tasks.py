@@ -56,6 +56,7 @@ class HoldForceVectorEnv(DexHandVectorEnv):
     (see :class:`~dexgym.envs.hold_force.HoldForceEnv` for the task)."""
 
     env_class: ClassVar[type[HoldForceEnv]] = HoldForceEnv
+    costly_reset: ClassVar[bool] = True  # the settled grasp: 1.3 s simulated with grasp_qp acting (~0.2 s of CPU)
 
     def _task_init(self) -> None:
         super()._task_init()
@@ -93,6 +94,7 @@ class InHandVectorEnv(DexHandVectorEnv):
     :class:`~dexgym.envs.in_hand.InHandEnv` for the task)."""
 
     env_class: ClassVar[type[InHandEnv]] = InHandEnv
+    costly_reset: ClassVar[bool] = True  # the start grasp: an ipopt solve of the seed-002 NLP (0.3-6 s)
 
     def _task_init(self) -> None:
         super()._task_init()
