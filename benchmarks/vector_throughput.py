@@ -67,6 +67,7 @@ import gymnasium as gym
 import mujoco
 import mujoco.batch
 import numpy as np
+from gymnasium.envs.registration import load_env_creator
 
 import dexgym  # noqa: F401 - registers the environments
 
@@ -310,6 +311,13 @@ def id_rows(ids: list[str], n: int, steps: int, on_row=None, workload: str = "ra
         single.close()
         methods = {
             ("native", 2): lambda e=env_id: gym.make_vec(e, num_envs=n, vectorization_mode="vector_entry_point"),
+        }
+        if getattr(load_env_creator(gym.spec(env_id).vector_entry_point), "costly_reset", False):
+            # the default native env resets in worker processes (dexgym.vector.reset_pool): the serial path beside it
+            methods[("native, serial resets", 2)] = lambda e=env_id: gym.make_vec(
+                e, num_envs=n, vectorization_mode="vector_entry_point", reset_workers=0
+            )
+        methods |= {
             ("sync", 1): lambda e=env_id: gym.make_vec(e, num_envs=n, vectorization_mode="sync"),
             ("async", f"{n} procs"): lambda e=env_id: gym.make_vec(
                 e, num_envs=n, vectorization_mode="async", vector_kwargs={"context": MP_CONTEXT}

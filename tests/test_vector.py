@@ -587,3 +587,24 @@ def test_reset_workers_default_and_masked_reset():
     for bad in (-1, 1.5, "2"):
         with pytest.raises(ValueError, match="reset_workers"):
             gym.make_vec("dexgym/Grasp-v0", num_envs=2, vectorization_mode="vector_entry_point", reset_workers=bad)
+
+
+def test_started_resets_are_dropped_by_an_explicit_reset():
+    """Resets started at the end of a step for the next one (NEXT_STEP) are dropped when the caller resets
+    explicitly instead: the same episodes as the serial path, before and after."""
+    kw = {"num_envs": 3, "vectorization_mode": "vector_entry_point", "quality_info": False, "max_episode_steps": 3}
+    pooled = gym.make_vec("dexgym/Grasp-v0", reset_workers=1, **kw)
+    serial = gym.make_vec("dexgym/Grasp-v0", reset_workers=0, **kw)
+    _assert_same(pooled.reset(seed=1), serial.reset(seed=1), "reset")
+    act = _policy(pooled.action_space, 1)
+    for k in range(3):  # every simulation ends by step 3: the pool's share of their next resets is started
+        a = act(k)
+        _assert_same(pooled.step(a), serial.step(a), f"step {k}")
+    assert pooled.unwrapped._prefetched
+    _assert_same(pooled.reset(seed=[5, None, 7]), serial.reset(seed=[5, None, 7]), "explicit reset")
+    assert not pooled.unwrapped._prefetched
+    for k in range(5):  # and through the next autoresets, which the pool makes
+        a = act(k)
+        _assert_same(pooled.step(a), serial.step(a), f"step {k} after")
+    pooled.close()
+    serial.close()

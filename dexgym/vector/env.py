@@ -23,9 +23,10 @@ Resets reuse the single-environment code: a scalar ``worker`` environment is res
 simulation's own random generator (so seeding is exactly that of a single env: ``reset(seed=s)``
 seeds, ``reset()`` continues the stream), then its whole integration state
 (``mjSTATE_INTEGRATION``) and per-episode model fields are copied into the simulation's batch row.
-Resets are therefore serial Python (about 0.4 ms for Grasp-v0; HoldForce-v0's settled-grasp reset
-simulates 1.3 s and costs 60-70 ms, 0.2-0.3 ms with ``start_cache``: benchmarks/reset_cost.py), while steps
-are vectorised.
+A reset is Python (about 0.4 ms for Grasp-v0; HoldForce-v0's settled-grasp reset simulates 1.3 s and costs
+60-180 ms, 0.2-0.3 ms with ``start_cache``: benchmarks/reset_cost.py), while steps are vectorised. Where a call
+resets several simulations and the task's reset is costly, the resets run side by side in worker processes
+(``reset_workers=``, :mod:`dexgym.vector.reset_pool`), with the same results.
 
 Autoreset (``autoreset_mode=``, Gymnasium's documented modes; ``metadata["autoreset_mode"]``):
 
@@ -37,7 +38,7 @@ Autoreset (``autoreset_mode=``, Gymnasium's documented modes; ``metadata["autore
 * ``DISABLED``: nothing is reset automatically; call
   ``reset(seed=..., options={"reset_mask": mask})``; stepping a finished sub-environment raises.
 
-Not vectorised (per simulation, in Python): resets; the tactile sensor model when noise,
+Not vectorised (per simulation, in Python): resets (parallel in processes, above); the tactile sensor model when noise,
 quantisation, dead taxels or latency are on; saturated pads; ``quality_info=True`` (~0.2 ms per
 simulation and step; off by default); rendering.
 """
@@ -157,6 +158,7 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
             reset_workers = max(available_cpus() - 1, 1) if self.costly_reset and available_cpus() > 1 else 0
         self.reset_workers = int(reset_workers)
         self._reset_pool: ResetPool | None = None
+        self._prefetched: dict[int, Any] = {}  # row -> its next reset, started in the pool (NEXT_STEP)
         if self.reset_workers:
             self._reset_pool = ResetPool(self.env_class, self.env_kwargs, self.reset_workers, setconst_fields(w.model))
             if not self._reset_pool.start():
@@ -380,6 +382,8 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
             self._autoreset[:] = False
         else:
             self._autoreset = done.copy()
+            if mode == AutoresetMode.NEXT_STEP and done.any():
+                self._prefetch_resets(np.flatnonzero(done))
         self._obs = obs
         return copy_obs(obs), reward, terminated, truncated, info
 
@@ -406,6 +410,7 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._reset_pool is not None:
+            self._drop(self._prefetched)
             self._reset_pool.close()
         self.worker.close()
 

@@ -61,6 +61,8 @@ class WorkerResetMixin:
         n = self.num_envs
         seeds = reset_seeds(seed, n)
         options, mask = reset_options(options, n)
+        self._drop(self._prefetched)  # resets started for the next step are not what this call asks for
+        self._prefetched = {}
         if self._obs is None or mask.all():
             self._obs = empty_obs(n, self._flat, self.single_observation_space, self.dict_observation_space)
         else:
@@ -118,23 +120,61 @@ class WorkerResetMixin:
     def _reset_rows(
         self, rows: Sequence[int], seeds: Sequence[int | None], options: dict | None
     ) -> list[tuple[Any, dict[str, Any]]]:
-        """Reset simulations ``rows`` (seeds per row); ``(obs, info)`` per row. With a reset pool and more than one
-        row, the first is reset here and the others in the pool's processes at the same time
-        (:mod:`dexgym.vector.reset_pool`); bit-identical to resetting them one after another."""
+        """Reset simulations ``rows`` (seeds per row); ``(obs, info)`` per row, bit-identical to resetting them one
+        after another here.
+
+        With a reset pool (:mod:`dexgym.vector.reset_pool`) the rows are shared between this process and the pool's:
+        a row whose reset was started at the end of the last step (:meth:`_prefetch_resets`) is collected, unless
+        no worker has begun it yet -- then it is taken back and reset here; of the other rows, every
+        ``workers + 1``-th is reset here while the pool resets the rest.
+        """
         rows, seeds = [int(i) for i in rows], list(seeds)
         pool = self._reset_pool
-        if pool is None or len(rows) < 2:
+        prefetched, self._prefetched = self._prefetched, {}
+        if pool is None or (len(rows) < 2 and not prefetched):
+            self._drop(prefetched)
             return [self._reset_one(i, s, options) for i, s in zip(rows, seeds, strict=True)]
-        jobs = []
-        for i, s in zip(rows[1:], seeds[1:], strict=True):
-            jobs.append((self._rngs[i], self._rng_seeds[i], s, options) if s is None else (None, None, s, options))
-        pending = pool.submit_many(jobs)
-        out = [self._reset_one(rows[0], seeds[0], options)]
-        for i, result in zip(rows[1:], pool.collect(pending), strict=True):
+        local, remote, jobs, submitted = [], {}, [], []
+        for k, (i, s) in enumerate(zip(rows, seeds, strict=True)):
+            f = prefetched.pop(i, None) if s is None and not options else None
+            if f is not None:
+                if f.cancel():
+                    local.append(i)  # no worker had begun it: reset it here
+                else:
+                    remote[i] = f
+            elif k % (pool.workers + 1) == 0:
+                local.append(i)
+            else:
+                jobs.append((self._rngs[i], self._rng_seeds[i], s, options) if s is None else (None, None, s, options))
+                submitted.append(i)
+        self._drop(prefetched)
+        remote.update(zip(submitted, pool.submit_many(jobs), strict=True))
+        by_row = {i: self._reset_one(i, seeds[rows.index(i)], options) for i in local}
+        for i, f in remote.items():
             if self._quality is not None:
                 self._quality[i].reset()
-            out.append(self._apply_reset(i, result))
-        return out
+            by_row[i] = self._apply_reset(i, f.result())
+        return [by_row[i] for i in rows]
+
+    def _prefetch_resets(self, rows: np.ndarray) -> None:
+        """Start the pool's share of the resets the next step will make (``NEXT_STEP``: the rows that just finished,
+        no seed, no options) now, while the caller decides its next actions and this process steps the others
+        (this process's share, every ``workers + 1``-th row, it resets then).
+        Nothing of this process's state moves until they are applied, so a reset that is dropped changes nothing."""
+        pool = self._reset_pool
+        if pool is None or rows.size < 1:
+            return
+        rows = [i for k, i in enumerate(rows.tolist()) if k % (pool.workers + 1)]  # every (workers+1)-th: here
+        if not rows:
+            return
+        jobs = [(self._rngs[i], self._rng_seeds[i], None, None) for i in rows]
+        self._prefetched = dict(zip(rows, pool.submit_many(jobs), strict=True))
+
+    @staticmethod
+    def _drop(prefetched: dict) -> None:
+        """Cancel started resets that will not be used (an explicit ``reset`` came first)."""
+        for f in prefetched.values():
+            f.cancel()
 
     def _reset_one(self, i: int, seed: int | None, options: dict | None) -> tuple[Any, dict[str, Any]]:
         """Reset simulation ``i`` with the local worker and copy its state into the batch."""
