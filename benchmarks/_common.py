@@ -32,7 +32,23 @@ def machine_info() -> dict[str, Any]:
         info["cpus"] = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         pass
+    info.update(_cpu_model())
     return info
+
+
+def _cpu_model() -> dict[str, Any]:
+    """The CPU's model and widest vector extension (Linux): MuJoCo's and numpy's floating-point results can differ in
+    the last bits between hosts with other SIMD paths, so a rerun on another host is compared within intervals, not
+    bit for bit (seen on 2026-12-24: the same commit's seed-003 rows moved by ~1e-3 N between a run at 03:48 and one
+    at 08:48, the venv rebuilt in between and the VM's host unrecorded)."""
+    try:
+        text = open("/proc/cpuinfo").read()
+    except OSError:  # pragma: no cover - not Linux
+        return {}
+    model = next((line.split(":", 1)[1].strip() for line in text.splitlines() if line.startswith("model name")), "")
+    flags = next((line.split(":", 1)[1].split() for line in text.splitlines() if line.startswith("flags")), [])
+    simd = next((f for f in ("avx512f", "avx2", "avx", "sse4_2") if f in flags), "")
+    return {"cpu_model": model, "cpu_simd": simd}
 
 
 def format_table(rows: list[dict[str, Any]], columns: list[str], floatfmt: str = "{:.3g}") -> str:

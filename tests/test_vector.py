@@ -600,11 +600,34 @@ def test_started_resets_are_dropped_by_an_explicit_reset():
     for k in range(3):  # every simulation ends by step 3: the pool's share of their next resets is started
         a = act(k)
         _assert_same(pooled.step(a), serial.step(a), f"step {k}")
-    assert pooled.unwrapped._prefetched
+    assert pooled.unwrapped._resets.prefetched
     _assert_same(pooled.reset(seed=[5, None, 7]), serial.reset(seed=[5, None, 7]), "explicit reset")
-    assert not pooled.unwrapped._prefetched
+    assert not pooled.unwrapped._resets.prefetched
     for k in range(5):  # and through the next autoresets, which the pool makes
         a = act(k)
         _assert_same(pooled.step(a), serial.step(a), f"step {k} after")
     pooled.close()
     serial.close()
+
+
+def test_two_finger_resets_in_worker_processes_bit_identical():
+    """The two-finger envs reset in a worker hand back their whole state (a new unknown object: the env's own model
+    changes): the same episodes as SyncVectorEnv through NEXT_STEP autoresets and an explicit seeded reset, and the
+    sub-envs stay the objects an expert holds."""
+    kw = {"max_episode_steps": 5}
+    native = gym.make_vec("dexgym/TactileRotate-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                          reset_workers=1, **kw)  # fmt: skip
+    sync = gym.make_vec("dexgym/TactileRotate-v0", num_envs=3, vectorization_mode="sync", **kw)
+    envs = list(native.unwrapped.envs)
+    _assert_same(native.reset(seed=2), sync.reset(seed=2), "reset")
+    act = _policy(native.action_space, 2)
+    for k in range(12):
+        a = act(k)
+        _assert_same(native.step(a), sync.step(a), f"step {k}")
+    _assert_same(native.reset(seed=[8, None, 9]), sync.reset(seed=[8, None, 9]), "explicit reset")
+    for k in range(6):
+        a = act(k)
+        _assert_same(native.step(a), sync.step(a), f"step {k} after")
+    assert native.unwrapped.envs == envs and native.unwrapped.reset_workers == 1
+    native.close()
+    sync.close()

@@ -37,6 +37,7 @@ from dexgym.vector.env import (
     check_vector_arguments,
     parse_autoreset_mode,
 )
+from dexgym.vector.reset_pool import ResetScheduler, load_env_state, start_reset_pool
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -52,6 +53,9 @@ class BatchedPhysicsVectorEnv(VectorEnv):
         max_episode_steps: truncation after this many steps, as ``gym.make``'s ``TimeLimit`` (``None``: the
             task's own ``episode_seconds``).
         copy: return copies of the observations (``SyncVectorEnv``'s ``copy``).
+        reset_workers: processes that reset envs in parallel when a call resets several (each holds an env of the
+            same kwargs and hands back the whole reset env's state, :mod:`dexgym.vector.reset_pool`; results
+            identical); ``0``: every reset here; ``None`` (default): one per spare CPU core.
         **env_kwargs: the task's keyword arguments, exactly those of the single env.
 
     Attributes:
@@ -62,6 +66,9 @@ class BatchedPhysicsVectorEnv(VectorEnv):
     #: the single env class and its registered id (a subclass sets them)
     env_class: ClassVar[type[gym.Env]]
     env_id: ClassVar[str]
+    #: whether the task's reset simulates (the two-finger blind grasp: ~40 ms): ``reset_workers=None`` then starts
+    #: a pool (:mod:`dexgym.vector.reset_pool`)
+    costly_reset: ClassVar[bool] = True
 
     def __init__(
         self,
@@ -71,6 +78,7 @@ class BatchedPhysicsVectorEnv(VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         max_episode_steps: int | None = None,
         copy: bool = True,
+        reset_workers: int | None = None,
         **env_kwargs: Any,
     ) -> None:
         check_vector_arguments(num_envs, nthread, max_episode_steps)
@@ -92,6 +100,12 @@ class BatchedPhysicsVectorEnv(VectorEnv):
         self.observation_space = batch_space(first.observation_space, n)
         self.action_space = batch_space(first.action_space, n)
         self.frame_skip = int(first.frame_skip)
+        self._reset_pool, self.reset_workers = start_reset_pool(
+            type(self).__name__, self.env_class, self.env_kwargs, reset_workers, self.costly_reset, None
+        )  # before the batch starts its threads
+        self._resets = None
+        if self._reset_pool is not None:
+            self._resets = ResetScheduler(self._reset_pool, self._reset_one, self._pool_job, self._apply_pool_reset)
         self.batch = mujoco.batch.Batch(first.model, n, self.nthread, persistent=True)
         self._models = [e.model for e in self.envs]
         self._observations = create_empty_array(self.single_observation_space, n=n, fn=np.zeros)
@@ -123,18 +137,41 @@ class BatchedPhysicsVectorEnv(VectorEnv):
                 raise ValueError(
                     f"options['reset_mask']={mask!r} is invalid; expected a bool array of shape ({n},) with a True"
                 )
+        if self._resets is not None:
+            self._resets.drop()  # resets started for the next step are not what this call asks for
         infos: dict[str, Any] = {}
-        for i in np.flatnonzero(mask):
-            self._env_obs[i], info = self._reset_one(int(i), seeds[i], options)
-            infos = self._add_info(infos, info, int(i))
+        rows = np.flatnonzero(mask).tolist()
+        for i, (obs_i, info) in zip(rows, self._reset_rows(rows, [seeds[i] for i in rows], options), strict=True):
+            self._env_obs[i] = obs_i
+            infos = self._add_info(infos, info, i)
         self._terminations[mask] = False
         self._truncations[mask] = False
         self._autoreset_envs[mask] = False
         self._observations = concatenate(self.single_observation_space, self._env_obs, self._observations)
         return (deepcopy(self._observations) if self.copy else self._observations), infos
 
+    def _reset_rows(self, rows: list[int], seeds: list[int | None], options: dict | None) -> list[tuple[Any, Any]]:
+        """Reset envs ``rows``: ``(obs, info)`` per row, here or shared with the reset pool (the same results)."""
+        if self._resets is None:
+            return [self._reset_one(i, s, options) for i, s in zip(rows, seeds, strict=True)]
+        return self._resets.reset_rows(rows, seeds, options)
+
     def _reset_one(self, i: int, seed: int | None, options: dict | None) -> tuple[Any, dict[str, Any]]:
         obs, info = self.envs[i].reset(seed=seed, options=options)
+        self._elapsed[i] = 0
+        self._has_reset[i] = True
+        return obs, info
+
+    def _pool_job(self, i: int, seed: int | None, options: dict | None) -> tuple:
+        """The pool's arguments for env ``i``'s reset: its generator (the reset continues its stream) or the seed."""
+        env = self.envs[i]
+        return (env._np_random, env._np_random_seed, None, options) if seed is None else (None, None, seed, options)
+
+    def _apply_pool_reset(self, i: int, result: tuple) -> tuple[Any, dict[str, Any]]:
+        """Env ``i`` becomes the env the pool reset (its whole state; the same object for whoever holds it)."""
+        obs, info, state = result
+        load_env_state(self.envs[i], state)
+        self._models[i] = self.envs[i].model
         self._elapsed[i] = 0
         self._has_reset[i] = True
         return obs, info
@@ -151,25 +188,35 @@ class BatchedPhysicsVectorEnv(VectorEnv):
         tokens = {i: self.envs[i].begin_step(per_env[i]) for i in stepping}
         if stepping:
             self._physics(stepping)
+        finished: dict[int, tuple] = {}
+        for i in stepping:
+            obs, reward, terminated, truncated, info = self.envs[i].finish_step(tokens[i])
+            self._elapsed[i] += 1
+            if self.max_episode_steps is not None and self._elapsed[i] >= self.max_episode_steps:
+                truncated = True  # gym.make's TimeLimit
+            finished[i] = (obs, info)
+            self._env_obs[i], self._rewards[i] = obs, reward
+            self._terminations[i], self._truncations[i] = terminated, truncated
+        # the envs reset by this step, all at once (NEXT_STEP: those that ended before; SAME_STEP: those that
+        # ended now): independent of the others, so resetting them after every finish_step changes nothing
+        same_step = mode == AutoresetMode.SAME_STEP
+        rows = [i for i in range(n) if resetting[i] or (same_step and i in finished and self._done(i))]
+        resets = dict(zip(rows, self._reset_rows(rows, [None] * len(rows), None), strict=True))
         infos: dict[str, Any] = {}
         for i in range(n):
-            env = self.envs[i]
             if resetting[i]:
-                self._env_obs[i], info = self._reset_one(i, None, None)
+                self._env_obs[i], info = resets[i]
                 self._rewards[i], self._terminations[i], self._truncations[i] = 0.0, False, False
             else:
-                obs, reward, terminated, truncated, info = env.finish_step(tokens[i])
-                self._elapsed[i] += 1
-                if self.max_episode_steps is not None and self._elapsed[i] >= self.max_episode_steps:
-                    truncated = True  # gym.make's TimeLimit
-                self._env_obs[i], self._rewards[i] = obs, reward
-                self._terminations[i], self._truncations[i] = terminated, truncated
-                if mode == AutoresetMode.SAME_STEP and (terminated or truncated):
+                obs, info = finished[i]
+                if i in resets:  # SAME_STEP
                     infos = self._add_info(infos, {"final_obs": obs, "final_info": info}, i)
-                    self._env_obs[i], info = self._reset_one(i, None, None)
+                    self._env_obs[i], info = resets[i]
             infos = self._add_info(infos, info, i)
         self._observations = concatenate(self.single_observation_space, self._env_obs, self._observations)
         self._autoreset_envs = np.logical_or(self._terminations, self._truncations)
+        if mode == AutoresetMode.NEXT_STEP and self._resets is not None and self._autoreset_envs.any():
+            self._resets.prefetch(np.flatnonzero(self._autoreset_envs).tolist())  # the next step's resets, started
         return (
             deepcopy(self._observations) if self.copy else self._observations,
             np.copy(self._rewards),
@@ -243,7 +290,13 @@ class BatchedPhysicsVectorEnv(VectorEnv):
         for env, value in zip(self.envs, values, strict=True):
             setattr(env, name, value)
 
+    def _done(self, i: int) -> bool:
+        return bool(self._terminations[i] or self._truncations[i])
+
     def close_extras(self, **kwargs: Any) -> None:
+        if self._reset_pool is not None:
+            self._resets.drop()
+            self._reset_pool.close()
         for env in self.envs:
             env.close()
 

@@ -46,7 +46,6 @@ simulation and step; off by default); rendering.
 from __future__ import annotations
 
 import dataclasses
-import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
@@ -72,7 +71,6 @@ from dexgym.vector.arguments import (
 from dexgym.vector.batch_rows import copy_obs, info_row
 from dexgym.vector.pipeline import SharedPipelineMixin
 from dexgym.vector.reset import WorkerResetMixin, setconst_fields
-from dexgym.vector.reset_pool import ResetPool
 from dexgym.vector.tactile import BatchTactile, SensorState, TactileBatch
 
 __all__ = [
@@ -137,8 +135,6 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
         **env_kwargs: Any,
     ) -> None:
         check_vector_arguments(num_envs, nthread, max_episode_steps)
-        if reset_workers is not None and not (isinstance(reset_workers, int | np.integer) and reset_workers >= 0):
-            raise ValueError(f"reset_workers={reset_workers!r} must be None (the task's default) or an integer >= 0")
         self.autoreset_mode = parse_autoreset_mode(autoreset_mode)
         self.num_envs = n = int(num_envs)
         self.env_kwargs = dict(env_kwargs)
@@ -153,23 +149,7 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
         self.dict_observation_space = w.dict_observation_space
         self.max_episode_steps = int(max_episode_steps) if max_episode_steps is not None else w.max_episode_steps
 
-        # ------------------------------------------------------- the reset processes (before the batch's threads)
-        if reset_workers is None:
-            reset_workers = max(available_cpus() - 1, 1) if self.costly_reset and available_cpus() > 1 else 0
-        self.reset_workers = int(reset_workers)
-        self._reset_pool: ResetPool | None = None
-        self._prefetched: dict[int, Any] = {}  # row -> its next reset, started in the pool (NEXT_STEP)
-        if self.reset_workers:
-            self._reset_pool = ResetPool(self.env_class, self.env_kwargs, self.reset_workers, setconst_fields(w.model))
-            if not self._reset_pool.start():
-                warnings.warn(
-                    f"{type(self).__name__}: its {self.reset_workers} reset worker process(es) could not start (they "
-                    "rebuild the env from its class and kwargs, which must pickle without __main__); resetting in "
-                    "this process instead (the same results, serially)",
-                    RuntimeWarning,
-                    stacklevel=2,
-                )
-                self._reset_pool, self.reset_workers = None, 0
+        self._init_reset_pool(reset_workers)  # before the batch starts its threads
 
         # ---------------------------------------------------------------- the batch
         m = w.model
@@ -410,7 +390,7 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._reset_pool is not None:
-            self._drop(self._prefetched)
+            self._resets.drop()
             self._reset_pool.close()
         self.worker.close()
 

@@ -21,7 +21,7 @@ import numpy as np
 from dexgym.envs.array_task import ArrayTask
 from dexgym.vector.arguments import reset_options, reset_seeds
 from dexgym.vector.batch_rows import clear_rows, copy_obs, empty_obs, info_row, obs_row, write_obs_row
-from dexgym.vector.reset_pool import ResetResult, reset_worker_env
+from dexgym.vector.reset_pool import ResetResult, ResetScheduler, reset_worker_env, start_reset_pool
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -40,6 +40,17 @@ def setconst_fields(m: mujoco.MjModel) -> list[str]:
 class WorkerResetMixin:
     """``reset``, the autoresets and the per-simulation reset of :class:`~dexgym.vector.env.DexHandVectorEnv` (see
     the module docstring); also the mass changes a task makes mid-episode (:meth:`_set_object_mass_scales`)."""
+
+    def _init_reset_pool(self, reset_workers: int | None) -> None:
+        """The worker processes for parallel resets (:func:`~dexgym.vector.reset_pool.start_reset_pool`), started
+        now, before the batch's threads."""
+        self._reset_pool, self.reset_workers = start_reset_pool(
+            type(self).__name__, self.env_class, self.env_kwargs, reset_workers, self.costly_reset,
+            setconst_fields(self.worker.model),
+        )  # fmt: skip
+        self._resets = None
+        if self._reset_pool is not None:
+            self._resets = ResetScheduler(self._reset_pool, self._reset_one, self._pool_job, self._apply_pool_reset)
 
     def reset(
         self,
@@ -61,8 +72,8 @@ class WorkerResetMixin:
         n = self.num_envs
         seeds = reset_seeds(seed, n)
         options, mask = reset_options(options, n)
-        self._drop(self._prefetched)  # resets started for the next step are not what this call asks for
-        self._prefetched = {}
+        if self._resets is not None:
+            self._resets.drop()  # resets started for the next step are not what this call asks for
         if self._obs is None or mask.all():
             self._obs = empty_obs(n, self._flat, self.single_observation_space, self.dict_observation_space)
         else:
@@ -121,60 +132,25 @@ class WorkerResetMixin:
         self, rows: Sequence[int], seeds: Sequence[int | None], options: dict | None
     ) -> list[tuple[Any, dict[str, Any]]]:
         """Reset simulations ``rows`` (seeds per row); ``(obs, info)`` per row, bit-identical to resetting them one
-        after another here.
-
-        With a reset pool (:mod:`dexgym.vector.reset_pool`) the rows are shared between this process and the pool's:
-        a row whose reset was started at the end of the last step (:meth:`_prefetch_resets`) is collected, unless
-        no worker has begun it yet -- then it is taken back and reset here; of the other rows, every
-        ``workers + 1``-th is reset here while the pool resets the rest.
-        """
+        after another here. With a reset pool, shared with its processes (:class:`~dexgym.vector.reset_pool.
+        ResetScheduler`)."""
         rows, seeds = [int(i) for i in rows], list(seeds)
-        pool = self._reset_pool
-        prefetched, self._prefetched = self._prefetched, {}
-        if pool is None or (len(rows) < 2 and not prefetched):
-            self._drop(prefetched)
+        if self._resets is None:
             return [self._reset_one(i, s, options) for i, s in zip(rows, seeds, strict=True)]
-        local, remote, jobs, submitted = [], {}, [], []
-        for k, (i, s) in enumerate(zip(rows, seeds, strict=True)):
-            f = prefetched.pop(i, None) if s is None and not options else None
-            if f is not None:
-                if f.cancel():
-                    local.append(i)  # no worker had begun it: reset it here
-                else:
-                    remote[i] = f
-            elif k % (pool.workers + 1) == 0:
-                local.append(i)
-            else:
-                jobs.append((self._rngs[i], self._rng_seeds[i], s, options) if s is None else (None, None, s, options))
-                submitted.append(i)
-        self._drop(prefetched)
-        remote.update(zip(submitted, pool.submit_many(jobs), strict=True))
-        by_row = {i: self._reset_one(i, seeds[rows.index(i)], options) for i in local}
-        for i, f in remote.items():
-            if self._quality is not None:
-                self._quality[i].reset()
-            by_row[i] = self._apply_reset(i, f.result())
-        return [by_row[i] for i in rows]
+        return self._resets.reset_rows(rows, seeds, options)
 
     def _prefetch_resets(self, rows: np.ndarray) -> None:
-        """Start the pool's share of the resets the next step will make (``NEXT_STEP``: the rows that just finished,
-        no seed, no options) now, while the caller decides its next actions and this process steps the others
-        (this process's share, every ``workers + 1``-th row, it resets then).
-        Nothing of this process's state moves until they are applied, so a reset that is dropped changes nothing."""
-        pool = self._reset_pool
-        if pool is None or rows.size < 1:
-            return
-        rows = [i for k, i in enumerate(rows.tolist()) if k % (pool.workers + 1)]  # every (workers+1)-th: here
-        if not rows:
-            return
-        jobs = [(self._rngs[i], self._rng_seeds[i], None, None) for i in rows]
-        self._prefetched = dict(zip(rows, pool.submit_many(jobs), strict=True))
+        """``NEXT_STEP``: start the pool's share of the next step's resets of ``rows`` now."""
+        if self._resets is not None:
+            self._resets.prefetch(rows.tolist())
 
-    @staticmethod
-    def _drop(prefetched: dict) -> None:
-        """Cancel started resets that will not be used (an explicit ``reset`` came first)."""
-        for f in prefetched.values():
-            f.cancel()
+    def _pool_job(self, i: int, seed: int | None, options: dict | None) -> tuple:
+        return (self._rngs[i], self._rng_seeds[i], None, options) if seed is None else (None, None, seed, options)
+
+    def _apply_pool_reset(self, i: int, r: ResetResult) -> tuple[Any, dict[str, Any]]:
+        if self._quality is not None:
+            self._quality[i].reset()  # the serial path resets it inside the worker's reset
+        return self._apply_reset(i, r)
 
     def _reset_one(self, i: int, seed: int | None, options: dict | None) -> tuple[Any, dict[str, Any]]:
         """Reset simulation ``i`` with the local worker and copy its state into the batch."""

@@ -27,6 +27,7 @@ import multiprocessing
 import pickle
 import sys
 import types
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -36,6 +37,7 @@ import mujoco
 import numpy as np
 
 from dexgym.envs.step_state import StepState
+from dexgym.vector.arguments import available_cpus
 from dexgym.vector.tactile import fresh_buffers
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -96,12 +98,12 @@ def _without_main():
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(env_class: type, env_kwargs: dict[str, Any], const_fields: list[str]) -> None:
+def _init_worker(env_class: type, env_kwargs: dict[str, Any], const_fields: list[str] | None) -> None:
     import os
 
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     _WORKER["env"] = env_class(**env_kwargs)
-    _WORKER["const_fields"] = const_fields
+    _WORKER["const_fields"] = const_fields  # None: hand back the whole env's state (see ResetPool)
 
 
 def _ready() -> bool:
@@ -112,22 +114,51 @@ def _reset_remote(rng: np.random.Generator | None, rng_seed: int | None, seed: i
     w = _WORKER["env"]
     if seed is None:
         w._np_random, w._np_random_seed = rng, rng_seed
-    return reset_worker_env(w, seed, options, _WORKER["const_fields"])
+    const_fields = _WORKER["const_fields"]
+    if const_fields is not None:
+        return reset_worker_env(w, seed, options, const_fields)
+    obs, info = w.reset(seed=seed, options=options)
+    return obs, info, env_state(w)
+
+
+#: what :func:`env_state` leaves out: the env's registration (set by its owner) and its renderer (a GL context)
+_OWN_KEYS = ("spec", "_renderer")
+
+
+def env_state(env: Any) -> dict[str, Any]:
+    """A whole env's state as its pickle holds it (model, data, task, sensor, generator), less what stays the
+    owner's (:data:`_OWN_KEYS`); :func:`load_env_state` puts it into another env of the same class and kwargs."""
+    return {k: v for k, v in env.__getstate__().items() if k not in _OWN_KEYS}
+
+
+def load_env_state(env: Any, state: dict[str, Any]) -> None:
+    """Make ``env`` the env whose :func:`env_state` ``state`` is (the same object, so what holds it sees it); its
+    renderer, drawn for the model it had, is closed (it is rebuilt on demand for the new one)."""
+    renderer = env.__dict__.get("_renderer")
+    if renderer is not None:
+        renderer.close()
+    env.__dict__.update(state)
+    env.__dict__["_renderer"] = None
 
 
 class ResetPool:
     """``workers`` processes resetting simulations of one task (see the module docstring).
 
     Args:
-        env_class: the scalar env class (``DexHandVectorEnv.env_class``).
+        env_class: the scalar env class.
         env_kwargs: its keyword arguments (picklable).
         workers: how many processes (>= 1).
-        const_fields: the model fields ``mj_setConst`` derives that the batch mirrors.
+        const_fields: for :class:`~dexgym.vector.env.DexHandVectorEnv`, the model fields ``mj_setConst`` derives
+            that its batch mirrors: a reset returns a :class:`ResetResult`. ``None`` (the envs of
+            :class:`~dexgym.vector.batched_physics.BatchedPhysicsVectorEnv`, whose reset also rebuilds the env's
+            own model, e.g. a new two-finger object): a reset returns ``(obs, info, env_state(env))``.
     """
 
-    def __init__(self, env_class: type, env_kwargs: dict[str, Any], workers: int, const_fields: list[str]) -> None:
+    def __init__(
+        self, env_class: type, env_kwargs: dict[str, Any], workers: int, const_fields: list[str] | None
+    ) -> None:
         self.workers = int(workers)
-        self._args = (env_class, dict(env_kwargs), list(const_fields))
+        self._args = (env_class, dict(env_kwargs), None if const_fields is None else list(const_fields))
         self._executor: ProcessPoolExecutor | None = None
 
     def start(self) -> bool:
@@ -171,3 +202,99 @@ class ResetPool:
         if self._executor is not None:
             self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
+
+
+def start_reset_pool(
+    owner: str,
+    env_class: type,
+    env_kwargs: dict[str, Any],
+    reset_workers: int | None,
+    costly_reset: bool,
+    const_fields: list[str] | None,
+) -> tuple[ResetPool | None, int]:
+    """A vector env's worker processes, started: ``(pool, workers)``, ``(None, 0)`` for none.
+
+    ``reset_workers``: how many; ``None`` for one per spare CPU core where the task's reset is costly
+    (``costly_reset``), else none. A pool that cannot start is reported in a warning (naming ``owner``) and not used.
+    ``const_fields`` as :class:`ResetPool`'s.
+    """
+    if reset_workers is not None and not (
+        isinstance(reset_workers, int | np.integer) and not isinstance(reset_workers, bool) and reset_workers >= 0
+    ):
+        raise ValueError(f"reset_workers={reset_workers!r} must be None (the task's default) or an integer >= 0")
+    if reset_workers is None:
+        cpus = available_cpus()
+        reset_workers = max(cpus - 1, 1) if costly_reset and cpus > 1 else 0
+    if not reset_workers:
+        return None, 0
+    pool = ResetPool(env_class, env_kwargs, int(reset_workers), const_fields)
+    if pool.start():
+        return pool, int(reset_workers)
+    warnings.warn(
+        f"{owner}: its {reset_workers} reset worker process(es) could not start (they rebuild the env from its class "
+        "and kwargs, which must pickle without __main__); resetting in this process instead (the same results, "
+        "serially)",
+        RuntimeWarning,
+        stacklevel=4,
+    )
+    return None, 0
+
+
+class ResetScheduler:
+    """Shares a vector env's resets between its own process and a :class:`ResetPool`.
+
+    The rows of one call: every ``workers + 1``-th is reset here, the others in the pool at the same time. Under
+    ``NEXT_STEP`` the pool's share of the next step's resets is started at the end of the step that ended those
+    episodes (:meth:`prefetch`), overlapping the caller's policy and the next physics; when the next step comes, a
+    reset no worker has begun is taken back and made here, and an explicit reset first drops what was started
+    (:meth:`drop`). Nothing of the env moves until a result is applied, so a dropped reset changes nothing.
+
+    The env supplies three callables: ``local(i, seed, options) -> (obs, info)`` (a reset here), ``job(i, seed,
+    options) -> tuple`` (the pool's arguments for row ``i``: its generator when ``seed`` is None) and ``apply(i,
+    result) -> (obs, info)`` (a pool result put into row ``i``).
+    """
+
+    def __init__(self, pool: ResetPool, local, job, apply) -> None:
+        self.pool, self._local, self._job, self._apply = pool, local, job, apply
+        self.prefetched: dict[int, Any] = {}  # row -> its next reset, started in the pool
+
+    def reset_rows(self, rows: list[int], seeds: list[int | None], options: dict | None) -> list[tuple[Any, Any]]:
+        """``(obs, info)`` per row, bit-identical to resetting the rows one after another here."""
+        prefetched, self.prefetched = self.prefetched, {}
+        local, remote, jobs, submitted = [], {}, [], []
+        for k, (i, s) in enumerate(zip(rows, seeds, strict=True)):
+            f = prefetched.pop(i, None) if s is None and not options else None
+            if f is not None:
+                if f.cancel():
+                    local.append(i)  # no worker had begun it: reset it here
+                else:
+                    remote[i] = f
+            elif k % (self.pool.workers + 1) == 0:
+                local.append(i)
+            else:
+                jobs.append(self._job(i, s, options))
+                submitted.append(i)
+        self._cancel(prefetched)
+        remote.update(zip(submitted, self.pool.submit_many(jobs), strict=True))
+        seed_of = dict(zip(rows, seeds, strict=True))
+        done = {i: self._local(i, seed_of[i], options) for i in local}
+        for i, f in remote.items():
+            done[i] = self._apply(i, f.result())
+        return [done[i] for i in rows]
+
+    def prefetch(self, rows: list[int]) -> None:
+        """Start the pool's share of the next step's resets of ``rows`` (no seed, no options)."""
+        rows = [i for k, i in enumerate(rows) if k % (self.pool.workers + 1)]  # every (workers+1)-th: here
+        if rows:
+            jobs = [self._job(i, None, None) for i in rows]
+            self.prefetched = dict(zip(rows, self.pool.submit_many(jobs), strict=True))
+
+    def drop(self) -> None:
+        """Drop the resets started for the next step (an explicit reset, or closing, came first)."""
+        self._cancel(self.prefetched)
+        self.prefetched = {}
+
+    @staticmethod
+    def _cancel(prefetched: dict) -> None:
+        for f in prefetched.values():
+            f.cancel()
