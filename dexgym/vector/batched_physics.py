@@ -11,7 +11,9 @@ released. The batch is *persistent* (a whole ``MjData`` per simulation) and runs
 
 There is no second copy of any task: the task code is the single env's, so the results are those of N single
 envs by construction -- bit-identical, as ``mujoco.batch`` is to ``mj_step`` (``tests/test_vector.py``). What it
-buys is the physics on several threads without processes; the per-step task code stays serial Python. The
+buys is the physics on several threads without processes; the per-step task code stays serial Python, and the
+resets (the blind grasp) run in worker processes where a call resets several envs (``reset_workers=``,
+:mod:`dexgym.vector.reset_pool`). The
 five-finger ids, whose whole pipeline (contacts, pads, task) runs on arrays, use :mod:`dexgym.vector.env`
 instead; this one serves the two-finger ids, whose tasks are on arrays (:mod:`dexgym.envs.two_finger_task`, each
 env running its own with N = 1) but whose SDH2 pads are read env by env.

@@ -1,23 +1,32 @@
-"""Parallel resets for the native vector env: worker processes that each hold a scalar env and reset simulations.
+"""Parallel resets for the native vector envs: worker processes that each hold a scalar env and reset simulations.
 
 A reset of simulation ``i`` is a pure function of the simulation's random generator (or its seed) and the reset's
-options: the scalar worker env is reset with that generator and everything the batch row needs is read back (the
-integration state, the per-episode model fields, the step bookkeeping, the tactile sensor's state, the task's
-episode arrays, the reset's observation and info, and the generator as the reset left it). So it can run in another
-process: :class:`ResetPool` keeps ``workers`` processes, each with its own scalar env built from the same class and
-keyword arguments, sends them the resets of one vector call at once and hands back one :class:`ResetResult` per
-simulation, which :class:`~dexgym.vector.reset.WorkerResetMixin` applies exactly as it applies a local reset. The
-results are bit-identical to the serial path (``tests/test_vector.py``); only the wall time changes.
+options, so it can run in another process that holds an env of the same class and keyword arguments, and be
+applied exactly as a local reset would be:
 
-Worth it where a reset simulates or solves (HoldForce's settled grasp, ~0.2 s; the in-hand NLP, 0.3-6 s): the
-resets of one step then run side by side on the machine's cores. Where a reset costs less than the round trip
-(Grasp, ReachGrasp: well under a millisecond) the serial path stays faster, hence the per-task default
-(``costly_reset``). The processes come from a fork server (``multiprocessing``'s ``forkserver``; ``spawn`` where the
-platform has none) when the vector env is built: a plain ``fork`` of a process that already runs ``mujoco.batch``'s
-thread pool can deadlock (measured here with ``AsyncVectorEnv``). The workers are launched without the user's
-``__main__`` (``multiprocessing`` would import it again in every child, running an unguarded script twice): they
-need only dexgym. If they cannot start (e.g. an env argument whose class is defined in ``__main__``), the env says
-so in a warning and resets in its own process (same results, serial).
+* :class:`~dexgym.vector.env.DexHandVectorEnv` (the five-finger ids): the worker env is reset with the generator
+  and everything the batch row needs is read back -- the integration state, the per-episode model fields, the step
+  bookkeeping, the tactile sensor's state, the task's episode arrays, the observation and info, the generator as
+  the reset left it (:class:`ResetResult`);
+* :class:`~dexgym.vector.batched_physics.BatchedPhysicsVectorEnv` (the two-finger ids, whose reset also rewrites
+  the env's own model: a new unknown object): the worker hands back the whole reset env's state
+  (:func:`env_state`), which is loaded into the vector env's sub-env object (:func:`load_env_state`).
+
+:class:`ResetPool` keeps the processes; :class:`ResetScheduler` shares a call's resets between them and the vector
+env's own process (every ``workers + 1``-th row here) and, under ``NEXT_STEP``, starts the pool's share of the
+next step's resets at the end of the step that ended those episodes. The results are bit-identical to the serial
+path (``tests/test_vector.py``); only the wall time changes.
+
+Worth it where a reset simulates or solves (HoldForce's settled grasp, ~0.2 s; the in-hand NLP, 0.3-6 s; the
+two-finger blind grasp, ~40 ms): the resets run side by side on the machine's cores. Where a reset costs less than
+the round trip (Grasp, ReachGrasp: well under a millisecond) the serial path stays faster, hence the per-task
+default (``costly_reset``; ``reset_workers=`` overrides it). The processes come from a fork server
+(``multiprocessing``'s ``forkserver``; ``spawn`` where the platform has none) when the vector env is built: a plain
+``fork`` of a process that already runs ``mujoco.batch``'s thread pool can deadlock (measured here with
+``AsyncVectorEnv``). The workers are launched without the user's ``__main__`` (``multiprocessing`` would import it
+again in every child, running an unguarded script twice): they need only dexgym. If they cannot start (e.g. an env
+argument whose class is defined in ``__main__``), the env says so in a warning and resets in its own process (same
+results, serial).
 """
 
 from __future__ import annotations
