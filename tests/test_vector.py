@@ -631,3 +631,53 @@ def test_two_finger_resets_in_worker_processes_bit_identical():
     assert native.unwrapped.envs == envs and native.unwrapped.reset_workers == 1
     native.close()
     sync.close()
+
+
+def test_reset_scheduler_shares_takes_back_and_drops():
+    """The scheduler's bookkeeping with a fake pool: a call's rows are shared (every workers+1-th here), a started
+    reset no worker has begun is taken back and made here, one a worker has finished is collected, and a drop cancels
+    what was started."""
+    from concurrent.futures import Future
+
+    from dexgym.vector.reset_pool import ResetScheduler
+
+    class FakePool:
+        workers = 2
+
+        def __init__(self):
+            self.begin = True  # whether the "workers" run a job as soon as it is submitted
+            self.futures = []
+
+        def submit_many(self, jobs):
+            out = []
+            for i, seed in jobs:
+                f = Future()
+                if self.begin:
+                    f.set_running_or_notify_cancel()
+                    f.set_result(("done", i, seed))
+                out.append(f)
+            self.futures += out
+            return out
+
+    pool = FakePool()
+    sched = ResetScheduler(
+        pool, lambda i, seed, options: ("here", i, seed), lambda i, seed, options: (i, seed), lambda i, r: r
+    )
+    # one call of 5 rows: rows 0 and 3 here (every 3rd), 1, 2 and 4 in the pool
+    out = sched.reset_rows([0, 1, 2, 3, 4], [10, 11, 12, 13, 14], None)
+    assert out == [("here", 0, 10), ("done", 1, 11), ("done", 2, 12), ("here", 3, 13), ("done", 4, 14)]
+    # NEXT_STEP: rows 5-7 end; the pool's share (6, 7) is started; 6 finishes in a worker, 7 has not begun
+    pool.begin = False
+    sched.prefetch([5, 6, 7])
+    assert sorted(sched.prefetched) == [6, 7]
+    f6, f7 = sched.prefetched[6], sched.prefetched[7]
+    f6.set_running_or_notify_cancel()
+    f6.set_result(("done", 6, None))
+    out = sched.reset_rows([5, 6, 7], [None] * 3, None)
+    assert out == [("here", 5, None), ("done", 6, None), ("here", 7, None)] and f7.cancelled()
+    assert not sched.prefetched
+    # a drop (an explicit reset came first) cancels what was started
+    sched.prefetch([1, 2])
+    started = sched.prefetched[2]
+    sched.drop()
+    assert not sched.prefetched and started.cancelled()
