@@ -122,16 +122,29 @@ class HandReadout:
 
     def _observation(self) -> dict[str, np.ndarray] | np.ndarray:
         d = self.data
-        obs: dict[str, np.ndarray] = {
-            "joint_pos": d.qpos[self._jq].copy(),
-            "joint_vel": d.qvel[self._jv].copy(),
-            "time": np.array([min(1.0, self._step_count / self._episode_steps)]),
-        }
+        obs = self._hand_observation()
         if self._observe_state:
             so = d.sensordata[self.scene.sensor_object]
             obs["object_pos"] = so[0:3].copy()
             obs["object_quat"] = so[3:7].copy()
             obs["object_vel"] = so[7:13].copy()
+        self._add_tactile_observation(obs)
+        goal = self._goal()
+        if goal is not None:
+            obs["goal"] = np.asarray(goal, dtype=np.float64)
+        return pack_observation(obs, self._obs_keys, self.flat_obs)
+
+    def _hand_observation(self) -> dict[str, np.ndarray]:
+        """The hand's part of every observation: joint angles and rates, the episode's elapsed fraction."""
+        d = self.data
+        return {
+            "joint_pos": d.qpos[self._jq].copy(),
+            "joint_vel": d.qvel[self._jv].copy(),
+            "time": np.array([min(1.0, self._step_count / self._episode_steps)]),
+        }
+
+    def _add_tactile_observation(self, obs: dict[str, np.ndarray]) -> None:
+        """The pads' part (``obs_mode`` with tactile): taxels, totals, centroids and, where read, the shear."""
         if self._observe_tactile:
             tf = self._tactile_frame
             obs["tactile"] = tf.taxels
@@ -139,10 +152,6 @@ class HandReadout:
             obs["tactile_centroid"] = tf.centroid_tip
             if self.tactile.tangential:
                 obs["tactile_tangential"] = self._tangential
-        goal = self._goal()
-        if goal is not None:
-            obs["goal"] = np.asarray(goal, dtype=np.float64)
-        return pack_observation(obs, self._obs_keys, self.flat_obs)
 
     def _info(self, reward_terms: dict[str, float], clipped: int) -> dict[str, Any]:
         f = self._force_table

@@ -277,11 +277,7 @@ class ReachGraspEnv(DexHandEnv):
         # the base's observation with the object's *world* pose as vision reports it (no twist): written
         # out here rather than patched after the base's, as this runs every step
         d = self.data
-        obs: dict[str, np.ndarray] = {
-            "joint_pos": d.qpos[self._jq].copy(),
-            "joint_vel": d.qvel[self._jv].copy(),
-            "time": np.array([min(1.0, self._step_count / self._episode_steps)]),
-        }
+        obs = self._hand_observation()
         palm = d.sensordata[self.scene.sensor_palm]
         obs["palm_pos"], obs["palm_quat"] = palm[0:3].copy(), palm[3:7].copy()
         if self._observe_state:
@@ -291,13 +287,7 @@ class ReachGraspEnv(DexHandEnv):
                 obs["object_pos"], obs["object_quat"] = vision_estimate(self.np_random, so[0:3], so[3:7], sp, sr)
             else:
                 obs["object_pos"], obs["object_quat"] = so[0:3].copy(), so[3:7].copy()
-        if self._observe_tactile:
-            tf = self._tactile_frame
-            obs["tactile"] = tf.taxels
-            obs["tactile_total"] = tf.total_n
-            obs["tactile_centroid"] = tf.centroid_tip
-            if self.tactile.tangential:
-                obs["tactile_tangential"] = self._tangential
+        self._add_tactile_observation(obs)
         return pack_observation(obs, self._obs_keys, self.flat_obs)
 
     def _draw_object_pose(self) -> tuple[np.ndarray, np.ndarray]:
