@@ -5,8 +5,11 @@ batch, worker and per-simulation arrays, made in its ``__init__``). Simulation `
 worker with ``i``'s own random generator (seeding exactly that of a single env), then copying the worker's
 integration state (``mjSTATE_INTEGRATION``), per-episode model fields (gravity, masses and the constants
 ``mj_setConst`` derives from them), step bookkeeping (:meth:`~dexgym.envs.base.DexHandEnv.step_state`), tactile
-sensor state and task state into row ``i``. Serial Python, one simulation at a time. The autoresets of a step
-(``NEXT_STEP``, ``SAME_STEP``: see :mod:`dexgym.vector.env`) reset the finished rows of its outputs in place.
+sensor state and task state into row ``i`` (:func:`~dexgym.vector.reset_pool.reset_worker_env`, then
+:meth:`WorkerResetMixin._apply_reset`). Where a call resets several rows and the env has reset workers, the same
+reset runs in their processes for a share of the rows, with the same results (:mod:`dexgym.vector.reset_pool`).
+The autoresets of a step (``NEXT_STEP``, ``SAME_STEP``: see :mod:`dexgym.vector.env`) reset the finished rows of
+its outputs in place.
 """
 
 from __future__ import annotations
