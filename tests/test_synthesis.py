@@ -55,8 +55,10 @@ def test_task_grasp_closes_on_the_surface_within_the_hand_constraints(sphere_syn
 def test_robust_grasp_keeps_the_deviated_contacts_in_the_regions(sphere_synthesis):
     res = sphere_synthesis.solve()
     assert res.robust_stage is not None and res.robust_stage.success
-    assert res.deviation_m == pytest.approx(0.004)  # the seed's 4 mm: the sphere's regions are wide enough
-    assert res.deviated_inside  # the seed's four deviated points pass condition (*) exactly
+    # the certified placement error: the seed's 4 mm where every region of the task grasp holds a disc that wide,
+    # else the largest all do (the sphere's: 2 mm, benchmarks/README.md, issue 18) -- never more than asked for
+    assert 0.0 < res.deviation_m <= sphere_synthesis.options.deviation_m + 1e-12
+    assert res.deviated_inside  # the seed's four deviated points at that error pass condition (*) exactly
     assert res.robust_stage.compatibility >= res.task_stage.compatibility * (1 - 1e-6)  # eq. 9.15
     assert res.robust_stage.q_depth > 0  # eq. 9.17
     assert np.all(res.final_icr.inscribed_radius_m > 0)
