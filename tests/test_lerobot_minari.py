@@ -84,6 +84,29 @@ def test_minari_round_trip(grasp_dart, tmp_path, monkeypatch):
     _check_minari_equals_lerobot(grasp_dart, "dexgym/grasp/test-v0")
 
 
+def test_minari_export_survives_rl_zoo3s_time_limit_patch(grasp_dart, tmp_path, monkeypatch):
+    """rl_zoo3 patches Gymnasium's TimeLimit on import to add ``info["TimeLimit.truncated"]`` on some steps only
+    (a test that imports rl_zoo3 does it for the whole pytest process); Minari refuses infos whose keys change, so
+    the export drops that key. Here the patch is imitated on every other step."""
+    pytest.importorskip("minari")
+    import gymnasium as gym
+
+    from dexgym.data import to_minari
+
+    step = gym.wrappers.TimeLimit.step
+
+    def patched(self, action):
+        obs, reward, terminated, truncated, info = step(self, action)
+        if self._elapsed_steps % 2:
+            info["TimeLimit.truncated"] = truncated and not terminated
+        return obs, reward, terminated, truncated, info
+
+    monkeypatch.setattr(gym.wrappers.TimeLimit, "step", patched)
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    assert to_minari(grasp_dart, "dexgym/grasp/zoo-v0").total_episodes == 2
+    _check_minari_equals_lerobot(grasp_dart, "dexgym/grasp/zoo-v0")
+
+
 def test_minari_export_refuses_a_dataset_that_does_not_replay(grasp_dart, tmp_path, monkeypatch):
     pytest.importorskip("minari")
     import shutil

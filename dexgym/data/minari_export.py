@@ -35,13 +35,18 @@ from dexgym.data.recorder import VIDEO_BACKEND, read_metadata
 
 
 def _label_callback(minari: Any, label: list[np.ndarray]) -> type:
-    """A Minari ``StepDataCallback`` adding ``info["expert_action"]``: ``label[0]`` at a step, NaN at reset."""
+    """A Minari ``StepDataCallback`` adding ``info["expert_action"]``: ``label[0]`` at a step, NaN at reset.
+
+    It also drops ``info["TimeLimit.truncated"]``: rl_zoo3 patches Gymnasium's ``TimeLimit`` process-wide when it is
+    imported, to add that key on truncated steps only, and Minari refuses an info whose keys change within an
+    episode. dexgym's envs never set it (``truncated`` says it)."""
 
     class ExpertActionInfo(minari.StepDataCallback):
         def __call__(self, env, obs, info, action=None, **kwargs):
             data = super().__call__(env, obs=obs, info=info, action=action, **kwargs)
             nan = np.full(env.action_space.shape, np.nan, dtype=np.float32)
-            data["info"] = {**data["info"], "expert_action": nan if action is None else label[0].copy()}
+            kept = {k: v for k, v in data["info"].items() if k != "TimeLimit.truncated"}
+            data["info"] = {**kept, "expert_action": nan if action is None else label[0].copy()}
             return data
 
     return ExpertActionInfo
