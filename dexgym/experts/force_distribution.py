@@ -59,6 +59,19 @@ class ForceDistributionMixin:
         pts[tc.fingers] = tc.points
         return pts
 
+    def _contact_mechanics(
+        self, obs: dict[str, np.ndarray], q: np.ndarray, tc: TactileContacts
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """At the touched contacts ``tc``: the object's estimated centre (palm frame, m), the grasp matrix G about
+        it (seed 002, eq. 2.6), the hand Jacobian J in the contact frames through the coupling (eqs. 2.10, 2.16)
+        and the actuated gravity torques g(q) (N m; ``dyn``'s gravity set for this step)."""
+        frames = contact_frames(tc.normals)
+        centre = self.object_centre(obs, tc.points, tc.normals)
+        G = grasp_matrix(tc.points, frames, centre)
+        jacp, _ = self.kin.fingertip_jacobians(q, self.palm_pose, self._points_per_finger(tc))
+        J = contact_hand_jacobian(jacp[tc.fingers], frames, coupling=self.C)
+        return centre, G, J, self.C.T @ self.dyn.gravity_torques(q)
+
     def solve_forces(
         self,
         obs: dict[str, np.ndarray],
@@ -79,12 +92,7 @@ class ForceDistributionMixin:
                 diag["status"] = "held"
                 return self.last_feasible[1], diag
             return None, diag
-        frames = contact_frames(tc.normals)
-        centre = self.object_centre(obs, tc.points, tc.normals)
-        G = grasp_matrix(tc.points, frames, centre)
-        jacp, _ = self.kin.fingertip_jacobians(q, self.palm_pose, self._points_per_finger(tc))
-        J = contact_hand_jacobian(jacp[tc.fingers], frames, coupling=self.C)
-        g_act = self.C.T @ self.dyn.gravity_torques(q)
+        _, G, J, g_act = self._contact_mechanics(obs, q, tc)
         w = wrench.copy()
         # The load the grasp actually carries, from the motor torques (joint torque sensing).
         tau_m = self.motor_torques(theta, theta_dot)

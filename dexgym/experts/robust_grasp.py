@@ -47,7 +47,6 @@ from dexgym.experts.grasp_force import TactileForceController
 from dexgym.experts.perception import TactileContacts, tactile_contacts
 from dexgym.experts.robust_contacts import PlanContactsMixin
 from dexgym.experts.robust_load import LoadAndGripMixin
-from dexgym.grasp import contact_frames, contact_hand_jacobian, grasp_matrix
 from dexgym.grasp.closure import squeeze_force
 from dexgym.grasp.uncertainty import Uncertainty, contact_joint_map, torque_margin
 
@@ -209,12 +208,7 @@ class RobustGraspExpert(PlanContactsMixin, LoadAndGripMixin, TactileForceControl
                 diag["status"] = "held"
                 return self.last_feasible[1], diag
             return None, diag
-        frames = contact_frames(tc.normals)
-        centre = self.object_centre(obs, tc.points, tc.normals)
-        G = grasp_matrix(tc.points, frames, centre)
-        jacp, _ = self.kin.fingertip_jacobians(q, self.palm_pose, self._points_per_finger(tc))
-        J = contact_hand_jacobian(jacp[tc.fingers], frames, coupling=self.C)
-        g_act = self.C.T @ self.dyn.gravity_torques(q)
+        centre, G, J, g_act = self._contact_mechanics(obs, q, tc)
         w = np.zeros(6)
         w[:3] = self.mass_nominal * gravity
         if self.track_load:
