@@ -47,7 +47,7 @@ import numpy as np
 from dexgym.hands.model import HandModel, PadSpec
 from dexgym.tactile.options import TactileOptions, erf, erf_fast
 from dexgym.tactile.reading import TactileFrame
-from dexgym.tactile.slots import _TABLE_STEP, SlotReadout  # noqa: F401 - _TABLE_STEP re-exported
+from dexgym.tactile.slots import SlotReadout
 
 _SQRT2 = np.sqrt(2.0)
 

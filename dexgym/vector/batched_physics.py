@@ -202,7 +202,7 @@ class BatchedPhysicsVectorEnv(VectorEnv):
         # the envs reset by this step, all at once (NEXT_STEP: those that ended before; SAME_STEP: those that
         # ended now): independent of the others, so resetting them after every finish_step changes nothing
         same_step = mode == AutoresetMode.SAME_STEP
-        rows = [i for i in range(n) if resetting[i] or (same_step and i in finished and self._done(i))]
+        rows = [i for i in range(n) if resetting[i] or (same_step and (self._terminations[i] or self._truncations[i]))]
         resets = dict(zip(rows, self._reset_rows(rows, [None] * len(rows), None), strict=True))
         infos: dict[str, Any] = {}
         for i in range(n):
@@ -291,9 +291,6 @@ class BatchedPhysicsVectorEnv(VectorEnv):
             raise ValueError(f"set_attr: {len(values)} values for num_envs={self.num_envs}; expected {self.num_envs}")
         for env, value in zip(self.envs, values, strict=True):
             setattr(env, name, value)
-
-    def _done(self, i: int) -> bool:
-        return bool(self._terminations[i] or self._truncations[i])
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._reset_pool is not None:

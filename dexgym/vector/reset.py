@@ -181,10 +181,7 @@ class WorkerResetMixin:
         if self._tactile.tangential:
             self._tangential[i] = st.tangential
         if self._sensor_states is not None:
-            ss = self._sensor_states[i]
-            ss.dead, ss.history, ss.rng, tangential_history = r.sensor
-            if tangential_history is not None:
-                ss.tangential_history = tangential_history
+            self._sensor_states[i] = r.sensor
         self._diagnostics[i] = None
         self._has_reset[i] = True
         self._reset_infos[i] = r.info

@@ -47,7 +47,7 @@ import numpy as np
 
 from dexgym.envs.step_state import StepState
 from dexgym.vector.arguments import available_cpus
-from dexgym.vector.tactile import fresh_buffers
+from dexgym.vector.tactile import SensorState, fresh_buffers
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -67,7 +67,7 @@ class ResetResult:
     body_inertia: np.ndarray
     const: dict[str, np.ndarray]  #: the ``mj_setConst`` outputs the batch mirrors
     step_state: StepState
-    sensor: tuple[np.ndarray, Any, Any, Any]  #: the tactile sensor's dead taxels, history, generator, shear history
+    sensor: SensorState  #: the tactile sensor's dead taxels, latency buffers and generator
     task: dict[str, np.ndarray] | None  #: the task's episode arrays (``ArrayTask.capture(0)``), if it has them
 
 
@@ -79,13 +79,14 @@ def reset_worker_env(w: Any, seed: int | None, options: dict | None, const_field
     m, d = w.model, w.data
     state = np.empty(mujoco.mj_stateSize(m, _STATE_SPEC))
     mujoco.mj_getState(m, d, state, _STATE_SPEC)
-    t = w.tactile
+    sensor = SensorState(w.tactile)
+    sensor.save(w.tactile)
     task = getattr(w, "task", None)
     return ResetResult(
         obs=obs, info=info, rng=w._np_random, rng_seed=w._np_random_seed, state=state,
         gravity=m.opt.gravity.copy(), body_mass=m.body_mass.copy(), body_inertia=m.body_inertia.copy(),
         const={f: getattr(m, f).copy() for f in const_fields}, step_state=w.step_state(),
-        sensor=(t._dead, t._history, t._rng, getattr(t, "_tangential_history", None)),
+        sensor=sensor,
         task=task.capture(0) if hasattr(task, "capture") else None,
     )  # fmt: skip
 
