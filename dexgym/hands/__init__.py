@@ -2,7 +2,19 @@
 
 from dexgym.hands.builder import CONTROL_MODES, HandNames, add_chain, add_hand, build_hand_spec
 from dexgym.hands.library import HANDS, make_hand
-from dexgym.hands.model import ActuatorSpec, BoxGeom, DHRow, FingerSpec, HandModel, InHandStart, JointSpec, PadSpec
+from dexgym.hands.model import (
+    ActuatorSpec,
+    BoxGeom,
+    DHRow,
+    FingerSpec,
+    GeomSpec,
+    HandModel,
+    InHandStart,
+    JointSpec,
+    MeshSpec,
+    PadSpec,
+    SprungTip,
+)
 
 __all__ = [
     "CONTROL_MODES",
@@ -11,11 +23,14 @@ __all__ = [
     "BoxGeom",
     "DHRow",
     "FingerSpec",
+    "GeomSpec",
     "HandModel",
     "InHandStart",
     "HandNames",
     "JointSpec",
+    "MeshSpec",
     "PadSpec",
+    "SprungTip",
     "add_chain",
     "add_hand",
     "build_hand_spec",

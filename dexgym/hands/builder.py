@@ -5,9 +5,13 @@ fingertip sites all come from the hand's data, so the simulated hand and the num
 kinematics (:mod:`dexgym.kinematics`) cannot drift apart.
 
 Names in the compiled model (``<f>`` a finger, ``<j>`` a joint):
-``palm`` (body), ``<f>_<j>`` (joint and its body), ``<f>_tip`` (site at the fingertip
-frame), ``<f>_tip_geom`` (fingertip sphere), ``<f>_link<k>`` (phalanx capsules),
-``act_<f>_<j>`` (actuators), ``couple_<f>_<j>`` (coupling equalities).
+``palm`` (body), ``palm_geom<k>`` (its geoms), ``<f>_<j>`` (joint and its body), ``<f>_tip`` (site at the
+fingertip frame), ``<f>_tip_geom`` (fingertip sphere, where the radius is > 0), ``<f>_link<k>`` (phalanx
+capsules), ``act_<f>_<j>`` (actuators), ``couple_<follower>`` (coupling equalities, :attr:`HandModel.joint_couplings`).
+A hand whose links are not capsules lists its own (:class:`~dexgym.hands.model.GeomSpec` on each joint, named
+``<f>_<name>``), and a pad on a spring is a body and slide joint ``<f>_<name>`` at the fingertip frame
+(:class:`~dexgym.hands.model.SprungTip`): the SDH2-like hand of :mod:`dexgym.sdh2.hand` is built this way, by
+this builder, like every other hand.
 Tendon-driven hands (seed 001): ``tendon_<t>`` (a fixed tendon per :class:`TendonSpec`, length
 ``l = H_c theta``, eq. 4), ``<name>`` of the actuator (``drive_<t1>_<t2>...``: the fixed tendon of its
 pulley differential, length = the mean branch displacement) and ``act_<name>`` (its actuator).
@@ -15,12 +19,13 @@ pulley differential, length = the mean branch displacement) and ``act_<name>`` (
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from dexgym.hands.model import FingerSpec, HandModel
+from dexgym.hands.model import ActuatorSpec, FingerSpec, GeomSpec, HandModel
 from dexgym.transforms import mat_to_quat
 
 # Collision bitmasks: the hand collides with objects only; objects with the hand and the
@@ -53,9 +58,43 @@ def _set_pose(element, t: np.ndarray) -> None:
     element.quat = mat_to_quat(t[:3, :3])
 
 
-def _add_hand_geom(body, **kwargs) -> None:
-    geom = body.add_geom(contype=HAND_BIT, conaffinity=OBJECT_BIT, condim=3, **kwargs)
+_GEOM_TYPES = {
+    "box": mujoco.mjtGeom.mjGEOM_BOX,
+    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+    "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
+    "mesh": mujoco.mjtGeom.mjGEOM_MESH,
+}
+
+
+def _add_hand_geom(body, friction=None, collide: bool = True, **kwargs):
+    """A hand geom: collides with objects only (or with nothing, ``collide=False``), drawn in group 1."""
+    if friction is not None:
+        kwargs["friction"] = list(friction)
+    geom = body.add_geom(
+        contype=HAND_BIT if collide else 0, conaffinity=OBJECT_BIT if collide else 0, condim=3, **kwargs
+    )
     geom.group = 1
+    return geom
+
+
+def _add_spec_geom(body, g: GeomSpec, finger: str, hand: HandModel) -> str:
+    """Add a :class:`GeomSpec` to ``body``; returns its name ("" if unnamed)."""
+    name = f"{finger}_{g.name}" if g.name else ""
+    kwargs = {"name": name} if name else {}
+    if g.kind == "mesh":
+        kwargs["meshname"] = g.mesh
+    else:
+        kwargs["size"] = list(g.size_m)
+        kwargs["pos"] = list(g.pos_m)
+    geom = _add_hand_geom(
+        body, friction=hand.geom_friction, collide=g.collide, type=_GEOM_TYPES[g.kind],
+        rgba=list(g.rgba or hand.rgba), density=hand.link_density_kg_m3 if g.density_kg_m3 is None else g.density_kg_m3,
+        **kwargs,
+    )  # fmt: skip
+    if g.solref is not None:
+        geom.solref = list(g.solref)
+    return name
 
 
 def add_chain(parent: mujoco.MjsBody, chain: FingerSpec, density: float) -> tuple[str, ...]:
@@ -67,11 +106,58 @@ def add_chain(parent: mujoco.MjsBody, chain: FingerSpec, density: float) -> tupl
     return _add_finger(parent, chain, density)
 
 
-def _add_finger(palm, finger: FingerSpec, density: float) -> tuple[str, ...]:
+def _tip_matrix(finger: FingerSpec) -> np.ndarray:
+    """The fingertip frame in the last joint's frame."""
+    t = np.eye(4)
+    for row in finger.tip:
+        t = t @ row.matrix()
+    return t
+
+
+def _add_capsule_link(body, finger: FingerSpec, k: int, density: float, rgba) -> str:
+    """The default link of joint ``k``: a capsule to the next joint (or to the fingertip), a sphere at a knuckle."""
+    n = len(finger.joints)
+    nxt = finger.joints[k + 1].dh.matrix(0.0) if k + 1 < n else _tip_matrix(finger)
+    end = nxt[:3, 3]
+    if k + 1 == n and np.linalg.norm(end) > finger.tip_radius_m:
+        # The distal capsule stops a tip radius short of the fingertip centre, so its end cap
+        # lies inside the fingertip sphere: the pad, not the phalanx, makes fingertip contacts.
+        end = end * (1.0 - finger.tip_radius_m / np.linalg.norm(end))
+    name = f"{finger.name}_link{k}"
+    if np.linalg.norm(end) > 1e-6:
+        _add_hand_geom(
+            body, name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0, *end],
+            size=[finger.link_radius_m, 0, 0], density=density, rgba=rgba,
+        )  # fmt: skip
+    else:  # a knuckle where two joint axes meet
+        _add_hand_geom(
+            body, name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[finger.link_radius_m, 0, 0], density=density,
+            rgba=rgba,
+        )  # fmt: skip
+    return name
+
+
+def _add_sprung_tip(body, finger: FingerSpec, tip_t: np.ndarray, hand: HandModel) -> list[str]:
+    """The :class:`SprungTip` of ``finger``: a body at the fingertip frame on a slide joint along its +x."""
+    tip = finger.sprung_tip
+    name = f"{finger.name}_{tip.name}"
+    part = body.add_body(name=name)
+    _set_pose(part, tip_t)
+    part.add_joint(
+        name=name, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1.0, 0.0, 0.0], range=list(tip.travel_m),
+        limited=mujoco.mjtLimited.mjLIMITED_TRUE, stiffness=tip.stiffness_n_per_m, damping=tip.damping_ns_per_m,
+        armature=tip.armature_kg, solref_limit=[0.005, 1.0],
+    )  # fmt: skip
+    return [n for n in (_add_spec_geom(part, g, finger.name, hand) for g in tip.geoms) if n]
+
+
+def _add_finger(palm, finger: FingerSpec, density: float, hand: HandModel | None = None) -> tuple[str, ...]:
+    """One finger (or an arm's chain): per joint a body with its hinge and link geoms, then the fingertip: a site
+    ``<finger>_tip``, the sphere ``<finger>_tip_geom`` (radius > 0) and the :class:`SprungTip` (if any)."""
+    rgba = hand.rgba if hand is not None else HAND_RGBA
     geoms: list[str] = []
     parent_t = finger.base_matrix
     body = palm
-    n = len(finger.joints)
     for k, joint in enumerate(finger.joints):
         t = parent_t @ joint.dh.matrix(0.0)
         body = body.add_body(name=finger.joint_name(joint))
@@ -90,62 +176,38 @@ def _add_finger(palm, finger: FingerSpec, density: float) -> tuple[str, ...]:
             springref=joint.springref_rad,
             solref_limit=[0.005, 1.0],  # stiff mechanical stops
         )
-        # The link from this joint to the next joint (or to the fingertip centre).
-        if k + 1 < n:
-            nxt = finger.joints[k + 1].dh.matrix(0.0)
+        if joint.link_geoms is None:
+            geoms.append(_add_capsule_link(body, finger, k, density, rgba))
         else:
-            nxt = np.eye(4)
-            for row in finger.tip:
-                nxt = nxt @ row.matrix()
-        end = nxt[:3, 3]
-        if k + 1 == n and np.linalg.norm(end) > finger.tip_radius_m:
-            # The distal capsule stops a tip radius short of the fingertip centre, so its end cap
-            # lies inside the fingertip sphere: the pad, not the phalanx, makes fingertip contacts.
-            end = end * (1.0 - finger.tip_radius_m / np.linalg.norm(end))
-        name = f"{finger.name}_link{k}"
-        if np.linalg.norm(end) > 1e-6:
-            _add_hand_geom(
-                body,
-                name=name,
-                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                fromto=[0.0, 0.0, 0.0, *end],
-                size=[finger.link_radius_m, 0, 0],
-                density=density,
-                rgba=HAND_RGBA,
-            )
-        else:  # a knuckle where two joint axes meet
-            _add_hand_geom(
-                body,
-                name=name,
-                type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                size=[finger.link_radius_m, 0, 0],
-                density=density,
-                rgba=HAND_RGBA,
-            )
-        geoms.append(name)
+            geoms += [n for n in (_add_spec_geom(body, g, finger.name, hand) for g in joint.link_geoms) if n]
         parent_t = np.eye(4)
-    tip_t = np.eye(4)
-    for row in finger.tip:
-        tip_t = tip_t @ row.matrix()
+    tip_t = _tip_matrix(finger)
     site = body.add_site(name=f"{finger.name}_tip", size=[0.002, 0, 0])
     _set_pose(site, tip_t)
-    _add_hand_geom(
-        body,
-        name=f"{finger.name}_tip_geom",
-        type=mujoco.mjtGeom.mjGEOM_SPHERE,
-        pos=tip_t[:3, 3],
-        size=[finger.tip_radius_m, 0, 0],
-        density=density,
-        rgba=TIP_RGBA,
-    )
-    geoms.append(f"{finger.name}_tip_geom")
+    if finger.tip_radius_m > 0.0:
+        _add_hand_geom(
+            body, name=f"{finger.name}_tip_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=tip_t[:3, 3],
+            size=[finger.tip_radius_m, 0, 0], density=density, rgba=TIP_RGBA,
+        )  # fmt: skip
+        geoms.append(f"{finger.name}_tip_geom")
+    if finger.sprung_tip is not None:
+        geoms += _add_sprung_tip(body, finger, tip_t, hand)
     return tuple(geoms)
+
+
+def _control_of(control: str | Mapping[str, str], act: ActuatorSpec) -> str:
+    mode = control if isinstance(control, str) else control.get(act.name, "position")
+    if mode not in CONTROL_MODES:
+        raise ValueError(
+            f"control={mode!r} (actuator {act.name!r}) is not a control mode; expected one of {list(CONTROL_MODES)}"
+        )
+    return mode
 
 
 def add_hand(
     spec: mujoco.MjSpec,
     hand: HandModel,
-    control: str = "position",
+    control: str | Mapping[str, str] = "position",
     palm_pos_m: np.ndarray = (0.0, 0.0, 0.0),
     palm_rot: np.ndarray | None = None,
     parent: mujoco.MjsBody | None = None,
@@ -156,7 +218,8 @@ def add_hand(
         spec: the MjSpec to add to.
         hand: the hand description.
         control: ``"position"`` (PD servos on joint angle targets, force-limited to the motor
-            torque) or ``"torque"`` (direct motor torques).
+            torque) or ``"torque"`` (direct motor torques); or a mode per actuator name
+            (:attr:`ActuatorSpec.name`; one it does not name is a position servo).
         palm_pos_m: position of the palm frame in the parent's frame (m).
         palm_rot: 3x3 parent <- palm rotation (default ``hand.mount_rot``).
         parent: the body the palm is fixed to (default the world body; an arm's flange for
@@ -165,8 +228,9 @@ def add_hand(
     Returns:
         The names of what was created.
     """
-    if control not in CONTROL_MODES:
-        raise ValueError(f"control={control!r} is not a control mode; expected one of {list(CONTROL_MODES)}")
+    modes = [_control_of(control, act) for act in hand.actuators]
+    for m in hand.meshes:
+        spec.add_mesh(name=m.name, uservert=list(m.vertices_m))
     rot = np.asarray(hand.mount_rot if palm_rot is None else palm_rot, dtype=float)
     parent = spec.worldbody if parent is None else parent
     palm = parent.add_body(name="palm", pos=np.asarray(palm_pos_m, dtype=float), quat=mat_to_quat(rot))
@@ -174,35 +238,27 @@ def add_hand(
     palm.explicitinertial = True
     palm.ipos = [0.0, 0.0, 0.0]  # inertial frame at the palm frame (not the body's world pose)
     palm.iquat = [1.0, 0.0, 0.0, 0.0]
-    palm.inertia = [1e-3, 1e-3, 1e-3]
+    palm.inertia = [hand.palm_inertia_kgm2] * 3
     for k, box in enumerate(hand.palm):
+        if box.shape == "cylinder":
+            kind, size = mujoco.mjtGeom.mjGEOM_CYLINDER, [box.half_size_m[0], box.half_size_m[2], 0.0]
+        else:
+            kind, size = mujoco.mjtGeom.mjGEOM_BOX, list(box.half_size_m)
         _add_hand_geom(
-            palm,
-            name=f"palm_geom{k}",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=list(box.half_size_m),
-            pos=list(box.pos_m),
-            rgba=HAND_RGBA,
-            mass=0.0,
-        )
-    finger_geoms = tuple(_add_finger(palm, f, hand.link_density_kg_m3) for f in hand.fingers)
+            palm, friction=hand.geom_friction, name=f"palm_geom{k}", type=kind, size=size, pos=list(box.pos_m),
+            rgba=list(hand.rgba), mass=0.0,
+        )  # fmt: skip
+    finger_geoms = tuple(_add_finger(palm, f, hand.link_density_kg_m3, hand) for f in hand.fingers)
 
-    for f in hand.fingers:
-        for j in f.joints:
-            if j.coupled_to is not None:
-                eq = spec.add_equality(
-                    name=f"couple_{f.joint_name(j)}",
-                    type=mujoco.mjtEq.mjEQ_JOINT,
-                    name1=f.joint_name(j),
-                    name2=f.joint_name(j.coupled_to),
-                )
-                eq.data[:5] = [0.0, j.coupling_ratio, 0.0, 0.0, 0.0]
-                eq.solref = [0.004, 1.0]
+    for follower, leader, ratio in hand.joint_couplings:
+        eq = spec.add_equality(name=f"couple_{follower}", type=mujoco.mjtEq.mjEQ_JOINT, name1=follower, name2=leader)
+        eq.data[:5] = [0.0, ratio, 0.0, 0.0, 0.0]
+        eq.solref = [0.004, 1.0]
 
     tendon_names = _add_tendons(spec, hand)
     ranges = hand.actuated_ranges
     act_names = []
-    for act, (lo, hi) in zip(hand.actuators, ranges, strict=True):
+    for act, mode, (lo, hi) in zip(hand.actuators, modes, ranges, strict=True):
         if act.tendons:
             target = _add_drive(spec, hand, act)
             tendon_names.append(target)
@@ -212,8 +268,11 @@ def add_hand(
         if act.gear != 1.0:
             a.gear[0] = act.gear
         low = 0.0 if act.pull_only else -act.torque_limit_nm
-        if control == "position":
-            a.set_to_position(kp=act.kp_nm_per_rad, dampratio=act.dampratio)
+        if mode == "position":
+            if act.servo_timeconst_s > 0.0:
+                a.set_to_position(kp=act.kp_nm_per_rad, dampratio=act.dampratio, timeconst=act.servo_timeconst_s)
+            else:
+                a.set_to_position(kp=act.kp_nm_per_rad, dampratio=act.dampratio)
             a.ctrlrange = [lo, hi]
             a.forcerange = [low, act.torque_limit_nm]
             a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -228,7 +287,7 @@ def add_hand(
         joints=tuple(hand.joint_names),
         actuators=tuple(act_names),
         tip_sites=tuple(f"{f.name}_tip" for f in hand.fingers),
-        tip_geoms=tuple(f"{f.name}_tip_geom" for f in hand.fingers),
+        tip_geoms=tuple(f"{f.name}_tip_geom" for f in hand.fingers if f.tip_radius_m > 0.0),
         finger_geoms=finger_geoms,
         tendons=tuple(tendon_names),
     )

@@ -24,7 +24,8 @@ Conventions
   the tendon tension and the contacts set them.
 
 The parts (:class:`DHRow`, :class:`JointSpec`, :class:`FingerSpec`, :class:`PadSpec`, :class:`TendonSpec`,
-:class:`ActuatorSpec`, :class:`BoxGeom`, :class:`InHandStart`) are in :mod:`dexgym.hands.specs`; the
+:class:`ActuatorSpec`, :class:`BoxGeom`, :class:`InHandStart`, and the shaped links of :class:`GeomSpec`,
+:class:`SprungTip`, :class:`MeshSpec`) are in :mod:`dexgym.hands.specs`; the
 actuator-to-joint maps (coupling, tendon and drive matrices, actuated ranges, pose vectors) in the
 :class:`~dexgym.hands.actuation.HandActuation` mixin. All are importable from here.
 """
@@ -41,10 +42,13 @@ from dexgym.hands.specs import (
     BoxGeom,
     DHRow,
     FingerSpec,
+    GeomSpec,
     InHandStart,
     JointSpec,
     Matrix4,
+    MeshSpec,
     PadSpec,
+    SprungTip,
     TendonSpec,
 )
 
@@ -53,12 +57,15 @@ __all__ = [
     "BoxGeom",
     "DHRow",
     "FingerSpec",
+    "GeomSpec",
     "HandActuation",
     "HandModel",
     "InHandStart",
     "JointSpec",
     "Matrix4",
+    "MeshSpec",
     "PadSpec",
+    "SprungTip",
     "TendonSpec",
 ]
 
@@ -94,6 +101,11 @@ class HandModel(HandActuation):
         tendons: the tendons of a tendon-driven hand (pulled by actuators with ``tendons``).
         in_hand_starts: where the in-hand tasks hold each object (object name -> :class:`InHandStart`;
             :meth:`in_hand_start`): measured, see the library.
+        palm_inertia_kgm2: the palm body's principal moments of inertia (kg m^2, all three).
+        meshes: the meshes the hand's :class:`GeomSpec` geoms use.
+        geom_friction: MuJoCo friction (sliding, torsional, rolling) of every hand geom; None: MuJoCo's default.
+            A contact takes the larger of its two geoms' coefficients, so zeros leave the object's alone.
+        rgba: the colour of the hand's geoms (a :class:`GeomSpec` may give its own).
     """
 
     name: str
@@ -112,6 +124,10 @@ class HandModel(HandActuation):
     description: str = ""
     tendons: tuple[TendonSpec, ...] = ()
     in_hand_starts: dict[str, InHandStart] = field(default_factory=dict)
+    palm_inertia_kgm2: float = 1e-3
+    meshes: tuple[MeshSpec, ...] = ()
+    geom_friction: tuple[float, float, float] | None = None
+    rgba: tuple[float, float, float, float] = (0.55, 0.58, 0.62, 1.0)
 
     def __post_init__(self) -> None:
         names = self.joint_names
@@ -171,6 +187,16 @@ class HandModel(HandActuation):
             unknown = [j for j in start.parked_pose_rad if j not in known]
             if unknown:
                 raise ValueError(f"hand {self.name!r}: in_hand_starts[{key!r}] parks unknown joint(s) {unknown}")
+        meshes = {m.name for m in self.meshes}
+        for f in self.fingers:
+            geoms = [g for j in f.joints for g in (j.link_geoms or ())]
+            geoms += list(f.sprung_tip.geoms) if f.sprung_tip is not None else []
+            missing = sorted({g.mesh for g in geoms if g.mesh and g.mesh not in meshes})
+            if missing:
+                raise ValueError(
+                    f"hand {self.name!r}: finger {f.name!r} uses unknown mesh(es) {missing}; the hand's meshes are "
+                    f"{sorted(meshes)}"
+                )
 
     def in_hand_start(self, object_name: str) -> InHandStart:
         """Where the in-hand tasks hold ``object_name`` (every finger at the grasp centre if not measured)."""
@@ -243,6 +269,17 @@ class HandModel(HandActuation):
                 if f.joint_name(j) == global_name:
                     return j
         raise KeyError(global_name)
+
+    @property
+    def joint_couplings(self) -> list[tuple[str, str, float]]:
+        """``(follower, leader, ratio)`` global joint names, ``q_follower = ratio * q_leader``: the couplings the
+        builder makes joint equalities of (``couple_<follower>``)."""
+        return [
+            (f.joint_name(j), f.joint_name(j.coupled_to), j.coupling_ratio)
+            for f in self.fingers
+            for j in f.joints
+            if j.coupled_to is not None
+        ]
 
     def finger_joint_slices(self) -> list[slice]:
         """Index range of each finger's joints in the hand joint vector."""

@@ -4,7 +4,9 @@
   damping, spring, coupling); :class:`FingerSpec` -- a finger's serial chain and fingertip;
 * :class:`PadSpec` -- a tactile pad's taxel layout on a fingertip;
 * :class:`TendonSpec` -- a tendon over a finger's pulleys; :class:`ActuatorSpec` -- a motor on a joint or on tendons;
-* :class:`BoxGeom` -- a palm box; :class:`InHandStart` -- where a hand holds an object for the in-hand tasks.
+* :class:`BoxGeom` -- a palm box; :class:`InHandStart` -- where a hand holds an object for the in-hand tasks;
+* :class:`GeomSpec`, :class:`SprungTip`, :class:`MeshSpec` -- the shaped links, sprung pads and meshes of a hand whose
+  bodies are not the default capsules and fingertip spheres (the SDH2-like hand, :mod:`dexgym.sdh2.hand`).
 
 Units and the DH, coupling and tendon conventions: :mod:`dexgym.hands.model` (every name here is importable
 from there too).
@@ -44,6 +46,92 @@ class DHRow:
         return t @ homogeneous(translation_m=np.array([0.0, 0.0, self.d_m]))
 
 
+#: the shapes a :class:`GeomSpec` may have (MuJoCo geom types)
+GEOM_KINDS = ("box", "cylinder", "sphere", "capsule", "mesh")
+
+
+@dataclass(frozen=True)
+class GeomSpec:
+    """A geom of a hand body, in that body's frame: a shaped phalanx, a knuckle housing, a pad solid.
+
+    Attributes:
+        kind: one of :data:`GEOM_KINDS`.
+        size_m: MuJoCo's size triple of the kind (m): half sizes of a box; radius and half height of a
+            cylinder or capsule; the radius of a sphere; unused for a mesh.
+        pos_m: the geom's centre in the body frame (m).
+        name: the geom's name after its finger's (``<finger>_<name>``); "" leaves it unnamed.
+        collide: takes part in contacts with objects (else it is drawn only).
+        mesh: the name of one of the hand's :class:`MeshSpec` (kind ``mesh``).
+        density_kg_m3: the geom's density; None: the hand's ``link_density_kg_m3``.
+        solref: the contact's (time constant s, damping ratio); None: MuJoCo's default.
+        rgba: the geom's colour; None: the hand's ``rgba``.
+    """
+
+    kind: str
+    size_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    pos_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    name: str = ""
+    collide: bool = True
+    mesh: str = ""
+    density_kg_m3: float | None = None
+    solref: tuple[float, float] | None = None
+    rgba: tuple[float, float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in GEOM_KINDS:
+            raise ValueError(f"GeomSpec.kind={self.kind!r} is not a geom kind; expected one of {list(GEOM_KINDS)}")
+        if (self.kind == "mesh") != bool(self.mesh):
+            raise ValueError(
+                f"GeomSpec {self.name!r}: a mesh geom names its mesh, no other kind does (mesh={self.mesh!r})"
+            )
+
+
+@dataclass(frozen=True)
+class MeshSpec:
+    """A convex mesh a hand's geoms use (``GeomSpec(kind="mesh", mesh=name)``): its vertices, flat x y z (m)."""
+
+    name: str
+    vertices_m: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.vertices_m) < 12 or len(self.vertices_m) % 3:
+            raise ValueError(f"mesh {self.name!r}: vertices_m must hold at least 4 points as flat x y z triples")
+
+
+@dataclass(frozen=True)
+class SprungTip:
+    """A fingertip part that rides on a spring along the fingertip frame's +x (the pad normal): a tactile pad's
+    rubber layer (seed 004's SDH2 pads, :mod:`dexgym.sdh2.hand`).
+
+    Built as a body ``<finger>_<name>`` at the fingertip frame with a slide joint of the same name.
+
+    Attributes:
+        geoms: the part's geoms, in the fingertip frame.
+        stiffness_n_per_m: the spring's stiffness (N/m).
+        damping_ns_per_m: its viscous damping (N s/m).
+        armature_kg: reflected inertia of the slide (kg).
+        travel_m: (lower, upper) limits of the slide (m; negative = compressed).
+        name: the body's and joint's name after the finger's.
+    """
+
+    geoms: tuple[GeomSpec, ...]
+    stiffness_n_per_m: float
+    damping_ns_per_m: float
+    armature_kg: float
+    travel_m: tuple[float, float]
+    name: str = "pad"
+
+    def __post_init__(self) -> None:
+        lo, hi = self.travel_m
+        if not lo < hi:
+            raise ValueError(f"SprungTip {self.name!r}: travel_m must satisfy lower < upper, got {self.travel_m}")
+        if not (self.stiffness_n_per_m > 0 and self.damping_ns_per_m >= 0 and self.armature_kg >= 0):
+            raise ValueError(
+                f"SprungTip {self.name!r}: stiffness must be positive and damping, armature non-negative, got "
+                f"{self.stiffness_n_per_m!r}, {self.damping_ns_per_m!r}, {self.armature_kg!r}"
+            )
+
+
 @dataclass(frozen=True)
 class JointSpec:
     """A revolute joint of a finger.
@@ -59,6 +147,8 @@ class JointSpec:
         springref_rad: spring rest angle.
         coupled_to: name of the leading joint in the same finger, or None.
         coupling_ratio: q = coupling_ratio * q_leader for a coupled joint.
+        link_geoms: the geoms of the link this joint moves, in the joint's body frame; None (the default): a
+            capsule from this joint to the next (to the fingertip for the last), a sphere where two axes meet.
     """
 
     name: str
@@ -71,6 +161,7 @@ class JointSpec:
     springref_rad: float = 0.0
     coupled_to: str | None = None
     coupling_ratio: float = 1.0
+    link_geoms: tuple[GeomSpec, ...] | None = None
 
     def __post_init__(self) -> None:
         lo, hi = self.range_rad
@@ -135,9 +226,10 @@ class FingerSpec:
         base: 4x4 transform palm -> finger base frame (nested tuples, metres).
         joints: the joint rows from base to tip.
         tip: fixed DH rows from the last joint frame to the fingertip frame.
-        tip_radius_m: radius of the fingertip sphere (m).
+        tip_radius_m: radius of the fingertip sphere (m); 0: no sphere (the links' geoms end the finger).
         link_radius_m: radius of the phalanx capsules (m).
         pad: tactile pad on the fingertip, or None.
+        sprung_tip: a part on a spring at the fingertip (a pad's rubber layer), or None.
     """
 
     name: str
@@ -147,6 +239,7 @@ class FingerSpec:
     tip_radius_m: float = 0.010
     link_radius_m: float = 0.009
     pad: PadSpec | None = field(default_factory=PadSpec)
+    sprung_tip: SprungTip | None = None
 
     def __post_init__(self) -> None:
         names = [j.name for j in self.joints]
@@ -215,6 +308,8 @@ class ActuatorSpec:
             length is the screw angle and its force the screw torque T, seed 001 eq. 5).
         pull_only: the actuator can only pull (a tendon): torque mode spans ``[0, torque_limit_nm]`` and
             the position servo's force is limited to ``[0, torque_limit_nm]``.
+        servo_timeconst_s: time constant of a low-pass filter on the position servo's set-point (s; 0: none),
+            a controller's smooth motion profile: a step command does not jolt the grasp.
     """
 
     joint: str
@@ -224,6 +319,7 @@ class ActuatorSpec:
     tendons: tuple[str, ...] = ()
     gear: float = 1.0
     pull_only: bool = False
+    servo_timeconst_s: float = 0.0
 
     def __post_init__(self) -> None:
         if bool(self.joint) == bool(self.tendons):
@@ -233,6 +329,11 @@ class ActuatorSpec:
             )
         if not (np.isfinite(self.gear) and self.gear > 0):
             raise ValueError(f"actuator {self.name!r}: gear must be positive, got {self.gear!r}")
+        if not (np.isfinite(self.servo_timeconst_s) and self.servo_timeconst_s >= 0):
+            raise ValueError(
+                f"actuator {self.name!r}: servo_timeconst_s must be a non-negative time (s), "
+                f"got {self.servo_timeconst_s!r}"
+            )
 
     @property
     def name(self) -> str:
@@ -242,10 +343,18 @@ class ActuatorSpec:
 
 @dataclass(frozen=True)
 class BoxGeom:
-    """A box geom of the palm, in the palm frame (m)."""
+    """A box geom of the palm, in the palm frame (m).
+
+    ``shape="cylinder"`` builds the upright cylinder inscribed in the box instead (radius ``half_size_m[0]``,
+    half height ``half_size_m[2]``, axis palm z); the box stays its bound for clearance checks."""
 
     half_size_m: tuple[float, float, float]
     pos_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    shape: str = "box"
+
+    def __post_init__(self) -> None:
+        if self.shape not in ("box", "cylinder"):
+            raise ValueError(f"BoxGeom.shape={self.shape!r} is not a palm shape; expected 'box' or 'cylinder'")
 
 
 @dataclass(frozen=True)

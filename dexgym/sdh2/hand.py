@@ -59,7 +59,18 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from dexgym.hands.model import ActuatorSpec, BoxGeom, DHRow, FingerSpec, HandModel, JointSpec
+from dexgym.hands.model import (
+    ActuatorSpec,
+    BoxGeom,
+    DHRow,
+    FingerSpec,
+    GeomSpec,
+    HandModel,
+    JointSpec,
+    MeshSpec,
+    SprungTip,
+)
+from dexgym.sdh2.pad import PAD_DEPTH_M, PAD_OFFSET_M, collision_vertices
 from dexgym.transforms import rot_z
 
 DEG = np.pi / 180.0
@@ -89,6 +100,54 @@ THUMB_PARK_RAD = {"f2_prox": -20.0 * DEG, "f2_dist": 40.0 * DEG}
 # Tip rows: from the distal joint frame (x along the phalanx, z the joint axis) to the pad frame.
 _TIP_ROWS = (DHRow(theta_rad=90 * DEG), DHRow(alpha_rad=90 * DEG))
 
+#: the fingers that act in the plane, in seed 004's order (f_1, f_2): they carry the tactile pads
+PLANAR_FINGERS = ("f1", "f3")
+#: time constant (s) of the position servos' set-point filter
+SERVO_TIMECONST_S = 0.012
+HAND_RGBA = (0.62, 0.64, 0.68, 1.0)
+PAD_RGBA = (0.15, 0.15, 0.17, 1.0)
+#: the two convex solids of each pad (meshes ``sdh2_<solid>``, geoms ``<finger>_<solid>``)
+PAD_SOLIDS = ("pad_lo", "pad_hi")
+# The pads' rubber layer: a spring of 2 N/mm along the pad normal (2.5 mm at 5 N), near-critically
+# damped; its travel is limited to 4 mm of compression. The contact itself is stiff. (With 4 N/mm the
+# paper's force loop, lambda = 0.25 mm/N with its quadratic gain on deficits, rings on objects whose
+# width at the contacts changes fast -- polygons -- and the grasp slips.)
+PAD_STIFFNESS_N_PER_M = 2000.0
+PAD_DAMPING_NS_PER_M = 10.6
+PAD_ARMATURE_KG = 0.02
+PAD_TRAVEL_M = (-0.004, 0.0005)
+PAD_DENSITY_KG_M3 = 1100.0
+PAD_SOLREF = (0.004, 1.0)
+
+
+def _link_geoms(joint: str) -> tuple[GeomSpec, ...]:
+    """The geoms of one finger body (``joint``: rot, prox or dist), in the joint's body frame: x along the
+    phalanx, y the gripping side, z the joint axis."""
+    w2 = PHALANX_WIDTH_M / 2.0
+    if joint == "rot":  # the knuckle housing, drawn only
+        return (GeomSpec("cylinder", (0.013, 0.004, 0.0), (0.0, 0.0, -0.004), collide=False),)
+    if joint == "prox":
+        l1, t2 = PROXIMAL_LENGTH_M, PROXIMAL_THICKNESS_M / 2.0
+        return (GeomSpec("box", (l1 / 2, t2, w2), (l1 / 2, 0.0, 0.0), name="prox_geom"),)
+    front = PAD_OFFSET_M - PAD_DEPTH_M  # the phalanx stays behind the pad solids
+    l2, back = DISTAL_LENGTH_M, DISTAL_BACK_M
+    return (GeomSpec("box", (l2 / 2, (front + back) / 2, w2), (l2 / 2, (front - back) / 2, 0.0), name="dist_geom"),)
+
+
+#: the tactile pad of f1 and f3: its two solids on the rubber layer's spring, in the pad frame
+_PAD = SprungTip(
+    geoms=tuple(
+        GeomSpec(
+            "mesh", name=solid, mesh=f"sdh2_{solid}", density_kg_m3=PAD_DENSITY_KG_M3, solref=PAD_SOLREF, rgba=PAD_RGBA
+        )
+        for solid in PAD_SOLIDS
+    ),  # fmt: skip
+    stiffness_n_per_m=PAD_STIFFNESS_N_PER_M,
+    damping_ns_per_m=PAD_DAMPING_NS_PER_M,
+    armature_kg=PAD_ARMATURE_KG,
+    travel_m=PAD_TRAVEL_M,
+)
+
 
 @dataclass(frozen=True)
 class SDH2Model(HandModel):
@@ -112,6 +171,10 @@ class SDH2Model(HandModel):
             if follower in acted or leader not in acted:
                 raise ValueError(f"hand {self.name!r}: {follower!r} must be unactuated and {leader!r} actuated")
 
+    @property
+    def joint_couplings(self) -> list[tuple[str, str, float]]:
+        return super().joint_couplings + list(self.mirrored_joints)
+
     def coupling_matrix(self) -> np.ndarray:
         c = super().coupling_matrix()
         names = self.joint_names
@@ -128,11 +191,16 @@ def _base(x_m: float, y_m: float, yaw_rad: float) -> tuple[tuple[float, ...], ..
     return tuple(tuple(float(v) for v in row) for row in t)
 
 
-def _finger(name: str, base: tuple, rotating: bool) -> FingerSpec:
+def _finger(name: str, base: tuple, rotating: bool, padded: bool) -> FingerSpec:
     joints = []
     if rotating:
         lo, hi = (0.0, 90 * DEG) if name == "f1" else (-90 * DEG, 0.0)
-        joints.append(JointSpec("rot", DHRow(), (lo, hi), damping_nms=JOINT_DAMPING_NMS, armature_kgm2=ARMATURE_KGM2))
+        joints.append(
+            JointSpec(
+                "rot", DHRow(), (lo, hi), damping_nms=JOINT_DAMPING_NMS, armature_kgm2=ARMATURE_KGM2,
+                link_geoms=_link_geoms("rot"),
+            )
+        )  # fmt: skip
     joints += [
         JointSpec(
             "prox",
@@ -140,6 +208,7 @@ def _finger(name: str, base: tuple, rotating: bool) -> FingerSpec:
             (-90 * DEG, 90 * DEG),
             damping_nms=JOINT_DAMPING_NMS,
             armature_kgm2=ARMATURE_KGM2,
+            link_geoms=_link_geoms("prox"),
         ),
         JointSpec(
             "dist",
@@ -147,9 +216,13 @@ def _finger(name: str, base: tuple, rotating: bool) -> FingerSpec:
             (-90 * DEG, 90 * DEG),
             damping_nms=JOINT_DAMPING_NMS,
             armature_kgm2=ARMATURE_KGM2,
+            link_geoms=_link_geoms("dist"),
         ),
     ]
-    return FingerSpec(name, base, tuple(joints), _TIP_ROWS, tip_radius_m=0.0, link_radius_m=0.0, pad=None)
+    return FingerSpec(
+        name, base, tuple(joints), _TIP_ROWS, tip_radius_m=0.0, link_radius_m=0.0, pad=None,
+        sprung_tip=_PAD if padded else None,
+    )  # fmt: skip
 
 
 def sdh2() -> SDH2Model:
@@ -157,14 +230,15 @@ def sdh2() -> SDH2Model:
     half = FINGER_SPACING_M / 2.0
     y_pair = FINGER_BASE_CIRCLE_M / 2.0
     fingers = (
-        _finger("f1", _base(-half, y_pair, 90 * DEG), rotating=True),
-        _finger("f2", _base(0.0, -FINGER_BASE_CIRCLE_M, -90 * DEG), rotating=False),
-        _finger("f3", _base(half, y_pair, 90 * DEG), rotating=True),
+        _finger("f1", _base(-half, y_pair, 90 * DEG), rotating=True, padded="f1" in PLANAR_FINGERS),
+        _finger("f2", _base(0.0, -FINGER_BASE_CIRCLE_M, -90 * DEG), rotating=False, padded="f2" in PLANAR_FINGERS),
+        _finger("f3", _base(half, y_pair, 90 * DEG), rotating=True, padded="f3" in PLANAR_FINGERS),
     )
-    actuators = [ActuatorSpec("f1_rot", TORQUE_LIMITS_NM["rot"], SERVO_KP["rot"])]
+    tc = SERVO_TIMECONST_S
+    actuators = [ActuatorSpec("f1_rot", TORQUE_LIMITS_NM["rot"], SERVO_KP["rot"], servo_timeconst_s=tc)]
     for f in ("f1", "f2", "f3"):
         for j in ("prox", "dist"):
-            actuators.append(ActuatorSpec(f"{f}_{j}", TORQUE_LIMITS_NM[j], SERVO_KP[j]))
+            actuators.append(ActuatorSpec(f"{f}_{j}", TORQUE_LIMITS_NM[j], SERVO_KP[j], servo_timeconst_s=tc))
     # The blind grasp's closing path (seed 004, Algorithm 1 line 3): the proximal joints close while
     # the distal ones open at the same rate, so each distal phalanx keeps converging by PINCH_TILT:
     # a fingertip pinch that lands on the pads' curved part (see the module docstring).
@@ -177,8 +251,21 @@ def sdh2() -> SDH2Model:
         name="sdh2",
         fingers=fingers,
         actuators=tuple(actuators),
-        palm=(BoxGeom((PALM_RADIUS_M, PALM_RADIUS_M, PALM_HALF_HEIGHT_M), (0.0, 0.0, -PALM_HALF_HEIGHT_M - 0.004)),),
+        palm=(
+            BoxGeom(
+                (PALM_RADIUS_M, PALM_RADIUS_M, PALM_HALF_HEIGHT_M), (0.0, 0.0, -PALM_HALF_HEIGHT_M - 0.004), "cylinder"
+            ),
+        ),
         palm_mass_kg=1.2,
+        palm_inertia_kgm2=2e-3,
+        # 0 on the hand: MuJoCo takes the larger of two geoms' coefficients, so a contact's friction is exactly
+        # the object's (set per object, see SDH2Scene.set_object)
+        geom_friction=(0.0, 0.0, 0.0),
+        rgba=HAND_RGBA,
+        meshes=tuple(
+            MeshSpec(f"sdh2_{solid}", tuple(verts.ravel().tolist()))
+            for solid, verts in zip(PAD_SOLIDS, collision_vertices(), strict=True)
+        ),
         link_density_kg_m3=1500.0,
         grasp_centre_m=(0.0, y_pair, 0.115),
         open_pose_rad=open_pose,
@@ -186,10 +273,6 @@ def sdh2() -> SDH2Model:
         description="Schunk SDH2-like: 3 fingers x (proximal + distal), axis 0 turning f1/f3, 7 motors (seed 004)",
         mirrored_joints=(("f3_rot", "f1_rot", -1.0),),
     )
-
-
-#: the fingers that act in the plane, in seed 004's order (f_1, f_2)
-PLANAR_FINGERS = ("f1", "f3")
 
 
 def two_finger_view(hand: SDH2Model | None = None, axis0_rad: float = OPPOSED_AXIS0_RAD) -> HandModel:
@@ -214,7 +297,11 @@ def two_finger_view(hand: SDH2Model | None = None, axis0_rad: float = OPPOSED_AX
         actuators=actuators,
         palm=hand.palm,
         palm_mass_kg=hand.palm_mass_kg,
+        palm_inertia_kgm2=hand.palm_inertia_kgm2,
         link_density_kg_m3=hand.link_density_kg_m3,
+        meshes=hand.meshes,
+        geom_friction=hand.geom_friction,
+        rgba=hand.rgba,
         grasp_centre_m=hand.grasp_centre_m,
         open_pose_rad={k: v for k, v in hand.open_pose_rad.items() if k in names},
         close_pose_rad={k: v for k, v in hand.close_pose_rad.items() if k in names},

@@ -2,10 +2,11 @@
 
 What is in it
 -------------
-* The hand of :mod:`dexgym.sdh2.hand`, built from its DH rows (the same rows the kinematics read):
-  palm (a cylinder), per joint a body with a hinge, box phalanges, and on the distal phalanx of
-  each finger the two convex pad meshes of :mod:`dexgym.sdh2.pad` and a site ``<f>_pad`` at the
-  pad frame. Axis 0 drives ``f1_rot`` and, through a joint equality, ``f3_rot = -f1_rot``.
+* The hand of :mod:`dexgym.sdh2.hand`, built by the shared hand builder (:func:`dexgym.hands.builder.add_hand`)
+  from its DH rows (the same rows the kinematics read): palm (a cylinder), per joint a body with a hinge, box
+  phalanges, and on the distal phalanx of f1 and f3 the two convex pad meshes of :mod:`dexgym.sdh2.pad` (a body
+  ``<f>_pad`` on its spring) and the fingertip site ``<f>_tip`` at the pad frame. Axis 0 drives ``f1_rot`` and,
+  through a joint equality, ``f3_rot = -f1_rot``.
 * The object, **constrained to the fingers' plane**: two slide joints (world x, world z) and a
   hinge about the plane normal (``-y``), so it moves exactly in the plane of f1 and f3 while gravity
   (-z) acts *in* that plane -- the grasp, not a table, carries its weight, and a grasp that fails
@@ -160,7 +161,7 @@ class SDH2Scene:
             [self.hand.open_pose_rad.get(a.joint, 0.0) for a in self.hand.actuators if a.joint not in planar]
         )
         self.all_qpos = {n: int(m.jnt_qposadr[m.joint(n).id]) for n in self.hand.joint_names}
-        self.pad_site = np.array([m.site(f"{f}_pad").id for f in hand_mod.PLANAR_FINGERS])
+        self.pad_site = np.array([m.site(f"{f}_tip").id for f in hand_mod.PLANAR_FINGERS])
         self.object_body = m.body("object").id
         self.object_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in ("object_x", "object_z", "object_rot")])
         self.object_dof = np.array([m.jnt_dofadr[m.joint(n).id] for n in ("object_x", "object_z", "object_rot")])
