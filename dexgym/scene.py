@@ -29,10 +29,16 @@ NOSLIP_ITERATIONS = 5
 SUPPORT_HALF_SIZE_M = (0.04, 0.04, 0.01)
 
 
-def set_solver_options(opt: mujoco.MjOption, timestep_s: float = TIMESTEP_S, noslip: bool = False) -> None:
-    """The scene's physics options on ``opt`` (a spec's or a model's): implicitfast, elliptic cones, impratio 10."""
+def set_solver_options(
+    opt: mujoco.MjOption,
+    timestep_s: float = TIMESTEP_S,
+    noslip: bool = False,
+    integrator: mujoco.mjtIntegrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+) -> None:
+    """The scenes' physics options on ``opt`` (a spec's or a model's): implicitfast (or ``integrator``), elliptic
+    cones, impratio 10, and the no-slip pass where ``noslip``."""
     opt.timestep = timestep_s
-    opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    opt.integrator = integrator
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     opt.impratio = 10.0
     opt.iterations = 50
@@ -62,12 +68,7 @@ def build_scene(
         support: add a mocap pedestal under the object (removed by the Grasp task).
         noslip: run MuJoCo's no-slip pass (:data:`NOSLIP_ITERATIONS`): static friction without creep.
     """
-    spec = mujoco.MjSpec()
-    spec.modelname = f"{hand.name}_{obj.name}"
-    spec.compiler.degree = False  # every angle in dexgym is in radians
-    set_solver_options(spec.option, timestep_s, noslip)
-    spec.visual.global_.offwidth = 640
-    spec.visual.global_.offheight = 480
+    spec = new_scene_spec(f"{hand.name}_{obj.name}", timestep_s, noslip)
 
     rot = np.asarray(hand.mount_rot if palm_rot is None else palm_rot, dtype=float)
     centre = np.asarray(object_pos_m, dtype=float)
@@ -76,14 +77,7 @@ def build_scene(
     object_names = add_object(spec, obj, centre)
 
     world = spec.worldbody
-    world.add_geom(
-        name="floor",
-        type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[1.0, 1.0, 0.05],
-        contype=ENV_BIT,
-        conaffinity=OBJECT_BIT,
-        rgba=(0.85, 0.85, 0.82, 1.0),
-    )
+    add_floor(world, half_size_m=1.0)
     if support:
         top = centre[2] - obj.half_height_m
         sb = world.add_body(name="support", mocap=True, pos=[centre[0], centre[1], top - SUPPORT_HALF_SIZE_M[2]])
@@ -97,15 +91,49 @@ def build_scene(
         )
     _add_sensors(spec, hand)
     world.add_light(name="key", pos=[0.3, -0.5, 1.2], dir=[-0.25, 0.4, -1.0], diffuse=[0.8, 0.8, 0.8])
-    eye = centre + np.array([0.35, -0.35, 0.25])
-    fwd = centre - eye
-    fwd /= np.linalg.norm(fwd)
-    right = np.cross(fwd, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, fwd)
-    cam = world.add_camera(name="overview", pos=eye)
-    cam.quat = mat_to_quat(np.stack([right, up, -fwd], axis=1))
+    add_camera(world, "overview", eye_m=centre + np.array([0.35, -0.35, 0.25]), target_m=centre)
     return spec, hand_names, object_names
+
+
+# ---------------------------------------------------------------------- the parts every scene has
+def new_scene_spec(
+    name: str,
+    timestep_s: float = TIMESTEP_S,
+    noslip: bool = False,
+    integrator: mujoco.mjtIntegrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+) -> mujoco.MjSpec:
+    """An empty scene spec: radians, :func:`set_solver_options`, a 640 x 480 offscreen buffer. The five-finger
+    scenes (:func:`build_scene`, :mod:`dexgym.arms.scene`) and the SDH2 scene (:mod:`dexgym.sdh2.builder`) start
+    here and add the hand with :func:`dexgym.hands.builder.add_hand`."""
+    spec = mujoco.MjSpec()
+    spec.modelname = name
+    spec.compiler.degree = False  # every angle in dexgym is in radians
+    set_solver_options(spec.option, timestep_s, noslip, integrator)
+    spec.visual.global_.offwidth = 640
+    spec.visual.global_.offheight = 480
+    return spec
+
+
+def add_floor(world: mujoco.MjsBody, half_size_m: float, z_m: float = 0.0) -> None:
+    """The floor plane ``floor`` (touches objects only) at height ``z_m``."""
+    world.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[half_size_m, half_size_m, 0.05], pos=[0.0, 0.0, z_m],
+        contype=ENV_BIT, conaffinity=OBJECT_BIT, rgba=(0.85, 0.85, 0.82, 1.0),
+    )  # fmt: skip
+
+
+def add_camera(
+    world: mujoco.MjsBody, name: str, eye_m: np.ndarray, target_m: np.ndarray, right: np.ndarray | None = None
+) -> None:
+    """A camera at ``eye_m`` looking at ``target_m``; image x along ``right`` (default: level, world z up)."""
+    fwd = np.asarray(target_m, dtype=float) - eye_m
+    fwd /= np.linalg.norm(fwd)
+    if right is None:
+        right = np.cross(fwd, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+    up = np.cross(right, fwd)
+    cam = world.add_camera(name=name, pos=eye_m)
+    cam.quat = mat_to_quat(np.stack([right, up, -fwd], axis=1))
 
 
 # Contact-sensor data fields (mjtConDataField bits) and reductions.

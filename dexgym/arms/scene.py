@@ -26,8 +26,7 @@ from dexgym.arms.workspace import ReachGraspLayout
 from dexgym.hands.builder import ENV_BIT, HAND_BIT, OBJECT_BIT, HandNames
 from dexgym.hands.model import HandModel
 from dexgym.objects import ObjectNames, ObjectSpec, add_object
-from dexgym.scene import TIMESTEP_S, Scene, add_sensors, set_solver_options
-from dexgym.transforms import mat_to_quat
+from dexgym.scene import TIMESTEP_S, Scene, add_camera, add_floor, add_sensors, new_scene_spec
 
 TABLE_RGBA = (0.62, 0.48, 0.36, 1.0)
 STAND_RGBA = (0.35, 0.35, 0.38, 1.0)
@@ -45,12 +44,7 @@ def build_arm_scene(
     noslip: bool = False,
 ) -> tuple[mujoco.MjSpec, ArmNames, HandNames, ObjectNames]:
     """Assemble the MjSpec of the reach-to-grasp scene (the object at the middle of the demo region)."""
-    spec = mujoco.MjSpec()
-    spec.modelname = f"{arm.name}_{hand.name}_{obj.name}"
-    spec.compiler.degree = False
-    set_solver_options(spec.option, timestep_s, noslip)
-    spec.visual.global_.offwidth = 640
-    spec.visual.global_.offheight = 480
+    spec = new_scene_spec(f"{arm.name}_{hand.name}_{obj.name}", timestep_s, noslip)
     arm_names, hand_names = add_arm_hand(spec, arm, hand, control)
     # the grasp centre (with the object's offset), a site on the palm
     palm = spec.body(hand_names.palm_body)
@@ -68,15 +62,7 @@ def build_arm_scene(
         conaffinity=OBJECT_BIT | HAND_BIT,
         rgba=TABLE_RGBA,
     )
-    world.add_geom(
-        name="floor",
-        type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[2.0, 2.0, 0.05],
-        pos=[0.0, 0.0, -0.75],
-        contype=ENV_BIT,
-        conaffinity=OBJECT_BIT,
-        rgba=(0.85, 0.85, 0.82, 1.0),
-    )
+    add_floor(world, half_size_m=2.0, z_m=-0.75)
     top = layout.stand_top_height(obj)
     stand = world.add_body(name="stand", mocap=True, pos=[0.6, 0.0, 0.0])
     post_top = top - (TEE_BALL_RADIUS_M if obj.shape == "sphere" else 0.0)
@@ -124,14 +110,7 @@ def build_arm_scene(
     for name, kind in (("palm_pos_world", "mjSENS_FRAMEPOS"), ("palm_quat_world", "mjSENS_FRAMEQUAT")):
         spec.add_sensor(name=name, type=getattr(mujoco.mjtSensor, kind), objtype=site, objname="grasp_centre")
     world.add_light(name="key", pos=[0.4, -0.8, 1.6], dir=[0.1, 0.5, -1.0], diffuse=[0.8, 0.8, 0.8])
-    eye = np.array([1.25, -0.85, 0.75])
-    look = np.array([0.45, -0.05, 0.15])
-    fwd = (look - eye) / np.linalg.norm(look - eye)
-    right = np.cross(fwd, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, fwd)
-    cam = world.add_camera(name="overview", pos=eye)
-    cam.quat = mat_to_quat(np.stack([right, up, -fwd], axis=1))
+    add_camera(world, "overview", eye_m=np.array([1.25, -0.85, 0.75]), target_m=np.array([0.45, -0.05, 0.15]))
     return spec, arm_names, hand_names, object_names
 
 

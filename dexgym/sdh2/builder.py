@@ -17,6 +17,7 @@ import numpy as np
 
 from dexgym.hands.builder import ENV_BIT, HAND_BIT, OBJECT_BIT, add_hand
 from dexgym.hands.model import HandModel
+from dexgym.scene import add_camera, add_floor, new_scene_spec
 from dexgym.sdh2 import hand as hand_mod
 from dexgym.sdh2.hand import (  # noqa: F401 - the pad's constants, importable from here as before
     PAD_DAMPING_NS_PER_M,
@@ -27,7 +28,6 @@ from dexgym.sdh2.hand import (  # noqa: F401 - the pad's constants, importable f
     SDH2Model,
 )
 from dexgym.sdh2.objects import MAX_BOXES, MAX_DISCS
-from dexgym.transforms import mat_to_quat
 
 TIMESTEP_S = 0.002
 _REDUCE_NETFORCE = 3
@@ -74,39 +74,20 @@ def build_spec(
     hand: SDH2Model, modes: dict[str, str], object_centre_m: np.ndarray, timestep_s: float = TIMESTEP_S
 ) -> mujoco.MjSpec:
     """The whole scene's spec (see the module docstring)."""
-    spec = mujoco.MjSpec()
-    spec.modelname = "sdh2_two_finger"
-    spec.compiler.degree = False  # every angle in dexgym is in radians
-    opt = spec.option
-    opt.timestep = timestep_s
     # Semi-implicit Euler: the servos' damping stays explicit (stable here: h kv / I < 0.8), so the
-    # no-slip pass below sees every force and rolling contacts do not creep (with implicitfast the
-    # pass misses the implicit actuator damping and the object slips ~1 mm/s under manipulation).
-    opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    opt.impratio = 10.0
-    opt.iterations = 50
-    opt.ls_iterations = 20
-    opt.noslip_iterations = 5  # no creep: the object slips only when a friction cone is exceeded
-    opt.gravity = [0.0, 0.0, -9.81]
-    spec.visual.global_.offwidth = 640
-    spec.visual.global_.offheight = 480
+    # no-slip pass sees every force and rolling contacts do not creep (with implicitfast the pass misses
+    # the implicit actuator damping and the object slips ~1 mm/s under manipulation). The no-slip pass: the
+    # object slips only when a friction cone is exceeded.
+    spec = new_scene_spec("sdh2_two_finger", timestep_s, noslip=True, integrator=mujoco.mjtIntegrator.mjINT_EULER)
     padded = hand_mod.PLANAR_FINGERS
     add_hand(spec, hand, control=modes, palm_rot=np.eye(3))
     _add_object(spec, np.asarray(object_centre_m, dtype=float))
     world = spec.worldbody
-    world.add_geom(
-        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.5, 0.5, 0.05], pos=[0, 0, -0.08],
-        contype=ENV_BIT, conaffinity=OBJECT_BIT, rgba=(0.85, 0.85, 0.82, 1.0),
-    )  # fmt: skip
+    add_floor(world, half_size_m=0.5, z_m=-0.08)
     _add_sensors(spec, padded, hand)
     world.add_light(name="key", pos=[0.2, -0.6, 0.6], dir=[-0.2, 0.8, -0.5], diffuse=[0.8, 0.8, 0.8])
     # Looking at the fingers' plane along +y (from the thumb's side): plane X right, Y up.
     target = np.array([0.0, hand.grasp_centre_m[1], 0.085])
     eye = target + np.array([0.0, -0.42, 0.05])
-    fwd = (target - eye) / np.linalg.norm(target - eye)
-    right = np.array([1.0, 0.0, 0.0])
-    up = np.cross(right, fwd)
-    cam = world.add_camera(name="plane", pos=eye)
-    cam.quat = mat_to_quat(np.stack([right, up, -fwd], axis=1))
+    add_camera(world, "plane", eye_m=eye, target_m=target, right=np.array([1.0, 0.0, 0.0]))
     return spec
