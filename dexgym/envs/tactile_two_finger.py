@@ -24,7 +24,8 @@ from dexgym.envs.action_map import ActionMap
 from dexgym.envs.array_task import row_values
 from dexgym.envs.common import EnvCommon, PolicyReports
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
-from dexgym.envs.two_finger_readout import TwoFingerReadout
+from dexgym.envs.two_finger_control import TwoFingerControl
+from dexgym.envs.two_finger_readout import Q0_RAD, TwoFingerReadout  # noqa: F401 - Q0_RAD importable from here
 from dexgym.envs.two_finger_task import TwoFingerTask, TwoFingerTaskSpec
 from dexgym.envs.validation import (
     TWO_FINGER_SCHEMA,
@@ -33,10 +34,9 @@ from dexgym.envs.validation import (
     check_seed,
     reward_weights_spec,
 )
-from dexgym.sdh2.hand import DEG, two_finger_view
-from dexgym.sdh2.indices import grasp_quality_index, hand_configuration_index
+from dexgym.sdh2.hand import two_finger_view
 from dexgym.sdh2.objects import FAMILIES, UnknownObject, generate_object
-from dexgym.sdh2.pad import N_TEXELS, PadReading, PadSensor
+from dexgym.sdh2.pad import N_TEXELS, PadSensor
 from dexgym.sdh2.planar import PlanarHand
 from dexgym.sdh2.scene import SDH2Scene
 from dexgym.starts.two_finger import BlindGraspStart
@@ -45,10 +45,9 @@ from dexgym.tactile import TactileOptions
 OBS_MODES = ("tactile", "state", "state+tactile")
 STARTS = ("grasped", "open")
 #: seed 004's desired hand configuration Q0 (rad), f1 prox, f1 dist, f3 prox, f3 dist
-Q0_RAD = np.array([-45.0, 45.0, -45.0, 45.0]) * DEG
 
 
-class TactileTwoFingerEnv(TwoFingerReadout, EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
+class TactileTwoFingerEnv(TwoFingerControl, TwoFingerReadout, EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
     """Shared base of the two-finger tasks (see :class:`~dexgym.envs.tactile_rotate.TactileRotateEnv` and
     :class:`~dexgym.envs.tactile_regrasp.TactileRegraspEnv`).
 
@@ -265,22 +264,6 @@ class TactileTwoFingerEnv(TwoFingerReadout, EnvCommon, PolicyReports, EpisodeSpe
             )
         return self._arrays
 
-    # ------------------------------------------------------------------ control
-    def action_names(self) -> list[str]:
-        """One name per action component: ``act.<joint>`` of the four planar actuators (the dataset's and LeRobot's
-        ``action`` names, as :meth:`dexgym.envs.base.DexHandEnv.action_names`)."""
-        return list(self.action_map.names)
-
-    def joint_targets_to_action(self, q_rad: np.ndarray) -> np.ndarray:
-        """Position mode: the action commanding planar joint targets ``q_rad`` (4,), clipped to [-1, 1]."""
-        if self.control != "position":
-            raise ValueError(f"joint_targets_to_action needs control='position', not {self.control!r}")
-        return np.clip(self.action_map.from_ctrl(q_rad), -1.0, 1.0)
-
-    def action_to_ctrl(self, action: np.ndarray) -> np.ndarray:
-        """Controls of the planar actuators (rad targets or N m) for a normalised action."""
-        return self.action_map.to_ctrl(action)
-
     # ------------------------------------------------------------------ reset
     def _draw_object(self, options: dict) -> UnknownObject:
         choice = options.get("object", self.object_choice)
@@ -289,13 +272,6 @@ class TactileTwoFingerEnv(TwoFingerReadout, EnvCommon, PolicyReports, EpisodeSpe
         Choice(("random", *FAMILIES)).check("options['object']", choice)
         family = None if choice == "random" else choice
         return generate_object(self.np_random, family, self.friction, mass_range_kg=self.mass_range_kg)
-
-    def _read(self) -> PadReading:
-        """The pads' reading now, through the sensor model (the start reads them ideal: dexgym.starts.two_finger)."""
-        state = self.scene.read_pads(self.data)
-        self._acc = state.acc
-        self._reading = self.tactile.read_groups(state.groups)
-        return self._reading
 
     #: the keys ``reset(options=...)`` accepts (the task adds its own)
     reset_options: ClassVar[tuple[str, ...]] = ("object",)
@@ -378,18 +354,3 @@ class TactileTwoFingerEnv(TwoFingerReadout, EnvCommon, PolicyReports, EpisodeSpe
 
     def _on_grasp(self, made: np.ndarray) -> None:
         """Hook: the agent's blind grasp was just made in the rows ``made`` (``start="open"``)."""
-
-    def _update(self) -> None:
-        """Tactile reading, solver contact totals, drop detection."""
-        r = self._read()
-        nets = self.data.sensordata[self.scene.sensor_nets].reshape(2, 3, 3)
-        link = nets[:, 0] - nets[:, 1] - nets[:, 2]
-        self._net = np.sqrt((link * link).sum(axis=1))
-        self._beta = self._true_beta()
-        self._indices = {
-            "I_hc": hand_configuration_index(self.joint_pos, Q0_RAD, self.planar.q_min, self.planar.q_max),
-            "I_gq": grasp_quality_index(self._beta),
-        }
-        dropped = self.task.update_drops(self._object_xy(), np.array([r.in_contact.any()]), np.array([self._dropped]))
-        self._dropped = bool(dropped[0])
-        self._arrays = None  # the task's inputs of this state (_step_arrays), made when first asked for

@@ -15,9 +15,13 @@ import numpy as np
 from gymnasium import spaces
 
 from dexgym.envs.common import common_info, pack_observation
-from dexgym.sdh2.indices import contact_angles
+from dexgym.sdh2.hand import DEG
+from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index
 from dexgym.sdh2.pad import N_COLS, N_ROWS, PadReading
 from dexgym.sdh2.scene import ACC_SIZE
+
+#: seed 004's desired configuration Q0 of the planar joints (rad), the centre of I_hc
+Q0_RAD = np.array([-45.0, 45.0, -45.0, 45.0]) * DEG
 
 
 class TwoFingerReadout:
@@ -32,6 +36,28 @@ class TwoFingerReadout:
         self._beta = np.zeros(2)
         self._indices = {"I_hc": 0.0, "I_gq": 0.0}
         self._net = np.zeros(2)
+
+    def _read(self) -> PadReading:
+        """The pads' reading now, through the sensor model (the start reads them ideal: dexgym.starts.two_finger)."""
+        state = self.scene.read_pads(self.data)
+        self._acc = state.acc
+        self._reading = self.tactile.read_groups(state.groups)
+        return self._reading
+
+    def _update(self) -> None:
+        """Tactile reading, solver contact totals, drop detection."""
+        r = self._read()
+        nets = self.data.sensordata[self.scene.sensor_nets].reshape(2, 3, 3)
+        link = nets[:, 0] - nets[:, 1] - nets[:, 2]
+        self._net = np.sqrt((link * link).sum(axis=1))
+        self._beta = self._true_beta()
+        self._indices = {
+            "I_hc": hand_configuration_index(self.joint_pos, Q0_RAD, self.planar.q_min, self.planar.q_max),
+            "I_gq": grasp_quality_index(self._beta),
+        }
+        dropped = self.task.update_drops(self._object_xy(), np.array([r.in_contact.any()]), np.array([self._dropped]))
+        self._dropped = bool(dropped[0])
+        self._arrays = None  # the task's inputs of this state (_step_arrays), made when first asked for
 
     @property
     def joint_pos(self) -> np.ndarray:
