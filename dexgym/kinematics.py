@@ -13,6 +13,7 @@ included, in :attr:`HandModel.joint_names` order); multiply by
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from typing import Any
 
@@ -47,6 +48,12 @@ class NumpyOps:
 
     @staticmethod
     def cross(a: Any, b: Any) -> Any:
+        # np.cross costs ~30 us a call in its axis handling, and the Jacobians call it once per joint: two 3-vectors
+        # are crossed here with the products and differences np.cross forms, so the result is bit for bit its own
+        if np.shape(a) == (3,) and np.shape(b) == (3,):
+            a0, a1, a2 = a
+            b0, b1, b2 = b
+            return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
         return np.cross(a, b)
 
     @staticmethod
@@ -102,7 +109,7 @@ NUMPY = NumpyOps()
 
 def dh_transform(row: DHRow, q: Any, ops: Any = NUMPY) -> Any:
     """Modified DH transform ``Rx(alpha) Tx(a) Rz(theta + q) Tz(d)`` as a 4x4 (seed 002, app. A)."""
-    ca_, sa_ = float(np.cos(row.alpha_rad)), float(np.sin(row.alpha_rad))
+    ca_, sa_ = _twist_cos_sin(row.alpha_rad)
     theta = q + row.theta_rad
     ct, st = ops.cos(theta), ops.sin(theta)
     a, d = row.a_m, row.d_m
@@ -131,9 +138,24 @@ def finger_frames(finger: FingerSpec, q_finger: Sequence[Any], palm_pose: Any, o
         t = ops.matmul(t, dh_transform(joint.dh, q, ops))
         frames.append(t)
     for row in finger.tip:
-        t = ops.matmul(t, ops.constant(row.matrix()))
+        t = ops.matmul(t, ops.constant(fixed_row_matrix(row)))
     frames.append(t)
     return frames
+
+
+@functools.lru_cache(maxsize=1024)
+def _twist_cos_sin(alpha_rad: float) -> tuple[float, float]:
+    """``(cos, sin)`` of a DH row's constant twist, computed once per angle (the same np.cos / np.sin values)."""
+    return float(np.cos(alpha_rad)), float(np.sin(alpha_rad))
+
+
+@functools.lru_cache(maxsize=1024)
+def fixed_row_matrix(row: DHRow) -> np.ndarray:
+    """``row.matrix()`` of a fixed (tip) row, computed once per row (read-only): the Jacobians and frames of the
+    experts' every control step would otherwise rebuild the same constant 4x4s."""
+    m = row.matrix()
+    m.setflags(write=False)
+    return m
 
 
 def point_jacobian(frames: list[Any], point: Any, ops: Any = NUMPY) -> tuple[Any, Any]:

@@ -110,3 +110,18 @@ def test_coupling_and_actuated_ranges():
     assert c[names.index("index_distal"), k] == 1.0
     np.testing.assert_allclose(np.rad2deg(hand.actuated_ranges[k]), [5.0, 65.0])
     assert c.sum() == 20
+
+
+def test_numpy_cross_is_np_cross_bit_for_bit() -> None:
+    """The backend's written-out 3-vector cross product (a speed-up) gives np.cross's bits; other shapes fall back."""
+    from dexgym.kinematics import NUMPY, fixed_row_matrix
+
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        a, b = rng.normal(size=3) * 10.0 ** rng.uniform(-6, 3), rng.normal(size=3) * 10.0 ** rng.uniform(-6, 3)
+        assert np.array_equal(NUMPY.cross(a, b), np.cross(a, b))
+    rows = rng.normal(size=(4, 3))
+    assert np.array_equal(NUMPY.cross(rows, rows[::-1]), np.cross(rows, rows[::-1]))
+    row = DHRow(alpha_rad=0.3, a_m=0.02, theta_rad=-0.4, d_m=0.01)
+    cached = fixed_row_matrix(row)
+    assert np.array_equal(cached, row.matrix()) and not cached.flags.writeable
