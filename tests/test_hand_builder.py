@@ -122,3 +122,25 @@ def test_sdh2_hand_comes_from_the_shared_builder() -> None:
     hand_geoms = [k for k in range(scene.ngeom) if scene.geom_group[k] == 1]
     assert hand_geoms and np.all(scene.geom_friction[hand_geoms] == 0.0)
     assert alone.nbody == scene.nbody - 1  # the scene adds the object body only
+
+
+def test_derived_quantities_are_memoised_as_copies() -> None:
+    """The coupling, ranges, poses and names are computed once per (frozen) hand; what a caller gets is its own
+    copy, so changing it changes nothing for the next caller, and equals a fresh hand's."""
+    from dataclasses import replace
+
+    from dexgym.hands import make_hand
+
+    hand = make_hand("dlr_hit2")
+    first = hand.open_pose
+    first[:] = 99.0
+    names = hand.joint_names
+    names.append("not a joint")
+    ranges = hand.actuated_ranges
+    ranges[:] = 0.0
+    fresh = replace(hand)  # a new instance: nothing memoised yet
+    np.testing.assert_array_equal(hand.open_pose, fresh.open_pose)
+    np.testing.assert_array_equal(hand.actuated_ranges, fresh.actuated_ranges)
+    assert hand.joint_names == fresh.joint_names and "not a joint" not in hand.joint_names
+    mirrored = sdh2()  # a subclass's coupling (the mirrored axis 0) is the one memoised
+    assert mirrored.pose_vector({"f1_rot": 0.5})[mirrored.joint_names.index("f3_rot")] == -0.5

@@ -20,7 +20,27 @@ from dexgym.hands.specs import TendonSpec
 
 
 class HandActuation:
-    """Mixin of :class:`~dexgym.hands.model.HandModel`: the actuator-to-joint maps (see the module docstring)."""
+    """Mixin of :class:`~dexgym.hands.model.HandModel`: the actuator-to-joint maps (see the module docstring).
+
+    The hand is frozen, so what is derived from it alone (the coupling, the actuated ranges, the open and closing
+    poses, the joint names) is computed once (:meth:`_derived`) and handed out as copies: the envs' resets and the
+    experts' steps ask for them every time.
+    """
+
+    def _derived(self, key: str, compute):
+        """``compute()``, memoised on the (frozen) hand under ``key``; a copy of it for arrays and lists."""
+        memo = self.__dict__.get("_derived_memo")
+        if memo is None:
+            memo = {}
+            object.__setattr__(self, "_derived_memo", memo)  # a frozen dataclass: around its __setattr__
+        if key not in memo:
+            memo[key] = compute()
+        value = memo[key]
+        return value.copy() if isinstance(value, np.ndarray | list) else value
+
+    def _coupling(self) -> np.ndarray:
+        """:meth:`coupling_matrix` (a subclass's, where it overrides it), memoised; read-only, not to be changed."""
+        return self._derived("coupling_matrix", self.coupling_matrix)
 
     def coupling_matrix(self) -> np.ndarray:
         """``C`` (n_joints x n_actuators) with q = C theta for actuated coordinates theta.
@@ -51,8 +71,11 @@ class HandActuation:
         For a tendon actuator: its actuator length (``gear * x``, e.g. the screw angle) from the open
         pose (every tendon just taut) to the joints' closing limits plus the servo's stretch at peak torque.
         """
+        return self._derived("actuated_ranges", self._actuated_ranges)
+
+    def _actuated_ranges(self) -> np.ndarray:
         names = self.joint_names
-        c = self.coupling_matrix()
+        c = self._coupling()
         ranges = self.joint_ranges
         out = np.empty((self.n_actuators, 2))
         drive = self.drive_matrix()
@@ -94,7 +117,7 @@ class HandActuation:
                 for a, (lo, hi) in zip(self.actuators, ranges, strict=True)
             ]
         )
-        c = self.coupling_matrix()
+        c = self._coupling()
         q = c @ theta
         passive = ~np.any(c != 0, axis=1)
         if passive.any():
@@ -148,8 +171,8 @@ class HandActuation:
 
     @property
     def open_pose(self) -> np.ndarray:
-        return self.pose_vector(self.open_pose_rad)
+        return self._derived("open_pose", lambda: self.pose_vector(self.open_pose_rad))
 
     @property
     def close_pose(self) -> np.ndarray:
-        return self.pose_vector(self.close_pose_rad)
+        return self._derived("close_pose", lambda: self.pose_vector(self.close_pose_rad))

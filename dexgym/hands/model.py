@@ -249,7 +249,7 @@ class HandModel(HandActuation):
     @property
     def joint_names(self) -> list[str]:
         """Global joint names, finger by finger, base to tip (the MuJoCo qpos order)."""
-        return [f.joint_name(j) for f in self.fingers for j in f.joints]
+        return self._derived("joint_names", lambda: [f.joint_name(j) for f in self.fingers for j in f.joints])
 
     @property
     def n_joints(self) -> int:
