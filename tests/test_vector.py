@@ -116,6 +116,25 @@ def test_grasp_position_dict_obs_bit_identical_with_autoresets(pads):
     assert dones >= 6
 
 
+def test_grasp_saturated_pads_bit_identical(pads):
+    """Pads that saturate (a low full scale) under a closing hand: the native env summarises the clipped rows all
+    at once, exactly as each scalar env summarises its own."""
+    kw = {"tactile": {"full_scale_n": 0.05}}
+    native = gym.make_vec("dexgym/Grasp-v0", num_envs=4, vectorization_mode="vector_entry_point", **kw)
+    sync = gym.make_vec("dexgym/Grasp-v0", num_envs=4, vectorization_mode="sync", **kw)
+    _assert_same(native.reset(seed=5), sync.reset(seed=5), "reset")
+    rng = np.random.default_rng(5)
+    saturated = 0
+    for k in range(30):
+        a = np.clip(0.8 + 0.2 * rng.standard_normal(native.action_space.shape), -1.0, 1.0).astype(np.float32)
+        out_n, out_s = native.step(a), sync.step(a)
+        _assert_same(out_n, out_s, f"step {k}")
+        saturated += int((out_n[0]["tactile"].reshape(4, -1).max(axis=1) >= 0.05).sum())
+    native.close()
+    sync.close()
+    assert saturated >= 10, f"only {saturated} saturated readings: the test does not reach the saturated path"
+
+
 def test_grasp_torque_flat_obs_tactile_only_bit_identical(pads):
     dones = _compare(
         "dexgym/Grasp-v0", 3, 24, seed=11, control="torque", flat_obs=True, obs_mode="tactile", max_episode_steps=10

@@ -276,9 +276,12 @@ class BatchTactile:
             out.centroid_uv[ci, cf, 0] = u
             out.centroid_uv[ci, cf, 1] = v
             out.centroid_tip[ci, cf] = tip
-        if saturated.any():
-            for j in np.nonzero(saturated)[0]:
-                out.set_row(j, self.sensor.summarise(np.minimum(taxels[j], full), centroids=centroids))
+        if saturated.any():  # the scalar env summarises the clipped taxels of these: all of them at once
+            rows_sat = np.nonzero(saturated)[0]
+            clipped = np.minimum(taxels[rows_sat], full)
+            total_s, contact_s, uv_s, tip_s = self.sensor.summarise_rows(clipped, centroids=centroids)
+            taxels[rows_sat], out.total_n[rows_sat], out.in_contact[rows_sat] = clipped, total_s, contact_s
+            out.centroid_uv[rows_sat], out.centroid_tip[rows_sat] = uv_s, tip_s
         return out
 
     def read_tangential(
