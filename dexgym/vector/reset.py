@@ -94,7 +94,10 @@ class WorkerResetMixin:
         (the task keeps them for the episode, as in DexHandEnv)."""
         step_keys = set(info)
         for i in np.flatnonzero(stepping):
-            kept = {k: v for k, v in self._reset_infos[i].items() if k not in step_keys and not k.startswith("_")}
+            reset_info = self._reset_infos[i]
+            if reset_info.keys() <= step_keys:  # the step computed every key (the common case): nothing to carry
+                continue
+            kept = {k: v for k, v in reset_info.items() if k not in step_keys and not k.startswith("_")}
             if kept:
                 info = self._add_info(info, kept, int(i))
         return info
