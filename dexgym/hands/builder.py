@@ -78,8 +78,9 @@ def _add_hand_geom(body, friction=None, collide: bool = True, **kwargs):
     return geom
 
 
-def _add_spec_geom(body, g: GeomSpec, finger: str, hand: HandModel) -> str:
-    """Add a :class:`GeomSpec` to ``body``; returns its name ("" if unnamed)."""
+def _add_spec_geom(body, g: GeomSpec, finger: str, hand: HandModel | None, density: float) -> str:
+    """Add a :class:`GeomSpec` to ``body``; returns its name ("" if unnamed). ``hand`` None (an arm's chain): the
+    default friction and colour."""
     name = f"{finger}_{g.name}" if g.name else ""
     kwargs = {"name": name} if name else {}
     if g.kind == "mesh":
@@ -87,10 +88,10 @@ def _add_spec_geom(body, g: GeomSpec, finger: str, hand: HandModel) -> str:
     else:
         kwargs["size"] = list(g.size_m)
         kwargs["pos"] = list(g.pos_m)
+    friction, rgba = (hand.geom_friction, hand.rgba) if hand is not None else (None, HAND_RGBA)
     geom = _add_hand_geom(
-        body, friction=hand.geom_friction, collide=g.collide, type=_GEOM_TYPES[g.kind],
-        rgba=list(g.rgba or hand.rgba), density=hand.link_density_kg_m3 if g.density_kg_m3 is None else g.density_kg_m3,
-        **kwargs,
+        body, friction=friction, collide=g.collide, type=_GEOM_TYPES[g.kind], rgba=list(g.rgba or rgba),
+        density=density if g.density_kg_m3 is None else g.density_kg_m3, **kwargs,
     )  # fmt: skip
     if g.solref is not None:
         geom.solref = list(g.solref)
@@ -137,7 +138,7 @@ def _add_capsule_link(body, finger: FingerSpec, k: int, density: float, rgba) ->
     return name
 
 
-def _add_sprung_tip(body, finger: FingerSpec, tip_t: np.ndarray, hand: HandModel) -> list[str]:
+def _add_sprung_tip(body, finger: FingerSpec, tip_t: np.ndarray, hand: HandModel | None, density: float) -> list[str]:
     """The :class:`SprungTip` of ``finger``: a body at the fingertip frame on a slide joint along its +x."""
     tip = finger.sprung_tip
     name = f"{finger.name}_{tip.name}"
@@ -148,7 +149,7 @@ def _add_sprung_tip(body, finger: FingerSpec, tip_t: np.ndarray, hand: HandModel
         limited=mujoco.mjtLimited.mjLIMITED_TRUE, stiffness=tip.stiffness_n_per_m, damping=tip.damping_ns_per_m,
         armature=tip.armature_kg, solref_limit=[0.005, 1.0],
     )  # fmt: skip
-    return [n for n in (_add_spec_geom(part, g, finger.name, hand) for g in tip.geoms) if n]
+    return [n for n in (_add_spec_geom(part, g, finger.name, hand, density) for g in tip.geoms) if n]
 
 
 def _add_finger(palm, finger: FingerSpec, density: float, hand: HandModel | None = None) -> tuple[str, ...]:
@@ -179,7 +180,7 @@ def _add_finger(palm, finger: FingerSpec, density: float, hand: HandModel | None
         if joint.link_geoms is None:
             geoms.append(_add_capsule_link(body, finger, k, density, rgba))
         else:
-            geoms += [n for n in (_add_spec_geom(body, g, finger.name, hand) for g in joint.link_geoms) if n]
+            geoms += [n for n in (_add_spec_geom(body, g, finger.name, hand, density) for g in joint.link_geoms) if n]
         parent_t = np.eye(4)
     tip_t = _tip_matrix(finger)
     site = body.add_site(name=f"{finger.name}_tip", size=[0.002, 0, 0])
@@ -191,7 +192,7 @@ def _add_finger(palm, finger: FingerSpec, density: float, hand: HandModel | None
         )  # fmt: skip
         geoms.append(f"{finger.name}_tip_geom")
     if finger.sprung_tip is not None:
-        geoms += _add_sprung_tip(body, finger, tip_t, hand)
+        geoms += _add_sprung_tip(body, finger, tip_t, hand, density)
     return tuple(geoms)
 
 
