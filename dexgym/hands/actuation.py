@@ -39,7 +39,7 @@ class HandActuation:
         return value.copy() if isinstance(value, np.ndarray | list) else value
 
     def _coupling(self) -> np.ndarray:
-        """:meth:`coupling_matrix` (a subclass's, where it overrides it), memoised; read-only, not to be changed."""
+        """:meth:`coupling_matrix` (a subclass's, where it overrides it), memoised (a copy, as every derived value)."""
         return self._derived("coupling_matrix", self.coupling_matrix)
 
     def coupling_matrix(self) -> np.ndarray:
