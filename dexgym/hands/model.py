@@ -14,9 +14,16 @@ Conventions
 * The finger's ``base`` is a fixed 4x4 transform from the palm frame to the finger's
   base frame; ``tip`` is a chain of fixed rows (no joint) from the last joint frame to the
   *fingertip frame*, whose origin is the centre of the fingertip sphere and whose +x axis
-  points out of the palmar (gripping) side and +z along the distal phalanx.
+  points out of the palmar (gripping) side and +z along the distal phalanx. (A hand without
+  fingertip spheres, ``tip_radius_m = 0``, puts it where its pads are defined: the SDH2-like
+  hand's pad frame.)
+* Links are capsules from joint to joint unless a joint lists its own geoms
+  (:class:`GeomSpec`); a fingertip part may ride on a spring (:class:`SprungTip`, a pad's rubber
+  layer). The builder reads both (:mod:`dexgym.hands.builder`).
 * A joint may be *coupled*: ``q = ratio * q_leader`` (the DLR/HIT II distal joint follows
-  the middle joint 1:1, seed 002 appendix A). Coupled joints are not actuated.
+  the middle joint 1:1, seed 002 appendix A). Coupled joints are not actuated. Couplings across
+  fingers (the SDH2's mirrored axis 0) extend :attr:`HandModel.joint_couplings` and
+  :meth:`HandModel.coupling_matrix` in a subclass (:class:`dexgym.sdh2.hand.SDH2Model`).
 * A hand may instead be *tendon-driven* (seed 001): :class:`TendonSpec` tendons run over pulleys on
   a finger's joints (``l = H_c theta``, eq. 4), and an actuator with ``tendons`` pulls several of them
   through a pulley differential (equal tension in every branch). Such joints are positioned by no
