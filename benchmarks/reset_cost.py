@@ -6,7 +6,8 @@ Three measurements, side by side in one run:
    every reset), cached on first use of each start (the settle plus a state copy), and cached once
    every start has been drawn (a state copy).
 1b. The same for the in-hand ids (their reset solves the seed-002 grasp NLP with ipopt), with a smaller cache
-   (``--in-hand-cache``, 4) and fewer uncached resets (``--in-hand-resets``, 6): a cold start costs seconds.
+   (``--in-hand-cache``, 4) and fewer uncached resets (``--in-hand-resets``, 6): a cold start costs seconds;
+   and for the two-finger ids (their reset closes seed 004's blind grasp in simulation).
 2. Env steps per second of the native vector env (16 simulations, 2 threads, flat observations,
    ``quality_info=False``: the PPO config's setting) under uniformly random actions -- which drop the
    object within a few steps, so resets dominate: uncached vs a warm cache of 512 starts (what
@@ -38,8 +39,9 @@ ENV_ID = "dexgym/HoldForce-v0"
 
 def reset_times(hand: str, resets: int, cache: int, env_id: str = ENV_ID) -> dict:
     """Median reset time (ms): uncached, cached and cold (each start settled on first draw), cached and warm."""
-    plain = gym.make(env_id, hand=hand, quality_info=False)
-    cached = gym.make(env_id, hand=hand, quality_info=False, start_cache=cache)
+    kwargs = {} if hand == "sdh2" else {"hand": hand, "quality_info": False}  # the two-finger ids have one hand
+    plain = gym.make(env_id, **kwargs)
+    cached = gym.make(env_id, start_cache=cache, **kwargs)
 
     def timed(env: gym.Env, seeds: range) -> list[float]:
         out = []
@@ -106,6 +108,8 @@ def main() -> None:
     resets = [reset_times(h, args.resets, args.cache) for h in ("dlr_hit2", "four_finger")]
     for env_id in ("dexgym/Translate-v0", "dexgym/Rotate-v0"):
         resets.append(reset_times("dlr_hit2", args.in_hand_resets, args.in_hand_cache, env_id))
+    for env_id in ("dexgym/TactileRotate-v0", "dexgym/TactileRegrasp-v0"):  # the blind grasp, ~1 s simulated
+        resets.append(reset_times("sdh2", args.resets, args.cache, env_id))
     cols = ["env", "hand", "cache_size", "uncached_ms", "cache_cold_ms", "cache_warm_ms", "speedup_warm"]
     print(format_table(resets, cols))
     vec = [vector_throughput(c, args.seconds) for c in (0, 512)]

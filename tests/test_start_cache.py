@@ -111,3 +111,39 @@ def test_in_hand_cached_start_is_the_uncached_start_of_its_index(monkeypatch):
     np.testing.assert_array_equal(obs_again["joint_pos"], obs_p["joint_pos"])
     cached.reset(seed=again, options={"command": [0.004, 0.0, 0.0, 0.0, 0.0, 0.0]})
     assert len(solves) > n and cached.cached_starts == 1  # commanded: a fresh start, not cached
+
+
+@pytest.mark.parametrize("env_id", ["dexgym/TactileRotate-v0", "dexgym/TactileRegrasp-v0"])
+def test_two_finger_cached_start_is_the_blind_grasp_of_its_index(env_id):
+    """Start i of a two-finger env's cache is the blind grasp of an uncached reset(seed=i): the object, the whole
+    simulation state (contacts included: the reset's first reading is the same), the holding action."""
+    cached = gym.make(env_id, start_cache=3, obs_mode="state+tactile").unwrapped
+    plain = gym.make(env_id, obs_mode="state+tactile").unwrapped
+    for seed in (5, 6, 7, 5):  # the last one restores a start made before
+        i = _index(seed, 3)
+        obs_c, info_c = cached.reset(seed=seed)
+        obs_p, info_p = plain.reset(seed=i)
+        assert cached.object == plain.object
+        for name in ("qpos", "qvel", "act", "ctrl", "efc_force", "sensordata"):
+            np.testing.assert_array_equal(getattr(cached.data, name), getattr(plain.data, name), err_msg=name)
+        np.testing.assert_array_equal(cached.model.geom_size, plain.model.geom_size)
+        np.testing.assert_array_equal(info_c["grasp_action"], info_p["grasp_action"])
+        for key in ("joint_pos", "object_pose", "tactile"):  # default pads: no noise, so the reading agrees too
+            np.testing.assert_array_equal(obs_c[key], obs_p[key], err_msg=key)
+    assert cached.cached_starts == len({_index(s, 3) for s in (5, 6, 7)})
+    cached.reset(seed=1, options={"object": "disc"})  # an explicit object: a fresh start, not cached
+    assert cached.object.family == "disc" and cached.cached_starts == len({_index(s, 3) for s in (5, 6, 7)})
+    # deterministic: the same seeds give the same episodes, cached or not yet
+    again = gym.make(env_id, start_cache=3, obs_mode="state+tactile").unwrapped
+    for seed in (7, 5):
+        a, b = again.reset(seed=seed)[0], cached.reset(seed=seed)[0]
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+        act = np.zeros(4, dtype=np.float32) + 0.1
+        for _ in range(3):
+            np.testing.assert_array_equal(again.step(act)[0]["tactile"], cached.step(act)[0]["tactile"])
+
+
+def test_two_finger_bad_start_cache_is_refused():
+    with pytest.raises(ValueError, match="start_cache"):
+        gym.make("dexgym/TactileRotate-v0", start_cache=-1)

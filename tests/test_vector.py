@@ -508,6 +508,7 @@ def test_collect_num_envs_on_a_batched_physics_id_equals_sequential_collection(t
     [
         ("dexgym/TactileRotate-v0", 3, 30, AutoresetMode.NEXT_STEP, {"max_episode_steps": 12}),
         ("dexgym/TactileRegrasp-v0", 2, 20, AutoresetMode.SAME_STEP, {"max_episode_steps": 7}),
+        ("dexgym/TactileRotate-v0", 3, 24, AutoresetMode.NEXT_STEP, {"start_cache": 2, "max_episode_steps": 6}),
         ("dexgym/Translate-v0", 2, 10, AutoresetMode.NEXT_STEP, {"start_cache": 1, "max_episode_steps": 4}),
         pytest.param(
             "dexgym/Rotate-v0",

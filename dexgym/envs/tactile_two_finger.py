@@ -26,6 +26,7 @@ from dexgym.envs.common import EnvCommon, PolicyReports
 from dexgym.envs.episode import EpisodeSpec, physics_divergence
 from dexgym.envs.two_finger_control import TwoFingerControl
 from dexgym.envs.two_finger_readout import Q0_RAD, TwoFingerReadout  # noqa: F401 - Q0_RAD importable from here
+from dexgym.envs.two_finger_start import TwoFingerStart
 from dexgym.envs.two_finger_task import TwoFingerTask, TwoFingerTaskSpec
 from dexgym.envs.validation import (
     TWO_FINGER_SCHEMA,
@@ -47,7 +48,9 @@ STARTS = ("grasped", "open")
 #: seed 004's desired hand configuration Q0 (rad), f1 prox, f1 dist, f3 prox, f3 dist
 
 
-class TactileTwoFingerEnv(TwoFingerControl, TwoFingerReadout, EnvCommon, PolicyReports, EpisodeSpec, gym.Env):
+class TactileTwoFingerEnv(
+    TwoFingerStart, TwoFingerControl, TwoFingerReadout, EnvCommon, PolicyReports, EpisodeSpec, gym.Env
+):
     """Shared base of the two-finger tasks (see :class:`~dexgym.envs.tactile_rotate.TactileRotateEnv` and
     :class:`~dexgym.envs.tactile_regrasp.TactileRegraspEnv`).
 
@@ -127,6 +130,9 @@ class TactileTwoFingerEnv(TwoFingerControl, TwoFingerReadout, EnvCommon, PolicyR
         episode_seconds: the episode's duration (s); ``None``: the task's (10 s). The env truncates its
             episodes itself after ``episode_seconds / dt`` steps (:mod:`dexgym.envs.episode`), and at once
             when the physics diverges (``info["physics_diverged"]``, ``info["physics_warning"]``).
+        start_cache: K > 0 reuses K starts (:mod:`dexgym.envs.two_finger_start`: start i is exactly the blind grasp
+            of an uncached ``reset(seed=i)``, ~1 ms to restore instead of ~30 ms to make); 0 (default) makes a
+            fresh one at every reset. A reset with ``options["object"]`` always makes a fresh one.
 
     Arguments are checked by :data:`dexgym.envs.validation.TWO_FINGER_SCHEMA` (``grip_force_n`` 0.5-15 N: the
     blind grasp holds the shipped objects there). The start's blind grasp reads the pads without their
@@ -161,6 +167,7 @@ class TactileTwoFingerEnv(TwoFingerControl, TwoFingerReadout, EnvCommon, PolicyR
         width: int = 480,
         height: int = 360,
         episode_seconds: float | None = None,
+        start_cache: int = 0,
     ) -> None:
         arguments = {k: v for k, v in locals().items() if k not in ("self", "__class__")}  # exactly the parameters
         schema = {**TWO_FINGER_SCHEMA, "reward_weights": reward_weights_spec(self.default_reward_weights)}
@@ -173,6 +180,7 @@ class TactileTwoFingerEnv(TwoFingerControl, TwoFingerReadout, EnvCommon, PolicyR
         self.flat_obs = bool(flat_obs)
         self.object_pos_noise_m, self.object_yaw_noise_rad = noise, float(object_yaw_noise_rad)
         self.mass_range_kg = (float(lo), float(hi))
+        self.start_cache = int(a["start_cache"])  # dexgym.envs.two_finger_start
         self.slip_speed_threshold = float(slip_speed_threshold)
         self.reward_weights = self._reward_weights(a["reward_weights"])
         self.tactile_options = a["tactile"]
@@ -280,26 +288,7 @@ class TactileTwoFingerEnv(TwoFingerControl, TwoFingerReadout, EnvCommon, PolicyR
         options = check_reset_options(type(self).__name__, options, self.reset_options)
         super().reset(seed=check_seed(seed))
         d = self.data
-        self.tactile.reset(self.np_random)
-        for _attempt in range(20):
-            obj = self._draw_object(options)
-            self.start_maker.place(d, self.np_random, obj)
-            if self.start == "open":
-                self._q_hold = self.hand.open_pose.copy()
-                break
-            q_hold = self.start_maker.grasp(d)
-            if q_hold is not None:
-                self._q_hold = q_hold
-                break
-        else:
-            raise RuntimeError(
-                f"{type(self).__name__}.reset: no blind grasp held the object in 20 draws with "
-                f"grip_force_n={self.grip_force_n:g} N, friction={self.friction:g}, "
-                f"mass_range_kg={self.mass_range_kg}, object={self.object_choice!r}; the shipped objects are "
-                "held at grip_force_n 0.5-15 N with the default friction (0.8) and masses (0.04-0.15 kg)"
-            )
-        self._physics_warning = physics_divergence(d)  # a divergence while the start was simulated
-        self.object = obj
+        self._start_episode(options)  # a fresh blind grasp, or one of the start cache (TwoFingerStart)
         d.time = 0.0
         self._step_count = 0
         self._clipped_total = 0

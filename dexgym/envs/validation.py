@@ -44,6 +44,7 @@ from dexgym.arguments import (
     check_kwargs,
     fail,
 )
+from dexgym.envs.start_cache import START_CACHE_ARG
 from dexgym.hands.builder import CONTROL_MODES
 from dexgym.hands.library import HANDS
 from dexgym.hands.model import HandModel
@@ -205,6 +206,7 @@ TWO_FINGER_SCHEMA: dict[str, Spec] = {
     # failing draw costs a slow full closing); below 0.5 N the pads barely register it
     "grip_force_n": Real(0.5, 15.0, unit="N"),
     "start": Choice(("grasped", "open")),
+    "start_cache": START_CACHE_ARG,
     "flat_obs": Boolean(),
     "object_pos_noise_m": Vector(2, 0.0, 0.02, unit="m"),
     "object_yaw_noise_rad": Real(0.0, math.pi, unit="rad"),

@@ -144,7 +144,16 @@ class UnknownObject:
 
         Uniform density ``mass / (area * thickness)``. ``I_y`` (the extrusion axis, the only one the
         planar motion uses) is ``rho t int (u^2 + v^2) dA``; ``I_x``, ``I_z`` add the slab's ``t^2/12``.
+        Computed once per (frozen) object by rasterising its profile (~5 ms), then handed out as copies.
         """
+        memo = self.__dict__.get("_mass_properties")
+        if memo is None:
+            memo = self._rastered_mass_properties()
+            object.__setattr__(self, "_mass_properties", memo)  # a frozen dataclass: around its __setattr__
+        c, inertia, area = memo
+        return c.copy(), inertia.copy(), area
+
+    def _rastered_mass_properties(self) -> tuple[np.ndarray, np.ndarray, float]:
         pts, cell = self.raster()
         area = len(pts) * cell
         c = pts.mean(axis=0)
