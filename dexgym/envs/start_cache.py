@@ -14,6 +14,8 @@ A start is the simulation's integration state, the object's mass scale and the t
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,7 +41,37 @@ class CachedStart:
     task: dict[str, Any] = field(default_factory=dict)  # the task's own start values (copies)
 
 
-class StartCache:
+class CachedStarts:
+    """What every env with a start cache shares (:class:`StartCache`, the two-finger
+    :class:`~dexgym.envs.two_finger_start.TwoFingerStart`): drawing start i, making it once, counting them."""
+
+    start_cache: int = 0
+
+    def _cached_start(self, make: Callable[[int], Any]) -> Any:
+        """Start i of the cache, i drawn from the episode's generator; ``make(i)`` makes it the first time."""
+        index = int(self.np_random.integers(self.start_cache))
+        starts = self.__dict__.setdefault("_start_states", {})
+        if index not in starts:
+            starts[index] = make(index)
+        return starts[index]
+
+    @contextmanager
+    def _seeded_as(self, index: int) -> Iterator[None]:
+        """The env's generator replaced, for the block, by the one an uncached ``reset(seed=index)`` draws from."""
+        rng, rng_seed = self._np_random, self._np_random_seed
+        self._np_random, self._np_random_seed = seeding.np_random(index)
+        try:
+            yield
+        finally:
+            self._np_random, self._np_random_seed = rng, rng_seed
+
+    @property
+    def cached_starts(self) -> int:
+        """How many starts the cache holds so far."""
+        return len(self.__dict__.get("_start_states", {}))
+
+
+class StartCache(CachedStarts):
     """Mixin for a :class:`~dexgym.envs.base.DexHandEnv` task (put it first in the bases).
 
     The task sets ``self.start_cache`` (validated with :data:`START_CACHE_ARG`) before ``super().__init__`` and
@@ -48,29 +80,18 @@ class StartCache:
     (what the episode draws after its start).
     """
 
-    start_cache: int = 0
-
     def _start_episode(self, options: dict | None) -> None:
         if not self.start_cache or not self._start_cacheable(options):
             super()._start_episode(options)
             return
-        index = int(self.np_random.integers(self.start_cache))
-        starts = self.__dict__.setdefault("_start_states", {})
-        start = starts.get(index)
-        if start is None:
-            start = starts[index] = self._make_start(index, options)
-        self.restore_start(start)
+        self.restore_start(self._cached_start(lambda index: self._make_start(index, options)))
         self.tactile.reset(self.np_random)
         self._after_start_restored()
 
     def _make_start(self, index: int, options: dict | None) -> CachedStart:
         """Start ``index`` of the cache: the start an uncached ``reset(seed=index)`` makes."""
-        rng, rng_seed = self._np_random, self._np_random_seed
-        self._np_random, self._np_random_seed = seeding.np_random(index)
-        try:
+        with self._seeded_as(index):
             super()._start_episode(options)
-        finally:
-            self._np_random, self._np_random_seed = rng, rng_seed
         return self.capture_start()
 
     # ------------------------------------------------------------------ public capture / restore
@@ -92,11 +113,6 @@ class StartCache:
         mujoco.mj_setState(m, d, start.state, START_STATE_SPEC)
         d.xfrc_applied[:] = 0.0
         self._restore_start_task(start.task)
-
-    @property
-    def cached_starts(self) -> int:
-        """How many starts the cache holds so far."""
-        return len(self.__dict__.get("_start_states", {}))
 
     # ------------------------------------------------------------------ task hooks
     def _start_cacheable(self, options: dict | None) -> bool:

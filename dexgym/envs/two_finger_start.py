@@ -20,9 +20,9 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from gymnasium.utils import seeding
 
 from dexgym.envs.episode import physics_divergence
+from dexgym.envs.start_cache import CachedStarts
 from dexgym.sdh2.objects import UnknownObject
 
 
@@ -37,27 +37,15 @@ class TwoFingerCachedStart:
     physics_warning: str  #: a divergence while the start was simulated ("" if none)
 
 
-class TwoFingerStart:
+class TwoFingerStart(CachedStarts):
     """Mixin of :class:`~dexgym.envs.tactile_two_finger.TactileTwoFingerEnv` (see the module docstring)."""
-
-    start_cache: int = 0
 
     def _start_episode(self, options: dict[str, Any]) -> None:
         """The episode's start: start i of the cache, or a fresh one."""
         if not self.start_cache or "object" in options:
             self._make_start(options)
             return
-        index = int(self.np_random.integers(self.start_cache))
-        starts = self.__dict__.setdefault("_start_states", {})
-        start = starts.get(index)
-        if start is None:
-            start = starts[index] = self._make_cached_start(index, options)
-        self._restore_start(start)
-
-    @property
-    def cached_starts(self) -> int:
-        """How many starts the cache holds so far."""
-        return len(self.__dict__.get("_start_states", {}))
+        self._restore_start(self._cached_start(lambda index: self._make_cached_start(index, options)))
 
     def _make_start(self, options: dict[str, Any]) -> None:
         """A fresh start: objects drawn until one is held by the blind grasp (20 draws at most)."""
@@ -85,12 +73,8 @@ class TwoFingerStart:
 
     def _make_cached_start(self, index: int, options: dict[str, Any]) -> TwoFingerCachedStart:
         """Start ``index`` of the cache: the start an uncached ``reset(seed=index)`` makes."""
-        rng, rng_seed = self._np_random, self._np_random_seed
-        self._np_random, self._np_random_seed = seeding.np_random(index)
-        try:
+        with self._seeded_as(index):
             self._make_start(options)
-        finally:
-            self._np_random, self._np_random_seed = rng, rng_seed
         return TwoFingerCachedStart(
             data=pickle.dumps(self.data), obj=self.object, q_hold=self._q_hold.copy(),
             gravity=self.model.opt.gravity.copy(), physics_warning=self._physics_warning,
