@@ -221,9 +221,14 @@ class TactileSensor(SlotReadout):
 
     def summarise(self, taxels: np.ndarray, centroids: bool = True) -> TactileFrame:
         """Totals, centroids (seed 003, eq. 9.19) and contact flags of a taxel array."""
-        total, in_contact, uv, tip = self.summarise_rows(taxels[None], centroids)
-        return TactileFrame(taxels=taxels, total_n=total[0], in_contact=in_contact[0], centroid_uv=uv[0],
-                            centroid_tip=tip[0])  # fmt: skip
+        rows = taxels.sum(axis=-1)
+        total = rows.sum(axis=-1)
+        in_contact = total > self.options.contact_threshold_n
+        if not centroids or not in_contact.any():
+            uv, tip = np.zeros((self.n_fingers, 2)), np.zeros((self.n_fingers, 3))
+        else:
+            uv, tip = self._centroids(taxels, rows, total, in_contact)
+        return TactileFrame(taxels=taxels, total_n=total, in_contact=in_contact, centroid_uv=uv, centroid_tip=tip)
 
     def summarise_rows(
         self, taxels: np.ndarray, centroids: bool = True
@@ -237,20 +242,25 @@ class TactileSensor(SlotReadout):
         m = taxels.shape[0]
         uv, tip = np.zeros((m, self.n_fingers, 2)), np.zeros((m, self.n_fingers, 3))
         live = in_contact.any(axis=1) if centroids else np.zeros(m, dtype=bool)
-        if not live.any():
-            return total, in_contact, uv, tip
-        contact, rows = in_contact[live], rows[live]
-        inv = np.where(contact, 1.0 / np.maximum(total[live], 1e-12), 0.0)
+        if live.any():
+            uv[live], tip[live] = self._centroids(taxels[live], rows[live], total[live], in_contact[live])
+        return total, in_contact, uv, tip
+
+    def _centroids(
+        self, taxels: np.ndarray, rows: np.ndarray, total: np.ndarray, in_contact: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Contact centroids of taxel arrays (..., F, rows, cols) with their row sums and totals: in the pad chart
+        (..., F, 2) and on the fingertip sphere (..., F, 3), zero where a pad is not in contact."""
+        inv = np.where(in_contact, 1.0 / np.maximum(total, 1e-12), 0.0)
         # seed 003, eq. 9.19: x_cof = sum_i x_i sum_j p_ij / sum_ij p_ij, y_cof likewise.
-        cuv = np.stack([rows @ self._u_centres, taxels[live].sum(axis=-2) @ self._v_centres], axis=-1) * inv[..., None]
+        uv = np.stack([rows @ self._u_centres, taxels.sum(axis=-2) @ self._v_centres], axis=-1) * inv[..., None]
         # Map the chart point onto the fingertip sphere (inverse azimuthal-equidistant projection).
-        rho = np.sqrt(cuv[..., 0] ** 2 + cuv[..., 1] ** 2)
+        rho = np.sqrt(uv[..., 0] ** 2 + uv[..., 1] ** 2)
         phi = rho / self._radius
-        t = cuv / np.maximum(rho, 1e-12)[..., None]
+        t = uv / np.maximum(rho, 1e-12)[..., None]
         a = self._axes
         d = np.cos(phi)[..., None] * a[:, 0] + np.sin(phi)[..., None] * (t[..., :1] * a[:, 1] + t[..., 1:] * a[:, 2])
-        uv[live], tip[live] = cuv, d * (self._radius * contact)[..., None]
-        return total, in_contact, uv, tip
+        return uv, d * (self._radius * in_contact)[..., None]
 
     def metadata(self) -> dict:
         """Taxel layout for dataset metadata: positions and normals per fingertip (fingertip frame)."""
