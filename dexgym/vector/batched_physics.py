@@ -39,7 +39,7 @@ from dexgym.vector.env import (
     check_vector_arguments,
     parse_autoreset_mode,
 )
-from dexgym.vector.reset_pool import ResetScheduler, load_env_state, start_reset_pool
+from dexgym.vector.reset_pool import load_env_state, start_reset_scheduler
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -102,12 +102,11 @@ class BatchedPhysicsVectorEnv(VectorEnv):
         self.observation_space = batch_space(first.observation_space, n)
         self.action_space = batch_space(first.action_space, n)
         self.frame_skip = int(first.frame_skip)
-        self._reset_pool, self.reset_workers = start_reset_pool(
-            type(self).__name__, self.env_class, self.env_kwargs, reset_workers, self.costly_reset, None
-        )  # before the batch starts its threads
-        self._resets = None
-        if self._reset_pool is not None:
-            self._resets = ResetScheduler(self._reset_pool, self._reset_one, self._pool_job, self._apply_pool_reset)
+        # the reset processes, before the batch starts its threads
+        self._resets, self.reset_workers = start_reset_scheduler(
+            type(self).__name__, self.env_class, self.env_kwargs, reset_workers, self.costly_reset, None,
+            self._reset_one, self._pool_job, self._apply_pool_reset,
+        )  # fmt: skip
         self.batch = mujoco.batch.Batch(first.model, n, self.nthread, persistent=True)
         self._models = [e.model for e in self.envs]
         self._observations = create_empty_array(self.single_observation_space, n=n, fn=np.zeros)
@@ -293,9 +292,8 @@ class BatchedPhysicsVectorEnv(VectorEnv):
             setattr(env, name, value)
 
     def close_extras(self, **kwargs: Any) -> None:
-        if self._reset_pool is not None:
-            self._resets.drop()
-            self._reset_pool.close()
+        if self._resets is not None:
+            self._resets.close()
         for env in self.envs:
             env.close()
 

@@ -389,9 +389,8 @@ class DexHandVectorEnv(WorkerResetMixin, SharedPipelineMixin, VectorEnv):
         return tuple(frames)
 
     def close_extras(self, **kwargs: Any) -> None:
-        if self._reset_pool is not None:
-            self._resets.drop()
-            self._reset_pool.close()
+        if self._resets is not None:
+            self._resets.close()
         self.worker.close()
 
     def __repr__(self) -> str:

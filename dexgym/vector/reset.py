@@ -24,7 +24,7 @@ import numpy as np
 from dexgym.envs.array_task import ArrayTask
 from dexgym.vector.arguments import reset_options, reset_seeds
 from dexgym.vector.batch_rows import clear_rows, copy_obs, empty_obs, info_row, obs_row, write_obs_row
-from dexgym.vector.reset_pool import ResetResult, ResetScheduler, reset_worker_env, start_reset_pool
+from dexgym.vector.reset_pool import ResetResult, reset_worker_env, start_reset_scheduler
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -45,15 +45,12 @@ class WorkerResetMixin:
     the module docstring); also the mass changes a task makes mid-episode (:meth:`_set_object_mass_scales`)."""
 
     def _init_reset_pool(self, reset_workers: int | None) -> None:
-        """The worker processes for parallel resets (:func:`~dexgym.vector.reset_pool.start_reset_pool`), started
-        now, before the batch's threads."""
-        self._reset_pool, self.reset_workers = start_reset_pool(
+        """The worker processes for parallel resets and their scheduler
+        (:func:`~dexgym.vector.reset_pool.start_reset_scheduler`), started now, before the batch's threads."""
+        self._resets, self.reset_workers = start_reset_scheduler(
             type(self).__name__, self.env_class, self.env_kwargs, reset_workers, self.costly_reset,
-            setconst_fields(self.worker.model),
+            setconst_fields(self.worker.model), self._reset_one, self._pool_job, self._apply_pool_reset,
         )  # fmt: skip
-        self._resets = None
-        if self._reset_pool is not None:
-            self._resets = ResetScheduler(self._reset_pool, self._reset_one, self._pool_job, self._apply_pool_reset)
 
     def reset(
         self,

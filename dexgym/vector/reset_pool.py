@@ -245,9 +245,26 @@ def start_reset_pool(
         "and kwargs, which must pickle without __main__); resetting in this process instead (the same results, "
         "serially)",
         RuntimeWarning,
-        stacklevel=4,
+        stacklevel=5,
     )
     return None, 0
+
+
+def start_reset_scheduler(
+    owner: str,
+    env_class: type,
+    env_kwargs: dict[str, Any],
+    reset_workers: int | None,
+    costly_reset: bool,
+    const_fields: list[str] | None,
+    local,
+    job,
+    apply,
+) -> tuple[ResetScheduler | None, int]:
+    """A vector env's :class:`ResetScheduler` over a pool started by :func:`start_reset_pool` (same arguments, then
+    the scheduler's three callables): ``(scheduler, workers)``, ``(None, 0)`` where no pool runs."""
+    pool, workers = start_reset_pool(owner, env_class, env_kwargs, reset_workers, costly_reset, const_fields)
+    return (None if pool is None else ResetScheduler(pool, local, job, apply)), workers
 
 
 class ResetScheduler:
@@ -303,6 +320,11 @@ class ResetScheduler:
         """Drop the resets started for the next step (an explicit reset, or closing, came first)."""
         self._cancel(self.prefetched)
         self.prefetched = {}
+
+    def close(self) -> None:
+        """Drop what was started and stop the pool's processes."""
+        self.drop()
+        self.pool.close()
 
     @staticmethod
     def _cancel(prefetched: dict) -> None:
