@@ -57,6 +57,14 @@ def test_shaped_links_are_built_as_given() -> None:
     np.testing.assert_allclose(d.site("f_tip").xpos, [0.05, 0.0, 0.0], atol=1e-12)
 
 
+def test_hand_friction_reaches_every_hand_geom() -> None:
+    """``geom_friction`` is the friction of every hand geom: the default capsule links and the palm too."""
+    m = build_hand_spec(_hand(geom_friction=(0.0, 0.0, 0.0))).compile()
+    hand_geoms = [k for k in range(m.ngeom) if m.geom_contype[k]]
+    assert any(m.geom_type[k] == mujoco.mjtGeom.mjGEOM_CAPSULE for k in hand_geoms)
+    np.testing.assert_array_equal(m.geom_friction[hand_geoms], 0.0)
+
+
 def test_cylinder_palm_is_inscribed_in_its_box() -> None:
     m = build_hand_spec(_hand(palm="cylinder")).compile()
     g = m.geom("palm_geom0")

@@ -78,9 +78,9 @@ def _add_hand_geom(body, friction=None, collide: bool = True, **kwargs):
     return geom
 
 
-def _add_spec_geom(body, g: GeomSpec, finger: str, hand: HandModel | None, density: float) -> str:
-    """Add a :class:`GeomSpec` to ``body``; returns its name ("" if unnamed). ``hand`` None (an arm's chain): the
-    default friction and colour."""
+def _add_spec_geom(body, g: GeomSpec, finger: str, friction, rgba, density: float) -> str:
+    """Add a :class:`GeomSpec` to ``body`` (``friction``, ``rgba``, ``density``: the hand's, where ``g`` gives
+    none); returns its name ("" if unnamed)."""
     name = f"{finger}_{g.name}" if g.name else ""
     kwargs = {"name": name} if name else {}
     if g.kind == "mesh":
@@ -88,7 +88,6 @@ def _add_spec_geom(body, g: GeomSpec, finger: str, hand: HandModel | None, densi
     else:
         kwargs["size"] = list(g.size_m)
         kwargs["pos"] = list(g.pos_m)
-    friction, rgba = (hand.geom_friction, hand.rgba) if hand is not None else (None, HAND_RGBA)
     geom = _add_hand_geom(
         body, friction=friction, collide=g.collide, type=_GEOM_TYPES[g.kind], rgba=list(g.rgba or rgba),
         density=density if g.density_kg_m3 is None else g.density_kg_m3, **kwargs,
@@ -115,7 +114,7 @@ def _tip_matrix(finger: FingerSpec) -> np.ndarray:
     return t
 
 
-def _add_capsule_link(body, finger: FingerSpec, k: int, density: float, rgba) -> str:
+def _add_capsule_link(body, finger: FingerSpec, k: int, density: float, friction, rgba) -> str:
     """The default link of joint ``k``: a capsule to the next joint (or to the fingertip), a sphere at a knuckle."""
     n = len(finger.joints)
     nxt = finger.joints[k + 1].dh.matrix(0.0) if k + 1 < n else _tip_matrix(finger)
@@ -127,18 +126,18 @@ def _add_capsule_link(body, finger: FingerSpec, k: int, density: float, rgba) ->
     name = f"{finger.name}_link{k}"
     if np.linalg.norm(end) > 1e-6:
         _add_hand_geom(
-            body, name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0, *end],
+            body, friction=friction, name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0, *end],
             size=[finger.link_radius_m, 0, 0], density=density, rgba=rgba,
         )  # fmt: skip
     else:  # a knuckle where two joint axes meet
         _add_hand_geom(
-            body, name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[finger.link_radius_m, 0, 0], density=density,
-            rgba=rgba,
+            body, friction=friction, name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[finger.link_radius_m, 0, 0],
+            density=density, rgba=rgba,
         )  # fmt: skip
     return name
 
 
-def _add_sprung_tip(body, finger: FingerSpec, tip_t: np.ndarray, hand: HandModel | None, density: float) -> list[str]:
+def _add_sprung_tip(body, finger: FingerSpec, tip_t: np.ndarray, friction, rgba, density: float) -> list[str]:
     """The :class:`SprungTip` of ``finger``: a body at the fingertip frame on a slide joint along its +x."""
     tip = finger.sprung_tip
     name = f"{finger.name}_{tip.name}"
@@ -149,13 +148,14 @@ def _add_sprung_tip(body, finger: FingerSpec, tip_t: np.ndarray, hand: HandModel
         limited=mujoco.mjtLimited.mjLIMITED_TRUE, stiffness=tip.stiffness_n_per_m, damping=tip.damping_ns_per_m,
         armature=tip.armature_kg, solref_limit=[0.005, 1.0],
     )  # fmt: skip
-    return [n for n in (_add_spec_geom(part, g, finger.name, hand, density) for g in tip.geoms) if n]
+    return [n for n in (_add_spec_geom(part, g, finger.name, friction, rgba, density) for g in tip.geoms) if n]
 
 
 def _add_finger(palm, finger: FingerSpec, density: float, hand: HandModel | None = None) -> tuple[str, ...]:
     """One finger (or an arm's chain): per joint a body with its hinge and link geoms, then the fingertip: a site
-    ``<finger>_tip``, the sphere ``<finger>_tip_geom`` (radius > 0) and the :class:`SprungTip` (if any)."""
-    rgba = hand.rgba if hand is not None else HAND_RGBA
+    ``<finger>_tip``, the sphere ``<finger>_tip_geom`` (radius > 0) and the :class:`SprungTip` (if any). Every geom
+    takes the hand's friction and colour (``hand`` None, an arm's chain: MuJoCo's friction, :data:`HAND_RGBA`)."""
+    friction, rgba = (hand.geom_friction, hand.rgba) if hand is not None else (None, HAND_RGBA)
     geoms: list[str] = []
     parent_t = finger.base_matrix
     body = palm
@@ -178,21 +178,22 @@ def _add_finger(palm, finger: FingerSpec, density: float, hand: HandModel | None
             solref_limit=[0.005, 1.0],  # stiff mechanical stops
         )
         if joint.link_geoms is None:
-            geoms.append(_add_capsule_link(body, finger, k, density, rgba))
+            geoms.append(_add_capsule_link(body, finger, k, density, friction, rgba))
         else:
-            geoms += [n for n in (_add_spec_geom(body, g, finger.name, hand, density) for g in joint.link_geoms) if n]
+            added = (_add_spec_geom(body, g, finger.name, friction, rgba, density) for g in joint.link_geoms)
+            geoms += [n for n in added if n]
         parent_t = np.eye(4)
     tip_t = _tip_matrix(finger)
     site = body.add_site(name=f"{finger.name}_tip", size=[0.002, 0, 0])
     _set_pose(site, tip_t)
     if finger.tip_radius_m > 0.0:
         _add_hand_geom(
-            body, name=f"{finger.name}_tip_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=tip_t[:3, 3],
-            size=[finger.tip_radius_m, 0, 0], density=density, rgba=TIP_RGBA,
+            body, friction=friction, name=f"{finger.name}_tip_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            pos=tip_t[:3, 3], size=[finger.tip_radius_m, 0, 0], density=density, rgba=TIP_RGBA,
         )  # fmt: skip
         geoms.append(f"{finger.name}_tip_geom")
     if finger.sprung_tip is not None:
-        geoms += _add_sprung_tip(body, finger, tip_t, hand, density)
+        geoms += _add_sprung_tip(body, finger, tip_t, friction, rgba, density)
     return tuple(geoms)
 
 
