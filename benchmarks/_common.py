@@ -42,7 +42,8 @@ def _cpu_model() -> dict[str, Any]:
     bit for bit (seen on 2026-12-24: the same commit's seed-003 rows moved by ~1e-3 N between a run at 03:48 and one
     at 08:48, the venv rebuilt in between and the VM's host unrecorded)."""
     try:
-        text = open("/proc/cpuinfo").read()
+        with open("/proc/cpuinfo") as f:
+            text = f.read()
     except OSError:  # pragma: no cover - not Linux
         return {}
     model = next((line.split(":", 1)[1].strip() for line in text.splitlines() if line.startswith("model name")), "")
