@@ -42,13 +42,27 @@ def test_friction_stop_by_hand():
     assert not est.violated(beta, np.array([20.0, 0.0]) * DEG, reading, diag)
     np.testing.assert_allclose(np.degrees(diag["psi_next"]), [25.0, 0.0], atol=1e-9)
     assert est.violated(beta, np.array([26.0, 0.0]) * DEG, reading, diag)
-    # psi 22 deg at beta 10 deg: a move to beta 12 deg predicts psi 24 deg, inside; but the last iteration
-    # moved psi by 10 deg with beta still: a margin of 10 - 2 deg, 32 deg, outside
-    tilted = (reading[0], np.array([5.0 * math.tan(22 * DEG), 0.0]), np.zeros(2))
+
+    # psi 27 deg at beta 10 deg: holding beta predicts psi 27 deg, inside; but the last iteration moved psi
+    # by 5 deg with beta still: a margin of min(5, 3) deg (the cap on psi's change), 30 deg, outside
+    def shear(deg: float) -> tuple:
+        return (reading[0], np.array([5.0 * math.tan(deg * DEG), 0.0]), np.zeros(2))
+
     est.reset_run()
-    assert not est.violated(beta, np.array([12.0, 0.0]) * DEG, tilted, diag)
-    est.remember(beta, (reading[0], np.array([5.0 * math.tan(12 * DEG), 0.0]), np.zeros(2)))
-    assert est.violated(beta, np.array([12.0, 0.0]) * DEG, tilted, diag)
+    assert not est.violated(beta, beta, shear(27.0), diag)
+    est.remember(beta, shear(22.0))
+    assert est.violated(beta, beta, shear(27.0), diag)
+    # a jump of the measured angle far inside the cone (psi -8 -> 12 deg, beta still) is the solver's jitter,
+    # not a drift: it adds only the cap, 15 deg, inside (uncapped it would add 20 deg: 32 deg, a spurious stop)
+    est.reset_run()
+    est.remember(beta, shear(-8.0))
+    assert not est.violated(beta, beta, shear(12.0), diag)
+    uncapped = FrictionStop(None, safety_factor=1.0, allow_recovery=True, paper_mu=0.4, psi_drift_cap_rad=math.pi)
+    uncapped.mu_estimate = est.mu_estimate
+    uncapped.remember(beta, shear(-8.0))
+    assert uncapped.violated(beta, beta, shear(12.0), diag)
+    with pytest.raises(ValueError, match="psi_drift_cap_rad"):
+        FrictionStop(mu_assumed=None, safety_factor=1.0, allow_recovery=True, paper_mu=0.4, psi_drift_cap_rad=-1.0)
     # past the limit (psi 32 deg): only a recovery that lowers |beta| moves, and not at the cone itself
     est.reset_run()
     past = (np.array([5.0, 5.0]), np.array([5.0 * math.tan(32 * DEG), 0.0]), np.zeros(2))

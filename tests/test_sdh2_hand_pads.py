@@ -75,6 +75,31 @@ def test_pad_frames_match_mujoco_and_planar_kinematics():
     assert planar.ik(np.array([[0.0, 0.5], [0.066, 0.5]]), np.full(2, 0.01), q0) is None
 
 
+def test_reach_shift_carries_the_grasp_into_a_stretched_fingers_reach():
+    """A target beyond a finger's reach (its distal joint straighter than cos_d = 0.995) is brought back to it by
+    moving both targets towards that finger's base: by the law of cosines, |target - base| = reach exactly."""
+    planar = PlanarHand()
+    s = np.full(2, 0.01)
+    xz, _ = surface_point(s)
+    q = np.array([0.3, 0.4, 0.3, 0.4])
+    c, _ = planar.contacts(q, s)
+    f1 = planar.fingers[0]
+    base = np.asarray(f1.base)
+    reach = f1.reach_m(xz[0], 0.995)
+    r = math.hypot(*xz[0])
+    assert reach == pytest.approx(math.sqrt(f1.l1**2 + r**2 + 2 * f1.l1 * r * 0.995))
+    assert f1.reach_m(xz[0], 1.0) == pytest.approx(f1.l1 + r)  # fully stretched
+    np.testing.assert_array_equal(planar.reach_shift(c, s), np.zeros(2))  # in reach: nothing to carry
+    u = (c[0] - base) / np.linalg.norm(c[0] - base)
+    far = c.copy()
+    far[0] = base + (reach + 3e-4) * u  # finger 1's target 0.3 mm beyond its reach
+    shift = planar.reach_shift(far, s)
+    np.testing.assert_allclose(np.linalg.norm(far[0] + shift - base), reach, atol=2e-5)
+    np.testing.assert_allclose(shift, -(3e-4 + 1e-5) * u, atol=1e-9)  # along the finger, towards its base
+    assert planar.ik(far, s, q) is None and planar.ik(far + shift, s, q) is not None
+    assert planar.reach_shift(far, s, max_shift_m=1e-4) is None  # more than allowed: no shift
+
+
 def test_pad_layout_is_68_texels_8x6_plus_5x4():
     assert N_TEXELS == 68 == TEXEL_MASK[:8].sum() + TEXEL_MASK[8:].sum()
     assert TEXEL_MASK[:8].all() and TEXEL_MASK[8:].sum(axis=1).tolist() == [4] * 5

@@ -201,6 +201,25 @@ def test_a_grasp_past_the_friction_limit_recovers_by_grasp_quality_steps_then_tu
     assert abs(info["gamma"] + 10 * DEG) < 0.5 * DEG
 
 
+def test_a_disc_rolled_to_a_stretched_finger_is_carried_into_reach():
+    """Default episode seed 9 (a disc, gamma_d -14.2 deg): the disc rolls along finger 1's pad until the finger
+    is stretched at -13.4 deg. Seed 004's expert stops there (``workspace``); carrying the grasp towards the
+    stretched finger (``reach_shift_m``, <= 1 mm an iteration) reaches the set-point."""
+    results = {}
+    for shift in (0.0, 1e-3):
+        env = gym.make("dexgym/TactileRotate-v0")
+        obs, info = env.reset(seed=9)
+        expert = make_expert("tactile_two_finger", env, reach_shift_m=shift)
+        expert.reset(9)
+        term = trunc = False
+        while not (term or trunc or expert.diagnostics.get("run_over")):
+            obs, _, term, trunc, info = env.step(expert.act(obs, info))
+        assert not term
+        results[shift] = (expert.diagnostics["stop_reason"], bool(info["is_success"]))
+    assert results[0.0] == ("workspace", False)
+    assert results[1e-3] == ("optimal", True)
+
+
 def test_a_run_that_stops_at_its_start_holds_it():
     """Env seed 57 (a polygon) starts with beta ~ (34, 19) deg, at the friction limit: the run stops on friction
     at iteration 0. It stands at its best configuration, so there is no walk back; the expert holds the grasp for

@@ -183,7 +183,9 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
        contact past the limit stops the run, since the estimate is a lower bound; a pure ``gq`` step
        restarts the no-improvement clock and the run's best from the recovered grasp: a detour, not a
        failure to improve).
-       ``workspace`` -- the targets are unreachable or outside the joint limits, a contact centroid is
+       ``workspace`` -- the targets are unreachable or outside the joint limits (a target beyond a stretched
+       finger's reach first carries the grasp towards that finger, by at most ``reach_shift_m`` an iteration:
+       a disc rolled along a pad turns by the fingers' reach, not its friction), a contact centroid is
        within ``edge_margin_m`` of a pad end (off the pad the contact is not where the virtual link puts
        it), or the contacts' midpoint has travelled ``max_travel_m`` from the blind grasp (the
        environments count an object 3 cm from its grasp position as dropped).
@@ -222,6 +224,8 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         edge_margin_m: a contact centroid this close to either end of the pad stops the run (step 6).
         tangent_steps: keep the ``hc`` step's length along the grasp (step 4).
         max_travel_m: how far the contacts' midpoint may travel from the blind grasp (step 6, m).
+        reach_shift_m: the most a move's targets are carried into a stretched finger's reach (step 6, m an
+            iteration; 0: seed 004's workspace stop there).
     """
 
     def __init__(
@@ -248,6 +252,7 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         edge_margin_m: float = 0.6 * ROW_PITCH_M,
         tangent_steps: bool = True,
         max_travel_m: float = 0.025,
+        reach_shift_m: float = 1e-3,
     ) -> None:
         super().__init__(env)
         u = self.unwrapped
@@ -277,6 +282,9 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         self.edge_margin_m = float(edge_margin_m)
         self.tangent_steps = bool(tangent_steps)
         self.max_travel_m = float(max_travel_m)
+        if not (np.isfinite(reach_shift_m) and reach_shift_m >= 0):
+            raise ValueError(f"reach_shift_m={reach_shift_m!r} must be a distance >= 0 (m)")
+        self.reach_shift_m = float(reach_shift_m)
         self.friction_blends = tuple(float(w) for w in friction_blends)
         if any(not (0.0 < w <= 1.0) for w in self.friction_blends):
             raise ValueError(f"friction_blends={friction_blends!r} must be weights in (0, 1]")

@@ -22,6 +22,7 @@ from dexgym.experts.two_finger_steps import (
     descent_step,
     distance_gradient,
     distance_step,
+    ik_in_reach,
     rotation_increment,
     step_gq,
     step_hc,
@@ -205,10 +206,11 @@ class ManipulationRun:
             dd = 0.0  # the reading under-estimates a saturated pad: do not push for more (section 4.1)
         dd = float(np.clip(dd, -self.max_dd, self.max_dd))
         targets = r + 0.5 * (d_k + dd) * delta
-        q_next = ph.ik(targets, s, q + dq, comp)
+        solved = ik_in_reach(ph, targets, s, q + dq, comp, self.reach_shift_m)
         diag.update({"dd_m": dd, "e_n": e})
-        if q_next is None:
+        if solved is None:
             return None
+        q_next, targets = solved
         _, n_next = ph.contacts(q_next, s, comp)
         beta_next = contact_angles(targets, n_next)
         diag["beta_next"] = beta_next.copy()
@@ -234,7 +236,9 @@ class ManipulationRun:
             return step_hc(q, self.q0, self.q_min, self.q_max)
         if name == "gq":
             return step_gq(self.planar, q, s, comp, beta)
-        return step_oe(self.planar, q, s, comp, c, self.gamma_d, self.gamma, self.gamma_i, self.dgamma)
+        return step_oe(
+            self.planar, q, s, comp, c, self.gamma_d, self.gamma, self.gamma_i, self.dgamma, self.reach_shift_m
+        )
 
     def _avoid_friction(
         self,

@@ -118,6 +118,32 @@ def rotation_increment(
     return total
 
 
+def ik_in_reach(
+    planar: PlanarHand,
+    targets: np.ndarray,
+    s: np.ndarray,
+    q_ref: np.ndarray,
+    comp: np.ndarray,
+    max_shift_m: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Joints (4,) putting the pad points at ``s`` on ``targets`` (2, 2), and the targets used.
+
+    Where a target is out of its finger's reach (the finger stretched: a disc rolled along a pad turns by the
+    fingers' reach, not its friction), both targets are carried towards that finger by at most
+    ``max_shift_m`` (:meth:`~dexgym.sdh2.planar.PlanarHand.reach_shift`); 0 keeps seed 004's behaviour, a
+    workspace stop there. None where no joints are found.
+    """
+    q = planar.ik(targets, s, q_ref, comp)
+    if q is not None or max_shift_m <= 0.0:
+        return None if q is None else (q, targets)
+    shift = planar.reach_shift(targets, s, comp, max_shift_m=max_shift_m)
+    if shift is None:
+        return None
+    moved = targets + shift
+    q = planar.ik(moved, s, q_ref, comp)
+    return None if q is None else (q, moved)
+
+
 # ---------------------------------------------------------------------- the strategies' steps
 def step_hc(q: np.ndarray, q0: np.ndarray, q_min: np.ndarray, q_max: np.ndarray) -> tuple[np.ndarray, float]:
     """``hc``: the step of eq. 10 towards Q0 (at most 1 deg) and the rate at which it lowers I_hc."""
@@ -156,10 +182,12 @@ def step_oe(
     gamma: float,
     gamma_i: float,
     dgamma: float,
+    max_shift_m: float = 0.0,
 ) -> tuple[np.ndarray, float] | None:
     """``oe``: the contacts ``c`` turned about their midpoint by ``tanh((gamma_d - gamma) / 1 deg) dgamma`` on
-    the circle of diameter d_k (eqs. 19-23), the joints by the hand's inverse kinematics; with the rate at which
-    it lowers I_oe. None where the inverse kinematics finds no joints."""
+    the circle of diameter d_k (eqs. 19-23), the joints by the hand's inverse kinematics (:func:`ik_in_reach`:
+    the turned contacts carried by at most ``max_shift_m`` into a stretched finger's reach); with the rate at
+    which it lowers I_oe. None where the inverse kinematics finds no joints."""
     step = math.tanh((gamma_d - gamma) / DEG) * dgamma  # eq. 23
     r = 0.5 * (c[0] + c[1])  # R_k
     v = c[1] - c[0]
@@ -167,10 +195,10 @@ def step_oe(
     ang = math.atan2(v[1], v[0]) + step
     u = np.array([math.cos(ang), math.sin(ang)])
     c_star = np.stack([r - half * u, r + half * u])  # eqs. 19-22, on the circle of diameter d_k
-    q_star = planar.ik(c_star, s, q, comp)
-    if q_star is None:
+    solved = ik_in_reach(planar, c_star, s, q, comp, max_shift_m)
+    if solved is None:
         return None
-    dq = q_star - q
+    dq = solved[0] - q
     norm = float(np.linalg.norm(dq))
     den = abs(gamma_d - gamma_i)
     rate = abs(step) / den / norm if norm > 1e-12 and den > 1e-12 else 0.0  # d I_oe per rad of the step

@@ -25,6 +25,13 @@ contact, ``psi_i = atan2(t_i, n_i)`` (counter-clockwise from the inward normal, 
 the tilt that carrying the weight adds. A move that changes beta_i to ``beta_i'`` keeps that share:
 ``psi_i' = beta_i' + (psi_i - beta_i)``; the move is safe while ``|tan psi_i'| < mu_est / safety_factor``.
 (With the paper's ``|beta_i| < atan(mu)`` a 144 g box at mu = 0.3 slips at beta = 8.8 deg, not 16.7.)
+The prediction keeps the contacts fixed on the pads; what it misses (rolling, the weight's share shifting) is
+bounded by the last iteration's own change of beta_i or psi_i, the change of psi_i counted up to
+``psi_drift_cap_rad`` (3 deg): between two control steps the solver's force on a contact patch of several
+points jitters by much more while the object does not move (random object 76 turned to -10 deg: a pad's
+measured tangential force flips between -1.7 and +0.7 N, psi between -24 and +12 deg within four steps, while
+beta stays at 2 deg and nothing slips), and an uncapped margin stopped such runs on friction with their contacts
+far inside their cones (``benchmarks/tactile_two_finger.py``).
 
 What a real SDH2 pad would not give: the tangential force ``t_i`` (its texels measure pressure only; a
 3-axis skin such as uSkin, seed 004's reference [45], does) and the slip speed at the contact (a real pad
@@ -152,11 +159,23 @@ class FrictionStop:
         allow_recovery: a ``recovering`` move (mostly a grasp-quality step) may start beyond the limit if it is
             predicted to lower |beta| and the contact is not already at its cone.
         paper_mu: the coefficient used before an estimate exists.
+        psi_drift_cap_rad: the most the last iteration's change of a measured force angle adds to the margin
+            (rad; the module docstring).
     """
 
-    def __init__(self, mu_assumed: float | None, safety_factor: float, allow_recovery: bool, paper_mu: float) -> None:
+    def __init__(
+        self,
+        mu_assumed: float | None,
+        safety_factor: float,
+        allow_recovery: bool,
+        paper_mu: float,
+        psi_drift_cap_rad: float = 3.0 * DEG,
+    ) -> None:
         self.mu_assumed, self.safety_factor = mu_assumed, float(safety_factor)
         self.allow_recovery, self.paper_mu = bool(allow_recovery), float(paper_mu)
+        if not (np.isfinite(psi_drift_cap_rad) and psi_drift_cap_rad >= 0):
+            raise ValueError(f"psi_drift_cap_rad={psi_drift_cap_rad!r} must be a finite angle >= 0 (rad)")
+        self.psi_drift_cap_rad = float(psi_drift_cap_rad)
         self.mu_estimate: float | None = None
         self.reset_run()
 
@@ -194,7 +213,8 @@ class FrictionStop:
         With the estimate: the predicted force angle (the measured one moved by the predicted change of
         beta) must stay below ``atan(mu_est / safety_factor)``. The prediction keeps the contacts fixed
         on the pads; where they roll, beta changes faster than predicted, so the change observed over
-        the last iteration, when larger, is added as a margin. A move back towards the cone is allowed
+        the last iteration (of psi at most ``psi_drift_cap_rad``: the solver's jitter is not a drift),
+        when larger, is added as a margin. A move back towards the cone is allowed
         (``allow_recovery``) when beta is predicted to shrink and the contact is not already at its cone.
         ``diag["psi_next"]`` gets the predicted angles.
         """
@@ -207,7 +227,8 @@ class FrictionStop:
             psi_prev = self._psi_prev if self._psi_prev is not None else psi
             # the model moves psi with beta; the last iteration's own change bounds what it misses
             # (contacts rolling, the weight's share shifting as the object turns)
-            margin = np.maximum(np.maximum(np.abs(beta - prev), np.abs(psi - psi_prev)) - np.abs(beta_next - beta), 0.0)
+            drift = np.maximum(np.abs(beta - prev), np.minimum(np.abs(psi - psi_prev), self.psi_drift_cap_rad))
+            margin = np.maximum(drift - np.abs(beta_next - beta), 0.0)
             at_cone = np.abs(psi) >= math.atan(self.mu_estimate) - 0.5 * DEG
         else:  # the paper's two-force model: the contact forces lie on the line C_1 C_2
             nxt = beta_next

@@ -43,6 +43,12 @@ class PlanarFinger:
     kappa: float
     q_range: tuple[tuple[float, float], tuple[float, float]]
 
+    def reach_m(self, xz: np.ndarray, cos_max: float = 1.0) -> float:
+        """Distance (m) from the base within which the pad point ``xz`` can be placed with the distal joint bent
+        no straighter than ``cos_d = cos_max`` (1: fully stretched; the law of cosines of :meth:`ik`)."""
+        r = math.hypot(xz[0], xz[1])
+        return math.sqrt(self.l1 * self.l1 + r * r + 2.0 * self.l1 * r * cos_max)
+
     def ik(self, target: np.ndarray, xz: np.ndarray, q_ref: np.ndarray) -> np.ndarray | None:
         """Joint angles (2,) placing the pad point ``xz`` at ``target``, the branch nearest ``q_ref``.
 
@@ -176,6 +182,39 @@ class PlanarHand:
                 return None
             out.append(sol)
         return np.concatenate(out)
+
+    def reach_shift(
+        self,
+        targets: np.ndarray,
+        s_m: np.ndarray,
+        compression_m: np.ndarray | None = None,
+        cos_max: float = 0.995,
+        max_shift_m: float = 1e-3,
+    ) -> np.ndarray | None:
+        """The translation (2,) of both ``targets`` that brings each within its finger's reach, or None.
+
+        A finger whose target lies beyond :meth:`PlanarFinger.reach_m` (its distal joint straighter than
+        ``cos_d = cos_max``, short of the stretched singularity where the inverse kinematics' two branches meet)
+        has both targets moved towards its base by the shortfall: the grasp carried, its shape kept. Zeros when
+        every target is in reach; None when the translation would exceed ``max_shift_m`` (m) or three passes
+        still leave a target out of reach.
+        """
+        xz, _ = self._profile(s_m, compression_m)
+        shift = np.zeros(2)
+        for _ in range(3):
+            short = None
+            for i, f in enumerate(self.fingers):
+                v = np.asarray(targets[i], dtype=float) + shift - np.asarray(f.base)
+                dist = math.hypot(v[0], v[1])
+                excess = dist - f.reach_m(xz[i], cos_max)
+                if excess > 0.0 and (short is None or excess > short[1]):
+                    short = (v / dist, excess)
+            if short is None:
+                return shift
+            shift = shift - short[0] * (short[1] + 1e-5)
+            if float(np.linalg.norm(shift)) > max_shift_m:
+                return None
+        return None
 
     def point_displacement(
         self, q0: np.ndarray, q1: np.ndarray, s_m: np.ndarray, compression_m: np.ndarray | None = None
