@@ -58,7 +58,7 @@ SLIP_M_S = 0.005  # the environments' slip threshold
 PLOTS = RESULTS_DIR / "tactile_two_finger"
 #: the experts compared: the default, and seed 004 as printed (assumed mu, eq. 25's plain sum, its stops only)
 _PAPER = {"combination": "paper", "friction_blends": (), "return_to_best": False, "tangent_steps": False}
-_PAPER |= {"edge_margin_m": 0.0, "max_travel_m": 1.0, "reach_shift_m": 0.0}
+_PAPER |= {"edge_margin_m": 0.0, "max_travel_m": 1.0, "reach_shift_m": 0.0, "rolling_contacts": False}
 EXPERTS: dict[str, dict[str, Any]] = {
     "expert": {},
     "paper": {"mu_assumed": 0.4, **_PAPER},

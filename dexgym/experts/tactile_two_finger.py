@@ -26,6 +26,7 @@ import numpy as np
 from dexgym.experts.base import ExpertBase, register_expert
 from dexgym.experts.two_finger_grasp import PAPER_MU, GraspPhases
 from dexgym.experts.two_finger_pads import TwoFingerPadReader
+from dexgym.experts.two_finger_rolling import RollingContacts
 from dexgym.experts.two_finger_run import RECOVERY_GQ_WEIGHT, STOP_REASONS, ManipulationRun
 from dexgym.experts.two_finger_steps import COMBINATIONS, STRATEGIES
 from dexgym.sdh2.friction import FrictionStop, GripReleaseProbe
@@ -136,7 +137,7 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
        * ``hc``: ``dQ = tanh(|Q0 - Q|) / |Q0 - Q| (Q0 - Q)`` (eq. 10);
        * ``gq``: ``dQ = -1/2 sum_i tanh(beta_i) grad beta_i / |grad beta_i|`` (eq. 15; the minus makes it a
          descent of |beta_i|, which the printed equation leaves to the sign convention; the gradient is
-         by central differences with the contacts fixed on the pads);
+         by central differences with the contacts fixed on the pads: eq. 15 takes only its direction);
        * ``oe``: the contacts moved on the circle of diameter d_k about their midpoint R_k (eqs. 19-22)
          by ``tanh(gamma_d - gamma_k) dgamma`` (eq. 23, read with the set-point error: as printed,
          ``tanh(gamma_k)``, it would never start from gamma = 0), turned into ``dQ`` by inverse kinematics.
@@ -149,7 +150,10 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
        ``hc`` + ``gq`` combination, one majorise-minimise step of I_cq = sum_j w_j I_j (eq. 24) itself on
        the hand's model: I_hc is quadratic in Q, each |beta_i| is majorised at the current angle by
        ``(beta_i + J_i dQ)^2 / (2 b_i) + b_i / 2`` (b_i = max(|beta_i|, the ``gq`` tolerance), J_i =
-       d beta_i / dQ with the contacts fixed on the pads); the quadratic is minimised with d_k kept to
+       d beta_i / dQ with the contacts rolling along the pads by radii measured during the run,
+       ``rolling_contacts``: the descent weighs what a degree of ``hc`` costs in beta, and seed 004's
+       contacts fixed on the pads make that 3-30 times too much on these objects,
+       :mod:`dexgym.experts.two_finger_rolling`); the quadratic is minimised with d_k kept to
        first order and the step bounded to 1 deg: a descent of I_cq wherever the grasp is not
        stationary, which moves towards Q0 along the grasps as good as the current one once the contact
        angles are small (`benchmarks/tactile_two_finger.py` compares it with ``"sensitivity"`` on the same
@@ -226,6 +230,10 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         max_travel_m: how far the contacts' midpoint may travel from the blind grasp (step 6, m).
         reach_shift_m: the most a move's targets are carried into a stretched finger's reach (step 6, m an
             iteration; 0: seed 004's workspace stop there).
+        rolling_contacts: how the descent of I_cq predicts a move's change of the contact angles (step 4):
+            ``True`` -- the contacts roll along the pads by radii estimated online (a
+            :class:`~dexgym.experts.two_finger_rolling.RollingContacts` or a dict of its options sets them);
+            ``False`` -- seed 004's virtual links, fixed on the pads.
     """
 
     def __init__(
@@ -253,6 +261,7 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         tangent_steps: bool = True,
         max_travel_m: float = 0.025,
         reach_shift_m: float = 1e-3,
+        rolling_contacts: bool | RollingContacts | Mapping[str, float] = True,
     ) -> None:
         super().__init__(env)
         u = self.unwrapped
@@ -285,6 +294,14 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         if not (np.isfinite(reach_shift_m) and reach_shift_m >= 0):
             raise ValueError(f"reach_shift_m={reach_shift_m!r} must be a distance >= 0 (m)")
         self.reach_shift_m = float(reach_shift_m)
+        if isinstance(rolling_contacts, RollingContacts) or rolling_contacts is False:
+            self.rolling: RollingContacts | None = rolling_contacts or None
+        elif rolling_contacts is True or isinstance(rolling_contacts, Mapping):
+            self.rolling = RollingContacts(**({} if rolling_contacts is True else dict(rolling_contacts)))
+        else:
+            raise ValueError(
+                f"rolling_contacts={rolling_contacts!r} must be True, False, a RollingContacts or a dict of its options"
+            )
         self.friction_blends = tuple(float(w) for w in friction_blends)
         if any(not (0.0 < w <= 1.0) for w in self.friction_blends):
             raise ValueError(f"friction_blends={friction_blends!r} must be weights in (0, 1]")
@@ -315,6 +332,8 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         self._prev: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._q_cmd: np.ndarray | None = None
         self.probe.reset()
+        if self.rolling is not None:
+            self.rolling.reset()
         self.friction = FrictionStop(self.mu_assumed, self.safety_factor, self.allow_recovery, PAPER_MU)
         self.friction_source = "assumed" if self.mu_assumed is not None else "not measured yet"
         self._regrip_steps = 0
@@ -386,6 +405,7 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
                 "mu_limit": self.friction_limit,
                 "friction_source": self.friction_source,
                 "probe_steps": self.probe.steps,
+                "rolling_radius_m": None if self.rolling is None else self.rolling.radius_m.copy(),
                 "solve_time_s": time.perf_counter() - t0,
                 "status": "ok" if self.stop_reason is None else "none",
             }

@@ -71,9 +71,13 @@ class GraspPhases:
         self.gamma_i = self.gamma
 
     def _track(self, q: np.ndarray, s: np.ndarray, comp: np.ndarray) -> None:
-        """Orientation estimate (section 3.3.2, exact no-slip form) from the last measured state to this one."""
+        """Orientation estimate (section 3.3.2, exact no-slip form) from the last measured state to this one; while
+        manipulating, the contacts' rolling radii too (:mod:`dexgym.experts.two_finger_rolling`)."""
         if self._prev is not None:
             self.gamma += rotation_increment(self.planar, *self._prev, q, s, comp, self.substeps)
+            if self.rolling is not None and self.phase == "manipulate":
+                q0, s0, comp0 = self._prev
+                self.rolling.update(self.planar, q0, s0, comp0, q, s)
         self._prev = (q.copy(), s.copy(), comp.copy())
 
     def _hold(

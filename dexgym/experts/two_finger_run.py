@@ -212,6 +212,8 @@ class ManipulationRun:
             return None
         q_next, targets = solved
         _, n_next = ph.contacts(q_next, s, comp)
+        # the friction stop's prediction keeps the virtual links (the contacts fixed on the pads), which make the
+        # change of beta larger than the rolling contacts do: the safe side for a stop
         beta_next = contact_angles(targets, n_next)
         diag["beta_next"] = beta_next.copy()
         return q_next, beta_next
@@ -224,8 +226,9 @@ class ManipulationRun:
         """The combined strategy's step: the descent of I_cq (:func:`~dexgym.experts.two_finger_steps.descent_step`)."""
         grad_d = distance_gradient(self.planar, q, s, comp)
         return descent_step(
-            self.planar, q, s, comp, beta, grad_d, self.strategy, self.q0, self.q_min, self.q_max, self.tolerances["gq"]
-        )
+            self.planar, q, s, comp, beta, grad_d, self.strategy, self.q0, self.q_min, self.q_max,
+            self.tolerances["gq"], self.rolling,
+        )  # fmt: skip
 
     def _strategy_step(
         self, name: str, q: np.ndarray, s: np.ndarray, comp: np.ndarray, c: np.ndarray, beta: np.ndarray

@@ -23,6 +23,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from dexgym.experts.two_finger_rolling import RollingContacts
 from dexgym.sdh2.hand import DEG
 from dexgym.sdh2.indices import contact_angles
 from dexgym.sdh2.planar import PlanarHand
@@ -63,14 +64,21 @@ def distance_gradient(planar: PlanarHand, q: np.ndarray, s: np.ndarray, comp: np
     return out
 
 
-def beta_jacobian(planar: PlanarHand, q: np.ndarray, s: np.ndarray, comp: np.ndarray) -> np.ndarray:
-    """(2, 4) d beta_i / d q (rad/rad) by central differences, the contacts fixed on the pads."""
+def beta_jacobian(
+    planar: PlanarHand, q: np.ndarray, s: np.ndarray, comp: np.ndarray, rolling: RollingContacts | None = None
+) -> np.ndarray:
+    """(2, 4) d beta_i / d q (rad/rad) by central differences: the contacts fixed on the pads (seed 004's virtual
+    links), or rolled along them by ``rolling``'s radii (:mod:`dexgym.experts.two_finger_rolling`)."""
     grad = np.zeros((2, 4))
     for j in range(4):
         dq = np.zeros(4)
         dq[j] = _H
-        cp, np_ = planar.contacts(q + dq, s, comp)
-        cm, nm = planar.contacts(q - dq, s, comp)
+        if rolling is None:
+            cp, np_ = planar.contacts(q + dq, s, comp)
+            cm, nm = planar.contacts(q - dq, s, comp)
+        else:
+            cp, np_ = rolling.contacts(planar, q, s, comp, q + dq)
+            cm, nm = rolling.contacts(planar, q, s, comp, q - dq)
         grad[:, j] = (contact_angles(cp, np_) - contact_angles(cm, nm)) / (2 * _H)
     return grad
 
@@ -157,10 +165,16 @@ def step_hc(q: np.ndarray, q0: np.ndarray, q_min: np.ndarray, q_max: np.ndarray)
 
 
 def step_gq(
-    planar: PlanarHand, q: np.ndarray, s: np.ndarray, comp: np.ndarray, beta: np.ndarray
+    planar: PlanarHand,
+    q: np.ndarray,
+    s: np.ndarray,
+    comp: np.ndarray,
+    beta: np.ndarray,
+    rolling: RollingContacts | None = None,
 ) -> tuple[np.ndarray, float]:
-    """``gq``: eq. 15's descent of each |beta_i| (at most 1 deg) and the rate at which it lowers I_gq."""
-    grad = beta_jacobian(planar, q, s, comp)
+    """``gq``: eq. 15's descent of each |beta_i| (at most 1 deg) and the rate at which it lowers I_gq (the gradient
+    of :func:`beta_jacobian`, with ``rolling`` contacts where given)."""
+    grad = beta_jacobian(planar, q, s, comp, rolling)
     step = np.zeros(4)
     for i in range(2):
         g = float(np.linalg.norm(grad[i]))
@@ -217,19 +231,21 @@ def descent_step(
     q_min: np.ndarray,
     q_max: np.ndarray,
     tol_gq: float,
+    rolling: RollingContacts | None = None,
 ) -> np.ndarray:
     """One majorise-minimise step of I_cq = w_hc I_hc + w_gq I_gq (eq. 24) on the hand's model.
 
     I_hc (eq. 6) is quadratic in q; each |beta_i| of I_gq (eq. 11) is majorised at the current
     angle by ``(beta_i + J_i dq)^2 / (2 b_i) + b_i / 2`` with ``b_i = max(|beta_i|, tol_gq)`` and
-    ``J_i = d beta_i / d q`` (the contacts fixed on the pads); the quadratic is minimised with the
+    ``J_i = d beta_i / d q`` (:func:`beta_jacobian`, the contacts rolled by ``rolling`` where given); the quadratic
+    is minimised with the
     contact distance kept to first order (``grad_d . dq = 0``, eq. 4 regulates it) and the step
     bounded to 1 deg (the paper's step). The minimiser lowers the model's I_cq whenever the
     current grasp is not a stationary point of it, and moves along the grasps as good as the
     current one where the contact angles are already small.
     """
     w_hc, w_gq = weights.get("hc", 0.0), weights.get("gq", 0.0)
-    jac = beta_jacobian(planar, q, s, comp)
+    jac = beta_jacobian(planar, q, s, comp, rolling)
     r = q_max - q_min
     b = np.maximum(np.abs(beta), tol_gq)
     hess = 2.0 * w_hc * np.diag(1.0 / r**2) + 0.5 * w_gq * (jac.T / b) @ jac + 1e-9 * np.eye(4)
