@@ -54,6 +54,17 @@ def parse_strategy(strategy: str | Mapping[str, float]) -> dict[str, float]:
     return {k: v / total for k, v in weights.items() if v > 0}  # eq. 25: the weights sum to 1
 
 
+def _rolling_contacts(option: bool | RollingContacts | Mapping[str, float]) -> RollingContacts | None:
+    """The expert's ``rolling_contacts`` option as the estimator it uses (None: seed 004's virtual links)."""
+    if option is False:
+        return None
+    if isinstance(option, RollingContacts):
+        return option
+    if option is True or isinstance(option, Mapping):
+        return RollingContacts(**({} if option is True else dict(option)))
+    raise ValueError(f"rolling_contacts={option!r} must be True, False, a RollingContacts or a dict of its options")
+
+
 def _check_options(
     u: Any,
     grip_force_n: float,
@@ -294,14 +305,7 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         if not (np.isfinite(reach_shift_m) and reach_shift_m >= 0):
             raise ValueError(f"reach_shift_m={reach_shift_m!r} must be a distance >= 0 (m)")
         self.reach_shift_m = float(reach_shift_m)
-        if isinstance(rolling_contacts, RollingContacts) or rolling_contacts is False:
-            self.rolling: RollingContacts | None = rolling_contacts or None
-        elif rolling_contacts is True or isinstance(rolling_contacts, Mapping):
-            self.rolling = RollingContacts(**({} if rolling_contacts is True else dict(rolling_contacts)))
-        else:
-            raise ValueError(
-                f"rolling_contacts={rolling_contacts!r} must be True, False, a RollingContacts or a dict of its options"
-            )
+        self.rolling = _rolling_contacts(rolling_contacts)
         self.friction_blends = tuple(float(w) for w in friction_blends)
         if any(not (0.0 < w <= 1.0) for w in self.friction_blends):
             raise ValueError(f"friction_blends={friction_blends!r} must be weights in (0, 1]")
