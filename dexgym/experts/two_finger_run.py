@@ -212,8 +212,9 @@ class ManipulationRun:
             return None
         q_next, targets = solved
         _, n_next = ph.contacts(q_next, s, comp)
-        # the friction stop's prediction keeps the virtual links (the contacts fixed on the pads), which make the
-        # change of beta larger than the rolling contacts do: the safe side for a stop
+        # the friction stop's prediction keeps seed 004's virtual links (the contacts fixed on the pads), which
+        # predict larger changes of beta than the rolling contacts: with those here too, one of the 200 Rotate runs
+        # of benchmarks/tactile_two_finger.py slipped before its stop
         beta_next = contact_angles(targets, n_next)
         diag["beta_next"] = beta_next.copy()
         return q_next, beta_next
