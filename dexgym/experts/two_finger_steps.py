@@ -142,8 +142,10 @@ def ik_in_reach(
     workspace stop there. None where no joints are found.
     """
     q = planar.ik(targets, s, q_ref, comp)
-    if q is not None or max_shift_m <= 0.0:
-        return None if q is None else (q, targets)
+    if q is not None:
+        return q, targets
+    if max_shift_m <= 0.0:
+        return None
     shift = planar.reach_shift(targets, s, comp, max_shift_m=max_shift_m)
     if shift is None:
         return None
@@ -165,16 +167,10 @@ def step_hc(q: np.ndarray, q0: np.ndarray, q_min: np.ndarray, q_max: np.ndarray)
 
 
 def step_gq(
-    planar: PlanarHand,
-    q: np.ndarray,
-    s: np.ndarray,
-    comp: np.ndarray,
-    beta: np.ndarray,
-    rolling: RollingContacts | None = None,
+    planar: PlanarHand, q: np.ndarray, s: np.ndarray, comp: np.ndarray, beta: np.ndarray
 ) -> tuple[np.ndarray, float]:
-    """``gq``: eq. 15's descent of each |beta_i| (at most 1 deg) and the rate at which it lowers I_gq (the gradient
-    of :func:`beta_jacobian`, with ``rolling`` contacts where given)."""
-    grad = beta_jacobian(planar, q, s, comp, rolling)
+    """``gq``: eq. 15's descent of each |beta_i| (at most 1 deg) and the rate at which it lowers I_gq."""
+    grad = beta_jacobian(planar, q, s, comp)
     step = np.zeros(4)
     for i in range(2):
         g = float(np.linalg.norm(grad[i]))
