@@ -37,14 +37,30 @@ def _wrap(a: np.ndarray) -> np.ndarray:
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def relative_turn(planar: PlanarHand, q0: np.ndarray, s0: np.ndarray, comp: np.ndarray, q1: np.ndarray) -> np.ndarray:
-    """(2,) ``-sigma_i (dgamma - dtheta_i)`` (rad) of the joint move ``q0 -> q1``: each contact's motion along its
-    pad (m) per unit of rolling radius, first order, the contacts at pad arc lengths ``s0`` (m)."""
+def contact_frame(
+    planar: PlanarHand, q0: np.ndarray, s0: np.ndarray, comp: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The contacts at pad arc lengths ``s0`` (m) before a move: points and inward normals (2, 2) and ``sigma_i``
+    (2,), the sense of each pad's arc length about its normal."""
     c0, n0 = planar.contacts(q0, s0, comp)
     c_plus, _ = planar.contacts(q0, s0 + _H_S, comp)
     c_minus, _ = planar.contacts(q0, s0 - _H_S, comp)
     tangent = c_plus - c_minus
-    sigma = np.sign(tangent[:, 0] * n0[:, 1] - tangent[:, 1] * n0[:, 0])
+    return c0, n0, np.sign(tangent[:, 0] * n0[:, 1] - tangent[:, 1] * n0[:, 0])
+
+
+def relative_turn(
+    planar: PlanarHand,
+    q0: np.ndarray,
+    s0: np.ndarray,
+    comp: np.ndarray,
+    q1: np.ndarray,
+    frame: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """(2,) ``-sigma_i (dgamma - dtheta_i)`` (rad) of the joint move ``q0 -> q1``: each contact's motion along its
+    pad (m) per unit of rolling radius, first order, the contacts at pad arc lengths ``s0`` (m); ``frame``: their
+    :func:`contact_frame` at ``q0`` where already known."""
+    c0, n0, sigma = frame if frame is not None else contact_frame(planar, q0, s0, comp)
     c1, n1 = planar.contacts(q1, s0, comp)
     u = c1 - c0  # the pad material's displacement at each contact
     v, du = c0[1] - c0[0], u[1] - u[0]
@@ -87,6 +103,8 @@ class RollingContacts:
 
     def reset(self) -> None:
         """Back to the prior (a new episode)."""
+        self._frame_key: tuple | None = None
+        self._frame: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._sxx = np.full(2, self.prior_weight)
         self._sxy = np.full(2, self.prior_m * self.prior_weight)
         self.radius_m = np.full(2, self.prior_m)
@@ -105,6 +123,12 @@ class RollingContacts:
     def contacts(
         self, planar: PlanarHand, q0: np.ndarray, s0: np.ndarray, comp: np.ndarray, q1: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Contact points and inward pad normals (2, 2) after the move ``q0 -> q1``, the contacts rolled."""
-        ds = self.radius_m * relative_turn(planar, q0, s0, comp, q1)
+        """Contact points and inward pad normals (2, 2) after the move ``q0 -> q1``, the contacts rolled.
+
+        The contacts' frame at ``q0`` is kept from the last call (the derivatives of beta move the joints about
+        one grasp: the same ``q0``, ``s0`` and compression for every column)."""
+        key = (id(planar), np.asarray(q0).tobytes(), np.asarray(s0).tobytes(), np.asarray(comp).tobytes())
+        if key != self._frame_key:
+            self._frame_key, self._frame = key, contact_frame(planar, q0, s0, comp)
+        ds = self.radius_m * relative_turn(planar, q0, s0, comp, q1, self._frame)
         return planar.contacts(q1, np.asarray(s0, dtype=float) + ds, comp)
