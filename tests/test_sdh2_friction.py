@@ -73,6 +73,34 @@ def test_friction_stop_by_hand():
     est.safety_factor = math.tan(34 * DEG) / math.tan(30 * DEG)  # the limit still 30 deg
     assert not est.violated(beta, np.array([26.0, 0.0]) * DEG, past, diag, recovering=True)
     assert est.violated(beta, np.array([28.0, 0.0]) * DEG, past, diag, recovering=True)
+    # at the cone itself (0.8 deg beyond psi, inside cone_margin_rad = 1 deg): no move, a recovery neither
+    at_cone = FrictionStop(None, safety_factor=1.0, allow_recovery=True, paper_mu=0.4)
+    at_cone.mu_estimate = math.tan(32.8 * DEG)
+    at_cone.safety_factor = math.tan(32.8 * DEG) / math.tan(30 * DEG)
+    assert at_cone.violated(beta, np.array([26.0, 0.0]) * DEG, past, diag, recovering=True)
+    with pytest.raises(ValueError, match="cone_margin_rad"):
+        FrictionStop(None, safety_factor=1.0, allow_recovery=True, paper_mu=0.4, cone_margin_rad=math.nan)
+
+
+def test_friction_margin_keeps_the_drift_against_a_predicted_decrease():
+    """The last iteration's change of beta (3 deg) is a margin less the growth of |psi| the move predicts: a
+    move predicted to lower psi 28.5 -> 27.5 deg keeps all 3 deg (30.5, outside 30 deg); one predicted to raise
+    psi 26 -> 27 deg keeps 3 - 1 = 2 deg (29, inside)."""
+    est = FrictionStop(mu_assumed=None, safety_factor=1.0, allow_recovery=True, paper_mu=0.4)
+    est.mu_estimate = math.tan(30 * DEG)
+    diag: dict = {}
+
+    def reading(psi_deg: float) -> tuple:
+        return (np.array([5.0, 5.0]), np.array([5.0 * math.tan(psi_deg * DEG), 0.0]), np.zeros(2))
+
+    beta = np.array([10.0, 0.0]) * DEG
+    est.remember(np.array([7.0, 0.0]) * DEG, reading(28.5))
+    assert est.violated(beta, np.array([9.0, 0.0]) * DEG, reading(28.5), diag)
+    np.testing.assert_allclose(np.degrees(diag["psi_next"]), [27.5, 0.0], atol=1e-9)
+    est.reset_run()
+    est.remember(np.array([7.0, 0.0]) * DEG, reading(26.0))
+    assert not est.violated(beta, np.array([11.0, 0.0]) * DEG, reading(26.0), diag)
+    np.testing.assert_allclose(np.degrees(diag["psi_next"]), [27.0, 0.0], atol=1e-9)
 
 
 def test_probe_paces_the_release_and_reads_the_ratio_at_slip():

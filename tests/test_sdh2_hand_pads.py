@@ -12,12 +12,15 @@ from dexgym.kinematics import HandKinematics
 from dexgym.sdh2.hand import DEG, sdh2, two_finger_view
 from dexgym.sdh2.objects import FAMILIES, MAX_BOXES, MAX_DISCS, Piece, UnknownObject, generate_object
 from dexgym.sdh2.pad import (
+    COL_PITCH_M,
     N_TEXELS,
     PAD_LENGTH_M,
+    ROW_PITCH_M,
     TEXEL_MASK,
     PadSensor,
     RowTables,
     chart_s,
+    collision_vertices,
     group_loads,
     lateral_profile,
     surface_point,
@@ -109,6 +112,35 @@ def test_pad_layout_is_68_texels_8x6_plus_5x4():
     np.testing.assert_allclose(np.linalg.norm(nrm, axis=1), 1.0)
     assert np.all(pts[s <= 0.016, 0] == pts[0, 0])  # the planar part, 16 mm
     assert pts[-1, 0] < pts[0, 0] - 0.004  # the curved part bends away from the object
+
+
+def test_pad_is_one_convex_solid_whose_front_is_the_sensing_surface():
+    """One collision solid per pad (no junction for an edge contact): the sensing surface lies on its hull
+    (within the arc's 1 mm chords: 5 um), 0.5 mm out along the normal is outside it; 6 texels wide on rows 1-8,
+    tapering to 4 at the top over rows 9-13."""
+    from scipy.spatial import ConvexHull
+
+    eq = ConvexHull(collision_vertices()).equations  # rows (n, d): n . x + d <= 0 inside
+
+    def outside_by(points: np.ndarray) -> np.ndarray:  # signed distance to the hull's boundary (m), > 0 outside
+        return np.max(points @ eq[:, :3].T + eq[:, 3], axis=1)
+
+    s = np.linspace(0.0, PAD_LENGTH_M, 61)
+    pts, nrm = surface_point(s)
+
+    def pad_points(xz: np.ndarray, w: float) -> np.ndarray:
+        return np.stack([xz[:, 0], np.full(len(xz), w), xz[:, 1]], axis=1)
+
+    np.testing.assert_allclose(outside_by(pad_points(pts, 0.0)), 0.0, atol=5e-6)
+    assert np.all(outside_by(pad_points(pts + 5e-4 * nrm, 0.0)) > 4e-4)
+    lower, upper = s < 8 * ROW_PITCH_M - 1e-4, s > 8 * ROW_PITCH_M + 1e-4
+    wide, narrow = 2.9 * COL_PITCH_M, 1.9 * COL_PITCH_M  # just inside the 6- and 4-texel half widths
+    assert np.all(outside_by(pad_points(pts[lower], wide)) < 5e-6)
+    assert np.all(outside_by(pad_points(pts[upper], narrow)) < 5e-6)
+    assert np.all(outside_by(pad_points(pts[s > 9 * ROW_PITCH_M], wide)) > 1e-4)
+    m = SDH2Scene().model
+    pads = [m.geom(k).name for k in range(m.ngeom) if m.geom_bodyid[k] == m.body("f1_pad").id]
+    assert pads == ["f1_pad_solid"]
 
 
 def test_point_load_is_spread_and_conserved():

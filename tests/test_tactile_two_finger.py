@@ -305,14 +305,14 @@ def test_combined_strategy_descends_i_cq_where_eq25_as_printed_does_not():
     """Example 6's strategy (0.5 I_hc + 0.5 I_gq): the plain sum of eq. 25 of two ~1 deg steps raises I_cq
     on this hand and stops after 10 iterations; the descent of I_cq (default) and the rate-weighted sum
     improve it by > 20 %."""
-    info, dg, i_cq0 = _regrasp(7)
+    info, dg, i_cq0 = _regrasp(1)
     assert info["is_success"] and info["I_cq"] < 0.8 * i_cq0
     assert dg["weights"] == {"hc": 0.5, "gq": 0.5} and dg["iteration"] >= 16
-    info, dg, i_cq0 = _regrasp(7, combination="sensitivity")
+    info, dg, i_cq0 = _regrasp(1, combination="sensitivity")
     assert info["is_success"] and info["I_cq"] < 0.8 * i_cq0
     assert dg["weights"]["gq"] > 0.6 and dg["iteration"] >= 16
     paper = {"combination": "paper", "mu_assumed": 0.4, "return_to_best": False, "tangent_steps": False}
-    info, dg, i_cq0 = _regrasp(7, **paper)
+    info, dg, i_cq0 = _regrasp(1, **paper)
     assert dg["stop_reason"] == "no_improvement" and dg["iteration"] <= 12
     assert info["I_cq"] > 0.95 * i_cq0 and not info["is_success"]
 

@@ -47,9 +47,7 @@ class TwoFingerReadout:
     def _update(self) -> None:
         """Tactile reading, solver contact totals, drop detection."""
         r = self._read()
-        nets = self.data.sensordata[self.scene.sensor_nets].reshape(2, 3, 3)
-        link = nets[:, 0] - nets[:, 1] - nets[:, 2]
-        self._net = np.sqrt((link * link).sum(axis=1))
+        self._net = self.scene.link_forces(self.data)
         self._beta = self._true_beta()
         self._indices = {
             "I_hc": hand_configuration_index(self.joint_pos, Q0_RAD, self.planar.q_min, self.planar.q_max),

@@ -58,9 +58,15 @@ class GraspPhases:
         saturated: np.ndarray,
         goal: np.ndarray,
     ) -> None:
-        """After the probe: eq. 4 until F_k is within 10 % of F_d (at most 20 steps), then manipulate."""
+        """After the probe: eq. 4 until F_k is within 10 % of F_d (at least 3 steps, at most 20), then manipulate.
+
+        The first steps only wait: the probe's last release and the return to its start command take a few
+        control steps to reach the pads, so a reading within 10 % at once is the grip before it (an object
+        whose probe slipped at its first step was then manipulated at a third of F_d, and slipped).
+        """
         self._regrip_steps += 1
-        if (abs(f_k - self.grip_force_n) <= 0.1 * self.grip_force_n and touching.all()) or self._regrip_steps > 20:
+        back = abs(f_k - self.grip_force_n) <= 0.1 * self.grip_force_n and touching.all() and self._regrip_steps > 2
+        if back or self._regrip_steps > 20:
             self._start_manipulation(goal)
         elif touching.all() and self._regrip_steps > 2:  # not back at F_d yet: eq. 4
             self._hold(q, s, comp, forces, distance_step(f_k - self.grip_force_n, self.lam), saturated)

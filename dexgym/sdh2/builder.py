@@ -57,7 +57,7 @@ def _add_object(spec: mujoco.MjSpec, centre_m: np.ndarray) -> None:
 
 
 def _add_sensors(spec: mujoco.MjSpec, padded: tuple[str, ...], hand: HandModel) -> None:
-    """Per padded finger: net force on the object of the whole finger and of its two pad solids (C side)."""
+    """Per padded finger: net force on the object of the whole finger and of each of its pad solids (C side)."""
     con = mujoco.mjtSensor.mjSENS_CONTACT
     geom, body, xbody = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_XBODY
     for f in padded:

@@ -26,7 +26,8 @@ the tilt that carrying the weight adds. A move that changes beta_i to ``beta_i'`
 ``psi_i' = beta_i' + (psi_i - beta_i)``; the move is safe while ``|tan psi_i'| < mu_est / safety_factor``.
 (With the paper's ``|beta_i| < atan(mu)`` a 144 g box at mu = 0.3 slips at beta = 8.8 deg, not 16.7.)
 The prediction keeps the contacts fixed on the pads; what it misses (rolling, the weight's share shifting) is
-bounded by the last iteration's own change of beta_i or psi_i, the change of psi_i counted up to
+bounded by the last iteration's own change of beta_i or psi_i less the growth of |psi_i| the move itself
+predicts (a move predicted to lower |psi_i| keeps the whole change), the change of psi_i counted up to
 ``psi_drift_cap_rad`` (3 deg): between two control steps the solver's force on a contact patch of several
 points jitters by much more while the object does not move (random object 76 turned to -10 deg: a pad's
 measured tangential force flips between -1.7 and +0.7 N, psi between -24 and +12 deg within four steps, while
@@ -161,6 +162,8 @@ class FrictionStop:
         paper_mu: the coefficient used before an estimate exists.
         psi_drift_cap_rad: the most the last iteration's change of a measured force angle adds to the margin
             (rad; the module docstring).
+        cone_margin_rad: a contact whose measured force angle is within this of ``atan(mu_estimate)`` (the
+            cone itself, not the safety limit) is at its cone: no move starts from there, a recovery included.
     """
 
     def __init__(
@@ -170,12 +173,16 @@ class FrictionStop:
         allow_recovery: bool,
         paper_mu: float,
         psi_drift_cap_rad: float = 3.0 * DEG,
+        cone_margin_rad: float = 1.0 * DEG,
     ) -> None:
         self.mu_assumed, self.safety_factor = mu_assumed, float(safety_factor)
         self.allow_recovery, self.paper_mu = bool(allow_recovery), float(paper_mu)
         if not (np.isfinite(psi_drift_cap_rad) and psi_drift_cap_rad >= 0):
             raise ValueError(f"psi_drift_cap_rad={psi_drift_cap_rad!r} must be a finite angle >= 0 (rad)")
         self.psi_drift_cap_rad = float(psi_drift_cap_rad)
+        if not (np.isfinite(cone_margin_rad) and cone_margin_rad >= 0):
+            raise ValueError(f"cone_margin_rad={cone_margin_rad!r} must be a finite angle >= 0 (rad)")
+        self.cone_margin_rad = float(cone_margin_rad)
         self.mu_estimate: float | None = None
         self.reset_run()
 
@@ -213,9 +220,12 @@ class FrictionStop:
         With the estimate: the predicted force angle (the measured one moved by the predicted change of
         beta) must stay below ``atan(mu_est / safety_factor)``. The prediction keeps the contacts fixed
         on the pads; where they roll, beta changes faster than predicted, so the change observed over
-        the last iteration (of psi at most ``psi_drift_cap_rad``: the solver's jitter is not a drift),
-        when larger, is added as a margin. A move back towards the cone is allowed
-        (``allow_recovery``) when beta is predicted to shrink and the contact is not already at its cone.
+        the last iteration (of psi at most ``psi_drift_cap_rad``: the solver's jitter is not a drift), less
+        the growth of |psi| the move itself predicts, is added as a margin. A move back towards the cone's
+        axis is allowed (``allow_recovery``) when beta is predicted to shrink. No move starts from a
+        contact at its cone (within ``cone_margin_rad`` of ``atan(mu_estimate)``): there the prediction's
+        error is the slip itself (random object 73: a recovery from 36.6 deg, predicted to end at 32.4,
+        slipped at 38.7).
         ``diag["psi_next"]`` gets the predicted angles.
         """
         alpha = math.atan(self.limit)
@@ -228,18 +238,21 @@ class FrictionStop:
             # the model moves psi with beta; the last iteration's own change bounds what it misses
             # (contacts rolling, the weight's share shifting as the object turns)
             drift = np.maximum(np.abs(beta - prev), np.minimum(np.abs(psi - psi_prev), self.psi_drift_cap_rad))
-            margin = np.maximum(drift - np.abs(beta_next - beta), 0.0)
-            at_cone = np.abs(psi) >= math.atan(self.mu_estimate) - 0.5 * DEG
+            # the drift is what the prediction may miss beyond its own growth of |psi|; a move predicted to
+            # lower |psi| keeps the whole drift (random object 96: a blend predicted to take psi from -27.0
+            # to -25.6 deg, while beta had just grown by 8.8, went to -38.7 and slipped)
+            margin = np.maximum(drift - np.maximum(np.abs(nxt) - np.abs(psi), 0.0), 0.0)
+            at_cone = np.abs(psi) >= math.atan(self.mu_estimate) - self.cone_margin_rad
         else:  # the paper's two-force model: the contact forces lie on the line C_1 C_2
             nxt = beta_next
             margin, at_cone = np.zeros(2), np.zeros(2, dtype=bool)
         diag["psi_next"] = nxt.copy()
         outside = np.abs(nxt) + margin >= alpha
         if self.allow_recovery and recovering:  # a grasp-quality move back towards the cone's axis
-            outside &= (np.abs(beta_next) > np.abs(beta) - 1e-9) | at_cone
+            outside &= np.abs(beta_next) > np.abs(beta) - 1e-9
         elif self.mu_assumed is None:
             outside |= beyond  # already past the limit: only a recovery may move
-        return bool(outside.any())
+        return bool((outside | at_cone).any())
 
     def remember(self, beta: np.ndarray, reading: Reading | None) -> None:
         """Keep this iteration's contact and force angles (the next iteration's margin)."""

@@ -106,8 +106,9 @@ PLANAR_FINGERS = ("f1", "f3")
 SERVO_TIMECONST_S = 0.012
 HAND_RGBA = (0.62, 0.64, 0.68, 1.0)
 PAD_RGBA = (0.15, 0.15, 0.17, 1.0)
-#: the two convex solids of each pad (meshes ``sdh2_<solid>``, geoms ``<finger>_<solid>``)
-PAD_SOLIDS = ("pad_lo", "pad_hi")
+#: the convex collision solids of each pad (meshes ``sdh2_<solid>``, geoms ``<finger>_<solid>``): one hull
+#: of the sensing surface (dexgym.sdh2.pad.collision_vertices)
+PAD_SOLIDS = ("pad_solid",)
 # The pads' rubber layer: a spring of 2 N/mm along the pad normal (2.5 mm at 5 N), near-critically
 # damped; its travel is limited to 4 mm of compression. The contact itself is stiff. (With 4 N/mm the
 # paper's force loop, lambda = 0.25 mm/N with its quadratic gain on deficits, rings on objects whose
@@ -134,7 +135,7 @@ def _link_geoms(joint: str) -> tuple[GeomSpec, ...]:
     return (GeomSpec("box", (l2 / 2, (front + back) / 2, w2), (l2 / 2, (front - back) / 2, 0.0), name="dist_geom"),)
 
 
-#: the tactile pad of f1 and f3: its two solids on the rubber layer's spring, in the pad frame
+#: the tactile pad of f1 and f3: its solid on the rubber layer's spring, in the pad frame
 _PAD = SprungTip(
     geoms=tuple(
         GeomSpec(
@@ -264,7 +265,7 @@ def sdh2() -> SDH2Model:
         rgba=HAND_RGBA,
         meshes=tuple(
             MeshSpec(f"sdh2_{solid}", tuple(verts.ravel().tolist()))
-            for solid, verts in zip(PAD_SOLIDS, collision_vertices(), strict=True)
+            for solid, verts in zip(PAD_SOLIDS, (collision_vertices(),), strict=True)
         ),
         link_density_kg_m3=1500.0,
         grasp_centre_m=(0.0, y_pair, 0.115),

@@ -19,8 +19,8 @@ How a reading is made (the Gaussian-skin approach of :mod:`dexgym.tactile`, on t
 
 * Each solver contact between the pad and the object carries a normal force ``f_n``. Its position
   is mapped to the chart coordinate ``s`` (projection on the profile).
-* Contacts of one pad solid with one convex object piece bound a single contact patch (two convex
-  solids meet in one convex region; MuJoCo reports its vertices for flat faces). The patch's
+* Contacts of the pad's (one, convex) solid with one convex object piece bound a single contact patch
+  (two convex solids meet in one convex region; MuJoCo reports its vertices for flat faces). The patch's
   pressure along ``s`` is the linear one with the contacts' resultant and moment (a triangle at the
   loaded end when a linear pressure would turn negative), integrated over the rows exactly; a
   lone contact stays a point. So a flat face pressed on the planar part loads the whole overlap,
@@ -128,9 +128,9 @@ def column_centres_m() -> np.ndarray:
 
 
 def collision_profiles() -> list[tuple[np.ndarray, float]]:
-    """Convex x-z profiles of the pad's two collision solids and their half widths (m).
+    """Convex x-z profiles of the pad's lower and upper parts and their half widths (m).
 
-    The lower solid carries rows 1-8 (planar part + first three curved rows, 6 texels wide), the
+    The lower part carries rows 1-8 (planar part + first three curved rows, 6 texels wide), the
     upper one rows 9-13 (4 wide). Each is the region between the sensing surface and a back face
     ``PAD_DEPTH_M`` behind the planar part: convex, since the surface bends away from the object.
     """
@@ -149,13 +149,18 @@ def collision_profiles() -> list[tuple[np.ndarray, float]]:
     return out
 
 
-def collision_vertices() -> list[np.ndarray]:
-    """Vertices (pad frame, m) of the two convex pad meshes: each profile extruded along y."""
-    verts = []
-    for profile, half_w in collision_profiles():
-        v = [[x, w, z] for x, z in profile for w in (-half_w, half_w)]
-        verts.append(np.asarray(v, dtype=float))
-    return verts
+def collision_vertices() -> np.ndarray:
+    """Vertices (pad frame, m) of the pad's one convex collision mesh: both parts' profiles extruded
+    along y, 6 and 4 texels wide; MuJoCo takes their convex hull.
+
+    One solid, not two: where two solids met (at s = 25.6 mm) a curved object pressed there touched
+    both, the solver put an edge contact on the lower one (13.7 deg off the flat part's normal where
+    the profile's is 9.5 deg), and the pads' estimate of the contact angle was off by 0.9-1.7 deg
+    there (benchmarks/README.md, seed 004). The hull keeps the front profile; it is 6 texels wide
+    over rows 1-8 and its sides taper to 4 at the pad's top over rows 9-13.
+    """
+    verts = [[x, w, z] for profile, half_w in collision_profiles() for x, z in profile for w in (-half_w, half_w)]
+    return np.asarray(verts, dtype=float)
 
 
 def texel_positions() -> np.ndarray:

@@ -4,7 +4,7 @@ What is in it
 -------------
 * The hand of :mod:`dexgym.sdh2.hand`, built by the shared hand builder (:func:`dexgym.hands.builder.add_hand`)
   from its DH rows (the same rows the kinematics read): palm (a cylinder), per joint a body with a hinge, box
-  phalanges, and on the distal phalanx of f1 and f3 the two convex pad meshes of :mod:`dexgym.sdh2.pad` (a body
+  phalanges, and on the distal phalanx of f1 and f3 the pad's convex mesh of :mod:`dexgym.sdh2.pad` (a body
   ``<f>_pad`` on its spring) and the fingertip site ``<f>_tip`` at the pad frame. Axis 0 drives ``f1_rot`` and,
   through a joint equality, ``f3_rot = -f1_rot``.
 * The object, **constrained to the fingers' plane**: two slide joints (world x, world z) and a
@@ -17,7 +17,7 @@ What is in it
   poses, mass and friction into the compiled model, unused slots are disabled (no collision, not
   drawn), so a new unknown object needs no recompilation and ``model``/``data`` stay the same
   objects for the whole life of an environment.
-* Each pad's solids ride on a spring along the pad normal: the rubber layer of the sensor, 2 N/mm
+* Each pad's solid rides on a spring along the pad normal: the rubber layer of the sensor, 2 N/mm
   (2.5 mm at 5 N). The servos are stiff (see :mod:`dexgym.sdh2.hand`), so the grasp's compliance is
   in the pads, as on the real hand, and the joint angles the kinematics read are the commanded ones
   to within a few hundredths of a degree.
@@ -179,7 +179,8 @@ class SDH2Scene:
         self.geom_is_object = np.zeros(m.ngeom, dtype=bool)
         self.geom_is_object[np.concatenate([self.slots.box, self.slots.disc])] = True
         net0 = int(m.sensor_adr[m.sensor(f"{hand_mod.PLANAR_FINGERS[0]}_net0").id])
-        self.sensor_nets = slice(net0, net0 + len(hand_mod.PLANAR_FINGERS) * 3 * 3)
+        self._nets_shape = (len(hand_mod.PLANAR_FINGERS), 1 + len(PAD_SOLIDS), 3)
+        self.sensor_nets = slice(net0, net0 + int(np.prod(self._nets_shape)))
         self._offsets = np.arange(3)[None, :]
         self._geom_pad_list = self.geom_pad.tolist()
         self._geom_is_object_list = self.geom_is_object.tolist()
@@ -196,6 +197,13 @@ class SDH2Scene:
         state = self.__dict__.copy()
         state["_spec"] = None  # MjSpec does not pickle; it is rebuilt on demand
         return state
+
+    def link_forces(self, data: mujoco.MjData) -> np.ndarray:
+        """(2,) magnitude (N) of the force each padded finger's links other than its pad exert on the object:
+        the whole finger's net contact force less its pad solids' (the C-side contact sensors)."""
+        nets = data.sensordata[self.sensor_nets].reshape(self._nets_shape)
+        link = nets[:, 0] - nets[:, 1:].sum(axis=1)
+        return np.sqrt((link * link).sum(axis=1))
 
     def pad_contacts(self, data: mujoco.MjData) -> PadContacts:
         """The pad-object contacts of the current state with their solver forces (vectorised)."""

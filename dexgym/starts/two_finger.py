@@ -154,8 +154,7 @@ class BlindGraspStart:
         state, r = self.read(data)
         s = state.centroid_s()
         margin = ROW_PITCH_M
-        nets = data.sensordata[self.scene.sensor_nets].reshape(2, 3, 3)
-        link = np.linalg.norm(nets[:, 0] - nets[:, 1] - nets[:, 2], axis=1)
+        link = self.scene.link_forces(data)
         return bool(
             np.all(r.total_n > 0.4 * self.grip_force_n)
             and np.all(np.isfinite(s))
