@@ -169,6 +169,8 @@ def example6(kwargs: dict, max_steps: int) -> tuple[dict[str, Any], list]:
     log: list = []
     obs, info, term = record(env, expert, obs, info, max_steps, log)
     last = {k: info[k] for k in ("I_hc", "I_gq", "I_cq")} | {"beta_deg": np.degrees(info["beta"]).tolist()}
+    # the expert's own estimate from the pads (what the paper's fig. 16 plots), beside the simulator's beta
+    last["beta_est_deg"] = log[-1]["beta_est_deg"] if log else [math.nan, math.nan]
     s = run_summary(log, 0)
     return {"object_seed": seed, "family": "lobed", "initial": first, "final": last, **s, "dropped": term}, log
 
@@ -451,7 +453,8 @@ def print_examples(ex5: dict[str, dict], ex6: dict[str, dict]) -> list[dict]:
                 "iterations": ex["iterations"],
                 "result": f"I_cq {ex['initial']['I_cq']:.3f} -> {ex['final']['I_cq']:.3f}, I_hc "
                 f"{ex['initial']['I_hc']:.3f} -> {ex['final']['I_hc']:.3f}",
-                "final beta (deg)": f"{b0[0]:+.1f}, {b0[1]:+.1f} -> {b1[0]:+.1f}, {b1[1]:+.1f}",
+                "final beta (deg)": f"{b0[0]:+.1f}, {b0[1]:+.1f} -> {b1[0]:+.1f}, {b1[1]:+.1f} (pads' estimate "
+                f"{ex['final']['beta_est_deg'][0]:+.1f}, {ex['final']['beta_est_deg'][1]:+.1f})",
                 "slip before stop": ex["slip_before_stop"],
             }
         )

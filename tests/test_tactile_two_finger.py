@@ -235,6 +235,29 @@ def test_a_run_that_stops_at_its_start_holds_it():
     assert not term and info["grasped"] and abs(info["F_k"] - 5.0) < 0.5
 
 
+def test_a_pad_off_the_object_for_twenty_iterations_ends_the_run():
+    """The expert holds while a pad reads nothing (the contact may come back); after LOST_CONTACT_PATIENCE
+    iterations without it the run stops on ``lost_contact``, with no walk back."""
+    from dexgym.experts.two_finger_run import LOST_CONTACT_PATIENCE, STOP_REASONS
+
+    env = gym.make("dexgym/TactileRotate-v0")
+    obs, info = env.reset(seed=0, options={"gamma_d_deg": 10.0})
+    expert = make_expert("tactile_two_finger", env)
+    expert.reset(0)
+    while expert.diagnostics.get("phase") != "manipulate":
+        obs, _, _, _, info = env.step(expert.act(obs, info))
+    blind = dict(obs, tactile=np.array(obs["tactile"]))
+    blind["tactile"][1] = 0.0  # f3's pad reads nothing
+    for k in range(1, LOST_CONTACT_PATIENCE + 1):
+        action = expert.act(blind, info)
+        assert env.action_space.contains(action)
+        assert expert.diagnostics["lost_contact"]
+        assert expert.diagnostics["stop_reason"] == (None if k < LOST_CONTACT_PATIENCE else "lost_contact")
+    assert expert.diagnostics["run_over"] and "lost_contact" in STOP_REASONS
+    expert.act(obs, info)  # the pad back: the run stays over
+    assert expert.diagnostics["stop_reason"] == "lost_contact"
+
+
 def test_paper_friction_stop_fires_before_slip_on_a_flat_faced_object():
     env = gym.make("dexgym/TactileRotate-v0", object=generate_object(1, "rounded_box"))
     obs, info = env.reset(seed=1, options={"gamma_d_deg": 15.0})

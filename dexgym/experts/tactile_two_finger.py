@@ -203,7 +203,8 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
        a disc rolled along a pad turns by the fingers' reach, not its friction), a contact centroid is
        within ``edge_margin_m`` of a pad end (off the pad the contact is not where the virtual link puts
        it), or the contacts' midpoint has travelled ``max_travel_m`` from the blind grasp (the
-       environments count an object 3 cm from its grasp position as dropped).
+       environments count an object 3 cm from its grasp position as dropped). ``lost_contact`` -- a pad
+       has not touched the object for ``LOST_CONTACT_PATIENCE`` (20) iterations while the expert held.
        After a ``friction`` or ``workspace`` stop, or a ``no_improvement`` stop more than 5 % above the
        run's best index, the hand steps back to the configuration where the index was best
        (``return_to_best``: the path there was just travelled inside the cones; seed 004 stops where it

@@ -32,7 +32,9 @@ from dexgym.sdh2.hand import DEG
 from dexgym.sdh2.indices import contact_angles, grasp_quality_index, hand_configuration_index, orientation_index
 from dexgym.sdh2.pad import PAD_LENGTH_M
 
-STOP_REASONS = ("optimal", "no_improvement", "friction", "workspace")
+STOP_REASONS = ("optimal", "no_improvement", "friction", "workspace", "lost_contact")
+#: iterations a pad may go without touching the object before the run stops on ``lost_contact`` (1 s at 20 Hz)
+LOST_CONTACT_PATIENCE = 20
 #: a move whose ``gq`` weight exceeds this is a grasp-quality recovery (step 6 of the expert's docstring)
 RECOVERY_GQ_WEIGHT = 0.8
 
@@ -54,6 +56,7 @@ class ManipulationRun:
         self._returning = False
         self.friction.reset_run()
         self._at_start = True  # no move of the run yet but recoveries: a start past the limit may recover
+        self._lost_steps = 0
 
     def _indices(self, q: np.ndarray, beta: np.ndarray) -> dict[str, float]:
         return {
@@ -76,7 +79,13 @@ class ManipulationRun:
         ph = self.planar
         if not touching.all():  # a pad lost the object: keep estimating nothing, hold and report
             diag.update({"lost_contact": True})
+            self._lost_steps += 1
+            if self.stop_reason is None and self._lost_steps >= LOST_CONTACT_PATIENCE:
+                # the hold did not bring the pad back (random object 42 at -10 deg: a finger link holds the
+                # object, the f3 pad off it for the rest of the episode): the run is over, nothing to walk back on
+                self.stop_reason, self._returning = "lost_contact", False
             return
+        self._lost_steps = 0
         c, n = ph.contacts(q, s, comp)  # virtual links: contact points and inward normals (fig. 1)
         d_k = float(np.linalg.norm(c[1] - c[0]))  # eq. 1
         beta = contact_angles(c, n)  # eqs. 12-13
