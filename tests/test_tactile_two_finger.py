@@ -183,11 +183,21 @@ def test_expert_rotates_an_unknown_object_to_the_setpoint():
 def test_a_grasp_past_the_friction_limit_recovers_by_grasp_quality_steps_then_turns():
     """Env seed 26 (a toothed object) starts with beta ~ (31, 16) deg, past the friction stop's limit: every
     ``oe`` move is refused, and the recovery (a pure ``gq`` step, allowed to start outside the limit when
-    it lowers |beta|) restarts the run's no-improvement clock; the object then reaches -10 deg."""
+    it lowers |beta|, ``rotation_recovery=True``) restarts the run's no-improvement clock; the object then
+    reaches -10 deg. By default (off) the run stops on friction at its start and holds the grasp."""
     env = gym.make("dexgym/TactileRotate-v0")
     obs, info = env.reset(seed=26, options={"gamma_d_deg": -10.0})
     assert np.degrees(np.abs(info["beta"])).max() > 30.0
     expert = make_expert("tactile_two_finger", env)
+    expert.reset(26)
+    for _ in range(60):
+        obs, _, term, trunc, info = env.step(expert.act(obs, info))
+        if expert.diagnostics["run_over"]:
+            break
+    assert expert.diagnostics["stop_reason"] == "friction" and expert.diagnostics["iteration"] == 0
+    assert not term and info["grasped"]
+    obs, info = env.reset(seed=26, options={"gamma_d_deg": -10.0})
+    expert = make_expert("tactile_two_finger", env, rotation_recovery=True)
     expert.reset(26)
     blends = []
     for _ in range(200):

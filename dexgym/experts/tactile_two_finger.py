@@ -194,7 +194,8 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
        tries its step blended with the ``gq`` step (``friction_blends``, eq. 25 again: turning the object
        while lowering |beta_i|), taking the first blend that stays inside and still advances its own
        index (a pure ``gq`` step, the paper's examples 1-4 order, need only stay inside; from a start past
-       the limit -- before any other move of the run -- it may begin outside if it lowers |beta_i|, later a
+       the limit -- before any other move of the run -- it may begin outside if it lowers |beta_i| (in an
+       ``oe`` run only with ``rotation_recovery``), later a
        contact past the limit stops the run, since the estimate is a lower bound; a pure ``gq`` step
        restarts the no-improvement clock and the run's best from the recovered grasp: a detour, not a
        failure to improve).
@@ -233,6 +234,9 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         grasp_fraction: the blind grasp ends at ``F_k >= grasp_fraction * F_d``.
         allow_recovery: let a ``gq`` move start beyond the friction limit if it lowers |beta| (step 6);
             ``None``: on with the estimate, off with ``mu_assumed`` (as the paper).
+        rotation_recovery: let an ``oe`` run's pure ``gq`` blend start beyond the friction limit too (with
+            ``allow_recovery``). Off by default: on 600 Rotate runs (env seeds 0-299) it gained 5 set-points and
+            cost 4 slips, recoveries that opened the grip (``benchmarks/README.md``, seed 004).
         return_to_best: after a stop on a motion constraint (or a no-improvement stop that drifted off
             the best), step back to where the run's index was best (step 6); off: the paper's behaviour.
         friction_blends: the ``gq`` weights tried, in order, when a move of an ``oe`` or ``hc`` run would
@@ -267,6 +271,7 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         substeps: int = 4,
         grasp_fraction: float = 1.0,
         allow_recovery: bool | None = None,
+        rotation_recovery: bool = False,
         return_to_best: bool = True,
         friction_blends: tuple[float, ...] = (0.25, 0.5, 0.75, 1.0),
         edge_margin_m: float = 0.6 * ROW_PITCH_M,
@@ -299,6 +304,7 @@ class TactileTwoFingerExpert(GraspPhases, ManipulationRun, ExpertBase):
         self.substeps = int(substeps)
         self.grasp_fraction = float(grasp_fraction)
         self.allow_recovery = (self.mu_assumed is None) if allow_recovery is None else bool(allow_recovery)
+        self.rotation_recovery = bool(rotation_recovery)
         self.return_to_best = bool(return_to_best)
         self.edge_margin_m = float(edge_margin_m)
         self.tangent_steps = bool(tangent_steps)

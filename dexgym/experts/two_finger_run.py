@@ -288,6 +288,7 @@ class ManipulationRun:
             # from a start past the limit, a mostly-``gq`` blend is a recovery move (as the run's own gq steps);
             # later in a run a contact past the limit stops it: the estimate is a lower bound (slip seen there)
             recovering = w > RECOVERY_GQ_WEIGHT and past_limit and self._at_start
+            recovering &= self.rotation_recovery or "oe" not in self.strategy
             if moved is None or self.friction.violated(beta, moved[1], reading, scratch, recovering=recovering):
                 continue
             if w < 1.0 and not self._advances(q, s, comp, moved[0]):
