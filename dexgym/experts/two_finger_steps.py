@@ -233,10 +233,9 @@ def descent_step(
 
     I_hc (eq. 6) is quadratic in q; each |beta_i| of I_gq (eq. 11) is majorised at the current
     angle by ``(beta_i + J_i dq)^2 / (2 b_i) + b_i / 2`` with ``b_i = max(|beta_i|, tol_gq)`` and
-    ``J_i = d beta_i / d q`` (:func:`beta_jacobian`, the contacts rolled by ``rolling`` where given); the quadratic
-    is minimised with the
-    contact distance kept to first order (``grad_d . dq = 0``, eq. 4 regulates it) and the step
-    bounded to 1 deg (the paper's step). The minimiser lowers the model's I_cq whenever the
+    ``J_i = d beta_i / d q`` (:func:`beta_jacobian`, the contacts rolled by ``rolling`` where given); the
+    quadratic is minimised with the contact distance kept to first order (``grad_d . dq = 0``, eq. 4 regulates
+    it) and the step bounded to 1 deg (the paper's step). The minimiser lowers the model's I_cq whenever the
     current grasp is not a stationary point of it, and moves along the grasps as good as the
     current one where the contact angles are already small.
     """

@@ -214,19 +214,23 @@ class ResetPool:
             self._executor = None
 
 
-def start_reset_pool(
+def start_reset_scheduler(
     owner: str,
     env_class: type,
     env_kwargs: dict[str, Any],
     reset_workers: int | None,
     costly_reset: bool,
     const_fields: list[str] | None,
-) -> tuple[ResetPool | None, int]:
-    """A vector env's worker processes, started: ``(pool, workers)``, ``(None, 0)`` for none.
+    local,
+    job,
+    apply,
+) -> tuple[ResetScheduler | None, int]:
+    """A vector env's worker processes, started, and the :class:`ResetScheduler` over them: ``(scheduler,
+    workers)``, ``(None, 0)`` for none.
 
     ``reset_workers``: how many; ``None`` for one per spare CPU core where the task's reset is costly
     (``costly_reset``), else none. A pool that cannot start is reported in a warning (naming ``owner``) and not used.
-    ``const_fields`` as :class:`ResetPool`'s.
+    ``const_fields`` as :class:`ResetPool`'s; ``local``, ``job``, ``apply`` the scheduler's three callables.
     """
     if reset_workers is not None and not (
         isinstance(reset_workers, int | np.integer) and not isinstance(reset_workers, bool) and reset_workers >= 0
@@ -239,32 +243,15 @@ def start_reset_pool(
         return None, 0
     pool = ResetPool(env_class, env_kwargs, int(reset_workers), const_fields)
     if pool.start():
-        return pool, int(reset_workers)
+        return ResetScheduler(pool, local, job, apply), int(reset_workers)
     warnings.warn(
         f"{owner}: its {reset_workers} reset worker process(es) could not start (they rebuild the env from its class "
         "and kwargs, which must pickle without __main__); resetting in this process instead (the same results, "
         "serially)",
         RuntimeWarning,
-        stacklevel=5,
+        stacklevel=4,
     )
     return None, 0
-
-
-def start_reset_scheduler(
-    owner: str,
-    env_class: type,
-    env_kwargs: dict[str, Any],
-    reset_workers: int | None,
-    costly_reset: bool,
-    const_fields: list[str] | None,
-    local,
-    job,
-    apply,
-) -> tuple[ResetScheduler | None, int]:
-    """A vector env's :class:`ResetScheduler` over a pool started by :func:`start_reset_pool` (same arguments, then
-    the scheduler's three callables): ``(scheduler, workers)``, ``(None, 0)`` where no pool runs."""
-    pool, workers = start_reset_pool(owner, env_class, env_kwargs, reset_workers, costly_reset, const_fields)
-    return (None if pool is None else ResetScheduler(pool, local, job, apply)), workers
 
 
 class ResetScheduler:
