@@ -1,6 +1,7 @@
 """Seed 004's reactive tactile manipulation on unknown objects: the paper's examples, friction from touch, 100 objects.
 
-    python benchmarks/tactile_two_finger.py [--objects 100] [--seeds-per-mu 3] [--experts expert ...] [--no-plots]
+    python benchmarks/tactile_two_finger.py [--objects 100] [--first-seed 0] [--seeds-per-mu 3] [--experts expert ...]
+        [--no-plots]
 
 What it measures (the expert ``tactile_two_finger`` on ``TactileRotate-v0`` / ``TactileRegrasp-v0``; the
 default expert measures the friction by its grip-release probe, ``paper`` is the same expert with the
@@ -14,7 +15,8 @@ paper's assumed mu = 0.4 and eq. 25 as printed):
    indices before and after, both experts.
 3. **Friction from touch**: objects of known mu (0.3, 0.5, 0.8), every family, ``--seeds-per-mu`` seeds:
    the probe's estimate, its error, whether it is a bound, steps, the slip it caused.
-4. **100 random unknown objects** (env seeds 0..N-1, default ``gym.make``: random family, its 10 s episode):
+4. **100 random unknown objects** (env seeds 0..N-1, default ``gym.make``: random family, its 10 s episode; from
+   ``--first-seed`` on for objects the expert was not tuned on, written to their own JSON):
    Rotate to +10 and -10 deg from the same blind grasp (success = true |gamma - gamma_d| <= 0.5 deg when the
    episode ends, grasped, not dropped; 95 % Wilson intervals); the true error of runs that report success;
    friction stops and slip (> 5 mm/s) during manipulation before the stop; the probe's own slip; drops.
@@ -26,7 +28,8 @@ paper's assumed mu = 0.4 and eq. 25 as printed):
 6. **Figures** like figs. 11-16: examples 1-4 (I_gq, then I_hc, then I_oe to 5 deg clockwise, on four
    families), 5 and 6: indices, joints, force, orientation, beta.
 
-Writes ``benchmarks/results/tactile_two_finger.json`` and PNGs in ``benchmarks/results/tactile_two_finger/``.
+Writes ``benchmarks/results/tactile_two_finger.json`` (``tactile_two_finger_seeds<first>-<last>.json`` from another
+``--first-seed``) and PNGs in ``benchmarks/results/tactile_two_finger/``.
 """
 
 from __future__ import annotations
@@ -268,8 +271,11 @@ REGRASP_EXPERT_GOALS = {
 }
 
 
-def random_objects(n: int, experts: list[str], after_object: Callable[[dict], None] | None = None) -> dict[str, Any]:
-    """Rotate (every name in ``experts``) and Regrasp (``expert`` / ``paper`` among them) on env seeds 0..n-1.
+def random_objects(
+    n: int, experts: list[str], after_object: Callable[[dict], None] | None = None, first_seed: int = 0
+) -> dict[str, Any]:
+    """Rotate (every name in ``experts``) and Regrasp (``expert`` / ``paper`` among them) on env seeds
+    ``first_seed .. first_seed + n - 1``.
 
     Object by object; ``after_object(out)`` is called after each (``out["objects_done"]`` of them), so a run
     stopped early keeps every finished object.
@@ -282,15 +288,15 @@ def random_objects(n: int, experts: list[str], after_object: Callable[[dict], No
         "objects_done": 0,
     }
     t0 = time.perf_counter()
-    for seed in range(n):
+    for k, seed in enumerate(range(first_seed, first_seed + n)):
         for name in rotate_experts:
             out["rotate"][name] += [_rotate_run(seed, gd, EXPERTS[name]) for gd in (10.0, -10.0)]
         for name, goals in regrasp_goals.items():
             for goal in goals:
                 out["regrasp"][name][goal].append(_regrasp_run(seed, REGRASP_GOALS[goal], EXPERTS[name]))
-        out["objects_done"] = seed + 1
+        out["objects_done"] = k + 1
         out["wall_s"] = time.perf_counter() - t0
-        print(f"  object {seed + 1}/{n}: {out['wall_s']:.0f} s", flush=True)
+        print(f"  object {k + 1}/{n} (env seed {seed}): {out['wall_s']:.0f} s", flush=True)
         if after_object is not None:
             after_object(out)
     return out
@@ -537,6 +543,7 @@ def population_tables(res: dict[str, Any]) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", type=int, default=100, help="number of random unknown objects")
+    parser.add_argument("--first-seed", type=int, default=0, help="env seed of the first random object")
     parser.add_argument("--seeds-per-mu", type=int, default=3, help="objects per family and mu for the probe table")
     parser.add_argument("--max-steps", type=int, default=300, help="steps per run of the examples")
     parser.add_argument("--no-plots", action="store_true", help="the same as leaving 'plots' out of --parts")
@@ -558,16 +565,21 @@ def main() -> None:
     args = parser.parse_args()
     if args.objects < 1 or args.seeds_per_mu < 1:
         raise SystemExit(f"--objects={args.objects} and --seeds-per-mu={args.seeds_per_mu} must be positive counts")
+    if args.first_seed < 0:
+        raise SystemExit(f"--first-seed={args.first_seed} must be an env seed >= 0")
     for flag, given, known in (("--experts", args.experts, EXPERTS), ("--parts", args.parts, PARTS)):
         unknown = [e for e in given if e not in known]
         if unknown:
             raise SystemExit(f"{flag} {unknown} unknown; expected some of {list(known)}")
     parts = [p for p in PARTS if p in args.parts and not (p == "plots" and args.no_plots)]
     t_start = time.perf_counter()
-    out: dict[str, Any] = {"parts": parts, "objects": args.objects, "population_experts": args.experts}
+    out: dict[str, Any] = {"parts": parts, "objects": args.objects, "first_seed": args.first_seed,
+                           "population_experts": args.experts}  # fmt: skip
+    last = args.first_seed + args.objects - 1
+    name = "tactile_two_finger" if args.first_seed == 0 else f"tactile_two_finger_seeds{args.first_seed}-{last}"
 
     def save() -> Path:
-        return write_json("tactile_two_finger", out | {"wall_s": time.perf_counter() - t_start})
+        return write_json(name, out | {"wall_s": time.perf_counter() - t_start})
 
     if "seeded" in parts:
         seeded = {}
@@ -602,9 +614,10 @@ def main() -> None:
             out.update(objects_done=res["objects_done"], rotate_runs=res["rotate"], regrasp_runs=res["regrasp"])
             save()
 
-        res = random_objects(args.objects, args.experts, after_object)
+        res = random_objects(args.objects, args.experts, after_object, args.first_seed)
         tables = population_tables(res)
-        print(f"\n{args.objects} random unknown objects ({res['wall_s']:.0f} s): success with 95 % Wilson interval")
+        print(f"\n{args.objects} random unknown objects (env seeds {args.first_seed}-{last}, {res['wall_s']:.0f} s): "
+              "success with 95 % Wilson interval")  # fmt: skip
         print(format_table(tables["summary_table"], ["strategy", "success", "stops", "notes"]))
         print("\nPer family (runs reaching the goal / runs)")
         print(format_table(tables["family_table"], list(tables["family_table"][0])), flush=True)
