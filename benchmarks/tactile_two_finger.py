@@ -22,7 +22,9 @@ paper's assumed mu = 0.4 and eq. 25 as printed):
    friction stops and slip (> 5 mm/s) during manipulation before the stop; the probe's own slip; drops.
    Regrasp with w = (0.5, 0.5) (example 6's), (1, 0) and (0, 1): success = the env's (true I_cq >= 20 %
    below its start), runs that end worse than they began, iterations. Per family and per strategy, each
-   for the expert and ``paper``; Rotate also with the paper's expert told the true mu (``mu_assumed=0.8``);
+   for the expert and ``paper``; Rotate also with the paper's expert told the true mu (``mu_assumed=0.8``)
+   and with the expert's friction stop out of the way (``no friction stop``: ``mu_assumed=1000``, no probe; what
+   rolling the object reaches on these objects when friction never stops a run -- the method's ceiling);
    the combined Regrasp also with the expert's earlier combination (``rate-weighted sum``).
 5. **Ten seeded default episodes** per id (seeds 0-9, ``dexgym.evaluation.evaluate``).
 6. **Figures** like figs. 11-16: examples 1-4 (I_gq, then I_hc, then I_oe to 5 deg clockwise, on four
@@ -67,9 +69,12 @@ EXPERTS: dict[str, dict[str, Any]] = {
     "paper": {"mu_assumed": 0.4, **_PAPER},
     "paper, true mu": {"mu_assumed": 0.8, **_PAPER},
     "rate-weighted sum": {"combination": "sensitivity"},
+    # the default expert with a cone of atan(1000) = 89.9 deg: no run stops on friction (and none probes): the
+    # ceiling of seed 004's rolling manipulation on these objects, whatever the friction estimate and its stop
+    "no friction stop": {"mu_assumed": 1000.0},
 }
 #: the experts that run Rotate on the random objects (a combination acts only where two strategies combine)
-ROTATE_EXPERTS = ("expert", "paper", "paper, true mu")
+ROTATE_EXPERTS = ("expert", "paper", "paper, true mu", "no friction stop")
 
 
 def record(env: gym.Env, expert: Any, obs: Any, info: dict, max_steps: int, log: list) -> tuple[Any, dict, bool]:
@@ -576,10 +581,11 @@ def main() -> None:
     out: dict[str, Any] = {"parts": parts, "objects": args.objects, "first_seed": args.first_seed,
                            "population_experts": args.experts}  # fmt: skip
     last = args.first_seed + args.objects - 1
-    name = "tactile_two_finger" if args.first_seed == 0 else f"tactile_two_finger_seeds{args.first_seed}-{last}"
+    # the JSON's name, not ``name``: the loops below name experts with that
+    json_name = "tactile_two_finger" if args.first_seed == 0 else f"tactile_two_finger_seeds{args.first_seed}-{last}"
 
     def save() -> Path:
-        return write_json(name, out | {"wall_s": time.perf_counter() - t_start})
+        return write_json(json_name, out | {"wall_s": time.perf_counter() - t_start})
 
     if "seeded" in parts:
         seeded = {}
