@@ -380,6 +380,42 @@ def plot_run(log: list, marks: list[int], title: str, path: Path, setpoints: lis
     plt.close(fig)
 
 
+def plot_families(tables: dict[str, Any], title: str, path: Path) -> None:
+    """Success per object family with 95 % Wilson intervals: Rotate for each expert run, Regrasp for each goal."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [("Rotate +-10 deg", {name: s["by_family"] for name, s in tables["rotate_summary"].items()})]
+    regrasp = {
+        f"{g} ({name})": s["by_family"] for name, goals in tables["regrasp_summary"].items() for g, s in goals.items()
+    }
+    if regrasp:
+        panels.append(("Regrasp: I_cq >= 20 % lower", regrasp))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(11, 3.6 * len(panels)), squeeze=False)
+    x = np.arange(len(FAMILIES))
+    for ax, (label, series) in zip(axes[:, 0], panels, strict=True):
+        width = 0.8 / max(len(series), 1)
+        for j, (name, by_family) in enumerate(series.items()):
+            rates = np.array([by_family[f]["rate"] for f in FAMILIES])
+            ci = np.array([by_family[f]["ci95"] for f in FAMILIES], dtype=float)
+            err = np.nan_to_num(np.stack([rates - ci[:, 0], ci[:, 1] - rates]))
+            counts = [f"{by_family[f]['successes']}/{by_family[f]['n']}" for f in FAMILIES]
+            bars = ax.bar(x + (j - (len(series) - 1) / 2) * width, rates, width, yerr=err, capsize=2, label=name)
+            ax.bar_label(bars, counts, fontsize=6, padding=8, rotation=90 if len(series) > 2 else 0)
+        ax.set_xticks(x, FAMILIES)
+        ax.set_ylim(0, 1.3)
+        ax.set_ylabel("success")
+        ax.set_title(label, fontsize=9)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _rate(rows: list, key: str = "success") -> dict[str, Any]:
     k = sum(bool(r[key]) for r in rows)
     lo, hi = wilson_interval(k, len(rows)) if rows else (math.nan, math.nan)
@@ -627,6 +663,11 @@ def main() -> None:
         print(format_table(tables["summary_table"], ["strategy", "success", "stops", "notes"]))
         print("\nPer family (runs reaching the goal / runs)")
         print(format_table(tables["family_table"], list(tables["family_table"][0])), flush=True)
+        if "plots" in parts:
+            figure = PLOTS / f"{json_name}_families.png"
+            plot_families(tables, f"{args.objects} random unknown objects (env seeds {args.first_seed}-{last})", figure)
+            out["families_plot"] = str(figure)
+            print(f"plot: {figure}")
 
     if "plots" in parts:
         plots = []
