@@ -28,7 +28,8 @@ paper's assumed mu = 0.4 and eq. 25 as printed):
    the combined Regrasp also with the expert's earlier combination (``rate-weighted sum``).
 5. **Ten seeded default episodes** per id (seeds 0-9, ``dexgym.evaluation.evaluate``).
 6. **Figures** like figs. 11-16: examples 1-4 (I_gq, then I_hc, then I_oe to 5 deg clockwise, on four
-   families), 5 and 6: indices, joints, force, orientation, beta.
+   families), 5 and 6: indices, joints, force, orientation, beta; with the population, its success per family
+   (``<json name>_families.png``).
 
 Writes ``benchmarks/results/tactile_two_finger.json`` (``tactile_two_finger_seeds<first>-<last>.json`` from another
 ``--first-seed``) and PNGs in ``benchmarks/results/tactile_two_finger/``.
