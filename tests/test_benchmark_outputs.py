@@ -2,27 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 import sys
 from pathlib import Path
 
 import pytest
 
-BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
-
-
-def _load(script: str):
-    sys.path.insert(0, str(BENCHMARKS))
-    spec = importlib.util.spec_from_file_location(f"bench_{script}", BENCHMARKS / f"{script}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
 
 @pytest.mark.parametrize(("first_seed", "expected"), [(0, "tactile_two_finger"), (3, "tactile_two_finger_seeds3-3")])
-def test_tactile_two_finger_writes_its_own_json(monkeypatch, first_seed, expected):
+def test_tactile_two_finger_writes_its_own_json(monkeypatch, load_benchmark, first_seed, expected):
     # the examples part loops over expert names; a run with it once wrote its results to results/paper.json
-    bench = _load("tactile_two_finger")
+    bench = load_benchmark("tactile_two_finger")
     written: list[str] = []
     monkeypatch.setattr(bench, "write_json", lambda name, payload: written.append(name) or Path(f"{name}.json"))
     argv = ["tactile_two_finger.py", "--objects", "1", "--first-seed", str(first_seed), "--max-steps", "5"]

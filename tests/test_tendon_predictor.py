@@ -169,16 +169,8 @@ def test_slip_detection_on_lifts(trained):
 
 
 @pytest.mark.expensive
-def test_force_prediction_benchmark_targets(tmp_path, monkeypatch):
-    import importlib.util
-    import sys
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parent.parent / "benchmarks"
-    sys.path.insert(0, str(root))
-    spec = importlib.util.spec_from_file_location("force_prediction", root / "force_prediction.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+def test_force_prediction_benchmark_targets(tmp_path, monkeypatch, load_benchmark):
+    bench = load_benchmark("force_prediction")
     monkeypatch.setattr(bench, "write_json", lambda name, payload: tmp_path / f"{name}.json")
     monkeypatch.setattr(bench, "RESULTS_DIR", tmp_path)
     out = bench.main(["--no-plots", "--lifts", "60"])
